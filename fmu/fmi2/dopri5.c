@@ -1,0 +1,269 @@
+/* dopri5.c: adaptive Dormand-Prince 5(4) integrator, see dopri5.h. */
+#include "dopri5.h"
+
+#include <float.h>
+#include <math.h>
+#include <string.h>
+
+/* Dormand-Prince coefficients (Hairer's DOPRI5) */
+static const double c2 = 1.0 / 5.0, c3 = 3.0 / 10.0, c4 = 4.0 / 5.0, c5 = 8.0 / 9.0;
+static const double a21 = 1.0 / 5.0;
+static const double a31 = 3.0 / 40.0, a32 = 9.0 / 40.0;
+static const double a41 = 44.0 / 45.0, a42 = -56.0 / 15.0, a43 = 32.0 / 9.0;
+static const double a51 = 19372.0 / 6561.0, a52 = -25360.0 / 2187.0, a53 = 64448.0 / 6561.0,
+                    a54 = -212.0 / 729.0;
+static const double a61 = 9017.0 / 3168.0, a62 = -355.0 / 33.0, a63 = 46732.0 / 5247.0,
+                    a64 = 49.0 / 176.0, a65 = -5103.0 / 18656.0;
+static const double a71 = 35.0 / 384.0, a73 = 500.0 / 1113.0, a74 = 125.0 / 192.0,
+                    a75 = -2187.0 / 6784.0, a76 = 11.0 / 84.0;
+/* error coefficients: 5th-order minus embedded 4th-order weights */
+static const double e1 = 71.0 / 57600.0, e3 = -71.0 / 16695.0, e4 = 71.0 / 1920.0,
+                    e5 = -17253.0 / 339200.0, e6 = 22.0 / 525.0, e7 = -1.0 / 40.0;
+
+/* step-size control (Hairer's defaults) */
+static const double SAFE = 0.9;
+static const double FACMIN = 0.2;  /* hnew >= FACMIN * h */
+static const double FACMAX = 10.0; /* hnew <= FACMAX * h */
+static const double BETA = 0.04;   /* Lund stabilisation */
+static const double ERROLD_MIN = 1e-4;
+
+void dopri5_init(dopri5_ctx *ctx, double rtol, double atol)
+{
+    memset(ctx, 0, sizeof(*ctx));
+    ctx->rtol = rtol;
+    ctx->atol = atol;
+    ctx->hmax = 0.0;
+    ctx->max_steps = DOPRI5_MAX_STEPS;
+    dopri5_restart(ctx);
+}
+
+void dopri5_restart(dopri5_ctx *ctx)
+{
+    ctx->h = 0.0;
+    ctx->errold = ERROLD_MIN;
+    dopri5_invalidate_cache(ctx);
+}
+
+void dopri5_invalidate_cache(dopri5_ctx *ctx)
+{
+    ctx->k1_valid = 0;
+    ctx->t_k1 = 0.0;
+}
+
+void dopri5_reset_statistics(dopri5_ctx *ctx)
+{
+    ctx->n_rhs = 0;
+    ctx->n_accept = 0;
+    ctx->n_reject = 0;
+}
+
+const char *dopri5_error_string(int code)
+{
+    switch (code) {
+    case DOPRI5_OK: return "success";
+    case DOPRI5_ERR_ARGS: return "invalid arguments (t1 < t0, non-finite time or bad tolerance)";
+    case DOPRI5_ERR_MAX_STEPS: return "maximum number of steps exceeded";
+    case DOPRI5_ERR_STEP_TOO_SMALL: return "step size became too small";
+    case DOPRI5_ERR_RHS: return "the model derivatives could not be evaluated";
+    default: return "unknown error";
+    }
+}
+
+/* One evaluation of the right-hand side; non-zero if the model failed or returned
+ * a non-finite derivative. */
+static int rhs(dopri5_ctx *ctx, double t, const double *x, const double *p, double *dx)
+{
+    int i;
+    ctx->n_rhs++;
+    if (model_derivatives(t, x, p, dx) != 0) return 1;
+    for (i = 0; i < MODEL_N_STATES; i++)
+        if (!isfinite(dx[i])) return 1;
+    return 0;
+}
+
+static double min_step(double t, double t1)
+{
+    double s = fmax(fabs(t), fabs(t1));
+    return 10.0 * DBL_EPSILON * (s > 0.0 ? s : DBL_MIN);
+}
+
+/* Initial step size (Hairer's HINIT): f0 = f(t, x) is given. */
+static double initial_step(dopri5_ctx *ctx, double t, const double *x, const double *p,
+                           const double *f0)
+{
+    double y1[MODEL_STATES_ALLOC], f1[MODEL_STATES_ALLOC];
+    double dnf = 0.0, dny = 0.0, der2 = 0.0, der12, h, h1;
+    int i;
+
+    for (i = 0; i < MODEL_N_STATES; i++) {
+        double sk = ctx->atol + ctx->rtol * fabs(x[i]);
+        dnf += (f0[i] / sk) * (f0[i] / sk);
+        dny += (x[i] / sk) * (x[i] / sk);
+    }
+    if (dnf <= 1e-10 || dny <= 1e-10)
+        h = 1e-6;
+    else
+        h = sqrt(dny / dnf) * 0.01;
+    if (ctx->hmax > 0.0 && h > ctx->hmax) h = ctx->hmax;
+
+    /* explicit Euler step to estimate the second derivative */
+    for (i = 0; i < MODEL_N_STATES; i++) y1[i] = x[i] + h * f0[i];
+    if (rhs(ctx, t + h, y1, p, f1) != 0) return 0.1 * h; /* the controller will adapt */
+    for (i = 0; i < MODEL_N_STATES; i++) {
+        double sk = ctx->atol + ctx->rtol * fabs(x[i]);
+        double d = (f1[i] - f0[i]) / sk;
+        der2 += d * d;
+    }
+    der2 = sqrt(der2) / h;
+    der12 = fmax(der2, sqrt(dnf));
+    if (der12 <= 1e-15)
+        h1 = fmax(1e-6, h * 1e-3);
+    else
+        h1 = pow(0.01 / der12, 1.0 / 5.0);
+    h = fmin(100.0 * h, h1);
+    if (ctx->hmax > 0.0 && h > ctx->hmax) h = ctx->hmax;
+    return h;
+}
+
+int dopri5_integrate(dopri5_ctx *ctx, double t0, double t1, double *x, const double *p,
+                     double *t_reached)
+{
+    double k2[MODEL_STATES_ALLOC], k3[MODEL_STATES_ALLOC], k4[MODEL_STATES_ALLOC];
+    double k5[MODEL_STATES_ALLOC], k6[MODEL_STATES_ALLOC], k7[MODEL_STATES_ALLOC];
+    double y[MODEL_STATES_ALLOC], ynew[MODEL_STATES_ALLOC];
+    double *k1 = ctx->k1;
+    const double expo1 = 0.2 - BETA * 0.75;
+    double t = t0, h;
+    long nstep = 0;
+    int reject = 0, status = DOPRI5_OK, i;
+
+    if (t_reached) *t_reached = t0;
+    if (!isfinite(t0) || !isfinite(t1) || t1 < t0 || !(ctx->rtol > 0.0) || !(ctx->atol > 0.0) ||
+        !isfinite(ctx->rtol) || !isfinite(ctx->atol))
+        return DOPRI5_ERR_ARGS;
+    if (MODEL_N_STATES == 0) {
+        if (t_reached) *t_reached = t1;
+        return DOPRI5_OK;
+    }
+
+    if (!ctx->k1_valid || ctx->t_k1 != t0) {
+        if (rhs(ctx, t0, x, p, k1) != 0) return DOPRI5_ERR_RHS;
+        ctx->k1_valid = 1;
+        ctx->t_k1 = t0;
+    }
+    if (t1 == t0) return DOPRI5_OK;
+
+    if (!(ctx->h > 0.0) || !isfinite(ctx->h)) {
+        ctx->h = initial_step(ctx, t0, x, p, k1);
+        ctx->errold = ERROLD_MIN;
+    }
+    h = ctx->h;
+
+    for (;;) {
+        double hs = h, tnew, err = 0.0, fac11;
+        int last = 0, ok;
+
+        if (nstep >= ctx->max_steps) {
+            status = DOPRI5_ERR_MAX_STEPS;
+            break;
+        }
+        nstep++;
+
+        if (ctx->hmax > 0.0 && hs > ctx->hmax) hs = ctx->hmax;
+        if (t + 1.01 * hs >= t1) { /* clip (or stretch by <= 1%) to land exactly on t1 */
+            hs = t1 - t;
+            last = 1;
+        }
+        tnew = last ? t1 : t + hs;
+
+        /* the six new stages */
+        for (i = 0; i < MODEL_N_STATES; i++) y[i] = x[i] + hs * a21 * k1[i];
+        ok = rhs(ctx, t + c2 * hs, y, p, k2) == 0;
+        if (ok) {
+            for (i = 0; i < MODEL_N_STATES; i++) y[i] = x[i] + hs * (a31 * k1[i] + a32 * k2[i]);
+            ok = rhs(ctx, t + c3 * hs, y, p, k3) == 0;
+        }
+        if (ok) {
+            for (i = 0; i < MODEL_N_STATES; i++)
+                y[i] = x[i] + hs * (a41 * k1[i] + a42 * k2[i] + a43 * k3[i]);
+            ok = rhs(ctx, t + c4 * hs, y, p, k4) == 0;
+        }
+        if (ok) {
+            for (i = 0; i < MODEL_N_STATES; i++)
+                y[i] = x[i] + hs * (a51 * k1[i] + a52 * k2[i] + a53 * k3[i] + a54 * k4[i]);
+            ok = rhs(ctx, t + c5 * hs, y, p, k5) == 0;
+        }
+        if (ok) {
+            for (i = 0; i < MODEL_N_STATES; i++)
+                y[i] = x[i] + hs * (a61 * k1[i] + a62 * k2[i] + a63 * k3[i] + a64 * k4[i] +
+                                    a65 * k5[i]);
+            ok = rhs(ctx, tnew, y, p, k6) == 0;
+        }
+        if (ok) {
+            for (i = 0; i < MODEL_N_STATES; i++)
+                ynew[i] = x[i] + hs * (a71 * k1[i] + a73 * k3[i] + a74 * k4[i] + a75 * k5[i] +
+                                       a76 * k6[i]);
+            ok = rhs(ctx, tnew, ynew, p, k7) == 0;
+        }
+        if (ok) {
+            for (i = 0; i < MODEL_N_STATES; i++) {
+                double e = hs * (e1 * k1[i] + e3 * k3[i] + e4 * k4[i] + e5 * k5[i] + e6 * k6[i] +
+                                 e7 * k7[i]);
+                double sk = ctx->atol + ctx->rtol * fmax(fabs(x[i]), fabs(ynew[i]));
+                err += (e / sk) * (e / sk);
+            }
+            err = sqrt(err / MODEL_N_STATES);
+            ok = isfinite(err);
+        }
+
+        if (!ok) { /* stage evaluation failed: treat as a rejected step */
+            ctx->n_reject++;
+            reject = 1;
+            h = FACMIN * hs;
+            if (h < min_step(t, t1)) {
+                status = DOPRI5_ERR_STEP_TOO_SMALL;
+                break;
+            }
+            continue;
+        }
+
+        fac11 = pow(err, expo1);
+        if (err <= 1.0) { /* accepted */
+            double fac = fac11 / pow(ctx->errold, BETA), hnew;
+            fac = fmax(1.0 / FACMAX, fmin(1.0 / FACMIN, fac / SAFE));
+            hnew = hs / fac;
+            if (ctx->hmax > 0.0 && hnew > ctx->hmax) hnew = ctx->hmax;
+            if (reject && hnew > hs) hnew = hs;
+
+            t = tnew;
+            memcpy(x, ynew, sizeof(double) * MODEL_N_STATES);
+            memcpy(k1, k7, sizeof(double) * MODEL_N_STATES);
+            ctx->t_k1 = t;
+            ctx->n_accept++;
+            reject = 0;
+
+            /* a clipped last step may only increase the natural step size */
+            if (!last || hnew > h) {
+                h = hnew;
+                ctx->errold = fmax(err, ERROLD_MIN);
+            }
+            if (last) break;
+            if (h < min_step(t, t1)) {
+                status = DOPRI5_ERR_STEP_TOO_SMALL;
+                break;
+            }
+        } else { /* rejected */
+            h = hs / fmin(1.0 / FACMIN, fac11 / SAFE);
+            ctx->n_reject++;
+            reject = 1;
+            if (h < min_step(t, t1)) {
+                status = DOPRI5_ERR_STEP_TOO_SMALL;
+                break;
+            }
+        }
+    }
+
+    ctx->h = h;
+    if (t_reached) *t_reached = t;
+    return status;
+}

@@ -1,0 +1,83 @@
+/* dopri5.h: adaptive embedded Dormand-Prince 5(4) integrator for the FMI 2.0 glue.
+ *
+ * Explicit Runge-Kutta pair of Dormand & Prince (7 stages, FSAL) with the step-size
+ * control of Hairer, Norsett & Wanner, "Solving ODEs I", code DOPRI5:
+ *   err  = sqrt( 1/n * sum_i ( e_i / (atol + rtol*max(|y_i|, |ynew_i|)) )^2 )
+ *   fac  = clamp( err^(0.2 - 0.75*beta) / errold^beta / safe , 1/facmax, 1/facmin )
+ *   hnew = h / fac          (safe = 0.9, facmin = 0.2, facmax = 10, beta = 0.04)
+ *   a rejected step is retried with h / min(1/facmin, err^0.17 / safe), and the step
+ *   after a rejection may not grow.
+ *
+ * The context keeps the "natural" step size, the error of the last accepted step and
+ * the derivative at the current point (FSAL cache) between calls, so that repeated
+ * short calls (one per co-simulation communication step) continue where the previous
+ * one stopped instead of restarting the step-size selection. The last step of a call
+ * is clipped (or stretched by at most 1%) to land exactly on t1; such a step may only
+ * ever increase the remembered natural step size, never shrink it.
+ *
+ * Everything is plain data (no pointers), so the context can be copied with memcpy
+ * (FMU state snapshots) and restored for bit-identical continuation.
+ */
+#ifndef PYSWEEP_DOPRI5_H
+#define PYSWEEP_DOPRI5_H
+
+#include "model.h"
+
+/* Maximum number of attempted (accepted + rejected) steps per dopri5_integrate call. */
+#ifndef DOPRI5_MAX_STEPS
+#define DOPRI5_MAX_STEPS 1000000L
+#endif
+
+/* return codes of dopri5_integrate */
+#define DOPRI5_OK 0
+#define DOPRI5_ERR_ARGS (-1)           /* t1 < t0, non-finite times or tolerances */
+#define DOPRI5_ERR_MAX_STEPS (-2)      /* more than max_steps attempted steps in one call */
+#define DOPRI5_ERR_STEP_TOO_SMALL (-3) /* step size fell below 10*eps*|t| */
+#define DOPRI5_ERR_RHS (-4)            /* model_derivatives failed at an accepted point */
+
+typedef struct {
+    /* settings (set by dopri5_init, may be changed by the caller between calls) */
+    double rtol;     /* relative tolerance, > 0 */
+    double atol;     /* absolute tolerance, > 0 */
+    double hmax;     /* maximum step size, 0 = unlimited */
+    long max_steps;  /* attempted steps per dopri5_integrate call */
+
+    /* controller memory (carried between calls) */
+    double h;        /* natural step size; 0 = choose an initial step on the next call */
+    double errold;   /* error norm of the last (unclipped) accepted step (beta stabilisation) */
+
+    /* FSAL cache: k1 = f(t_k1, x) at the current point, valid if k1_valid */
+    int k1_valid;
+    double t_k1;
+    double k1[MODEL_STATES_ALLOC];
+
+    /* statistics (cumulative since dopri5_init / dopri5_reset_statistics) */
+    long n_rhs;      /* calls of model_derivatives */
+    long n_accept;   /* accepted steps */
+    long n_reject;   /* rejected steps (error test failures and failed stage evaluations) */
+} dopri5_ctx;
+
+/* Initialise all fields: tolerances, no remembered step, empty cache, zero statistics. */
+void dopri5_init(dopri5_ctx *ctx, double rtol, double atol);
+
+/* Forget the step size and the FSAL cache (call after x, p or t changed externally);
+ * tolerances and statistics are kept. */
+void dopri5_restart(dopri5_ctx *ctx);
+
+/* Forget only the FSAL cache (call after something changed that the derivative depends on
+ * but that does not call for a new initial step size). */
+void dopri5_invalidate_cache(dopri5_ctx *ctx);
+
+void dopri5_reset_statistics(dopri5_ctx *ctx);
+
+/* Integrate dx/dt = model_derivatives(t, x, p) from t0 to exactly t1 (t1 >= t0).
+ * x (MODEL_N_STATES values) is advanced in place. On return *t_reached (may be NULL) is
+ * the time of x: t1 on success, the last accepted time on failure. Returns DOPRI5_OK or
+ * one of the DOPRI5_ERR_* codes. After DOPRI5_OK, ctx->k1 holds f(t1, x). */
+int dopri5_integrate(dopri5_ctx *ctx, double t0, double t1, double *x, const double *p,
+                     double *t_reached);
+
+/* Human-readable text for a return code. */
+const char *dopri5_error_string(int code);
+
+#endif

@@ -1,0 +1,45 @@
+/* model.h: the contract between the generated model code and the FMI 2.0 glue.
+ *
+ * The generated file model_glue.c (written by fmu/compiler.py for each model)
+ * implements the functions below; the glue (fmi2_glue.c, dopri5.c) owns the FMI
+ * state machine, the integrators and the FMU state, and knows nothing of the physics.
+ *
+ * Value-reference layout (also written into modelDescription.xml):
+ *   0 .. N-1            continuous states x[i]
+ *   N .. 2N-1           their derivatives dx[i]
+ *   2N .. 2N+P-1        parameters p[j] (independent ones are settable,
+ *                       calculated ones are recomputed by model_update_calculated)
+ */
+#ifndef PYSWEEP_MODEL_H
+#define PYSWEEP_MODEL_H
+
+#include "model_config.h" /* MODEL_IDENTIFIER, MODEL_GUID, MODEL_N_STATES, MODEL_N_PARAMS */
+
+#define MODEL_VR_STATES 0
+#define MODEL_VR_DERIVATIVES (MODEL_N_STATES)
+#define MODEL_VR_PARAMETERS (2 * MODEL_N_STATES)
+#define MODEL_N_VARIABLES (2 * MODEL_N_STATES + MODEL_N_PARAMS)
+
+/* array sizes that are legal C even when a count is 0 */
+#define MODEL_STATES_ALLOC (MODEL_N_STATES > 0 ? MODEL_N_STATES : 1)
+#define MODEL_PARAMS_ALLOC (MODEL_N_PARAMS > 0 ? MODEL_N_PARAMS : 1)
+
+/* Declared values of all parameters (calculated ones included). */
+void model_default_parameters(double *p);
+
+/* 1 if parameter j may be set by the user, 0 if it is calculated from others. */
+int model_parameter_is_settable(int j);
+
+/* Recompute the calculated parameters in place from the settable ones. */
+void model_update_calculated(double *p);
+
+/* Start values of the states; they may depend on parameters. */
+void model_default_start(const double *p, double *x0);
+
+/* dx = f(t, x, p). Returns 0 on success, non-zero if the model could not be evaluated. */
+int model_derivatives(double t, const double *x, const double *p, double *dx);
+
+/* Name of variable vr, for log messages. */
+const char *model_variable_name(int vr);
+
+#endif

@@ -1,0 +1,47 @@
+within NVAI;
+model HIMHASNVAI
+  "Hand-held impact machine (H) + hand-arm system (a) + nonlinear vibration absorber-inerter (N), SI units (Alabi, Gupta & Barry 2023)"
+  // Masses
+  parameter Real mH(unit = "kg") = 1.7 "mass of the hand-held impact machine";
+  parameter Real ms(unit = "kg") = 0.049 "mass of the hand skin moving with the machine";
+  parameter Real ma(unit = "kg") = 1.55 "mass of the hand-arm system";
+  parameter Real mN(unit = "kg") = 0.02*mH "mass of the absorber";
+  parameter Real b(unit = "kg") = 0.04*mH "inertance of the inerter between absorber and ground";
+  // Machine-ground connection
+  parameter Real kHL(unit = "N/m") = 3.0e5 "linear machine-ground stiffness";
+  parameter Real kH(unit = "N/m3") = 3.0e8 "cubic machine-ground stiffness (force kH*xH^3)";
+  parameter Real cH(unit = "N.s/m") = 50 "machine-ground damping";
+  // Machine-hand (skin) connection
+  parameter Real ks(unit = "N/m") = 62804 "machine-hand stiffness";
+  parameter Real cs(unit = "N.s/m") = 192.90 "machine-hand damping";
+  // Hand-arm to trunk (ground)
+  parameter Real ka(unit = "N/m") = 4279 "hand-arm to trunk stiffness";
+  parameter Real ca(unit = "N.s/m") = 76 "hand-arm to trunk damping";
+  // Absorber
+  parameter Real kNL(unit = "N/m") = 13280 "linear absorber stiffness";
+  parameter Real kN(unit = "N/m3") = 2.5e6 "cubic absorber stiffness (force kN*(xH-xN)^3)";
+  parameter Real cN(unit = "N.s/m") = 9.3 "absorber damping";
+  // Excitation Fw = Fref*(omega/omegaRef)^2*sin(omega*t)
+  parameter Real Fref(unit = "N") = 300 "reference excitation amplitude";
+  parameter Real omegaRef(unit = "rad/s") = 164.0 "reference excitation frequency (26.1 Hz)";
+  parameter Real omega(unit = "rad/s") = 700.05 "excitation frequency (1.6903 omega_1)";
+  // States, named by body
+  Real xH(unit = "m", start = 0, fixed = true) "displacement of the machine";
+  Real vH(unit = "m/s", start = 0, fixed = true) "velocity of the machine";
+  Real xa(unit = "m", start = 0, fixed = true) "displacement of the hand-arm system";
+  Real va(unit = "m/s", start = 0, fixed = true) "velocity of the hand-arm system";
+  Real xN(unit = "m", start = 0, fixed = true) "displacement of the absorber";
+  Real vN(unit = "m/s", start = 0, fixed = true) "velocity of the absorber";
+equation
+  der(xH) = vH;
+  der(xa) = va;
+  der(xN) = vN;
+  // machine (with skin): m1 = mH + ms
+  der(vH) = (-cH*vH - kHL*xH - kH*xH^3 - cs*(vH - va) - ks*(xH - xa)
+             - cN*(vH - vN) - kNL*(xH - xN) - kN*(xH - xN)^3
+             + Fref*(omega/omegaRef)^2*sin(omega*time))/(mH + ms);
+  // hand-arm system
+  der(va) = (-ca*va - ka*xa - cs*(va - vH) - ks*(xa - xH))/ma;
+  // absorber with the grounded inerter: m2 = mN + b
+  der(vN) = (-cN*(vN - vH) - kNL*(xN - xH) - kN*(xN - xH)^3)/(mN + b);
+end HIMHASNVAI;

@@ -1,0 +1,12 @@
+within Oracles;
+model Duffing "Forced Duffing oscillator x'' + 2 zeta x' + x + gamma x^3 = F cos(Omega t) (nondimensional)"
+  parameter Real zeta(unit = "1") = 0.05 "damping ratio";
+  parameter Real gamma(unit = "1") = 0.1 "cubic stiffness";
+  parameter Real F(unit = "1") = 1 "forcing amplitude";
+  parameter Real Omega(unit = "1") = 1.2 "forcing frequency";
+  Real x(unit = "1", start = 0, fixed = true) "displacement";
+  Real v(unit = "1", start = 0, fixed = true) "velocity";
+equation
+  der(x) = v;
+  der(v) = F*cos(Omega*time) - 2*zeta*v - x - gamma*x^3;
+end Duffing;

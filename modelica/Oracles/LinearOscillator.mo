@@ -1,0 +1,13 @@
+within Oracles;
+model LinearOscillator "Damped linear oscillator m x'' + c x' + k x = F cos(omega t): the test oracle with an analytic solution"
+  parameter Real m(unit = "kg") = 1 "mass";
+  parameter Real c(unit = "N.s/m") = 0.2 "viscous damping";
+  parameter Real k(unit = "N/m") = 4 "stiffness";
+  parameter Real F(unit = "N") = 0 "forcing amplitude";
+  parameter Real omega(unit = "rad/s") = 1.5 "forcing frequency";
+  Real x(unit = "m", start = 1, fixed = true) "displacement of the mass";
+  Real v(unit = "m/s", start = 0, fixed = true) "velocity of the mass";
+equation
+  der(x) = v;
+  der(v) = (F*cos(omega*time) - c*v - k*x)/m;
+end LinearOscillator;

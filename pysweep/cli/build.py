@@ -1,0 +1,27 @@
+"""pysweep build: compile Modelica models to FMUs (or reuse the cached ones)."""
+from __future__ import annotations
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("build", help="build the FMU of a model (prints the path of each FMU)")
+    p.add_argument("--model", action="append", default=None,
+                   help="short name (nondimensional, dimensional, linear, duffing, lorenz), a class name, "
+                   "or 'all' (default: all shipped models); repeatable")
+    p.add_argument("--mo", default=None, help="a .mo file of your own (then --model is its class name)")
+    p.add_argument("--backend", default="rumoca", choices=["rumoca", "openmodelica"])
+    p.add_argument("--force", action="store_true", help="rebuild even if cached")
+    p.add_argument("--cache-dir", default=None)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from fmu.build import MODELS
+    from pysweep import build_fmu
+
+    names = args.model or ([None] if args.mo else ["all"])
+    if "all" in names:
+        names = list(MODELS)
+    for name in names:
+        built = build_fmu(name, mo_path=args.mo, cache_dir=args.cache_dir, backend=args.backend, force=args.force)
+        print(f"{built.path}\t{'reused' if built.reused else 'built'}\t{built.model}")
+    return 0

@@ -104,8 +104,8 @@ def resolve_model(model: str | None, mo_path: str | Path | None = None) -> tuple
     raise UnknownNameError(model, "model", list(MODELS) + [n for _, n in MODELS.values()])
 
 
-def build_hash(mo_path: Path, cc: str) -> str:
-    h = hashlib.sha256()
+def build_hash(mo_path: Path, cc: str, model: str) -> str:
+    h = hashlib.sha256(model.encode() + b"\0")
     for f in sorted(mo_path.parent.glob("*.mo")):
         h.update(f.name.encode() + b"\0" + f.read_bytes())
     for f in sorted(GLUE_DIR.glob("*.[ch]")):
@@ -160,7 +160,7 @@ def build_fmu(
         from pysweep.errors import ModelicaError
 
         raise ModelicaError(f"no Modelica file at {path}", file=str(path))
-    digest = build_hash(path, cc_path)
+    digest = build_hash(path, cc_path, name)
     from fmu.compiler import c_identifier
 
     target = cache / f"{c_identifier(name)}-{digest[:16]}.fmu"

@@ -64,6 +64,11 @@ def variable_names(model_description) -> dict[str, object]:
     return {v.name: v for v in model_description.modelVariables}
 
 
+def state_names(model_description) -> list[str]:
+    """The continuous states, in the order of the ModelStructure's <Derivatives>."""
+    return [u.variable.derivative.name for u in model_description.derivatives]
+
+
 def check_names(model_description, parameters: dict, start_values: dict) -> None:
     """Raise UnknownNameError for a parameter or start value the FMU does not have (or cannot set)."""
     variables = variable_names(model_description)
@@ -71,8 +76,7 @@ def check_names(model_description, parameters: dict, start_values: dict) -> None
     for name in parameters:
         if name not in settable_params:
             raise UnknownNameError(name, "parameter", settable_params)
-    state_vrs = {d.derivative.valueReference for d in model_description.derivatives if d.derivative}
-    states = [n for n, v in variables.items() if v.valueReference in state_vrs and v.type == "Real"]
+    states = state_names(model_description)
     startable = states + [n for n, v in variables.items()
                           if v.initial in ("exact", "approx") and v.causality not in ("parameter",) and n not in states]
     for name in start_values:
@@ -117,8 +121,7 @@ def simulate(
     md = read_model_description(str(fmu_path))
     check_names(md, parameters, start_values)
     if output is None:
-        by_vr = {v.valueReference: v.name for v in md.modelVariables}
-        output = [by_vr[d.derivative.valueReference] for d in md.derivatives]
+        output = state_names(md)
     else:
         known = list(variable_names(md))
         for name in output:

@@ -212,7 +212,7 @@ int dopri5_integrate(dopri5_ctx *ctx, double t0, double t1, double *x, const dou
                 double sk = ctx->atol + ctx->rtol * fmax(fabs(x[i]), fabs(ynew[i]));
                 err += (e / sk) * (e / sk);
             }
-            err = sqrt(err / MODEL_N_STATES);
+            err = sqrt(err / (double)MODEL_STATES_ALLOC); /* = N (N == 0 returned early) */
             ok = isfinite(err);
         }
 
@@ -242,12 +242,12 @@ int dopri5_integrate(dopri5_ctx *ctx, double t0, double t1, double *x, const dou
             ctx->n_accept++;
             reject = 0;
 
-            /* a clipped last step may only increase the natural step size */
-            if (!last || hnew > h) {
-                h = hnew;
-                ctx->errold = fmax(err, ERROLD_MIN);
-            }
+            /* The last step of a call, clipped (or stretched) to land on t1, does not
+             * update the controller: h keeps the natural step size (possibly reduced by a
+             * rejection in this call) and errold the error of the last natural step. */
             if (last) break;
+            h = hnew;
+            ctx->errold = fmax(err, ERROLD_MIN);
             if (h < min_step(t, t1)) {
                 status = DOPRI5_ERR_STEP_TOO_SMALL;
                 break;

@@ -12,14 +12,28 @@
  * the derivative at the current point (FSAL cache) between calls, so that repeated
  * short calls (one per co-simulation communication step) continue where the previous
  * one stopped instead of restarting the step-size selection. The last step of a call
- * is clipped (or stretched by at most 1%) to land exactly on t1; such a step may only
- * ever increase the remembered natural step size, never shrink it.
+ * is clipped (or stretched by at most 1%) to land exactly on t1; such a step leaves the
+ * controller memory (natural step size and errold) untouched, only rejections shrink it.
  *
  * Everything is plain data (no pointers), so the context can be copied with memcpy
  * (FMU state snapshots) and restored for bit-identical continuation.
  */
 #ifndef PYSWEEP_DOPRI5_H
 #define PYSWEEP_DOPRI5_H
+
+/* The model functions and the integrator are internal to the shared object: give them
+ * hidden visibility (the strictest visibility of all declarations wins at link time),
+ * so that only the fmi2* functions are exported and several FMUs built from this code
+ * can be loaded into one process without their internal symbols interposing. */
+#if defined(__GNUC__) && !defined(_WIN32) && !defined(__CYGWIN__)
+#define PYSWEEP_HIDDEN_BEGIN _Pragma("GCC visibility push(hidden)")
+#define PYSWEEP_HIDDEN_END _Pragma("GCC visibility pop")
+#else
+#define PYSWEEP_HIDDEN_BEGIN
+#define PYSWEEP_HIDDEN_END
+#endif
+
+PYSWEEP_HIDDEN_BEGIN
 
 #include "model.h"
 
@@ -79,5 +93,7 @@ int dopri5_integrate(dopri5_ctx *ctx, double t0, double t1, double *x, const dou
 
 /* Human-readable text for a return code. */
 const char *dopri5_error_string(int code);
+
+PYSWEEP_HIDDEN_END
 
 #endif

@@ -1,0 +1,65 @@
+"""FMU state save/restore and serialisation: continuing a run and restarting from a saved state
+give bit-identical results."""
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+
+def _slave(path, tmp_path, name):
+    md = read_model_description(str(path))
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path), str(tmp_path / name)),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    slave.instantiate()
+    slave.setupExperiment(tolerance=1e-8, startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    return md, slave
+
+
+def _run(slave, t, n, h, vrs):
+    out = []
+    for _ in range(n):
+        slave.doStep(t, h)
+        t += h
+        out.append(slave.getReal(vrs))
+    return t, np.array(out)
+
+
+def test_get_set_state_continues_identically(fmus, tmp_path):
+    md, slave = _slave(fmus["nondimensional"], tmp_path, "a")
+    vrs = list(range(6))
+    t, _ = _run(slave, 0.0, 50, 0.37, vrs)
+    state = slave.getFMUstate()
+    _, first = _run(slave, t, 50, 0.37, vrs)
+    slave.setFMUstate(state)
+    _, second = _run(slave, t, 50, 0.37, vrs)
+    assert np.array_equal(first, second)
+    slave.freeFMUstate(state)
+    slave.terminate()
+    slave.freeInstance()
+
+
+def test_serialized_state_restores_in_another_instance(fmus, tmp_path):
+    md, a = _slave(fmus["nondimensional"], tmp_path, "a")
+    _, b = _slave(fmus["nondimensional"], tmp_path, "b")
+    vrs = list(range(6))
+    t, _ = _run(a, 0.0, 40, 0.5, vrs)
+    blob = a.serializeFMUstate(a.getFMUstate())
+    _, cont = _run(a, t, 40, 0.5, vrs)
+    b.setFMUstate(b.deSerializeFMUstate(blob))
+    _, restored = _run(b, t, 40, 0.5, vrs)
+    assert np.array_equal(cont, restored)
+
+
+def test_split_run_equals_single_run(fmus, tmp_path):
+    """Variable communication steps do not change the result beyond the tolerance; equal steps
+    from a restored state are exact."""
+    md, a = _slave(fmus["duffing"], tmp_path, "a")
+    _, single = _run(a, 0.0, 100, 0.1, [0, 1])
+    _, b = _slave(fmus["duffing"], tmp_path, "b")
+    t_half, half = _run(b, 0.0, 50, 0.1, [0, 1])
+    blob = b.serializeFMUstate(b.getFMUstate())
+    _, c = _slave(fmus["duffing"], tmp_path, "c")
+    c.setFMUstate(c.deSerializeFMUstate(blob))
+    _, rest = _run(c, t_half, 50, 0.1, [0, 1])
+    assert np.array_equal(np.vstack([half, rest]), single)

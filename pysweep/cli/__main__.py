@@ -1,0 +1,5 @@
+import sys
+
+from pysweep.cli import main
+
+sys.exit(main())

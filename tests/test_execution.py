@@ -1,0 +1,107 @@
+"""Charts run serially, on local processes and on a Dask LocalCluster give identical arrays; a
+killed run resumes; a store of other settings is refused; an unreachable scheduler is named."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from pysweep.charts import lyapunov_chart
+from pysweep.errors import InputError
+from pysweep.execution import StoreMismatchError
+
+SMALL = dict(omegas=np.linspace(1.6, 1.8, 3), F_values=np.linspace(150, 400, 4), n_transient=60, n_periods=10,
+             n_lyapunov=60)
+VARS = ("classification", "lambda_max", "exponents", "amplitude", "period")
+
+
+def _arrays(ds):
+    return {v: ds[v].values for v in VARS}
+
+
+def _assert_identical(a, b):
+    for v in VARS:
+        np.testing.assert_array_equal(a[v], b[v], err_msg=v)
+
+
+@pytest.fixture(scope="module")
+def serial(fmus):
+    return lyapunov_chart(fmus["nondimensional"], **SMALL)
+
+
+def test_serial_chart_is_complete(serial):
+    assert serial.success, serial.message
+    assert serial.dataset["classification"].shape == (2, 3, 4)
+    assert set(np.unique(serial.dataset["classification"].values)) <= {0, 1, 2}
+
+
+def test_local_processes_give_identical_arrays(fmus, serial, tmp_path):
+    par = lyapunov_chart(fmus["nondimensional"], **SMALL, workers=2, store=tmp_path / "p.zarr")
+    _assert_identical(_arrays(serial.dataset), _arrays(par.dataset))
+
+
+def test_dask_local_cluster_gives_identical_arrays(fmus, serial, tmp_path):
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with Client(cluster) as client:
+            dask = lyapunov_chart(fmus["nondimensional"], **SMALL, scheduler=cluster.scheduler_address)
+            assert client.status == "running"
+    _assert_identical(_arrays(serial.dataset), _arrays(dask.dataset))
+
+
+def test_store_with_other_settings_is_refused_and_kept(fmus, tmp_path):
+    store = tmp_path / "s.zarr"
+    first = lyapunov_chart(fmus["nondimensional"], **SMALL, store=store)
+    with pytest.raises(StoreMismatchError) as info:
+        lyapunov_chart(fmus["nondimensional"], **{**SMALL, "n_lyapunov": 61}, store=store)
+    assert "n_periods" in str(info.value) and "--fresh" in str(info.value)
+    again = lyapunov_chart(fmus["nondimensional"], **SMALL, store=store)  # same settings: all resumed
+    assert again.n_computed == 0 and again.n_resumed == 3
+    _assert_identical(_arrays(first.dataset), _arrays(again.dataset))
+
+
+def test_unreachable_scheduler_is_a_clear_error(fmus):
+    with pytest.raises(InputError, match="could not be reached") as info:
+        lyapunov_chart(fmus["nondimensional"], **SMALL, scheduler="tcp://127.0.0.1:1")
+    assert "omit --scheduler" in str(info.value)
+
+
+@pytest.mark.parametrize("bad, match", [(dict(omegas=[]), "0 points"), (dict(F_values=[3, 2, 1]), "increasing"),
+                                        (dict(n_transient=-1), "n_transient")])
+def test_bad_grids_are_refused(fmus, bad, match):
+    with pytest.raises(InputError, match=match):
+        lyapunov_chart(fmus["nondimensional"], **{**SMALL, **bad})
+
+
+def test_killed_chart_resumes_to_the_uninterrupted_result(fmus, serial, tmp_path):
+    store = tmp_path / "k.zarr"
+    cmd = [sys.executable, "-m", "pysweep.cli", "chart", "--fmu", str(fmus["nondimensional"]),
+           "--omega", "1.6:1.8:3", "--F", "150:400:4", "--n-transient", "60", "--n-periods", "10",
+           "--n-lyapunov", "60", "--store", str(store), "--out", str(tmp_path / "fig"), "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        time.sleep(0.05)
+        if (store / "column_done").exists():
+            try:
+                done = xr.open_zarr(store, consolidated=False)["column_done"].values
+            except Exception:
+                continue
+            if done.sum() >= 1:
+                break
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done = xr.open_zarr(store, consolidated=False)["column_done"].values
+    assert 1 <= done.sum() < 3, done  # really interrupted half-way
+    out = subprocess.run(cmd + ["--json"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout)
+    assert summary["n_resumed"] == int(done.sum()) and summary["n_computed"] == 3 - int(done.sum())
+    _assert_identical(_arrays(serial.dataset), _arrays(xr.open_zarr(store, consolidated=False)))

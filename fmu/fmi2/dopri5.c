@@ -25,7 +25,11 @@ static const double SAFE = 0.9;
 static const double FACMIN = 0.2;  /* hnew >= FACMIN * h */
 static const double FACMAX = 10.0; /* hnew <= FACMAX * h */
 static const double BETA = 0.04;   /* Lund stabilisation */
-static const double ERROLD_MIN = 1e-4;
+#define LOG_ERROLD_MIN (-9.210340371976184) /* log(1e-4): lower bound of errold */
+
+/* fmax/fmin are library calls without -ffast-math; operands here are finite */
+#define MAX(a, b) ((a) > (b) ? (a) : (b))
+#define MIN(a, b) ((a) < (b) ? (a) : (b))
 
 void dopri5_init(dopri5_ctx *ctx, double rtol, double atol)
 {
@@ -40,7 +44,7 @@ void dopri5_init(dopri5_ctx *ctx, double rtol, double atol)
 void dopri5_restart(dopri5_ctx *ctx)
 {
     ctx->h = 0.0;
-    ctx->errold = ERROLD_MIN;
+    ctx->log_errold = LOG_ERROLD_MIN;
     dopri5_invalidate_cache(ctx);
 }
 
@@ -155,12 +159,12 @@ int dopri5_integrate(dopri5_ctx *ctx, double t0, double t1, double *x, const dou
 
     if (!(ctx->h > 0.0) || !isfinite(ctx->h)) {
         ctx->h = initial_step(ctx, t0, x, p, k1);
-        ctx->errold = ERROLD_MIN;
+        ctx->log_errold = LOG_ERROLD_MIN;
     }
     h = ctx->h;
 
     for (;;) {
-        double hs = h, tnew, err = 0.0, fac11;
+        double hs = h, tnew, err = 0.0, lerr;
         int last = 0, ok;
 
         if (nstep >= ctx->max_steps) {
@@ -209,11 +213,12 @@ int dopri5_integrate(dopri5_ctx *ctx, double t0, double t1, double *x, const dou
             for (i = 0; i < MODEL_N_STATES; i++) {
                 double e = hs * (e1 * k1[i] + e3 * k3[i] + e4 * k4[i] + e5 * k5[i] + e6 * k6[i] +
                                  e7 * k7[i]);
-                double sk = ctx->atol + ctx->rtol * fmax(fabs(x[i]), fabs(ynew[i]));
+                double ax = fabs(x[i]), an = fabs(ynew[i]);
+                double sk = ctx->atol + ctx->rtol * MAX(ax, an);
                 err += (e / sk) * (e / sk);
             }
             err = sqrt(err / (double)MODEL_STATES_ALLOC); /* = N (N == 0 returned early) */
-            ok = isfinite(err);
+            ok = isfinite(err); /* NaN or Inf: treat like a failed evaluation */
         }
 
         if (!ok) { /* stage evaluation failed: treat as a rejected step */
@@ -227,10 +232,12 @@ int dopri5_integrate(dopri5_ctx *ctx, double t0, double t1, double *x, const dou
             continue;
         }
 
-        fac11 = pow(err, expo1);
+        /* one log and one exp per step instead of two pow calls:
+         * fac = err^expo1 / errold^BETA, log(errold) is kept in the context */
+        lerr = log(err); /* -inf for err == 0: fac = 0, clamped below */
         if (err <= 1.0) { /* accepted */
-            double fac = fac11 / pow(ctx->errold, BETA), hnew;
-            fac = fmax(1.0 / FACMAX, fmin(1.0 / FACMIN, fac / SAFE));
+            double fac = exp(expo1 * lerr - BETA * ctx->log_errold) / SAFE, hnew;
+            fac = MAX(1.0 / FACMAX, MIN(1.0 / FACMIN, fac));
             hnew = hs / fac;
             if (ctx->hmax > 0.0 && hnew > ctx->hmax) hnew = ctx->hmax;
             if (reject && hnew > hs) hnew = hs;
@@ -247,13 +254,14 @@ int dopri5_integrate(dopri5_ctx *ctx, double t0, double t1, double *x, const dou
              * rejection in this call) and errold the error of the last natural step. */
             if (last) break;
             h = hnew;
-            ctx->errold = fmax(err, ERROLD_MIN);
+            ctx->log_errold = MAX(lerr, LOG_ERROLD_MIN);
             if (h < min_step(t, t1)) {
                 status = DOPRI5_ERR_STEP_TOO_SMALL;
                 break;
             }
         } else { /* rejected */
-            h = hs / fmin(1.0 / FACMIN, fac11 / SAFE);
+            double fac11 = exp(expo1 * lerr);
+            h = hs / MIN(1.0 / FACMIN, fac11 / SAFE);
             ctx->n_reject++;
             reject = 1;
             if (h < min_step(t, t1)) {

@@ -58,7 +58,8 @@ typedef struct {
 
     /* controller memory (carried between calls) */
     double h;        /* natural step size; 0 = choose an initial step on the next call */
-    double errold;   /* error norm of the last (unclipped) accepted step (beta stabilisation) */
+    double log_errold; /* log(max(err, 1e-4)) of the last natural accepted step (beta
+                        * stabilisation) */
 
     /* FSAL cache: k1 = f(t_k1, x) at the current point, valid if k1_valid */
     int k1_valid;

@@ -768,7 +768,7 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
  *   i32 machine state, tolerance_defined, stop_time_defined, terminate_requested,
  *       last_step_status,
  *   f64 time, start_time, stop_time, tolerance, rtol, f64 x[N], u8 x_set[N], f64 p[P],
- *   integrator: f64 rtol, atol, hmax, i64 max_steps, f64 h, errold, i32 k1_valid,
+ *   integrator: f64 rtol, atol, hmax, i64 max_steps, f64 h, log_errold, i32 k1_valid,
  *       f64 t_k1, f64 k1[N], i64 n_rhs, n_accept, n_reject,
  *   u32 FNV-1a checksum of all preceding bytes. */
 #define SER_MAGIC "PYSWFMU2"
@@ -886,7 +886,7 @@ static void write_snapshot(writer_t *w, const snapshot_t *snap, uint32_t total)
     w_f64(w, s->ode.hmax);
     w_i64(w, s->ode.max_steps);
     w_f64(w, s->ode.h);
-    w_f64(w, s->ode.errold);
+    w_f64(w, s->ode.log_errold);
     w_i32(w, s->ode.k1_valid);
     w_f64(w, s->ode.t_k1);
     for (i = 0; i < NX; i++) w_f64(w, s->ode.k1[i]);
@@ -1032,7 +1032,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     s->ode.hmax = r_f64(&r);
     s->ode.max_steps = r_i64(&r);
     s->ode.h = r_f64(&r);
-    s->ode.errold = r_f64(&r);
+    s->ode.log_errold = r_f64(&r);
     s->ode.k1_valid = r_i32(&r);
     s->ode.t_k1 = r_f64(&r);
     for (i = 0; i < NX; i++) s->ode.k1[i] = r_f64(&r);
@@ -1301,6 +1301,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
         return fail(inst, fn, "currentCommunicationPoint = %.17g differs from the FMU time %.17g",
                     currentCommunicationPoint, t0);
     t1 = currentCommunicationPoint + communicationStepSize;
+    if (!isfinite(t1))
+        return fail(inst, fn, "currentCommunicationPoint + communicationStepSize overflows");
     if (inst->s.stop_time_defined &&
         t1 - inst->s.stop_time >
             1e-8 * fmax(fabs(inst->s.stop_time), fabs(inst->s.stop_time - inst->s.start_time)))

@@ -12,7 +12,9 @@ from xml.sax.saxutils import quoteattr
 
 from fmu.compiler import RUMOCA_VERSION, CompiledModel
 
-FMI_LOG_CATEGORIES = ("logStatusError", "logStatusWarning", "logAll")
+# the categories fmi2_glue.c logs under
+FMI_LOG_CATEGORIES = ("logEvents", "logStatusWarning", "logStatusDiscard", "logStatusError",
+                      "logStatusFatal", "logFmiCall", "logIntegrator", "logAll")
 
 
 def model_guid(model: CompiledModel, build_hash: str) -> str:

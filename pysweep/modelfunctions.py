@@ -3,15 +3,30 @@ front end (rumoca's ``casadi-ode`` export), never written by hand.
 
 This module owns the evaluation of calculated parameters (bindings such as ``cH = 2*zeta1``) for
 the Python side; the FMU binary evaluates the same expressions compiled to C.
+
+Two ways to evaluate the model's right-hand side ``dx/dt = f(t, x, p)`` and its derivatives:
+
+* :class:`ModelFunctions` (fast): the CasADi expression graph that rumoca exports is composed with
+  the calculated-parameter bindings, differentiated exactly by CasADi's automatic differentiation
+  (``df/dx``, ``df/dt``, ``df/dp``), and translated instruction by instruction into one straight-line
+  NumPy function, so every call is vectorised over any batch shape (grids of parameters, time
+  samples of a periodic orbit).
+* :class:`FMUModelFunctions` (slow, generic): any FMI 2.0 Model Exchange FMU through
+  ``fmi2GetDerivatives`` and ``fmi2GetDirectionalDerivative`` (central finite differences when the
+  FMU does not provide it), one point at a time.
+
+Both expose ``rhs(t, x, p)`` and ``jac_x(t, x, p)`` with the same shapes, so the HBM and Floquet code
+run on either.
 """
 from __future__ import annotations
 
 import math
 import types
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from pysweep.errors import UnknownNameError
+from pysweep.errors import InputError, PysweepError, UnknownNameError
 
 
 def _exec_casadi_module(source: str, name: str) -> types.ModuleType:
@@ -44,3 +59,332 @@ def evaluate_calculated(model, overrides: dict[str, float]) -> dict[str, float]:
                 if kind == "parameter":
                     p[index] = value
     return {n: float(v) for n, v in zip(names, p) if not math.isnan(v)}
+
+
+# --------------------------------------------------------------------------------------------
+# CasADi SX function -> vectorised NumPy function
+# --------------------------------------------------------------------------------------------
+
+def _op_table():
+    import casadi as ca
+
+    binary = {
+        ca.OP_ADD: "({a} + {b})", ca.OP_SUB: "({a} - {b})", ca.OP_MUL: "({a} * {b})",
+        ca.OP_DIV: "({a} / {b})", ca.OP_POW: "_np.power({a}, {b})",
+        ca.OP_CONSTPOW: "_np.power({a}, {b})", ca.OP_ATAN2: "_np.arctan2({a}, {b})",
+        ca.OP_FMIN: "_np.minimum({a}, {b})", ca.OP_FMAX: "_np.maximum({a}, {b})",
+        ca.OP_LT: "_np.less({a}, {b}).astype(float)", ca.OP_LE: "_np.less_equal({a}, {b}).astype(float)",
+        ca.OP_EQ: "_np.equal({a}, {b}).astype(float)", ca.OP_NE: "_np.not_equal({a}, {b}).astype(float)",
+        ca.OP_AND: "_np.logical_and({a}, {b}).astype(float)", ca.OP_OR: "_np.logical_or({a}, {b}).astype(float)",
+        ca.OP_FMOD: "_np.fmod({a}, {b})", ca.OP_COPYSIGN: "_np.copysign({a}, {b})",
+        ca.OP_IF_ELSE_ZERO: "_np.where({a} != 0, {b}, 0.0)",
+    }
+    unary = {
+        ca.OP_ASSIGN: "{a}", ca.OP_NEG: "(-{a})", ca.OP_EXP: "_np.exp({a})", ca.OP_LOG: "_np.log({a})",
+        ca.OP_SQRT: "_np.sqrt({a})", ca.OP_SQ: "({a} * {a})", ca.OP_TWICE: "(2.0 * {a})",
+        ca.OP_SIN: "_np.sin({a})", ca.OP_COS: "_np.cos({a})", ca.OP_TAN: "_np.tan({a})",
+        ca.OP_ASIN: "_np.arcsin({a})", ca.OP_ACOS: "_np.arccos({a})", ca.OP_ATAN: "_np.arctan({a})",
+        ca.OP_NOT: "_np.logical_not({a}).astype(float)", ca.OP_FLOOR: "_np.floor({a})",
+        ca.OP_CEIL: "_np.ceil({a})", ca.OP_FABS: "_np.abs({a})", ca.OP_SIGN: "_np.sign({a})",
+        ca.OP_INV: "(1.0 / {a})", ca.OP_SINH: "_np.sinh({a})", ca.OP_COSH: "_np.cosh({a})",
+        ca.OP_TANH: "_np.tanh({a})", ca.OP_ASINH: "_np.arcsinh({a})", ca.OP_ACOSH: "_np.arccosh({a})",
+        ca.OP_ATANH: "_np.arctanh({a})",
+    }
+    return binary, unary
+
+
+def casadi_to_numpy(function, name: str = "f"):
+    """``casadi_to_numpy(function) -> callable``: translate a CasADi SX ``Function`` into straight-line
+    NumPy code, vectorised over a batch.
+
+    The returned callable takes one array per CasADi input, each of shape ``(n_i, *batch)`` (component
+    first; any batch shapes that broadcast together), and returns one array per output of shape
+    ``(rows, cols, *batch)`` (dense; structural zeros filled in). Each CasADi instruction becomes one
+    NumPy expression, so results equal CasADi's own evaluation to rounding.
+
+    Raises:
+        PysweepError: the function uses an operation with no NumPy counterpart here (calls, maps,
+            linear solves); expand it to SX first.
+    """
+    import casadi as ca
+
+    binary, unary = _op_table()
+    fn = function if function.is_a("SXFunction") else function.expand()
+    lines = [f"def {name}(*_inputs):", "    _b = _np.broadcast_shapes(*[_i.shape[1:] for _i in _inputs])"]
+    out_shapes = [(fn.size1_out(i), fn.size2_out(i)) for i in range(fn.n_out())]
+    out_nz = [fn.sparsity_out(i).get_triplet() for i in range(fn.n_out())]
+    for i, (r, c) in enumerate(out_shapes):
+        lines.append(f"    _o{i} = _np.zeros(({r}, {c}) + _b)")
+    for k in range(fn.n_instructions()):
+        op = fn.instruction_id(k)
+        ins = fn.instruction_input(k)
+        outs = fn.instruction_output(k)
+        if op == ca.OP_INPUT:
+            lines.append(f"    w{outs[0]} = _inputs[{ins[0]}][{ins[1]}]")
+        elif op == ca.OP_OUTPUT:
+            o, nz = outs
+            rows, cols = out_nz[o]
+            lines.append(f"    _o{o}[{rows[nz]}, {cols[nz]}] = w{ins[0]}")
+        elif op == ca.OP_CONST:
+            lines.append(f"    w{outs[0]} = {float(fn.instruction_constant(k))!r}")
+        elif op in binary:
+            lines.append(f"    w{outs[0]} = " + binary[op].format(a=f"w{ins[0]}", b=f"w{ins[1]}"))
+        elif op in unary:
+            lines.append(f"    w{outs[0]} = " + unary[op].format(a=f"w{ins[0]}"))
+        else:
+            raise PysweepError(f"CasADi operation code {op} has no NumPy translation",
+                               value=op, rule="only scalar SX arithmetic and math functions are translated",
+                               fix="expand the function to SX (Function.expand) or extend _op_table")
+    lines.append("    return (" + "".join(f"_o{i}, " for i in range(fn.n_out())) + ")")
+    src = "\n".join(lines).replace("nan", "float('nan')").replace("inf", "float('inf')")
+    namespace = {"_np": np}
+    exec(compile(src, f"<casadi_to_numpy {name}>", "exec"), namespace)
+    f = namespace[name]
+    f.__source__ = src
+    return f
+
+
+@dataclass(frozen=True)
+class ModelFunctions:
+    """``ModelFunctions.from_compiled(model)``: the model's right-hand side and its exact derivatives
+    as vectorised NumPy functions, generated from the compiled Modelica model.
+
+    Conventions (shapes): ``t`` broadcastable to ``batch``; ``x`` of shape ``(*batch, n_states)``;
+    ``p`` a full settable-parameter vector of shape ``(*batch, n_parameters)`` or ``(n_parameters,)``
+    in ``parameter_names`` order (calculated parameters are recomputed from their bindings inside the
+    functions, so derivatives with respect to a settable parameter include the chain rule through
+    the bindings; the entries of calculated parameters are ignored).
+
+    Attributes:
+        name: Modelica class name.
+        state_names, parameter_names: as in the compiled model.
+        settable_names: the parameters a user may set.
+        defaults: default value of every parameter (calculated ones evaluated).
+    """
+
+    name: str
+    state_names: tuple[str, ...]
+    parameter_names: tuple[str, ...]
+    settable_names: tuple[str, ...]
+    defaults: dict
+    _all: object = field(repr=False)
+    _rhs: object = field(repr=False)
+    _jx: object = field(repr=False)
+    casadi_function: object = field(repr=False)
+
+    @classmethod
+    def from_compiled(cls, model) -> "ModelFunctions":
+        """Build from a ``fmu.compiler.CompiledModel`` (rumoca ``casadi-ode`` module + bindings)."""
+        import casadi as ca
+
+        rhs = _exec_casadi_module(model.casadi_rhs_source, model.identifier).rhs
+        n_x = len(model.states)
+        n_p = len(model.parameters)
+        t = ca.SX.sym("t")
+        x = ca.SX.sym("x", n_x)
+        p = ca.SX.sym("p", n_p)
+        entries = [p[i] for i in range(n_p)]
+        if model.casadi_calc_source:
+            calc = _exec_casadi_module(model.casadi_calc_source, model.identifier + "__calc").rhs
+            n_out = len(model.calc_targets)
+            # Substitute the bindings symbolically, as many passes as the dependency depth.
+            for _ in range(model.calc_depth):
+                out = calc(0.0, ca.SX.zeros(n_out), ca.SX.zeros(0), ca.vertcat(*entries))
+                for j, (kind, index) in enumerate(model.calc_targets):
+                    if kind == "parameter":
+                        entries[index] = out[j]
+        full_p = ca.vertcat(*entries)
+        f = rhs(t, x, ca.SX.zeros(0), full_p)
+        jx = ca.jacobian(f, x)
+        jt = ca.jacobian(f, t)
+        jp = ca.jacobian(f, p)
+        all_fn = ca.Function("all", [t, x, p], [f, jx, jt, jp])
+        rhs_fn = ca.Function("rhs", [t, x, p], [f])
+        jx_fn = ca.Function("jx", [t, x, p], [f, jx])
+        defaults = model.default_parameters()
+        return cls(
+            name=model.name,
+            state_names=tuple(model.state_names),
+            parameter_names=tuple(model.parameter_names),
+            settable_names=tuple(v.name for v in model.parameters if v.settable),
+            defaults=defaults,
+            _all=casadi_to_numpy(all_fn, "all_"),
+            _rhs=casadi_to_numpy(rhs_fn, "rhs_"),
+            _jx=casadi_to_numpy(jx_fn, "jx_"),
+            casadi_function=all_fn,
+        )
+
+    @classmethod
+    def from_name(cls, model: str = "nondimensional", mo_path=None) -> "ModelFunctions":
+        """Compile a shipped model (``nondimensional``, ``duffing``, ...) or a class in ``mo_path``."""
+        from fmu.build import resolve_model
+        from fmu.compiler import compile_model
+
+        path, cls_name = resolve_model(model, mo_path)
+        return cls.from_compiled(compile_model(path, cls_name))
+
+    # ---- parameters ----
+    @property
+    def n_states(self) -> int:
+        return len(self.state_names)
+
+    def parameter_index(self, name: str) -> int:
+        """Index of the settable parameter ``name`` in the parameter vector."""
+        if name not in self.settable_names:
+            raise UnknownNameError(name, "settable parameter", list(self.settable_names))
+        return self.parameter_names.index(name)
+
+    def state_index(self, name: str) -> int:
+        if name not in self.state_names:
+            raise UnknownNameError(name, "state", list(self.state_names))
+        return self.state_names.index(name)
+
+    def parameter_vector(self, overrides: dict | None = None) -> np.ndarray:
+        """``(n_parameters,)`` vector of the defaults with ``overrides`` (settable names) applied."""
+        p = np.array([self.defaults.get(n, 0.0) for n in self.parameter_names])
+        for key, val in (overrides or {}).items():
+            p[self.parameter_index(key)] = float(val)
+        return p
+
+    # ---- evaluation ----
+    @staticmethod
+    def _inputs(t, x, p):
+        x = np.asarray(x, dtype=float)
+        p = np.asarray(p, dtype=float)
+        t = np.asarray(t, dtype=float)
+        return t[None], np.moveaxis(x, -1, 0), np.moveaxis(p, -1, 0)
+
+    def rhs(self, t, x, p) -> np.ndarray:
+        """``rhs(t, x, p) -> (*batch, n_states)``: dx/dt = f(t, x, p)."""
+        (f,) = self._rhs(*self._inputs(t, x, p))
+        return np.moveaxis(f[:, 0], 0, -1)
+
+    def rhs_and_jac(self, t, x, p) -> tuple[np.ndarray, np.ndarray]:
+        """``rhs_and_jac(t, x, p) -> (f (*batch, n), df/dx (*batch, n, n))``, exact (CasADi AD)."""
+        f, jx = self._jx(*self._inputs(t, x, p))
+        return np.moveaxis(f[:, 0], 0, -1), np.moveaxis(jx, (0, 1), (-2, -1))
+
+    def jac_x(self, t, x, p) -> np.ndarray:
+        """``jac_x(t, x, p) -> (*batch, n, n)``: df/dx."""
+        return self.rhs_and_jac(t, x, p)[1]
+
+    def all_derivatives(self, t, x, p):
+        """``-> (f (*b, n), df/dx (*b, n, n), df/dt (*b, n), df/dp (*b, n, n_parameters))``."""
+        f, jx, jt, jp = self._all(*self._inputs(t, x, p))
+        return (np.moveaxis(f[:, 0], 0, -1), np.moveaxis(jx, (0, 1), (-2, -1)),
+                np.moveaxis(jt[:, 0], 0, -1), np.moveaxis(jp, (0, 1), (-2, -1)))
+
+
+class FMUModelFunctions:
+    """``FMUModelFunctions(fmu_path)``: the right-hand side of any FMI 2.0 Model Exchange FMU, point by
+    point through ``fmi2GetDerivatives``; ``jac_x`` through ``fmi2GetDirectionalDerivative`` when the
+    FMU declares ``providesDirectionalDerivative``, else central finite differences (relative step
+    ``fd_step``, default 1e-6).
+
+    Same call shapes as :class:`ModelFunctions` (it loops over the batch in Python: slow).
+    Parameters are given as a full vector in ``parameter_names`` order (``ModelFunctions``'s order,
+    names matched to the FMU's variables); only the settable ones are set in the FMU.
+    """
+
+    def __init__(self, fmu_path, parameter_names=None, settable_names=None, fd_step: float = 1e-6):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Model
+
+        self.fmu_path = str(fmu_path)
+        md = read_model_description(self.fmu_path)
+        if md.modelExchange is None:
+            raise InputError(f"{fmu_path} has no Model Exchange interface", value=str(fmu_path),
+                             rule="FMUModelFunctions needs an FMI 2.0 Model Exchange FMU",
+                             fix="build the FMU with Model Exchange (fmu.build.build_fmu does)")
+        self._vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.state_names = tuple(d.variable.derivative.name for d in md.derivatives)
+        self.n_states = len(self.state_names)
+        self.parameter_names = tuple(parameter_names or [v.name for v in md.modelVariables
+                                                          if v.causality == "parameter"])
+        tunable = {v.name for v in md.modelVariables if v.causality == "parameter"}
+        self.settable_names = tuple(n for n in (settable_names or self.parameter_names) if n in tunable)
+        self.provides_directional = bool(md.modelExchange.providesDirectionalDerivative)
+        self.fd_step = fd_step
+        self.n_calls = 0
+        unzip = extract(self.fmu_path)
+        self._fmu = FMU2Model(guid=md.guid, unzipDirectory=unzip,
+                              modelIdentifier=md.modelExchange.modelIdentifier, instanceName="hbm")
+        self._fmu.instantiate()
+        self._fmu.setupExperiment(startTime=0.0)
+        self._deriv_vr = [d.variable.valueReference for d in md.derivatives]
+        self._state_vr = [self._vr[n] for n in self.state_names]
+        self._last_p = None
+
+    def _set_parameters(self, p):
+        p = tuple(float(v) for v in p)
+        if p == self._last_p:
+            return
+        names = list(self.settable_names)
+        vrs = [self._vr[n] for n in names]
+        vals = [p[self.parameter_names.index(n)] for n in names]
+        # Set in initialisation mode so that fixed and tunable parameters alike are accepted.
+        self._fmu.reset()
+        self._fmu.setupExperiment(startTime=0.0)
+        self._fmu.setReal(vrs, vals)
+        self._fmu.enterInitializationMode()
+        self._fmu.exitInitializationMode()
+        self._fmu.enterContinuousTimeMode()
+        self._last_p = p
+
+    def _point(self, t, x, p):
+        self._set_parameters(p)
+        self._fmu.setTime(float(t))
+        self._fmu.setContinuousStates(np.ascontiguousarray(x, dtype=float).ctypes.data_as(
+            __import__("ctypes").POINTER(__import__("ctypes").c_double)), self.n_states)
+        dx = np.zeros(self.n_states)
+        self._fmu.getDerivatives(dx.ctypes.data_as(__import__("ctypes").POINTER(__import__("ctypes").c_double)),
+                                 self.n_states)
+        self.n_calls += 1
+        return dx
+
+    def _batch(self, t, x, p):
+        x = np.asarray(x, float)
+        p = np.asarray(p, float)
+        batch = np.broadcast_shapes(np.shape(t), x.shape[:-1], p.shape[:-1])
+        tb = np.broadcast_to(t, batch).reshape(-1)
+        xb = np.broadcast_to(x, batch + x.shape[-1:]).reshape(-1, x.shape[-1])
+        pb = np.broadcast_to(p, batch + p.shape[-1:]).reshape(-1, p.shape[-1])
+        return batch, tb, xb, pb
+
+    def rhs(self, t, x, p):
+        batch, tb, xb, pb = self._batch(t, x, p)
+        out = np.array([self._point(ti, xi, pi) for ti, xi, pi in zip(tb, xb, pb)])
+        return out.reshape(batch + (self.n_states,))
+
+    def _jac_point(self, t, x, p):
+        n = self.n_states
+        if self.provides_directional:
+            self._point(t, x, p)
+            J = np.zeros((n, n))
+            for j in range(n):
+                J[:, j] = self._fmu.getDirectionalDerivative(self._deriv_vr, [self._state_vr[j]], [1.0])
+            return J
+        J = np.zeros((n, n))
+        for j in range(n):
+            h = self.fd_step * max(1.0, abs(x[j]))
+            xp = np.array(x, float); xp[j] += h
+            xm = np.array(x, float); xm[j] -= h
+            J[:, j] = (self._point(t, xp, p) - self._point(t, xm, p)) / (2 * h)
+        return J
+
+    def rhs_and_jac(self, t, x, p):
+        batch, tb, xb, pb = self._batch(t, x, p)
+        f = np.array([self._point(ti, xi, pi) for ti, xi, pi in zip(tb, xb, pb)])
+        J = np.array([self._jac_point(ti, xi, pi) for ti, xi, pi in zip(tb, xb, pb)])
+        n = self.n_states
+        return f.reshape(batch + (n,)), J.reshape(batch + (n, n))
+
+    def jac_x(self, t, x, p):
+        return self.rhs_and_jac(t, x, p)[1]
+
+    def close(self):
+        try:
+            self._fmu.terminate()
+            self._fmu.freeInstance()
+        except Exception:  # pragma: no cover
+            pass

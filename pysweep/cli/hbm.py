@@ -1,0 +1,109 @@
+"""``pysweep frf`` and ``pysweep stability``: harmonic balance frequency response (Fig. 2) and the
+F–Ω stability chart (Fig. 3). Argument parsing only; the work is in ``pysweep.hbm``."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from pysweep.cli.common import add_model_arguments, parse_assignments, parse_grid
+
+
+def _harmonics(text):
+    return text if text == "auto" else int(text)
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("frf", help="HBM frequency response with stability, over a time-domain FMU sweep")
+    add_model_arguments(p)
+    p.add_argument("--F", type=float, default=100.0, help="forcing amplitude F (default 100)")
+    p.add_argument("--omega", default="1.4:2.0:61",
+                   help="Ω range start:stop:count (count = time-domain sweep points; default 1.4:2.0:61)")
+    p.add_argument("--n-harmonics", type=_harmonics, default="auto",
+                   help="H, or 'auto' (convergence check over 1,3,5,7,9; default)")
+    p.add_argument("--compare-h1", action="store_true", help="also draw the paper's H = 1")
+    p.add_argument("--state", default=None, help="plotted state (default xa, the hand-arm system)")
+    p.add_argument("--stability", default="monodromy", choices=["monodromy", "hill", "both", "none"])
+    p.add_argument("--no-sweep", action="store_true", help="skip the time-domain FMU sweep overlay")
+    p.add_argument("--n-transient", type=int, default=300)
+    p.add_argument("--n-periods", type=int, default=20)
+    p.add_argument("--output", default="results/frf.nc", help=".nc or .zarr")
+    p.add_argument("--plot", default=None, help="figure (default next to --output, .png)")
+    p.add_argument("--json", action="store_true", help="print a JSON summary")
+    p.set_defaults(func=run_frf)
+
+    s = sub.add_parser("stability", help="F–Ω chart of the dominant Floquet multiplier (HBM)")
+    add_model_arguments(s)
+    s.add_argument("--F", default="0:500:1000", help="F grid start:stop:count (default 0:500:1000)")
+    s.add_argument("--omega", default="1.4:2.0:500", help="Ω grid (default 1.4:2.0:500)")
+    s.add_argument("--n-harmonics", type=int, default=1, help="H (default 1, the paper's)")
+    s.add_argument("--n-steps", type=int, default=48, help="RK4 steps per period of the monodromy")
+    s.add_argument("--output", default="results/stability.nc")
+    s.add_argument("--plot", default=None)
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=run_stability)
+
+
+def _functions(args):
+    from pysweep.modelfunctions import ModelFunctions
+
+    return ModelFunctions.from_name(args.model, args.mo)
+
+
+def run_frf(args) -> int:
+    import numpy as np
+
+    from pysweep.hbm.frf import frequency_response, select_harmonics
+    from pysweep.plots_hbm import plot_frf
+    from pysweep.results import write_dataset
+
+    mf = _functions(args)
+    params = parse_assignments(args.set)
+    grid = parse_grid(args.omega, "--omega")
+    lo, hi = float(grid.min()), float(grid.max())
+    info = {}
+    H = args.n_harmonics
+    if H == "auto":
+        pts = [dict(params, F=args.F, Omega=w) for w in np.linspace(lo, hi, 4)]
+        check = select_harmonics(mf, pts)
+        H = check.n_harmonics
+        info["harmonics_check"] = {"chosen": H, "message": check.message,
+                                   "amplitude_change": check.amplitude_change.tolist(),
+                                   "multiplier_change": check.multiplier_change.tolist()}
+    branches = [frequency_response(mf, F=args.F, omega_range=(lo, hi), n_harmonics=H, parameters=params,
+                                   state=args.state, stability=args.stability, progress=True)]
+    if args.compare_h1 and H != 1:
+        branches.append(frequency_response(mf, F=args.F, omega_range=(lo, hi), n_harmonics=1,
+                                           parameters=params, state=args.state, stability=args.stability))
+    sweeps = None
+    if not args.no_sweep:
+        from pysweep.sweep import bifurcation
+        from pysweep.system import open_system
+
+        system = open_system(args.fmu, model=args.model, parameters=dict(params, F=args.F))
+        sweeps = bifurcation(system, grid, "Omega", direction="both", n_transient=args.n_transient,
+                             n_periods=args.n_periods, coordinates=[branches[0].state], progress=True)
+    out = write_dataset(branches[0].to_dataset(), args.output)
+    fig = plot_frf(branches, args.plot or Path(args.output).with_suffix(".png"), sweeps=sweeps)
+    if args.json:
+        print(json.dumps(dict(branches[0].summary(), output=str(out), figure=str(fig), **info), indent=1))
+    else:
+        print(f"{out}\n{fig}")
+    return 0 if branches[0].success else 1
+
+
+def run_stability(args) -> int:
+    from pysweep.hbm.charts import stability_chart
+    from pysweep.plots_hbm import plot_stability_chart
+    from pysweep.results import write_dataset
+
+    mf = _functions(args)
+    chart = stability_chart(mf, F=parse_grid(args.F, "--F"), Omega=parse_grid(args.omega, "--omega"),
+                            n_harmonics=args.n_harmonics, parameters=parse_assignments(args.set),
+                            n_steps=args.n_steps, progress=True)
+    out = write_dataset(chart.to_dataset(), args.output)
+    fig = plot_stability_chart(chart, args.plot or Path(args.output).with_suffix(".png"))
+    if args.json:
+        print(json.dumps(dict(chart.summary(), output=str(out), figure=str(fig)), indent=1, default=float))
+    else:
+        print(f"{out}\n{fig}")
+    return 0 if chart.success else 1

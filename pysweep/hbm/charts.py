@@ -1,0 +1,359 @@
+"""The F–Ω stability chart (Alabi, Gupta & Barry 2023, Fig. 3), vectorised across the grid.
+
+Method: for every Ω column at once, batched pseudo-arclength continuation of the HBM residual in F
+from rest (F = 0, X = 0) up to max(F) — one stacked ``np.linalg.solve`` per Newton iteration for
+all columns, per-column step sizes — so folds in F are passed and every coexisting periodic
+solution on the branch is found. At every branch point the Floquet multipliers come from a batched
+RK4 monodromy (``n_steps`` per period) whose Jacobian along the orbit is synthesised from its exact
+Fourier coefficients: for a degree-d polynomial nonlinearity ∂f/∂x(t) holds harmonics up to
+(d−1)H, so it is sampled at 2(d−1)H+1 phases (model functions called once per point) and evaluated
+at the RK4 nodes by one matrix product. The branch is then cut at each F of the grid (linear
+interpolation between branch points):
+
+* ``dominant`` — |μ_dom| on the branch a forward sweep from rest follows (its first crossing of F);
+* ``n_solutions`` / ``n_stable`` — how many branch crossings (periodic solutions) exist at (F, Ω)
+  and how many of them are stable;
+* ``boundary`` (per Ω) — the first F along the followed branch where |μ_dom| reaches 1 (the
+  stability boundary), with its ``bifurcation`` type (fold / period-doubling / Neimark–Sacker).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pysweep.errors import InputError
+from pysweep.hbm.floquet import BIFURCATION_CODES, classify_crossing
+from pysweep.hbm.residual import HBMProblem
+
+
+def _check_grid(values, name):
+    v = np.atleast_1d(np.asarray(values, float))
+    if v.ndim != 1 or v.size < 1:
+        raise InputError(f"the {name} grid has {v.size} points", value=v.size,
+                         rule=f"a grid has at least 1 point", fix=f"e.g. {name} = np.linspace(...)")
+    if not np.all(np.isfinite(v)):
+        raise InputError(f"the {name} grid has non-finite values", value=v, rule="finite values",
+                         fix="remove NaN/inf")
+    return v
+
+
+def batched_monodromy(problem: HBMProblem, X, p, *, n_steps: int = 48) -> np.ndarray:
+    """``batched_monodromy(problem, X (B, size), p (B, n_parameters), n_steps=48) -> (B, n, n)``:
+    RK4 monodromy with the Jacobian synthesised from its 2(d−1)H+1-point Fourier coefficients."""
+    fns = problem.functions
+    H, n, d = problem.n_harmonics, problem.n_states, problem.degree
+    Hj = max(1, (d - 1) * H)
+    Nj = 2 * Hj + 1
+    Xc = problem.unflatten(X)
+    Om = p[:, problem.frequency_index]
+    th = 2 * np.pi * np.arange(Nj) / Nj
+    from pysweep.hbm.fourier import evaluate
+
+    xs = evaluate(Xc, th)  # (B, Nj, n)
+    J = fns.jac_x(th[None, :] / Om[:, None], xs, p[:, None, :])  # (B, Nj, n, n)
+    # Fourier coefficients of J (exact for harmonics <= Hj), then values at the RK4 nodes
+    A = np.full((2 * Hj + 1, Nj), 1.0 / Nj)
+    for m in range(1, Hj + 1):
+        A[2 * m - 1] = 2.0 / Nj * np.cos(m * th)
+        A[2 * m] = 2.0 / Nj * np.sin(m * th)
+    nodes = np.pi * np.arange(2 * n_steps + 1) / n_steps
+    G = np.ones((len(nodes), 2 * Hj + 1))
+    for m in range(1, Hj + 1):
+        G[:, 2 * m - 1] = np.cos(m * nodes)
+        G[:, 2 * m] = np.sin(m * nodes)
+    S = G @ A  # (2M+1, Nj): node values from samples
+    B = X.shape[0]
+    Jn = (S @ J.reshape(B, Nj, n * n)).reshape(B, len(nodes), n, n)
+    h = (2 * np.pi / Om / n_steps)[:, None, None]
+    Phi = np.broadcast_to(np.eye(n), (B, n, n)).copy()
+    for k in range(n_steps):
+        J0, J1, J2 = Jn[:, 2 * k], Jn[:, 2 * k + 1], Jn[:, 2 * k + 2]
+        k1 = J0 @ Phi
+        k2 = J1 @ (Phi + 0.5 * h * k1)
+        k3 = J1 @ (Phi + 0.5 * h * k2)
+        k4 = J2 @ (Phi + h * k3)
+        Phi += h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return Phi
+
+
+@dataclass(frozen=True)
+class BatchBranches:
+    """Branches of a batched continuation: ``lam`` (S, B) and ``X`` (S, B, size) per accepted step
+    (NaN where a column had finished), ``multipliers`` (S, B, n); per column ``status`` (B,)
+    (0 reached the bound, 1 step limit, 2 step below h_min) and ``n_points`` (B,)."""
+
+    lam: np.ndarray
+    X: np.ndarray
+    multipliers: np.ndarray
+    status: np.ndarray
+    n_points: np.ndarray
+    n_newton: int
+    n_rejected: int
+
+
+def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *, x_scale=None,
+                       lam_scale: float | None = None, h0: float = 0.02, h_max: float = 0.05,
+                       h_min: float = 1e-6, max_steps: int = 2000, max_iter: int = 8,
+                       tol: float = 1e-8, n_steps: int = 48, progress: bool = False) -> BatchBranches:
+    """``batch_continuation(problem, P (B, n_parameters), parameter, lam_max, ...)``: pseudo-arclength
+    continuation of B independent HBM problems in ``parameter`` from the value in P (with X = 0,
+    which must solve R there, e.g. F = 0) up to ``lam_max``; multipliers at every point."""
+    fns = problem.functions
+    c = fns.parameter_index(parameter)
+    B, N = P.shape[0], problem.size
+    P = np.array(P, float)
+    lam_scale = lam_scale or max(1.0, abs(lam_max))
+    if x_scale is None:
+        Pm = P.copy()
+        Pm[:, c] = lam_max
+        x_scale = np.maximum(1.0, np.max(np.abs(problem.linear_guess(Pm)), axis=1))
+    xs = np.broadcast_to(np.asarray(x_scale, float), (B,)).copy()
+
+    def F(U, idx):
+        Q = P[idx].copy()
+        Q[:, c] = U[:, N] * lam_scale
+        R, Jx, Jl = problem.full_derivatives(U[:, :N] * xs[idx, None], Q, parameter)
+        Ju = np.concatenate([Jx * xs[idx, None, None], (Jl * lam_scale)[:, :, None]], axis=2)
+        return R, Ju, Q
+
+    def tangent(Ju, prev):
+        A = np.concatenate([Ju, prev[:, None, :]], axis=1)
+        rhs = np.zeros(A.shape[:2])
+        rhs[:, -1] = 1.0
+        t = np.linalg.solve(A, rhs[..., None])[..., 0]
+        t /= np.linalg.norm(t, axis=1, keepdims=True)
+        return t * np.sign(np.sum(t * prev, axis=1))[:, None]
+
+    U = np.zeros((B, N + 1))
+    U[:, N] = P[:, c] / lam_scale
+    allidx = np.arange(B)
+    R, Ju, Q = F(U, allidx)
+    prev = np.zeros((B, N + 1))
+    prev[:, N] = 1.0
+    tau = tangent(Ju, prev)
+    h = np.full(B, h0)
+    active = np.ones(B, bool)
+    status = np.ones(B, int)
+    lam_hist, X_hist, mu_hist = [], [], []
+    n_newton = n_rej = 0
+
+    def record(idx, Uk, Qk):
+        lam = np.full(B, np.nan)
+        X = np.full((B, N), np.nan)
+        mu = np.full((B, problem.n_states), np.nan, complex)
+        lam[idx] = Uk[:, N] * lam_scale
+        X[idx] = Uk[:, :N] * xs[idx, None]
+        mu[idx] = np.linalg.eigvals(batched_monodromy(problem, X[idx], Qk, n_steps=n_steps))
+        lam_hist.append(lam)
+        X_hist.append(X)
+        mu_hist.append(mu)
+
+    record(allidx, U, Q)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=B, desc=f"chart: columns done (H={problem.n_harmonics})", leave=False)
+    for step in range(max_steps):
+        idx = np.nonzero(active)[0]
+        if idx.size == 0:
+            break
+        u0, t0, hk = U[idx], tau[idx], h[idx]
+        V = u0 + hk[:, None] * t0
+        conv = np.zeros(idx.size, bool)
+        its = np.zeros(idx.size, int)
+        for it in range(max_iter):
+            R, Ju, Q = F(V, idx)
+            n_newton += 1
+            g = np.sum(t0 * (V - u0), axis=1) - hk
+            A = np.concatenate([Ju, t0[:, None, :]], axis=1)
+            b = -np.concatenate([R, g[:, None]], axis=1)
+            ok = np.all(np.isfinite(A), axis=(1, 2)) & np.all(np.isfinite(b), axis=1)
+            dv = np.zeros_like(V)
+            if ok.any():
+                try:
+                    dv[ok] = np.linalg.solve(A[ok], b[ok][..., None])[..., 0]
+                except np.linalg.LinAlgError:
+                    dv[ok] = np.linalg.lstsq(A[ok][0], b[ok][0], rcond=None)[0]  # pragma: no cover
+            dv[conv] = 0.0
+            V = V + dv
+            small = np.max(np.abs(dv), axis=1) <= tol * np.maximum(1.0, np.max(np.abs(V), axis=1))
+            its[~conv & small] = it + 1
+            conv |= small & ok
+            if conv.all():
+                break
+        good = conv & np.all(np.isfinite(V), axis=1)
+        # rejected steps: halve
+        bad = idx[~good]
+        h[bad] *= 0.5
+        n_rej += bad.size
+        fail = bad[h[bad] < h_min]
+        active[fail] = False
+        status[fail] = 2
+        gi = idx[good]
+        if gi.size:
+            Vg = V[good]
+            _, Jug, Qg = F(Vg, gi)
+            tau[gi] = tangent(Jug, t0[good])
+            U[gi] = Vg
+            record(gi, Vg, Qg)
+            quick = its[good] <= 3
+            h[gi] = np.where(quick, np.minimum(h_max, h[gi] * 1.5), np.where(its[good] > 5, h[gi] * 0.7, h[gi]))
+            done = gi[Vg[:, N] * lam_scale > lam_max]
+            active[done] = False
+            status[done] = 0
+            if bar is not None and done.size:
+                bar.update(done.size)
+    if bar is not None:
+        bar.close()
+    lam = np.array(lam_hist)
+    return BatchBranches(lam, np.array(X_hist), np.array(mu_hist), status,
+                         np.sum(np.isfinite(lam), axis=0), n_newton, n_rej)
+
+
+@dataclass(frozen=True)
+class StabilityChart:
+    """The F–Ω stability chart.
+
+    Arrays (nF × nΩ grid):
+        F (nF,), Omega (nΩ,);
+        dominant (nF, nΩ): |μ_dom| on the branch followed from rest (NaN beyond its first fold
+            where the grid F is not on it);
+        n_solutions, n_stable (nF, nΩ) int: periodic solutions on the continued branch at (F, Ω)
+            and how many are stable;
+        boundary (nΩ,): first F where the followed branch loses stability (NaN: stable up to max F);
+        bifurcation (nΩ,) int: BIFURCATION_CODES of that crossing;
+        column_status (nΩ,): 0 ok, 1 step limit, 2 step below h_min (continuation failed).
+    Also: n_harmonics, n_samples, n_steps (RK4 per period), wall_time, timings (dict), settings.
+    """
+
+    F: np.ndarray
+    Omega: np.ndarray
+    dominant: np.ndarray
+    n_solutions: np.ndarray
+    n_stable: np.ndarray
+    boundary: np.ndarray
+    bifurcation: np.ndarray
+    column_status: np.ndarray
+    n_harmonics: int
+    n_samples: int
+    n_steps: int
+    success: bool
+    status: int
+    message: str
+    wall_time: float
+    timings: dict = field(default_factory=dict)
+    settings: dict = field(default_factory=dict)
+    parameters: dict = field(default_factory=dict)
+
+    def to_dataset(self):
+        import xarray as xr
+
+        from pysweep.provenance import provenance_attrs
+
+        attrs = provenance_attrs(self.settings, parameters=self.parameters)
+        attrs.update(kind="stability_chart", n_harmonics=self.n_harmonics, n_samples=self.n_samples,
+                     n_steps=self.n_steps, success=int(self.success), status=self.status,
+                     message=self.message, wall_time=self.wall_time,
+                     bifurcation_codes=str(BIFURCATION_CODES))
+        return xr.Dataset(
+            {"dominant_modulus": (("F", "Omega"), self.dominant),
+             "n_solutions": (("F", "Omega"), self.n_solutions.astype(np.int16)),
+             "n_stable": (("F", "Omega"), self.n_stable.astype(np.int16)),
+             "boundary": ("Omega", self.boundary),
+             "bifurcation": ("Omega", self.bifurcation.astype(np.int8)),
+             "column_status": ("Omega", self.column_status.astype(np.int8))},
+            coords={"F": self.F, "Omega": self.Omega}, attrs=attrs)
+
+    def summary(self) -> dict:
+        inv = {v: k for k, v in BIFURCATION_CODES.items()}
+        return {"n_harmonics": self.n_harmonics, "shape": [len(self.F), len(self.Omega)],
+                "F": [float(self.F.min()), float(self.F.max())],
+                "Omega": [float(self.Omega.min()), float(self.Omega.max())],
+                "unstable_fraction": float(np.mean(self.n_stable < np.maximum(self.n_solutions, 1))),
+                "max_coexisting": int(self.n_solutions.max()),
+                "boundary_min_F": float(np.nanmin(self.boundary)) if np.isfinite(self.boundary).any() else None,
+                "bifurcations": {inv[k]: int(np.sum(self.bifurcation == k)) for k in inv},
+                "success": self.success, "status": self.status, "message": self.message,
+                "wall_time": self.wall_time, "timings": self.timings}
+
+
+def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: int = 1,
+                    parameters: dict | None = None, n_steps: int = 48, n_samples: int | None = None,
+                    frequency: str = "Omega", amplitude_name: str = "F", h_max: float = 0.05,
+                    progress: bool = False) -> StabilityChart:
+    """``stability_chart(model="nondimensional", F=np.linspace(0, 500, 1000), Omega=np.linspace(1.4, 2,
+    500), n_harmonics=1, parameters=None, n_steps=48, h_max=0.05, progress=False) -> StabilityChart``.
+
+    See the module docstring for the method. ``F`` must start at or above 0 (the branches start
+    from rest at F = 0).
+    """
+    from pysweep.hbm.frf import _functions
+
+    t_start = time.perf_counter()
+    fns = _functions(model)
+    F = _check_grid(np.linspace(0, 500, 1000) if F is None else F, "F")
+    Om = _check_grid(np.linspace(1.4, 2.0, 500) if Omega is None else Omega, "Omega")
+    if F.min() < 0:
+        raise InputError(f"F grid starts at {F.min()}", value=float(F.min()), rule="F ≥ 0 (branches start from rest at F = 0)",
+                         fix="use F from 0 upwards")
+    problem = HBMProblem(fns, n_harmonics, frequency=frequency, n_samples=n_samples)
+    over = dict(parameters or {})
+    over[amplitude_name] = 0.0
+    p = fns.parameter_vector(over)
+    P = np.broadcast_to(p, (len(Om), len(p))).copy()
+    P[:, problem.frequency_index] = Om
+    t0 = time.perf_counter()
+    br = batch_continuation(problem, P, amplitude_name, float(F.max()) * (1 + 1e-9) + 1e-9,
+                            n_steps=n_steps, h_max=h_max, progress=progress)
+    t1 = time.perf_counter()
+    nF, nO = len(F), len(Om)
+    dom = np.full((nF, nO), np.nan)
+    nsol = np.zeros((nF, nO), int)
+    nst = np.zeros((nF, nO), int)
+    boundary = np.full(nO, np.nan)
+    bif = np.zeros(nO, int)
+    for j in range(nO):
+        ok = np.isfinite(br.lam[:, j])
+        lam = br.lam[ok, j]
+        mu = br.multipliers[ok, j]
+        mod = np.max(np.abs(mu), axis=1)
+        dmu = mu[np.arange(len(mu)), np.argmax(np.abs(mu), axis=1)]
+        if lam.size < 2:
+            continue
+        a, b = lam[:-1], lam[1:]
+        lo_, hi_ = np.minimum(a, b), np.maximum(a, b)
+        inside = (F[:, None] >= lo_[None, :]) & (F[:, None] < hi_[None, :]) | \
+                 ((F[:, None] == hi_[None, :]) & (b[None, :] == hi_[None, :]) & (np.arange(len(a)) == len(a) - 1)[None, :])
+        w = np.where(inside, (F[:, None] - a[None, :]) / np.where(b != a, b - a, 1.0)[None, :], np.nan)
+        m_int = mod[:-1][None, :] + w * (mod[1:] - mod[:-1])[None, :]
+        nsol[:, j] = inside.sum(axis=1)
+        nst[:, j] = (inside & (m_int < 1)).sum(axis=1)
+        # followed branch: segments before the first fold (first decrease of lam)
+        dec = np.nonzero(b < a)[0]
+        last = dec[0] if dec.size else len(a)
+        seg = inside[:, :last]
+        has = seg.any(axis=1)
+        first = np.argmax(seg, axis=1)
+        dom[has, j] = m_int[has, first[has]]
+        crossing = np.nonzero((mod[:-1] < 1) & (mod[1:] >= 1))[0]
+        crossing = crossing[crossing < max(last, 1) + 1] if crossing.size else crossing
+        if crossing.size:
+            k = crossing[0]
+            wk = (1 - mod[k]) / (mod[k + 1] - mod[k])
+            boundary[j] = lam[k] + wk * (lam[k + 1] - lam[k])
+            bif[j] = BIFURCATION_CODES[classify_crossing(dmu[k], dmu[k + 1])]
+    t2 = time.perf_counter()
+    ok = bool(np.all(br.status == 0))
+    msg = "ok" if ok else f"{int(np.sum(br.status != 0))} columns did not reach max F (see column_status)"
+    settings = dict(n_harmonics=n_harmonics, n_samples=problem.n_samples, n_steps=n_steps, h_max=h_max,
+                    F=[float(F.min()), float(F.max()), nF], Omega=[float(Om.min()), float(Om.max()), nO],
+                    model=fns.name, method="batched pseudo-arclength in F + batched RK4 monodromy")
+    return StabilityChart(F, Om, dom, nsol, nst, boundary, bif, br.status, problem.n_harmonics,
+                          problem.n_samples, n_steps, ok, 0 if ok else 1, msg, time.perf_counter() - t_start,
+                          {"continuation_and_floquet": t1 - t0, "gridding": t2 - t1,
+                           "newton_iterations": br.n_newton, "rejected_steps": br.n_rejected,
+                           "branch_points_per_column": float(np.mean(br.n_points))},
+                          settings, {k: float(v) for k, v in (parameters or {}).items()})

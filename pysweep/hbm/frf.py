@@ -1,0 +1,412 @@
+"""Frequency and force responses by harmonic balance + pseudo-arclength continuation, with Floquet
+stability of every point (Alabi, Gupta & Barry 2023, Secs. 4.1–4.2, Fig. 2).
+
+Public API:
+    frequency_response(model, F=100.0, omega_range=(1.4, 2.0), n_harmonics=1, ...) -> HBMBranch
+    force_response(model, Omega=1.6, F_range=(0.0, 500.0), n_harmonics=1, ...) -> HBMBranch
+    hbm_branch(problem, parameter, bounds, p, ...) -> HBMBranch    (any settable parameter)
+    solve_periodic(problem, p, X0=None) -> PeriodicSolution
+    select_harmonics(model, points, candidates=(1, 3, 5, 7, 9), tol=1e-3) -> HarmonicsCheck
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pysweep.errors import InputError
+from pysweep.hbm.continuation import Branch, continuation, newton
+from pysweep.hbm.floquet import (BIFURCATION_CODES, classify_crossing, floquet_hill,
+                                 floquet_monodromy)
+from pysweep.hbm.fourier import amplitude as _amplitude
+from pysweep.hbm.residual import HBMProblem
+
+DEFAULT_STATE = "xa"
+
+
+def _functions(model):
+    from pysweep.modelfunctions import ModelFunctions
+
+    if isinstance(model, str) or model is None:
+        return ModelFunctions.from_name(model or "nondimensional")
+    return model
+
+
+def _default_state(functions, state):
+    if state is None:
+        state = DEFAULT_STATE if DEFAULT_STATE in functions.state_names else functions.state_names[0]
+    functions.state_index(state)
+    return state
+
+
+@dataclass(frozen=True)
+class PeriodicSolution:
+    """One HBM periodic solution. ``X`` ``(2H+1, n)``; success/status/message/residual_norm from
+    Newton; n_harmonics, n_samples."""
+
+    X: np.ndarray
+    p: np.ndarray
+    n_harmonics: int
+    n_samples: int
+    success: bool
+    status: int
+    message: str
+    residual_norm: float
+    n_iterations: int
+
+
+def solve_periodic(problem: HBMProblem, p, X0=None, *, tol: float = 1e-10, max_iter: int = 30
+                   ) -> PeriodicSolution:
+    """``solve_periodic(problem, p (n_parameters,), X0=None, tol=1e-10, max_iter=30)``: Newton on
+    R(X; p) = 0 from ``X0`` (default: the linearised solution). Non-convergence is data."""
+    p = np.asarray(p, float)
+    X0 = problem.linear_guess(p) if X0 is None else np.asarray(X0, float).reshape(-1)
+    r = newton(lambda y: problem.residual_and_jacobian(y, p), X0, tol=tol, max_iter=max_iter)
+    return PeriodicSolution(problem.unflatten(r.y), p, problem.n_harmonics, problem.n_samples,
+                            r.success, r.status, r.message, r.residual_norm, r.n_iterations)
+
+
+def pad_harmonics(X, n_harmonics: int) -> np.ndarray:
+    """``(*b, 2H'+1, n) -> (*b, 2H+1, n)``: truncate or zero-pad coefficients to H harmonics."""
+    X = np.asarray(X, float)
+    K = 2 * n_harmonics + 1
+    out = np.zeros(X.shape[:-2] + (K, X.shape[-1]))
+    k = min(K, X.shape[-2])
+    out[..., :k, :] = X[..., :k, :]
+    return out
+
+
+@dataclass(frozen=True)
+class HBMBranch:
+    """A continued branch of HBM periodic solutions with stability.
+
+    Arrays (m points along the branch, n states, K = 2H+1):
+        values (m,): the continuation parameter; X (m, K, n) coefficients (layout of
+        ``pysweep.hbm.fourier``); amplitude (m,): half peak-to-peak of ``state``;
+        multipliers (m, n) complex; dominant (m,) complex; stable (m,) bool;
+        hill_multipliers (m, n) or None (cross-check, ``stability="both"``).
+    Other fields: parameter, state, n_harmonics, n_samples, folds ((value, amplitude) located),
+    bifurcations (tuple of (index, kind, value): stability changes between points index and index+1),
+    success, status, message, residual_norm, n_steps, n_evaluations, n_rejected, wall_time, settings.
+    """
+
+    parameter: str
+    state: str
+    state_names: tuple
+    values: np.ndarray
+    X: np.ndarray
+    amplitude: np.ndarray
+    multipliers: np.ndarray | None
+    dominant: np.ndarray | None
+    stable: np.ndarray | None
+    hill_multipliers: np.ndarray | None
+    n_harmonics: int
+    n_samples: int
+    folds: tuple
+    bifurcations: tuple
+    success: bool
+    status: int
+    message: str
+    residual_norm: float
+    n_steps: int
+    n_evaluations: int
+    n_rejected: int
+    wall_time: float
+    settings: dict = field(default_factory=dict)
+    parameters: dict = field(default_factory=dict)
+
+    def to_dataset(self):
+        """xarray Dataset (dims ``point``, ``coefficient``, ``state``, ``multiplier``); settings,
+        parameters and provenance in the attributes; complex multipliers stored as re/im."""
+        import xarray as xr
+
+        from pysweep.provenance import provenance_attrs
+
+        m = len(self.values)
+        data = {
+            self.parameter: ("point", self.values),
+            "amplitude": ("point", self.amplitude),
+            "coefficients": (("point", "coefficient", "state"), self.X),
+        }
+        if self.multipliers is not None:
+            data["multiplier_real"] = (("point", "multiplier"), self.multipliers.real)
+            data["multiplier_imag"] = (("point", "multiplier"), self.multipliers.imag)
+            data["dominant_modulus"] = ("point", np.abs(self.dominant))
+            data["stable"] = ("point", self.stable.astype(np.int8))
+        if self.hill_multipliers is not None:
+            data["hill_multiplier_real"] = (("point", "multiplier"), self.hill_multipliers.real)
+            data["hill_multiplier_imag"] = (("point", "multiplier"), self.hill_multipliers.imag)
+        K = self.X.shape[1]
+        coords = {"point": np.arange(m), "state": list(self.state_names),
+                  "coefficient": ["a0"] + [f"{c}{k}" for k in range(1, (K - 1) // 2 + 1) for c in "ab"]}
+        attrs = provenance_attrs(self.settings, parameters=self.parameters)
+        attrs.update(kind="hbm_branch", parameter=self.parameter, state=self.state,
+                     n_harmonics=self.n_harmonics, n_samples=self.n_samples, success=int(self.success),
+                     status=self.status, message=self.message, residual_norm=self.residual_norm,
+                     n_steps=self.n_steps, n_evaluations=self.n_evaluations, wall_time=self.wall_time,
+                     folds=str([list(f) for f in self.folds]),
+                     bifurcations=str([list(b) for b in self.bifurcations]),
+                     coefficient_layout="x_i(t) = a0_i + sum_m a_m,i cos(m Omega t) + b_m,i sin(m Omega t)")
+        return xr.Dataset(data, coords=coords, attrs=attrs)
+
+    def summary(self) -> dict:
+        """JSON-ready summary."""
+        out = {"parameter": self.parameter, "state": self.state, "n_harmonics": self.n_harmonics,
+               "n_samples": self.n_samples, "n_points": int(len(self.values)),
+               "range": [float(self.values.min()), float(self.values.max())],
+               "max_amplitude": float(np.max(self.amplitude)),
+               "folds": [{"value": f[0], "amplitude": f[1]} for f in self.folds],
+               "bifurcations": [{"index": b[0], "kind": b[1], "value": b[2]} for b in self.bifurcations],
+               "success": self.success, "status": self.status, "message": self.message,
+               "residual_norm": self.residual_norm, "n_steps": self.n_steps,
+               "n_evaluations": self.n_evaluations, "wall_time": self.wall_time}
+        if self.stable is not None:
+            out["n_unstable_points"] = int(np.sum(~self.stable))
+        return out
+
+
+def stability_of(problem, X, P, *, stability: str = "monodromy", n_steps: int = 200):
+    """Multipliers of a batch: ``stability`` "monodromy" (RK4, ``n_steps`` per period), "hill",
+    "both" (monodromy, plus Hill as cross-check) or "none". Returns (multipliers, dominant, stable,
+    hill_multipliers) (None where not computed)."""
+    if stability not in ("monodromy", "hill", "both", "none"):
+        raise InputError(f"stability = {stability!r}", value=stability,
+                         rule="one of 'monodromy', 'hill', 'both', 'none'", fix="use stability='monodromy'")
+    if stability == "none":
+        return None, None, None, None
+    Xf = X.reshape(X.shape[0], -1)
+    hill = None
+    if stability in ("monodromy", "both"):
+        fr = floquet_monodromy(problem, Xf, P, n_steps=n_steps)
+        if stability == "both":
+            hill = floquet_hill(problem, Xf, P).multipliers
+    else:
+        fr = floquet_hill(problem, Xf, P)
+    return fr.multipliers, fr.dominant, fr.stable, hill
+
+
+def hbm_branch(problem: HBMProblem, parameter: str, bounds, p, *, X0=None, direction: float = 1.0,
+               state: str | None = None, stability: str = "monodromy", n_steps: int = 200,
+               h0: float = 0.01, h_max: float = 0.05, h_min: float = 1e-8, max_steps: int = 20000,
+               tol: float = 1e-10, lam_scale: float | None = None, y_scale=None,
+               progress: bool = False, settings: dict | None = None) -> HBMBranch:
+    """``hbm_branch(problem, parameter, bounds, p, X0=None, direction=1.0, state=None,
+    stability="monodromy", n_steps=200, h0=0.01, h_max=0.05, ...) -> HBMBranch``.
+
+    Pseudo-arclength continuation of the HBM residual in the settable parameter ``parameter`` over
+    ``bounds = (lo, hi)``, starting at the value in ``p`` (full parameter vector) from ``X0``
+    (default: the linearised solution); Floquet multipliers of every point (``stability``).
+    ``lam_scale`` scales the parameter in the arclength (default max(1, |lo|, |hi|)/ 10 for F-like
+    parameters > 10, else 1).
+    """
+    t0 = time.perf_counter()
+    fns = problem.functions
+    state = _default_state(fns, state)
+    c = fns.parameter_index(parameter)
+    p = np.asarray(p, float).copy()
+    lo, hi = float(bounds[0]), float(bounds[1])
+    if lam_scale is None:
+        lam_scale = max(1.0, abs(lo), abs(hi)) if max(abs(lo), abs(hi)) > 10 else 1.0
+
+    def fun(y, lam):
+        q = p.copy()
+        q[c] = lam
+        return problem.full_derivatives(y, q, parameter)
+
+    bar = None
+    cb = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=hi - lo, desc=f"HBM H={problem.n_harmonics} in {parameter}", unit=parameter,
+                   leave=False)
+        last = [p[c]]
+
+        def cb(k, y, lam):
+            bar.n = float(np.clip(lam - lo, 0, hi - lo))
+            bar.refresh()
+
+    X0 = problem.linear_guess(p) if X0 is None else np.asarray(X0, float).reshape(-1)
+    br: Branch = continuation(fun, X0, p[c], (lo, hi), direction=direction, h0=h0, h_max=h_max,
+                              h_min=h_min, max_steps=max_steps, lam_scale=lam_scale, tol=tol,
+                              y_scale=y_scale, callback=cb)
+    if bar is not None:
+        bar.close()
+    X = problem.unflatten(br.y)
+    P = np.broadcast_to(p, (len(br.lam), len(p))).copy()
+    P[:, c] = br.lam
+    si = fns.state_index(state)
+    amp = _amplitude(X, si)
+    mult, dom, stable, hill = stability_of(problem, X, P, stability=stability, n_steps=n_steps)
+    bif = []
+    if dom is not None:
+        for i in np.nonzero(stable[1:] != stable[:-1])[0]:
+            kind = classify_crossing(dom[i], dom[i + 1])
+            a, b = abs(dom[i]) - 1, abs(dom[i + 1]) - 1
+            w = a / (a - b) if a != b else 0.5
+            bif.append((int(i), kind, float(br.lam[i] + w * (br.lam[i + 1] - br.lam[i]))))
+    folds = tuple((s.lam, float(_amplitude(problem.unflatten(s.y)[None], si)[0]))
+                  for s in br.special if s.kind == "fold")
+    st = dict(settings or {})
+    st.update(parameter=parameter, bounds=[lo, hi], n_harmonics=problem.n_harmonics,
+              n_samples=problem.n_samples, frequency=problem.frequency, stability=stability,
+              n_steps=n_steps, h0=h0, h_max=h_max, h_min=h_min, tol=tol, lam_scale=lam_scale,
+              direction=direction, state=state, model=fns.name)
+    params = {n: float(v) for n, v in zip(fns.parameter_names, p) if n in fns.settable_names and n != parameter}
+    return HBMBranch(parameter, state, tuple(fns.state_names), br.lam, X, amp, mult, dom, stable, hill,
+                     problem.n_harmonics, problem.n_samples, folds, tuple(bif), br.success, br.status,
+                     br.message, br.residual_norm, br.n_steps, br.n_evaluations, br.n_rejected,
+                     time.perf_counter() - t0, st, params)
+
+
+def start_from_rest(problem: HBMProblem, p, *, amplitude: str = "F", tol: float = 1e-10):
+    """HBM solution at ``p`` reached by continuation in the forcing amplitude ``amplitude`` from 0
+    (where x = 0), i.e. the branch a forward sweep from rest follows. Returns a PeriodicSolution."""
+    fns = problem.functions
+    c = fns.parameter_index(amplitude)
+    target = float(p[c])
+    q = np.asarray(p, float).copy()
+    q[c] = 0.0
+    if target == 0.0:
+        return solve_periodic(problem, q)
+
+    def fun(y, lam):
+        r = q.copy()
+        r[c] = lam
+        return problem.full_derivatives(y, r, amplitude)
+
+    sgn = np.sign(target)
+    br = continuation(fun, np.zeros(problem.size), 0.0, (min(0, target) - 1e-9, max(0, target)),
+                      direction=sgn, h0=0.05, h_max=0.2, lam_scale=abs(target), tol=tol,
+                      locate_folds=False,
+                      y_scale=max(1.0, float(np.max(np.abs(problem.linear_guess(np.asarray(p, float)))))))
+    lam = br.lam
+    idx = np.nonzero(np.sign(lam - target) != np.sign(lam[0] - target))[0]
+    if len(idx) == 0:
+        return PeriodicSolution(problem.unflatten(br.y[-1]), np.asarray(p, float), problem.n_harmonics,
+                                problem.n_samples, False, 1,
+                                f"continuation in {amplitude} did not reach {target}: {br.message}",
+                                br.residual_norm, br.n_steps)
+    i = idx[0]
+    w = (target - lam[i - 1]) / (lam[i] - lam[i - 1])
+    guess = br.y[i - 1] + w * (br.y[i] - br.y[i - 1])
+    return solve_periodic(problem, p, guess, tol=tol)
+
+
+def frequency_response(model="nondimensional", *, F: float = 100.0, omega_range=(1.4, 2.0),
+                       n_harmonics: int = 1, parameters: dict | None = None, state: str | None = None,
+                       frequency: str = "Omega", amplitude_name: str = "F", direction: str = "up",
+                       stability: str = "monodromy", n_steps: int = 200, n_samples: int | None = None,
+                       h0: float = 0.01, h_max: float = 0.02, progress: bool = False) -> HBMBranch:
+    """``frequency_response(model="nondimensional", F=100.0, omega_range=(1.4, 2.0), n_harmonics=1,
+    parameters=None, state="xa", direction="up", stability="monodromy", n_steps=200, ...) ->
+    HBMBranch``: the HBM frequency response (Fig. 2 of Alabi et al. 2023) over ``omega_range``, from
+    the end given by ``direction`` ("up": from the low end), started from rest by continuation in F.
+
+    ``model`` is a shipped model name or a ModelFunctions (or FMUModelFunctions) object.
+    """
+    fns = _functions(model)
+    lo, hi = float(omega_range[0]), float(omega_range[1])
+    if not (0 < lo < hi):
+        raise InputError(f"omega_range = {omega_range!r}", value=omega_range,
+                         rule="0 < start < stop", fix="e.g. omega_range=(1.4, 2.0)")
+    if direction not in ("up", "down"):
+        raise InputError(f"direction = {direction!r}", value=direction, rule="'up' or 'down'",
+                         fix="use direction='up'")
+    problem = HBMProblem(fns, n_harmonics, frequency=frequency, n_samples=n_samples)
+    over = dict(parameters or {})
+    over[amplitude_name] = F
+    over[frequency] = lo if direction == "up" else hi
+    p = fns.parameter_vector(over)
+    start = start_from_rest(problem, p, amplitude=amplitude_name)
+    settings = dict(F=F, omega_range=[lo, hi], start_status=start.status, start_message=start.message)
+    if not start.success:
+        fake = continuation  # noqa: F841 - keep the signature obvious
+        return HBMBranch(frequency, _default_state(fns, state), tuple(fns.state_names), np.array([p[problem.frequency_index]]),
+                         start.X[None], np.array([np.nan]), None, None, None, None, problem.n_harmonics,
+                         problem.n_samples, (), (), False, 3, "start point: " + start.message,
+                         start.residual_norm, 0, 0, 0, 0.0, settings, {})
+    return hbm_branch(problem, frequency, (lo, hi), p, X0=start.X.reshape(-1),
+                      direction=1.0 if direction == "up" else -1.0, state=state, stability=stability,
+                      n_steps=n_steps, h0=h0, h_max=h_max, progress=progress, settings=settings)
+
+
+def force_response(model="nondimensional", *, Omega: float = 1.6, F_range=(0.0, 500.0),
+                   n_harmonics: int = 1, parameters: dict | None = None, state: str | None = None,
+                   frequency: str = "Omega", amplitude_name: str = "F", stability: str = "monodromy",
+                   n_steps: int = 200, n_samples: int | None = None, h0: float = 0.01,
+                   h_max: float = 0.02, progress: bool = False) -> HBMBranch:
+    """``force_response(model, Omega=1.6, F_range=(0, 500), n_harmonics=1, ...) -> HBMBranch``:
+    continuation in F at fixed Ω from F_range[0] (from rest when it is 0)."""
+    fns = _functions(model)
+    lo, hi = float(F_range[0]), float(F_range[1])
+    if not lo < hi:
+        raise InputError(f"F_range = {F_range!r}", value=F_range, rule="start < stop", fix="e.g. (0, 500)")
+    problem = HBMProblem(fns, n_harmonics, frequency=frequency, n_samples=n_samples)
+    over = dict(parameters or {})
+    over[amplitude_name] = lo
+    over[frequency] = Omega
+    p = fns.parameter_vector(over)
+    start = start_from_rest(problem, p, amplitude=amplitude_name)
+    return hbm_branch(problem, amplitude_name, (lo - 1e-9, hi), p, X0=start.X.reshape(-1), state=state,
+                      stability=stability, n_steps=n_steps, h0=h0, h_max=h_max, progress=progress,
+                      lam_scale=max(1.0, abs(hi)), settings=dict(Omega=Omega, F_range=[lo, hi]),
+                      y_scale=max(1.0, float(np.max(np.abs(problem.linear_guess(
+                          fns.parameter_vector(dict(over, **{amplitude_name: hi}))))))))
+
+
+@dataclass(frozen=True)
+class HarmonicsCheck:
+    """Result of :func:`select_harmonics`: ``n_harmonics`` the chosen H; ``candidates``;
+    ``amplitude_change`` and ``multiplier_change`` (len(candidates)-1,): max relative change of the
+    amplitudes and max change of |μ_dom| from each candidate to the next; ``converged``; ``tol``."""
+
+    n_harmonics: int
+    candidates: tuple
+    amplitudes: np.ndarray
+    dominant_modulus: np.ndarray
+    amplitude_change: np.ndarray
+    multiplier_change: np.ndarray
+    converged: bool
+    tol: float
+    message: str
+
+
+def select_harmonics(model="nondimensional", points=None, *, candidates=(1, 3, 5, 7, 9),
+                     tol: float = 1e-3, state: str | None = None, frequency: str = "Omega",
+                     amplitude_name: str = "F", n_steps: int = 200) -> HarmonicsCheck:
+    """``select_harmonics(model, points=[{"F": 100, "Omega": 1.6}, ...], candidates=(1, 3, 5, 7, 9),
+    tol=1e-3) -> HarmonicsCheck``: the smallest H whose amplitudes (relative) and dominant
+    multiplier moduli change by less than ``tol`` when H grows to the next candidate, at the given
+    parameter points (each solved from rest by continuation in F for the first candidate, the
+    others started from its coefficients)."""
+    fns = _functions(model)
+    state = _default_state(fns, state)
+    si = fns.state_index(state)
+    points = points or [{amplitude_name: 100.0, frequency: w} for w in (1.4, 1.6, 1.8, 2.0)]
+    amps = np.zeros((len(candidates), len(points)))
+    mus = np.zeros_like(amps)
+    for j, pt in enumerate(points):
+        p = fns.parameter_vector(pt)
+        prev = None
+        for i, H in enumerate(candidates):
+            prob = HBMProblem(fns, H, frequency=frequency)
+            sol = start_from_rest(prob, p, amplitude=amplitude_name) if prev is None else \
+                solve_periodic(prob, p, pad_harmonics(prev, H).reshape(-1))
+            if not sol.success:
+                sol = start_from_rest(prob, p, amplitude=amplitude_name)
+            prev = sol.X
+            amps[i, j] = _amplitude(sol.X[None], si)[0] if sol.success else np.nan
+            fr = floquet_monodromy(prob, sol.X.reshape(1, -1), p[None], n_steps=n_steps)
+            mus[i, j] = abs(fr.dominant[0])
+    da = np.nanmax(np.abs(np.diff(amps, axis=0)) / np.abs(amps[1:]), axis=1)
+    dm = np.nanmax(np.abs(np.diff(mus, axis=0)), axis=1)
+    ok = np.nonzero((da < tol) & (dm < tol))[0]
+    if len(ok):
+        H = candidates[ok[0]]
+        msg = f"H = {H}: amplitudes change by {da[ok[0]]:.2e} and |mu| by {dm[ok[0]]:.2e} going to H = {candidates[ok[0] + 1]}"
+    else:
+        H = candidates[-1]
+        msg = f"not converged within {candidates}; using the largest H = {H}"
+    return HarmonicsCheck(H, tuple(candidates), amps, mus, da, dm, bool(len(ok)), tol, msg)

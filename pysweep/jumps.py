@@ -1,0 +1,115 @@
+"""Jump detection along a sweep: where the response amplitude jumps, and where periodicity is lost
+or regained (the "first and second sudden jump" points of Alabi et al. 2023, Figs. 8–10).
+
+Rule (all thresholds are settings), for consecutive computed points i, i+1 in sweep order with
+amplitudes A_i, A_{i+1} and ΔA = A_{i+1} − A_i:
+
+    amplitude jump  ⇔  |ΔA| ≥ rel_jump · max(|A_i|, |A_{i+1}|)          (default rel_jump = 0.2)
+                       and |ΔA| ≥ trend_factor · median_j |ΔA_j|       (default trend_factor = 5)
+
+(the second condition keeps a steep but smooth branch from counting as a jump). Periodicity is
+"lost" where the stroboscopic period goes from k ≥ 1 to 0 (no period ≤ max_period) and
+"regained" the other way. A jump's location is the midpoint of the two parameter values; the
+bracket is reported too. "First"/"second" jump = the first/second *upward* amplitude jump in sweep
+order (the paper's jumps "to higher amplitude").
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pysweep.errors import InputError
+
+
+@dataclass(frozen=True)
+class Jump:
+    """One event along a sweep. kind: "up" | "down" (amplitude) | "periodicity-lost" |
+    "periodicity-regained"; location = (before + after)/2 of the bracketing parameter values."""
+
+    kind: str
+    index: int
+    before: float
+    after: float
+    location: float
+    amplitude_before: float
+    amplitude_after: float
+
+    def as_dict(self) -> dict:
+        return {k: (float(v) if isinstance(v, (float, np.floating)) else v) for k, v in self.__dict__.items()}
+
+
+@dataclass(frozen=True)
+class JumpResult:
+    """Jumps of one sweep direction: ``jumps`` in sweep order, ``first``/``second`` upward jump
+    locations (None if absent), the rule's settings."""
+
+    parameter: str
+    direction: str
+    jumps: tuple
+    first: float | None
+    second: float | None
+    success: bool
+    status: str
+    message: str
+    settings: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        return {"parameter": self.parameter, "direction": self.direction, "first": self.first,
+                "second": self.second, "jumps": [j.as_dict() for j in self.jumps],
+                "status": self.status, "settings": self.settings}
+
+
+def detect_jumps(values, amplitude, period=None, *, rel_jump: float = 0.2, trend_factor: float = 5.0,
+                 count: str = "up", parameter: str = "F", direction: str = "forward") -> JumpResult:
+    """detect_jumps(values, amplitude, period=None, *, rel_jump=0.2, trend_factor=5.0,
+    count="up", parameter="F", direction="forward") -> JumpResult
+
+    Jumps along a sweep (module docstring: the rule). values, amplitude, period: shape (n,), in
+    sweep order; NaN amplitudes (points not computed) are skipped. ``count``: which amplitude
+    jumps are numbered first/second: "up" (default, the paper's jumps to higher amplitude) or "any".
+    """
+    v = np.asarray(values, float)
+    A = np.asarray(amplitude, float)
+    if v.shape != A.shape or v.ndim != 1:
+        raise InputError("values and amplitude must be 1-D of one length", value=(v.shape, A.shape),
+                         rule="shape (n,) each", fix="pass one coordinate's amplitude")
+    if not (rel_jump > 0 and trend_factor >= 0):
+        raise InputError(f"rel_jump={rel_jump!r}, trend_factor={trend_factor!r}", value=(rel_jump, trend_factor),
+                         rule="rel_jump > 0, trend_factor ≥ 0", fix="e.g. rel_jump=0.2, trend_factor=5")
+    ok = np.flatnonzero(np.isfinite(A))
+    jumps: list[Jump] = []
+    if ok.size >= 2:
+        dA = np.diff(A[ok])
+        med = float(np.median(np.abs(dA)))
+        for j, d in enumerate(dA):
+            i0, i1 = ok[j], ok[j + 1]
+            big = max(abs(A[i0]), abs(A[i1]))
+            if abs(d) >= rel_jump * big and abs(d) >= trend_factor * med and big > 0:
+                jumps.append(Jump("up" if d > 0 else "down", int(i0), float(v[i0]), float(v[i1]),
+                                  float(0.5 * (v[i0] + v[i1])), float(A[i0]), float(A[i1])))
+        if period is not None:
+            p = np.asarray(period)
+            for j in range(ok.size - 1):
+                i0, i1 = ok[j], ok[j + 1]
+                if (p[i0] > 0) != (p[i1] > 0):
+                    kind = "periodicity-lost" if p[i0] > 0 else "periodicity-regained"
+                    jumps.append(Jump(kind, int(i0), float(v[i0]), float(v[i1]), float(0.5 * (v[i0] + v[i1])),
+                                      float(A[i0]), float(A[i1])))
+    jumps.sort(key=lambda j: (j.index, j.kind))
+    if count not in ("up", "any"):
+        raise InputError(f"count {count!r} is not 'up' or 'any'", value=count, rule="count = up | any",
+                         fix="count='up'")
+    ups = [j.location for j in jumps if j.kind == "up" or (count == "any" and j.kind == "down")]
+    settings = dict(rel_jump=rel_jump, trend_factor=trend_factor, count=count)
+    return JumpResult(parameter, direction, tuple(jumps), float(ups[0]) if ups else None,
+                      float(ups[1]) if len(ups) > 1 else None, True, "ok",
+                      f"{len(jumps)} events, {len(ups)} upward jumps", settings)
+
+
+def sweep_jumps(result, coordinate: int = 0, **kwargs) -> JumpResult:
+    """sweep_jumps(result, coordinate=0, **kwargs) -> JumpResult of a SweepResult (its amplitude of
+    coordinate index ``coordinate`` and its stroboscopic period), ``detect_jumps`` keywords."""
+    A = np.where(result.done, result.amplitude[:, coordinate], np.nan)
+    return detect_jumps(result.values, A, result.period, parameter=result.parameter,
+                        direction=result.direction, **kwargs)

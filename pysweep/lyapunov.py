@@ -1,0 +1,260 @@
+"""Lyapunov spectra by perturbed twin runs (Benettin et al. 1980; Wolf et al. 1985), all through
+FMI calls.
+
+Method: a base run x(t) and N twin runs started at x + δ·q_j (q_j the columns of an orthonormal
+Q), δ = d0·max(1, ‖x‖₂). After every interval dt all N+1 runs have advanced; the separations
+D = [x_j(t+dt) − x(t+dt)]/δ are factored D = Q R (Gram–Schmidt as QR, diag R > 0), the twins are
+re-started at x + δ·Q, and
+
+    λ_i ≈ (1 / (n·dt)) Σ_k ln R_ii^(k),        i = 1..N.
+
+Base and twins are re-initialised identically every interval (``reinit`` at the current time),
+so their integrators take nearly the same steps and integration errors largely cancel in D.
+
+Autonomous form of a periodically forced system: the forcing phase θ = Ω t is an extra state
+with θ' = Ω. Its Jacobian is block-triangular, [[∂f/∂x, ∂f/∂θ], [0, 0]], so the spectrum of the
+(N+1)-dimensional autonomous system is the N exponents above plus exactly 0 for the phase
+(the paper computes the exponents "with the equations of motion transformed to an autonomous
+form", Alabi et al. 2023 Sec. 4.3). For an autonomous FMU (no forcing frequency) the N exponents
+are the whole spectrum (the flow direction gives the numerically ~0 one).
+
+Classification (model spec, "Analysis conventions"), with λ₁ the largest exponent of the
+N-dimensional part and ``tol`` the tolerance: chaotic if λ₁ > tol; periodic if λ₁ < −tol;
+quasi-periodic if |λ₁| ≤ tol (the rest negative; two zero exponents in the autonomous form).
+If the estimate's spread (max − min of the running estimate over the last half of the blocks)
+of λ₁ exceeds tol the class is still given but ``status`` says "unconverged".
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from pysweep.errors import FMICallError, InputError
+from pysweep.results import LyapunovResult
+from pysweep.system import FMUSystem
+
+DEFAULT_TOL = 2e-3
+
+
+class TwinRuns:
+    """TwinRuns(system, n_twins=None): the base ``system`` plus ``n_twins`` (default N) clones of
+    it, created once and reused (sweeps call ``lyapunov_spectrum`` per point with the same twins).
+    Parameters are copied from the base at every ``sync_parameters``."""
+
+    def __init__(self, system: FMUSystem, n_twins: int | None = None):
+        self.system = system
+        self.base = system.clone()
+        self.twins = [system.clone() for _ in range(n_twins or system.n_states)]
+
+    def sync_parameters(self):
+        for s in (self.base, *self.twins):
+            s.parameters = dict(self.system.parameters)
+
+    @property
+    def n_steps(self):
+        return self.base.n_steps + sum(s.n_steps for s in self.twins)
+
+    @property
+    def n_reinits(self):
+        return self.base.n_reinits + sum(s.n_reinits for s in self.twins)
+
+    def close(self):
+        for s in (self.base, *self.twins):
+            s.close()
+
+
+def classify(state_exponents, tol: float = DEFAULT_TOL) -> str:
+    """classify(state_exponents, tol=2e-3) -> "periodic" | "quasi-periodic" | "chaotic"
+
+    From the exponents of the N-dimensional part (the phase exponent excluded), λ₁ = the largest:
+    chaotic if λ₁ > tol, periodic if λ₁ < −tol, else quasi-periodic.
+    """
+    lam = float(np.max(state_exponents))
+    if lam > tol:
+        return "chaotic"
+    if lam < -tol:
+        return "periodic"
+    return "quasi-periodic"
+
+
+def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | None = None,
+                      omega_name: str | None = None, period: float | None = None,
+                      t_transient: float | None = None, n_transient: int = 300,
+                      n_periods: int = 1000, dt: float | None = None, d0: float = 1e-6,
+                      n_blocks: int = 10, tol: float = DEFAULT_TOL, progress: bool = False
+                      ) -> LyapunovResult:
+    """lyapunov_spectrum(system, *, state=None, t0=0.0, omega=None, omega_name=None, period=None,
+    t_transient=None, n_transient=300, n_periods=1000, dt=None, d0=1e-6, n_blocks=10, tol=2e-3,
+    progress=False) -> LyapunovResult
+
+    The full Lyapunov spectrum by twin runs (module docstring: formula, autonomous form).
+
+    Keywords:
+        system: an FMUSystem (its parameters are used) or a TwinRuns built on one (reused).
+        state: start state (N,) (default: the system's current state); t0: start time.
+        omega: forcing frequency (default the FMU's ``Omega``/``omega``); T = 2π/Ω; the spectrum
+            then includes the phase exponent 0. period: sampling period for an autonomous system
+            (no phase exponent); if the FMU has no frequency parameter, period defaults to dt.
+        t_transient / n_transient: transient discarded before averaging (time, rounded up to whole
+            periods / periods; default 300 periods).
+        n_periods: averaging length in periods (default 1000).
+        dt: renormalisation interval (default one period T; for autonomous systems 0.1).
+        d0: twin separation relative to max(1, ‖x‖₂) (default 1e-6).
+        n_blocks: blocks for the convergence estimate (default 10).
+        tol: classification tolerance on λ₁ (default 2e-3).
+
+    Returns:
+        LyapunovResult with exponents (N+1 or N,), spread, block estimates, class, cost counters.
+    """
+    t_wall = time.perf_counter()
+    twins = system if isinstance(system, TwinRuns) else TwinRuns(system)
+    sysm = twins.system
+    twins.sync_parameters()
+    N = sysm.n_states
+    if omega_name is None:
+        omega_name = next((nm for nm in ("Omega", "omega") if nm in sysm.parameter_names), None)
+    forced = period is None and (omega is not None or omega_name is not None)
+    if forced:
+        if omega is None:
+            omega = sysm.parameter_value(omega_name)
+        elif omega_name is not None:
+            for s in (twins.base, *twins.twins):
+                s.parameters[omega_name] = float(omega)
+        if not (omega > 0):
+            raise InputError(f"omega = {omega!r} is not positive", value=omega, rule="omega > 0",
+                             fix="e.g. omega=1.6903")
+        T = 2 * math.pi / float(omega)
+    else:
+        T = float(period if period is not None else (dt if dt is not None else 0.1))
+    if dt is None:
+        dt = T if forced else (0.1 if period is None else T)
+    for name, val, lo in (("n_periods", n_periods, 1), ("n_transient", n_transient, 0), ("n_blocks", n_blocks, 1)):
+        if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < lo:
+            raise InputError(f"{name} = {val!r} is not a whole number ≥ {lo}", value=val,
+                             rule=f"{name} is an integer ≥ {lo}", fix=f"e.g. {name}=1000")
+    if not (dt > 0 and d0 > 0 and tol > 0):
+        raise InputError(f"dt={dt!r}, d0={d0!r}, tol={tol!r} must be positive", value=(dt, d0, tol),
+                         rule="dt > 0, d0 > 0, tol > 0", fix="e.g. dt=None (one period), d0=1e-6")
+    base = twins.base
+    x = sysm.state if state is None else np.asarray(state, float).copy()
+    t = float(t0)
+    n_tr = n_transient if t_transient is None else int(math.ceil(t_transient / T - 1e-9))
+    status, message = "ok", ""
+    steps0, reinit0 = twins.n_steps, twins.n_reinits
+    try:
+        if n_tr:
+            base.reinit(x, t)
+            base.advance_to(t + n_tr * T)
+            x, t = base.state, base.t
+    except FMICallError as exc:
+        return _failed(f"transient failed: {exc}", N, forced, tol, x, twins, steps0, reinit0, t_wall)
+    t_avg = n_periods * T
+    n_int = max(1, int(round(t_avg / dt)))
+    dt = t_avg / n_int
+    Q = np.eye(N)
+    logs = np.zeros((n_int, N))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_int, desc="Lyapunov twin runs", unit="interval", mininterval=0.5)
+    k_done = 0
+    try:
+        for k in range(n_int):
+            delta = d0 * max(1.0, float(np.linalg.norm(x)))
+            t1 = t0 + n_tr * T + (k + 1) * dt
+            base.reinit(x, t)
+            base.advance_to(t1)
+            for j, tw in enumerate(twins.twins):
+                tw.reinit(x + delta * Q[:, j], t)
+                tw.advance_to(t1)
+            xb = base.state
+            D = np.column_stack([tw.state - xb for tw in twins.twins]) / delta
+            Q, R = np.linalg.qr(D)
+            sgn = np.sign(np.diag(R))
+            sgn[sgn == 0] = 1.0
+            Q = Q * sgn
+            logs[k] = np.log(np.abs(np.diag(R)))
+            x, t = xb, t1
+            k_done = k + 1
+            if not np.all(np.isfinite(logs[k])) or not np.all(np.isfinite(x)):
+                status, message = "failed", f"non-finite separation at t = {t:g}"
+                break
+            if bar is not None:
+                bar.update(1)
+    except FMICallError as exc:
+        status, message = "failed", f"twin run failed at t = {t:g}: {exc}"
+    except KeyboardInterrupt:
+        status, message = "interrupted", f"interrupted after {k_done} of {n_int} intervals"
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+    logs = logs[:k_done]
+    if k_done == 0:
+        return _failed(message or "no interval done", N, forced, tol, x, twins, steps0, reinit0, t_wall)
+    cum = np.cumsum(logs, axis=0)
+    history = cum / (dt * np.arange(1, k_done + 1))[:, None]
+    lam = history[-1]
+    nb = min(n_blocks, k_done)
+    edges = np.linspace(0, k_done, nb + 1).astype(int)
+    blocks = np.array([logs[a:b].sum(axis=0) / ((b - a) * dt) for a, b in zip(edges[:-1], edges[1:])])
+    ends = history[edges[1:] - 1]
+    last = ends[nb // 2 :] if nb > 1 else ends
+    spread_x = np.ptp(last, axis=0)
+    order = np.argsort(-lam)
+    lam_sorted, spread_sorted = lam[order], spread_x[order]
+    if forced:
+        pos = int(np.searchsorted(-lam_sorted, 0.0))
+        exps = np.insert(lam_sorted, pos, 0.0)
+        spread = np.insert(spread_sorted, pos, 0.0)
+        phase_index = pos
+    else:
+        exps, spread, phase_index = lam_sorted, spread_sorted, None
+    cls = classify(lam_sorted, tol)
+    if status == "ok" and spread_sorted[0] > tol:
+        status = "unconverged"
+        message = (f"spread of the largest exponent over the last blocks {spread_sorted[0]:.2g} > tol {tol:g}; "
+                   "average longer (n_periods)")
+    settings = dict(omega=omega, period=None if forced else T, t_transient=t_transient, n_transient=n_tr,
+                    n_periods=n_periods, dt=dt, d0=d0, n_blocks=n_blocks, tol=tol, t0=t0,
+                    tolerance=sysm.tolerance)
+    return LyapunovResult(exponents=exps, state_exponents=lam_sorted, spread=spread, block_exponents=blocks,
+                          history=history, phase_index=phase_index, classification=cls, tol=tol,
+                          t_average=k_done * dt, n_intervals=k_done, final_state=x,
+                          n_steps=twins.n_steps - steps0, n_reinits=twins.n_reinits - reinit0,
+                          wall_time=time.perf_counter() - t_wall, success=status in ("ok", "unconverged"),
+                          status=status, message=message or "ok", settings=settings,
+                          fmu_path=str(sysm.fmu_path), parameters=dict(sysm.parameters))
+
+
+def _failed(message, N, forced, tol, x, twins, steps0, reinit0, t_wall):
+    M = N + 1 if forced else N
+    nan = np.full(M, np.nan)
+    return LyapunovResult(exponents=nan, state_exponents=np.full(N, np.nan), spread=nan.copy(),
+                          block_exponents=np.zeros((0, N)), history=np.zeros((0, N)), phase_index=None,
+                          classification="failed", tol=tol, t_average=0.0, n_intervals=0,
+                          final_state=np.asarray(x, float), n_steps=twins.n_steps - steps0,
+                          n_reinits=twins.n_reinits - reinit0, wall_time=time.perf_counter() - t_wall,
+                          success=False, status="failed", message=message)
+
+
+def lyapunov_along_sweep(sweep_result, system: FMUSystem, **kwargs) -> np.ndarray:
+    """lyapunov_along_sweep(sweep_result, system, **kwargs) -> (exponents (n, M), classes (n,))
+
+    Spectra at every computed point of a finished sweep, each started from that point's
+    post-transient state (``transient_state``) with n_transient=0, the point's parameter set on
+    ``system`` (``lyapunov_spectrum`` keywords). Twin instances are created once.
+    """
+    twins = TwinRuns(system)
+    r = sweep_result
+    exps, classes = [], []
+    omega = r.settings.get("omega")
+    for i in np.flatnonzero(r.done):
+        system.set_parameters(**{r.parameter: r.values[i]})
+        res = lyapunov_spectrum(twins, state=r.transient_state[i], n_transient=0, omega=omega, **kwargs)
+        exps.append(res.exponents)
+        classes.append(res.classification)
+    return np.array(exps), np.array(classes)

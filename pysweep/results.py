@@ -1,0 +1,254 @@
+"""Frozen result types of the time-domain analyses and their xarray conversion.
+
+Every result carries ``success``, ``status`` ("ok", "partial", "interrupted", "failed"), a
+``message``, cost counters and its ``settings``; ``to_dataset()`` gives an ``xarray.Dataset`` whose
+attributes hold the settings, the FMU's hash and the package versions (``pysweep.provenance``).
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pysweep.errors import InputError
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """One continuation sweep in a parameter (one direction).
+
+    Arrays (n = number of points in sweep order, N states, C recorded coordinates, E extremum
+    slots per coordinate, P recorded periods):
+        values (n,): parameter values in sweep order.
+        done (n,) bool: the point was computed.
+        transient_state (n, N): state after the transient (start of the recording).
+        final_state (n, N): state at the end of the recording (handed to the next point).
+        maxima, minima (n, C, E): refined extrema of the coordinates, NaN-padded.
+        n_maxima, n_minima (n, C): how many were found (may exceed E: then truncated).
+        poincare (n, P, N): stroboscopic states, one per forcing period.
+        amplitude (n, C): (max of maxima − min of minima)/2.
+        period (n,): stroboscopic period k (1 = period-1 orbit), 0 = not periodic within max_period.
+        exponents (n, N+1 or N) or None: Lyapunov spectra per point (``lyapunov=`` setting).
+        lyapunov_class (n,) or None; lyapunov_spread like exponents.
+        wall_time (n,): seconds per point. n_steps: doStep calls in total.
+    """
+
+    parameter: str
+    direction: str
+    values: np.ndarray
+    coordinates: tuple
+    state_names: tuple
+    done: np.ndarray
+    transient_state: np.ndarray
+    final_state: np.ndarray
+    maxima: np.ndarray
+    minima: np.ndarray
+    n_maxima: np.ndarray
+    n_minima: np.ndarray
+    poincare: np.ndarray
+    amplitude: np.ndarray
+    period: np.ndarray
+    wall_time: np.ndarray
+    n_steps: int
+    success: bool
+    status: str
+    message: str
+    settings: dict = field(default_factory=dict)
+    fmu_path: str | None = None
+    parameters: dict = field(default_factory=dict)
+    exponents: np.ndarray | None = None
+    lyapunov_spread: np.ndarray | None = None
+    lyapunov_class: np.ndarray | None = None
+
+    @property
+    def n_done(self) -> int:
+        return int(np.sum(self.done))
+
+    @property
+    def end_state(self) -> np.ndarray:
+        """Final state of the last computed point (to resume or to start the backward sweep)."""
+        idx = np.flatnonzero(self.done)
+        if idx.size == 0:
+            raise InputError("the sweep has no computed point", value=self.status,
+                             rule="resume from a sweep with at least one point", fix="rerun the sweep")
+        return self.final_state[idx[-1]].copy()
+
+    def to_dataset(self):
+        """xarray Dataset with dims (point, coordinate, extremum, period, state[, exponent])."""
+        import xarray as xr
+
+        from pysweep.provenance import provenance_attrs
+
+        n = len(self.values)
+        dv = {
+            self.parameter: (("point",), self.values),
+            "done": (("point",), self.done),
+            "transient_state": (("point", "state"), self.transient_state),
+            "final_state": (("point", "state"), self.final_state),
+            "maxima": (("point", "coordinate", "extremum"), self.maxima),
+            "minima": (("point", "coordinate", "extremum"), self.minima),
+            "n_maxima": (("point", "coordinate"), self.n_maxima),
+            "n_minima": (("point", "coordinate"), self.n_minima),
+            "poincare": (("point", "period", "state"), self.poincare),
+            "amplitude": (("point", "coordinate"), self.amplitude),
+            "stroboscopic_period": (("point",), self.period),
+            "wall_time": (("point",), self.wall_time),
+        }
+        coords = {"point": np.arange(n), "coordinate": list(self.coordinates),
+                  "state": list(self.state_names)}
+        if self.exponents is not None:
+            ne = self.exponents.shape[1]
+            dv["exponents"] = (("point", "exponent"), self.exponents)
+            dv["lyapunov_spread"] = (("point", "exponent"), self.lyapunov_spread)
+            dv["lyapunov_class"] = (("point",), np.asarray(self.lyapunov_class, dtype=str))
+            coords["exponent"] = np.arange(ne)
+        attrs = provenance_attrs(self.settings, fmu_path=self.fmu_path, parameters=self.parameters)
+        attrs.update(kind="sweep", parameter=self.parameter, direction=self.direction,
+                     status=self.status, message=self.message, success=int(self.success),
+                     n_done=self.n_done, n_points=n, n_steps=self.n_steps)
+        return xr.Dataset(dv, coords=coords, attrs=attrs)
+
+
+@dataclass(frozen=True)
+class LyapunovResult:
+    """A Lyapunov spectrum by twin runs.
+
+    exponents (M,): descending; M = N + 1 for a forced system in autonomous form (the forcing
+        phase exponent, exactly 0, is at ``phase_index``), M = N for an autonomous system.
+    state_exponents (N,): the spectrum of the N-dimensional (non-autonomous) part, descending.
+    spread (M,): max − min of the running estimate at the ends of the last half of the blocks.
+    block_exponents (n_blocks, N): the estimate of each block alone.
+    history (n_intervals, N): running estimate after each renormalisation.
+    classification: "periodic" | "quasi-periodic" | "chaotic" | "unresolved" (spread > tol).
+    """
+
+    exponents: np.ndarray
+    state_exponents: np.ndarray
+    spread: np.ndarray
+    block_exponents: np.ndarray
+    history: np.ndarray
+    phase_index: int | None
+    classification: str
+    tol: float
+    t_average: float
+    n_intervals: int
+    final_state: np.ndarray
+    n_steps: int
+    n_reinits: int
+    wall_time: float
+    success: bool
+    status: str
+    message: str
+    settings: dict = field(default_factory=dict)
+    fmu_path: str | None = None
+    parameters: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        return {"exponents": [float(x) for x in self.exponents],
+                "spread": [float(x) for x in self.spread],
+                "classification": self.classification, "tol": self.tol,
+                "t_average": self.t_average, "wall_time": self.wall_time,
+                "n_steps": self.n_steps, "status": self.status, "message": self.message}
+
+    def to_dataset(self):
+        import xarray as xr
+
+        from pysweep.provenance import provenance_attrs
+
+        dv = {
+            "exponents": (("exponent",), self.exponents),
+            "spread": (("exponent",), self.spread),
+            "block_exponents": (("block", "state_exponent"), self.block_exponents),
+            "history": (("interval", "state_exponent"), self.history),
+            "final_state": (("state",), self.final_state),
+        }
+        attrs = provenance_attrs(self.settings, fmu_path=self.fmu_path, parameters=self.parameters)
+        attrs.update(kind="lyapunov", classification=self.classification, tol=self.tol,
+                     t_average=self.t_average, status=self.status, message=self.message,
+                     success=int(self.success), n_steps=self.n_steps, wall_time=self.wall_time,
+                     phase_index=-1 if self.phase_index is None else self.phase_index)
+        return xr.Dataset(dv, attrs=attrs)
+
+
+@dataclass(frozen=True)
+class PhaseResult:
+    """Phase portrait and Poincaré map after the transient.
+
+    t (K,), trajectory (K, 2N): samples of [x, dx/dt]; poincare (P, N): stroboscopic states;
+    period: stroboscopic period (0 = none ≤ max_period); classification from the Lyapunov
+    spectrum if computed, else from the Poincaré points ("periodic" or "not periodic").
+    """
+
+    t: np.ndarray
+    trajectory: np.ndarray
+    poincare: np.ndarray
+    state_names: tuple
+    period: int
+    classification: str
+    lyapunov: LyapunovResult | None
+    success: bool
+    status: str
+    message: str
+    settings: dict = field(default_factory=dict)
+    fmu_path: str | None = None
+    parameters: dict = field(default_factory=dict)
+
+    def to_dataset(self):
+        import xarray as xr
+
+        from pysweep.provenance import provenance_attrs
+
+        n = len(self.state_names)
+        names = list(self.state_names) + [f"der({s})" for s in self.state_names]
+        dv = {"trajectory": (("time", "variable"), self.trajectory),
+              "poincare": (("period", "state"), self.poincare)}
+        attrs = provenance_attrs(self.settings, fmu_path=self.fmu_path, parameters=self.parameters)
+        attrs.update(kind="phase", classification=self.classification, stroboscopic_period=self.period,
+                     status=self.status, message=self.message, success=int(self.success))
+        if self.lyapunov is not None:
+            attrs["exponents"] = json.dumps([float(x) for x in self.lyapunov.exponents])
+        return xr.Dataset(dv, coords={"time": self.t, "variable": names, "state": names[:n]}, attrs=attrs)
+
+
+def write_dataset(ds, path: str | os.PathLike) -> Path:
+    """write_dataset(ds, path): write atomically (temporary name, then rename) as NetCDF (``.nc``)
+    or Zarr (``.zarr``), so a reader never sees a half-written file. Returns the path."""
+    import shutil
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".nc", ".zarr"):
+        raise InputError(f"results file {str(path)!r} has an unknown suffix", value=str(path),
+                         rule="results are written as NetCDF (.nc) or Zarr (.zarr)", fix="use out.nc or out.zarr")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    ds = ds.copy()
+    for name, var in ds.variables.items():  # NetCDF cannot store bool
+        if var.dtype == bool:
+            ds[name] = var.astype(np.int8)
+    if suffix == ".nc":
+        try:
+            import h5py  # noqa: F401  (h5netcdf needs it for writing)
+
+            ds.to_netcdf(tmp, engine="h5netcdf")
+        except ImportError:  # NetCDF-3 via SciPy: no int64, no bool
+            for name, var in ds.variables.items():
+                if var.dtype == np.int64:
+                    ds[name] = var.astype(np.int32)
+            ds.to_netcdf(tmp, engine="scipy")
+        os.replace(tmp, path)
+    else:
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        ds.to_zarr(tmp, mode="w")
+        if path.exists():
+            old = path.with_name(f".{path.name}.{os.getpid()}.old")
+            os.replace(path, old)
+            os.replace(tmp, path)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, path)
+    return path

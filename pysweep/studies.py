@@ -1,0 +1,132 @@
+"""Parametric studies of the absorber (Alabi, Gupta & Barry 2023, Sec. 5, Figs. 8–10): for each
+value of a parameter, the Lyapunov chart (unsafe area, onset F) and, at a chosen Ω, the
+bifurcation diagram in F with its detected jump points."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pysweep.errors import InputError
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """Result of ``parametric_study``.
+
+    Attributes:
+        parameter: the studied parameter; values: its values (k,).
+        charts: value -> ChartResult. bifurcations: value -> {"forward", "backward": SweepResult}.
+        jumps: value -> {direction: JumpResult}. figures: paths written.
+        direction: the sweep direction the table uses (the paper: backward).
+        success, status, message.
+    """
+
+    parameter: str
+    values: tuple
+    charts: dict
+    bifurcations: dict
+    jumps: dict
+    figures: tuple
+    direction: str = "backward"
+    success: bool = True
+    status: int = 0
+    message: str = "done"
+    settings: dict = field(default_factory=dict)
+
+    def table(self) -> list[dict]:
+        rows = []
+        for v in self.values:
+            c = self.charts[v]
+            onset = c.onset(self.direction)
+            row = {self.parameter: v, "unsafe_area": c.unsafe_area(self.direction),
+                   "unsafe_area_forward": c.unsafe_area("forward"),
+                   "min_onset_F": None if np.all(np.isnan(onset)) else float(np.nanmin(onset))}
+            for d, j in self.jumps.get(v, {}).items():
+                row[f"first_jump_{d}"] = j.first
+                row[f"second_jump_{d}"] = j.second
+            rows.append(row)
+        return rows
+
+    def largest_unsafe_value(self) -> float:
+        return max(self.values, key=lambda v: self.charts[v].unsafe_area(self.direction))
+
+    def table_markdown(self) -> str:
+        rows = self.table()
+        keys = list(rows[0])
+        fmt = lambda x: "–" if x is None else (f"{x:.4g}" if isinstance(x, float) else str(x))  # noqa: E731
+        lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+        lines += ["| " + " | ".join(fmt(r[k]) for k in keys) + " |" for r in rows]
+        return "\n".join(lines)
+
+    def summary(self) -> dict:
+        return {"parameter": self.parameter, "direction": self.direction, "table": self.table(),
+                "largest_unsafe_area_at": self.largest_unsafe_value(), "figures": [str(f) for f in self.figures],
+                "success": self.success, "message": self.message}
+
+
+def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimensional", omegas, F_values,
+                     parameters: dict | None = None, bifurcation_omega: float | None = None,
+                     bifurcation_F=None, n_transient: int = 300, n_periods: int = 50, n_lyapunov: int = 1000,
+                     tolerance: float = 1e-8, workers: int | None = 1, scheduler=None, fresh: bool = False,
+                     store_dir=None, out_dir=None, figure_format: str = "png", progress: bool = False,
+                     direction: str = "backward", jump_settings: dict | None = None) -> StudyResult:
+    """parametric_study(parameter, values, *, fmu=None, model="nondimensional", omegas, F_values,
+    parameters=None, bifurcation_omega=None, bifurcation_F=None, n_transient=300, n_periods=50,
+    n_lyapunov=1000, tolerance=1e-8, workers=1, scheduler=None, fresh=False, store_dir=None,
+    out_dir=None, figure_format="png", progress=False, direction="backward") -> StudyResult
+
+    The Lyapunov chart for each value of ``parameter`` (any parameter by name), compared on one
+    figure, with the bifurcation diagram at ``bifurcation_omega`` and its jumps
+    (``pysweep.jumps.detect_jumps`` rule, ``jump_settings``) for each value; a table of unsafe
+    area and onset F (``direction`` sweeps, the paper's choice: backward).
+    """
+    from pysweep.charts import lyapunov_chart
+
+    values = tuple(float(v) for v in np.atleast_1d(values))
+    if not values:
+        raise InputError("no values to study", value=values, rule="at least one value",
+                         fix="e.g. --values 1.3e-8,1.9e-8,2.7e-8")
+    if fmu is None:
+        from fmu.build import build_fmu
+
+        fmu = build_fmu(model).path
+    parameters = dict(parameters or {})
+    charts, bifs, jumps, figures = {}, {}, {}, []
+    for v in values:
+        store = Path(store_dir) / f"{parameter}={v:g}.zarr" if store_dir else None
+        charts[v] = lyapunov_chart(fmu, omegas=omegas, F_values=F_values, parameters={**parameters, parameter: v},
+                                   n_transient=n_transient, n_periods=n_periods, n_lyapunov=n_lyapunov,
+                                   tolerance=tolerance, store=store, fresh=fresh, workers=workers,
+                                   scheduler=scheduler, progress=progress)
+    if bifurcation_omega is not None:
+        from pysweep.jumps import sweep_jumps
+        from pysweep.sweep import bifurcation
+        from pysweep.system import FMUSystem
+
+        grid = np.linspace(0, 500, 251) if bifurcation_F is None else np.asarray(bifurcation_F, float)
+        with FMUSystem(fmu, tolerance=tolerance) as system:
+            for v in values:
+                system.set_parameters(**parameters, **{parameter: v, "Omega": bifurcation_omega})
+                bifs[v] = bifurcation(system, grid, "F", direction="both", omega=bifurcation_omega,
+                                      n_transient=n_transient, n_periods=n_periods, progress=progress)
+                jumps[v] = {d: sweep_jumps(r, **(jump_settings or {})) for d, r in bifs[v].items()}
+    if out_dir is not None:
+        from pysweep.plots_charts import plot_study_charts
+
+        out = Path(out_dir)
+        figures.append(plot_study_charts(parameter, charts, out / f"study_{parameter}_charts.{figure_format}",
+                                         direction=direction))
+        if bifs:
+            from pysweep.plots_timedomain import plot_bifurcation
+
+            for v in values:
+                figures.append(plot_bifurcation(
+                    bifs[v], out / f"study_{parameter}={v:g}_bifurcation.{figure_format}", jumps=jumps[v],
+                    title=f"{parameter} = {v:g}, Ω = {bifurcation_omega:g}"))
+    ok = all(c.success for c in charts.values()) and all(r.success for b in bifs.values() for r in b.values())
+    return StudyResult(parameter, values, charts, bifs, jumps, tuple(figures), direction=direction, success=ok,
+                       status=0 if ok else 1, message="done" if ok else "some points failed (see charts)",
+                       settings=dict(omegas=list(map(float, omegas)), F_values=list(map(float, F_values)),
+                                     bifurcation_omega=bifurcation_omega, parameters=parameters))

@@ -1,0 +1,402 @@
+"""Continuation (bifurcation) sweeps in any parameter, forward and backward, on an FMUSystem.
+
+Each point: set the parameter → ``reinit(previous final state, t=0)`` → transient of n_transient
+forcing periods (one ``doStep``) → ``n_periods`` recorded periods at ``samples_per_period``
+communication points each (``FMUSystem.record``) → extrema of the chosen coordinates (velocity sign
+change, Hermite-refined, ``pysweep.sampling``) and the stroboscopic Poincaré points (t = k·T).
+Every point runs an integer number of periods from t = 0, so the forcing phase at hand-off is 0 and
+re-initialising at t = 0 continues the motion exactly in phase, for sweeps in F as well as in Ω.
+The backward sweep starts from the forward sweep's last final state. A sweep resumed from a
+previous run's ``end_state`` reproduces the single run bit for bit (every point re-initialises).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from pysweep.errors import FMICallError, InputError, PysweepError
+from pysweep.results import SweepResult, write_dataset
+from pysweep.sampling import find_extrema, period_of
+from pysweep.system import FMUSystem
+
+FREQUENCY_NAMES = ("Omega", "omega")
+DEFAULT_N_TRANSIENT = 300
+DEFAULT_N_PERIODS = 100
+DEFAULT_SAMPLES_PER_PERIOD = 16
+
+
+def default_coordinate(system: FMUSystem) -> str:
+    """The HIM–HAS–NVAI's hand-arm displacement ``xa`` if present, else the first state."""
+    return "xa" if "xa" in system.state_names else system.state_names[0]
+
+
+def forcing_period(system: FMUSystem, omega: float | None = None, period: float | None = None,
+                   omega_name: str | None = None) -> tuple[float, str | None]:
+    """forcing_period(system, omega=None, period=None, omega_name=None) -> (T, omega_name)
+
+    T = 2π/Ω with Ω = ``omega`` or the FMU's value of its frequency parameter (``omega_name``,
+    default the first of "Omega", "omega" the FMU has); ``period`` overrides (autonomous systems).
+    """
+    if period is not None:
+        if not (period > 0 and math.isfinite(period)):
+            raise InputError(f"period {period!r} is not positive", value=period, rule="period > 0",
+                             fix="e.g. period=1.0")
+        return float(period), omega_name
+    if omega_name is None:
+        omega_name = next((n for n in FREQUENCY_NAMES if n in system.parameter_names), None)
+    if omega is None:
+        if omega_name is None:
+            raise InputError("the FMU has no forcing-frequency parameter and no period was given",
+                             value=list(system.parameter_names), rule="a sampling period is needed",
+                             fix="pass period= (autonomous system) or omega_name=")
+        omega = system.parameter_value(omega_name)
+    if not (omega > 0 and math.isfinite(omega)):
+        raise InputError(f"forcing frequency {omega!r} is not positive", value=omega, rule="omega > 0",
+                         fix="e.g. omega=1.6903")
+    return 2 * math.pi / float(omega), omega_name
+
+
+def _check_count(name, value, minimum):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise InputError(f"{name} = {value!r} is not a whole number ≥ {minimum}", value=value,
+                         rule=f"{name} is an integer ≥ {minimum}", fix=f"e.g. {name}={max(minimum, 1) * 100}")
+    return int(value)
+
+
+def _check_values(values):
+    v = np.asarray(values, dtype=float).reshape(-1)
+    if v.size == 0:
+        raise InputError("the sweep grid is empty", value=[], rule="a grid has at least 1 point",
+                         fix="e.g. --grid 0:500:251 or values=np.linspace(0, 500, 251)")
+    if not np.all(np.isfinite(v)):
+        raise InputError("the sweep grid has non-finite values", value=v.tolist(), rule="finite values",
+                         fix="check the grid")
+    return v
+
+
+def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "forward",
+          omega: float | None = None, omega_name: str | None = None, period: float | None = None,
+          t_transient: float | None = None, n_transient: int = DEFAULT_N_TRANSIENT,
+          n_periods: int = DEFAULT_N_PERIODS, samples_per_period: int = DEFAULT_SAMPLES_PER_PERIOD,
+          coordinates=None, initial_state=None, max_extrema: int | None = None,
+          max_period: int = 16, period_rtol: float = 1e-3, lyapunov: dict | None = None,
+          checkpoint=None, checkpoint_every: float = 10.0, progress: bool = False,
+          on_point=None) -> SweepResult:
+    """sweep(system, values, parameter="F", *, direction="forward", omega=None, omega_name=None,
+    period=None, t_transient=None, n_transient=300, n_periods=100, samples_per_period=16,
+    coordinates=None, initial_state=None, max_extrema=None, max_period=16, period_rtol=1e-3,
+    lyapunov=None, checkpoint=None, checkpoint_every=10.0, progress=False, on_point=None)
+    -> SweepResult
+
+    One continuation sweep (numerical bifurcation diagram, Alabi et al. 2023 Sec. 4.3).
+
+    Keywords:
+        values: the parameter grid in the order given (``direction="backward"`` reverses it).
+        parameter: the swept parameter (default "F").
+        omega: forcing frequency Ω (default: the FMU's value of ``omega_name``); T = 2π/Ω. When the
+            swept parameter is the frequency itself, T follows it point by point.
+        period: sampling period for autonomous systems (overrides omega).
+        t_transient: transient time, rounded up to whole periods (default n_transient periods).
+        n_transient: transient periods discarded per point (default 300).
+        n_periods: recorded periods per point (default 100).
+        samples_per_period: communication points per period m (default 16; extrema are refined on
+            a quintic Hermite interpolant between them).
+        coordinates: state names whose extrema are recorded (default ``xa`` or the first state).
+        initial_state: the first point's start (default the FMU's start values: rest).
+        max_extrema: extremum slots per coordinate and point (default 4·n_periods).
+        max_period, period_rtol: stroboscopic period detection (``sampling.period_of``).
+        lyapunov: None, or keywords for ``lyapunov.lyapunov_spectrum`` (n_periods, dt, d0, tol):
+            a spectrum per point from the state after the transient, on twin instances.
+        checkpoint: a .nc/.zarr path; the points done are written (atomically) every
+            ``checkpoint_every`` seconds, at the end and on interruption.
+        progress: show a tqdm progress bar. on_point: callback(i, result_so_far_dict).
+
+    Returns:
+        SweepResult (status "ok", or "failed" at the first point whose integration failed; the
+        points before it are kept, ``done`` marks them).
+    """
+    if parameter not in system.parameter_names:
+        from pysweep.errors import UnknownNameError
+
+        raise UnknownNameError(parameter, "parameter", list(system.parameter_names))
+    v = _check_values(values)
+    if direction not in ("forward", "backward"):
+        raise InputError(f"direction {direction!r} is not forward or backward", value=direction,
+                         rule="forward | backward (use bifurcation() for both)", fix="direction='forward'")
+    if direction == "backward":
+        v = v[::-1].copy()
+    n_transient = _check_count("n_transient", n_transient, 0)
+    n_periods = _check_count("n_periods", n_periods, 1)
+    m = _check_count("samples_per_period", samples_per_period, 2)
+    if t_transient is not None and not (t_transient >= 0):
+        raise InputError(f"t_transient = {t_transient!r} is negative", value=t_transient,
+                         rule="t_transient ≥ 0", fix="e.g. t_transient=1000")
+    coords = tuple(coordinates or (default_coordinate(system),))
+    ci = [system.state_index(c) for c in coords]
+    vi = [system.velocity_index(c) for c in coords]
+    N = system.n_states
+    E = int(max_extrema or 4 * n_periods)
+    T0, omega_name = forcing_period(system, omega, period, omega_name)
+    sweeps_frequency = parameter == omega_name and period is None
+    if omega is not None and omega_name is not None and not sweeps_frequency:
+        system.set_parameters(**{omega_name: omega})
+    x = system.default_state.copy() if initial_state is None else np.asarray(initial_state, float).copy()
+    if x.shape != (N,):
+        raise InputError(f"initial_state has shape {x.shape}", value=x.shape, rule=f"({N},) in state order "
+                         f"{system.state_names}", fix="pass a previous sweep's end_state")
+    settings = dict(parameter=parameter, values=v.tolist(), direction=direction, omega=omega,
+                    omega_name=omega_name, period=period, t_transient=t_transient, n_transient=n_transient,
+                    n_periods=n_periods, samples_per_period=m, coordinates=list(coords),
+                    initial_state=x.tolist(), tolerance=system.tolerance, max_period=max_period,
+                    period_rtol=period_rtol, lyapunov=lyapunov)
+
+    n = len(v)
+    arrays = dict(
+        done=np.zeros(n, bool), transient_state=np.full((n, N), np.nan), final_state=np.full((n, N), np.nan),
+        maxima=np.full((n, len(coords), E), np.nan), minima=np.full((n, len(coords), E), np.nan),
+        n_maxima=np.zeros((n, len(coords)), np.int64), n_minima=np.zeros((n, len(coords)), np.int64),
+        poincare=np.full((n, n_periods, N), np.nan), amplitude=np.full((n, len(coords)), np.nan),
+        period=np.zeros(n, np.int64), wall_time=np.zeros(n))
+    lyap = None
+    if lyapunov is not None:
+        from pysweep.lyapunov import TwinRuns
+
+        twins = TwinRuns(system)
+        lyap = dict(exponents=None, spread=None, cls=np.full(n, "", dtype=object))
+    buf = np.empty((n_periods * m + 1, 2 * N))
+    steps0 = system.n_steps
+    status, message = "ok", f"{n} points"
+    last_write = time.perf_counter()
+
+    def make_result(status, message):
+        extra = {}
+        if lyap is not None and lyap["exponents"] is not None:
+            extra = dict(exponents=lyap["exponents"].copy(), lyapunov_spread=lyap["spread"].copy(),
+                         lyapunov_class=lyap["cls"].astype(str))
+        return SweepResult(parameter=parameter, direction=direction, values=v.copy(), coordinates=coords,
+                           state_names=tuple(system.state_names),
+                           **{k: a.copy() for k, a in arrays.items()},
+                           n_steps=system.n_steps - steps0, success=status == "ok", status=status,
+                           message=message, settings=settings, fmu_path=str(system.fmu_path),
+                           parameters=dict(system.parameters), **extra)
+
+    def flush(status, message):
+        if checkpoint is not None:
+            write_dataset(make_result(status, message).to_dataset(), checkpoint)
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n, desc=f"{direction} sweep in {parameter}", unit="pt")
+    try:
+        for i in range(n):
+            t_start = time.perf_counter()
+            system.set_parameters(**{parameter: v[i]})
+            T = 2 * math.pi / v[i] if sweeps_frequency else T0
+            if sweeps_frequency and not v[i] > 0:
+                raise InputError(f"frequency {v[i]} is not positive", value=v[i], rule="omega > 0",
+                                 fix="sweep over positive frequencies")
+            ntr = n_transient if t_transient is None else int(math.ceil(t_transient / T - 1e-9))
+            try:
+                system.reinit(x, 0.0)
+                if ntr:
+                    system.advance_to(ntr * T)
+                buf[0] = system.state_and_derivative()
+                times = T * (ntr + np.arange(1, n_periods * m + 1) / m)
+                system.record(times, buf[1:])
+            except (FMICallError, InputError) as exc:
+                status, message = "failed", f"point {i} ({parameter} = {v[i]:g}) failed: {exc}"
+                break
+            if not np.all(np.isfinite(buf)):
+                status, message = "failed", f"point {i} ({parameter} = {v[i]:g}) diverged (non-finite state)"
+                break
+            arrays["transient_state"][i] = buf[0, :N]
+            x = buf[-1, :N].copy()
+            arrays["final_state"][i] = x
+            tt = np.concatenate([[ntr * T], times])
+            for c, (si, vj) in enumerate(zip(ci, vi)):
+                acc = None if vj is None else buf[:, N + vj]
+                _, qe, kind = find_extrema(tt, buf[:, si], buf[:, N + si], acc)
+                mx, mn = qe[kind > 0], qe[kind < 0]
+                arrays["n_maxima"][i, c], arrays["n_minima"][i, c] = mx.size, mn.size
+                arrays["maxima"][i, c, : min(E, mx.size)] = mx[:E]
+                arrays["minima"][i, c, : min(E, mn.size)] = mn[:E]
+                if mx.size and mn.size:
+                    arrays["amplitude"][i, c] = 0.5 * (mx.max() - mn.min())
+                else:  # monotone (e.g. decaying without oscillation): half the range sampled
+                    arrays["amplitude"][i, c] = 0.5 * np.ptp(buf[:, si])
+            pts = buf[m::m, :N]
+            arrays["poincare"][i] = pts
+            arrays["period"][i] = period_of(pts, max_period=max_period, rtol=period_rtol)
+            if lyap is not None:
+                from pysweep.lyapunov import lyapunov_spectrum
+
+                kw = dict(lyapunov)
+                res = lyapunov_spectrum(twins, state=arrays["transient_state"][i], n_transient=0,
+                                        omega=None if period else 2 * math.pi / T,
+                                        period=period, **kw)
+                if lyap["exponents"] is None:
+                    lyap["exponents"] = np.full((n, res.exponents.size), np.nan)
+                    lyap["spread"] = np.full((n, res.exponents.size), np.nan)
+                lyap["exponents"][i] = res.exponents
+                lyap["spread"][i] = res.spread
+                lyap["cls"][i] = res.classification
+            arrays["done"][i] = True
+            arrays["wall_time"][i] = time.perf_counter() - t_start
+            if bar is not None:
+                bar.update(1)
+            if on_point is not None:
+                on_point(i, arrays)
+            if checkpoint is not None and time.perf_counter() - last_write > checkpoint_every:
+                flush("partial", f"{i + 1} of {n} points done")
+                last_write = time.perf_counter()
+    except KeyboardInterrupt:
+        done = int(arrays["done"].sum())
+        flush("interrupted", f"interrupted after {done} of {n} points")
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+    result = make_result(status, message)
+    flush(status, message)
+    return result
+
+
+def bifurcation(system: FMUSystem, values, parameter: str = "F", *, direction: str = "both",
+                checkpoint=None, **kwargs) -> dict[str, SweepResult]:
+    """bifurcation(system, values, parameter="F", *, direction="both", checkpoint=None, **kwargs)
+    -> {"forward": SweepResult, "backward": SweepResult}
+
+    Forward and/or backward sweeps (``sweep`` keywords). With "both", the backward sweep starts
+    from the forward sweep's end state and covers the same grid reversed. ``checkpoint`` paths get
+    the direction inserted before the suffix when both are run (``out.forward.nc``).
+    """
+    from pathlib import Path
+
+    if direction not in ("forward", "backward", "both"):
+        raise InputError(f"direction {direction!r} is not forward, backward or both", value=direction,
+                         rule="forward | backward | both", fix="--direction both")
+    dirs = ("forward", "backward") if direction == "both" else (direction,)
+    out: dict[str, SweepResult] = {}
+    for d in dirs:
+        cp = checkpoint
+        if checkpoint is not None and len(dirs) > 1:
+            p = Path(checkpoint)
+            cp = p.with_name(f"{p.stem}.{d}{p.suffix}")
+        kw = dict(kwargs)
+        if d == "backward" and "forward" in out:
+            if not out["forward"].success:
+                break
+            kw["initial_state"] = out["forward"].end_state
+        out[d] = sweep(system, values, parameter, direction=d, checkpoint=cp, **kw)
+    return out
+
+
+def sweeps_to_dataset(results: dict[str, SweepResult]):
+    """sweeps_to_dataset(results) -> xarray.Dataset with a leading ``direction`` dimension; points
+    are indexed by the parameter value in ascending order so the directions align."""
+    import xarray as xr
+
+    parts = []
+    for d, r in results.items():
+        ds = r.to_dataset()
+        order = np.argsort(r.values, kind="stable")
+        ds = ds.isel(point=order).assign_coords(point=np.asarray(r.values)[order])
+        ds = ds.drop_vars(r.parameter).rename(point=r.parameter)
+        for k in ("status", "message", "n_done", "n_steps", "success", "direction", "settings"):
+            ds[f"{k}"] = ((), ds.attrs.pop(k)) if k in ds.attrs else ((), "")
+        parts.append(ds.expand_dims(direction=[d]))
+    ds = xr.concat(parts, dim="direction", combine_attrs="drop_conflicts")
+    return ds
+
+
+def run_column(system: FMUSystem, F_values, omega: float, *, parameter: str = "F",
+               lyapunov: dict | None = None, **kwargs) -> dict[str, dict[str, np.ndarray]]:
+    """run_column(system, F_values, omega, *, parameter="F", lyapunov=None, **kwargs)
+    -> {"forward": {...}, "backward": {...}}
+
+    One Ω column of a Lyapunov chart: a forward sweep in F from rest and a backward sweep from its
+    end state, with a Lyapunov spectrum and class per point when ``lyapunov`` is given (default
+    ``{}`` = the ``lyapunov_spectrum`` defaults; pass None to skip). Each direction's dict holds
+    arrays in ascending F: ``F`` (n,), ``amplitude`` (n, C), ``period`` (n,), ``exponents``
+    (n, M), ``spread`` (n, M), ``classification`` (n,) str, ``done`` (n,), and ``status``.
+    """
+    res = bifurcation(system, F_values, parameter, direction="both", omega=omega,
+                      lyapunov={} if lyapunov is None else lyapunov, **kwargs)
+    out = {}
+    for d, r in res.items():
+        order = np.argsort(r.values, kind="stable")
+        out[d] = dict(F=r.values[order], amplitude=r.amplitude[order], period=r.period[order],
+                      exponents=None if r.exponents is None else r.exponents[order],
+                      spread=None if r.lyapunov_spread is None else r.lyapunov_spread[order],
+                      classification=None if r.lyapunov_class is None else r.lyapunov_class[order],
+                      done=r.done[order], status=r.status)
+    return out
+
+
+def phase_portrait(system: FMUSystem, F: float | None = None, omega: float | None = None, *,
+                   parameter: str = "F", approach: str = "forward", n_approach: int = 51,
+                   state=None, n_transient: int = DEFAULT_N_TRANSIENT, n_periods: int = 200,
+                   samples_per_period: int = 64, lyapunov: dict | None = None, max_period: int = 16,
+                   period_rtol: float = 1e-3):
+    """phase_portrait(system, F=None, omega=None, *, parameter="F", approach="forward",
+    n_approach=51, state=None, n_transient=300, n_periods=200, samples_per_period=64,
+    lyapunov=None, max_period=16, period_rtol=1e-3) -> PhaseResult
+
+    Phase portrait (trajectory samples) and stroboscopic Poincaré map at (F, Ω) after the transient
+    (Alabi et al. 2023 Fig. 6). ``approach="forward"`` reaches F by a forward sweep from rest over
+    ``n_approach`` points of [0, F] (the paper's Fig. 6 states), ``"rest"`` starts at rest at F,
+    or pass ``state``. With ``lyapunov`` (keywords of ``lyapunov_spectrum``, ``{}`` = defaults) the
+    class comes from the spectrum; otherwise from the Poincaré points ("periodic" with period k,
+    else "not periodic"). Arrays: t (K,), trajectory (K, 2N), poincare (n_periods, N).
+    """
+    from pysweep.results import PhaseResult
+
+    if F is None:
+        F = system.parameter_value(parameter)
+    T, omega_name = forcing_period(system, omega)
+    if omega is not None and omega_name is not None:
+        system.set_parameters(**{omega_name: omega})
+    n_periods = _check_count("n_periods", n_periods, 1)
+    m = _check_count("samples_per_period", samples_per_period, 2)
+    if state is None:
+        if approach == "forward":
+            pre = sweep(system, np.linspace(0.0, F, max(2, int(n_approach))), parameter, omega=omega,
+                        n_transient=n_transient, n_periods=1)
+            if not pre.success:
+                return PhaseResult(np.zeros(0), np.zeros((0, 2 * system.n_states)), np.zeros((0, system.n_states)),
+                                   tuple(system.state_names), 0, "failed", None, False, "failed", pre.message)
+            state, ntr = pre.transient_state[-1], 0
+        elif approach == "rest":
+            state, ntr = system.default_state, n_transient
+        else:
+            raise InputError(f"approach {approach!r} is not forward or rest", value=approach,
+                             rule="approach = 'forward' | 'rest' (or pass state=)", fix="approach='forward'")
+    else:
+        ntr = n_transient
+    system.set_parameters(**{parameter: F})
+    system.reinit(state, 0.0)
+    if ntr:
+        system.advance_to(ntr * T)
+    x_start = system.state
+    times = T * (ntr + np.arange(1, n_periods * m + 1) / m)
+    buf = np.empty((len(times), 2 * system.n_states))
+    system.record(times, buf)
+    pts = buf[m - 1 :: m, : system.n_states].copy()
+    per = period_of(pts, max_period=max_period, rtol=period_rtol)
+    lres = None
+    if lyapunov is not None:
+        from pysweep.lyapunov import lyapunov_spectrum
+
+        lres = lyapunov_spectrum(system, state=x_start, n_transient=0, omega=2 * math.pi / T, **lyapunov)
+        cls = lres.classification
+    else:
+        cls = "periodic" if per else "not periodic"
+    settings = dict(F=F, parameter=parameter, omega=omega, approach=approach, n_approach=n_approach,
+                    n_transient=n_transient, n_periods=n_periods, samples_per_period=m, lyapunov=lyapunov)
+    return PhaseResult(times, buf, pts, tuple(system.state_names), per, cls, lres, True, "ok",
+                       f"{cls}, stroboscopic period {per}", settings, str(system.fmu_path),
+                       dict(system.parameters))

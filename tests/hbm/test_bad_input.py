@@ -1,0 +1,44 @@
+import numpy as np
+import pytest
+
+from pysweep.errors import InputError
+from pysweep.hbm.continuation import newton
+from pysweep.hbm.fourier import fourier_layout
+from pysweep.hbm.residual import HBMProblem
+
+
+def test_zero_harmonics(duffing):
+    with pytest.raises(InputError, match=r"n_harmonics = 0") as e:
+        HBMProblem(duffing, 0)
+    assert "H ≥ 1" in str(e.value) and e.value.fix
+
+
+def test_aliasing_sample_count():
+    with pytest.raises(InputError, match="aliases") as e:
+        fourier_layout(3, 12)
+    assert e.value.value == 12 and "13" in e.value.rule
+
+
+def test_grid_of_zero_points():
+    from pysweep.cli.common import parse_grid
+    from pysweep.hbm.charts import stability_chart
+
+    with pytest.raises(InputError, match="0 points"):
+        parse_grid("1.4:2:0")
+    with pytest.raises(InputError, match="at least 1 point"):
+        stability_chart("duffing", F=np.array([]), Omega=np.array([1.0]))
+
+
+def test_non_converging_newton_is_data(duffing):
+    prob = HBMProblem(duffing, 1)
+    p = duffing.parameter_vector(dict(gamma=10.0, F=50.0, Omega=1.0))
+    r = newton(lambda y: prob.residual_and_jacobian(y, p), np.full(prob.size, 1e3), max_iter=3)
+    assert not r.success and r.status == 1 and "3 iterations" in r.message
+    assert np.isfinite(r.residual_norm) and r.residual_norm > 1.0
+
+
+def test_bad_stability_method(duffing):
+    from pysweep.hbm.frf import frequency_response
+
+    with pytest.raises(InputError, match="stability"):
+        frequency_response(duffing, F=1.0, omega_range=(0.5, 1.0), stability="eigen")

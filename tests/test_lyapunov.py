@@ -1,0 +1,130 @@
+"""Twin-run Lyapunov spectra against independent oracles: Lorenz (literature), the damped linear
+oscillator (analytic eigenvalues), the HIM-HAS-NVAI regimes of Fig. 6, and a variational-equation
+spectrum of the spec's equations computed here with SciPy."""
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from pysweep.errors import InputError
+from pysweep.lyapunov import TwinRuns, classify, lyapunov_spectrum
+from pysweep.sweep import sweep
+from pysweep.system import FMUSystem
+from tests.oracles import NOMINAL, nvai_rhs
+
+OMEGA = 1.6903
+
+
+def test_lorenz_spectrum(fmus):
+    """Literature values (Sprott 2003; Wolf et al. 1985): 0.9056, 0, -14.5723; the sum is exactly
+    -(sigma + 1 + beta) = -13.6667. Tolerances: 0.02, 0.01, 0.05 after 1000 time units."""
+    s = FMUSystem(fmus["lorenz"])
+    r = lyapunov_spectrum(s, period=0.1, dt=0.1, n_transient=100, n_periods=10000)
+    print("Lorenz exponents", r.exponents, "spread", r.spread, "time", r.wall_time)
+    assert r.phase_index is None and r.exponents.size == 3
+    err = np.abs(r.exponents - [0.9056, 0.0, -14.5723])
+    assert np.all(err < [0.02, 0.01, 0.05]), r.exponents
+    assert abs(r.exponents.sum() + (10 + 1 + 8 / 3)) < 1e-3
+    assert r.classification == "chaotic"
+    s.close()
+
+
+@pytest.mark.parametrize("c, expected", [(5.0, [-1.0, -4.0]), (0.2, [-0.1, -0.1])])
+def test_linear_oscillator_exponents_are_eigenvalue_real_parts(fmus, c, expected):
+    """x'' + c x' + 4 x = F cos(1.5 t): eigenvalues (-c ± sqrt(c^2 - 16))/2; their real parts
+    are the exponents; the forcing phase adds exactly 0."""
+    s = FMUSystem(fmus["linear"], parameters=dict(m=1.0, c=c, k=4.0, F=1.0, omega=1.5))
+    r = lyapunov_spectrum(s, n_transient=0, n_periods=100, dt=0.5)
+    print("linear", c, r.exponents)
+    assert r.exponents[0] == 0.0 and r.phase_index == 0
+    np.testing.assert_allclose(r.state_exponents, expected, atol=2e-3)
+    assert r.classification == "periodic"
+    s.close()
+
+
+def _forward_to(system, F_end, n_points):
+    """State after a forward sweep from rest up to F_end (state after the last transient)."""
+    r = sweep(system, np.linspace(0, F_end, n_points), omega=OMEGA, n_transient=300, n_periods=1)
+    assert r.success
+    return r.transient_state[-1]
+
+
+@pytest.mark.parametrize("F, n_points, expected", [(100.0, 11, "periodic"), (300.0, 31, "quasi-periodic"),
+                                                   (7900.0, 80, "chaotic")])
+def test_nvai_regimes_of_fig6(fmus, F, n_points, expected):
+    s = FMUSystem(fmus["nondimensional"])
+    x = _forward_to(s, F, n_points)
+    r = lyapunov_spectrum(s, state=x, omega=OMEGA, n_transient=0, n_periods=1000)
+    print(f"NVAI F={F}: exponents {np.round(r.exponents, 5)} spread {np.round(r.spread, 5)} "
+          f"class {r.classification} time {r.wall_time:.2f}s")
+    assert r.classification == expected
+    assert r.exponents[r.phase_index] == 0.0 and r.exponents.size == 7
+    lam = r.state_exponents
+    if expected == "periodic":
+        assert lam[0] < -0.05
+    elif expected == "quasi-periodic":  # two zero exponents of the autonomous form
+        assert abs(lam[0]) < 1e-3 and lam[1] < -0.01
+        assert np.sum(np.abs(r.exponents) < 1e-3) == 2
+    else:
+        assert lam[0] > 0.05
+    s.close()
+
+
+# ---------------------------------------------------------------- variational reference
+def _nvai_jacobian(y, p):
+    yH, vH, ya, va, yN, vN = y
+    d2 = (yH - yN) ** 2
+    z1, z2, z3, z4 = p["zeta1"], p["zeta2"], p["zeta3"], p["zeta4"]
+    a, a2 = p["alpha"], p["alpha2"]
+    kn = p["kr2"] + 3 * p["krnl2"] * d2
+    J = np.zeros((6, 6))
+    J[0, 1] = J[2, 3] = J[4, 5] = 1.0
+    J[1] = [-1 - p["kr1"] - 3 * p["krnl1"] * yH**2 - kn, -2 * (z1 + z2 + z3), p["kr1"], 2 * z2, kn, 2 * z3]
+    J[3] = [a2 * p["kr1"], 2 * a2 * z2, -a2 * (p["kr3"] + p["kr1"]), -2 * a2 * (z4 + z2), 0, 0]
+    J[5] = [a * kn, 2 * a * z3, 0, 0, -a * kn, -2 * a * z3]
+    return J
+
+
+def _variational_spectrum(x0, p, n_periods):
+    T = 2 * np.pi / p["Omega"]
+
+    def rhs(t, z):
+        y, Y = z[:6], z[6:].reshape(6, 6)
+        return np.concatenate([nvai_rhs(t, y, p), (_nvai_jacobian(y, p) @ Y).ravel()])
+
+    y, Q, logs = np.asarray(x0, float), np.eye(6), np.zeros(6)
+    for k in range(n_periods):
+        sol = solve_ivp(rhs, (k * T, (k + 1) * T), np.concatenate([y, Q.ravel()]), method="DOP853",
+                        rtol=1e-11, atol=1e-11)
+        y, Y = sol.y[:6, -1], sol.y[6:, -1].reshape(6, 6)
+        Q, R = np.linalg.qr(Y)
+        sg = np.sign(np.diag(R))
+        Q, logs = Q * sg, logs + np.log(np.abs(np.diag(R)))
+    return np.sort(logs / (n_periods * T))[::-1]
+
+
+@pytest.mark.parametrize("F", [100.0, 300.0])
+def test_twin_runs_agree_with_variational_equations(fmus, F):
+    """Same start state, same 150 periods, QR every period: the finite-time spectra agree."""
+    s = FMUSystem(fmus["nondimensional"])
+    x = _forward_to(s, F, int(F / 10) + 1)
+    r = lyapunov_spectrum(s, state=x, omega=OMEGA, n_transient=0, n_periods=150)
+    ref = _variational_spectrum(x, dict(NOMINAL, F=F, Omega=OMEGA), 150)
+    print(f"F={F} twin {np.round(r.state_exponents, 6)}\n      var  {np.round(ref, 6)}")
+    # measured agreement ~2e-6 (F = 300: largest 0.001694 both)
+    np.testing.assert_allclose(r.state_exponents[:3], ref[:3], atol=2e-5)
+    np.testing.assert_allclose(r.state_exponents, ref, atol=1e-4)
+    s.close()
+
+
+def test_classify_rule_and_bad_input(fmus):
+    assert classify([0.01, -0.1], tol=2e-3) == "chaotic"
+    assert classify([-0.01, -0.1], tol=2e-3) == "periodic"
+    assert classify([0.001, -0.1], tol=2e-3) == "quasi-periodic"
+    s = FMUSystem(fmus["linear"])
+    with pytest.raises(InputError, match="n_periods"):
+        lyapunov_spectrum(s, n_periods=-3)
+    with pytest.raises(InputError, match="positive"):
+        lyapunov_spectrum(s, n_periods=10, d0=0.0)
+    tw = TwinRuns(s)
+    assert len(tw.twins) == 2
+    s.close()

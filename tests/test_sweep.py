@@ -1,0 +1,176 @@
+"""Continuation sweeps on the HIM-HAS-NVAI FMU: continuity, hand-off, independent reference,
+bad input, interruption."""
+import json
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from pysweep.errors import InputError, UnknownNameError
+from pysweep.results import write_dataset
+from pysweep.sweep import bifurcation, run_column, sweep, sweeps_to_dataset
+from pysweep.system import FMUSystem
+from tests.oracles import NOMINAL, nvai_rhs, reference_solution
+
+OMEGA = 1.6903
+FAST = dict(n_transient=100, n_periods=20)
+
+
+@pytest.fixture(scope="module")
+def nvai(fmus):
+    s = FMUSystem(fmus["nondimensional"])
+    yield s
+    s.close()
+
+
+def test_split_sweep_equals_single_run(nvai):
+    F = np.linspace(150, 300, 16)  # crosses the first jump and into quasi-periodic motion
+    one = sweep(nvai, F, omega=OMEGA, **FAST)
+    a = sweep(nvai, F[:7], omega=OMEGA, **FAST)
+    b = sweep(nvai, F[7:], omega=OMEGA, initial_state=a.end_state, **FAST)
+    for name in ("final_state", "transient_state", "maxima", "minima", "poincare", "amplitude"):
+        joined = np.concatenate([getattr(a, name), getattr(b, name)])
+        np.testing.assert_array_equal(joined, getattr(one, name), err_msg=name)
+    assert one.n_steps == a.n_steps + b.n_steps
+
+
+def test_backward_starts_from_forward_end_and_poincare_matches_reference(nvai):
+    F = np.linspace(50, 100, 6)
+    res = bifurcation(nvai, F, omega=OMEGA, **FAST)
+    fw, bw = res["forward"], res["backward"]
+    np.testing.assert_array_equal(bw.values, F[::-1])
+    assert bw.settings["initial_state"] == fw.end_state.tolist()
+    # independent check: integrate the spec's equations from the recorded post-transient state
+    i = 5
+    p = dict(NOMINAL, F=F[i], Omega=OMEGA)
+    T = 2 * np.pi / OMEGA
+    t0 = 100 * T
+    y = reference_solution(nvai_rhs, fw.transient_state[i], t0 + T * np.arange(0, 4), p)
+    np.testing.assert_allclose(fw.poincare[i, :3], y.T[1:], rtol=1e-6, atol=1e-6 * np.abs(y).max())
+    # periodic below the first jump, and the extrema of xa are symmetric
+    assert (fw.period == 1).all()
+    np.testing.assert_allclose(fw.amplitude[:, 0], np.nanmax(fw.maxima[:, 0], axis=1), rtol=1e-6)
+    ds = sweeps_to_dataset(res)
+    assert ds.sizes["direction"] == 2
+    np.testing.assert_allclose(ds["amplitude"].sel(direction="forward").values[:, 0],
+                               ds["amplitude"].sel(direction="backward").values[:, 0], rtol=1e-5)
+
+
+def test_sweep_in_frequency(nvai):
+    nvai.set_parameters(F=100.0)  # the system keeps the last point's F of earlier sweeps
+    r = sweep(nvai, [1.5, 1.6], "Omega", n_transient=200, n_periods=10, initial_state=None)
+    assert r.success and (r.period == 1).all()
+    # frequency sweep restarts each point at phase 0 with T = 2 pi / Omega
+    T = 2 * np.pi / 1.6
+    p = dict(NOMINAL, F=100.0, Omega=1.6)
+    y = reference_solution(nvai_rhs, r.transient_state[1], 200 * T + T * np.arange(0, 2), p)
+    np.testing.assert_allclose(r.poincare[1, 0], y[:, 1], rtol=1e-6, atol=1e-5)
+
+
+def test_bad_input_is_refused_and_writes_nothing(nvai, tmp_path):
+    out = tmp_path / "s.nc"
+    with pytest.raises(UnknownNameError, match="Fx"):
+        sweep(nvai, [1.0], "Fx", checkpoint=out)
+    with pytest.raises(InputError, match="empty"):
+        sweep(nvai, [], checkpoint=out)
+    with pytest.raises(InputError, match="n_periods"):
+        sweep(nvai, [1.0], n_periods=-5, checkpoint=out)
+    with pytest.raises(InputError, match="n_transient"):
+        sweep(nvai, [1.0], n_transient=-1, checkpoint=out)
+    with pytest.raises(UnknownNameError, match="xq"):
+        sweep(nvai, [1.0], coordinates=["xq"], checkpoint=out)
+    with pytest.raises(InputError, match="direction"):
+        bifurcation(nvai, [1.0], direction="sideways", checkpoint=out)
+    assert not out.exists()
+
+
+def test_interrupted_sweep_keeps_points_done(nvai, tmp_path):
+    out = tmp_path / "s.nc"
+
+    def stop(i, arrays):
+        if i == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        sweep(nvai, np.linspace(0, 100, 10), omega=OMEGA, checkpoint=out, on_point=stop, **FAST)
+    ds = xr.open_dataset(out)
+    assert ds.attrs["status"] == "interrupted" and ds.attrs["n_done"] == 4
+    assert ds["done"].values.tolist() == [1] * 4 + [0] * 6
+    assert np.isnan(ds["amplitude"].values[4:]).all() and np.isfinite(ds["amplitude"].values[:4]).all()
+    assert json.loads(ds.attrs["settings"])["n_periods"] == 20 and len(ds.attrs["fmu_sha256"]) == 64
+    ds.close()
+
+
+def test_dataset_roundtrip_netcdf_and_zarr(nvai, tmp_path):
+    r = sweep(nvai, [10.0, 20.0], omega=OMEGA, **FAST)
+    for name in ("a.nc", "a.zarr"):
+        p = write_dataset(r.to_dataset(), tmp_path / name)
+        ds = xr.open_dataset(p, engine=None if name.endswith(".nc") else "zarr")
+        np.testing.assert_array_equal(ds["amplitude"].values, r.amplitude)
+        assert ds.attrs["status"] == "ok"
+        ds.close()
+
+
+def test_run_column_returns_classified_arrays(nvai):
+    col = run_column(nvai, np.linspace(100, 300, 3), OMEGA, n_transient=100, n_periods=10,
+                     lyapunov=dict(n_periods=200))
+    fw = col["forward"]
+    np.testing.assert_array_equal(fw["F"], [100, 200, 300])
+    assert fw["exponents"].shape == (3, 7)
+    assert fw["classification"][0] == "periodic"
+    assert col["backward"]["done"].all()
+
+
+def test_cli_bifurcation_json_files_and_bad_input(fmus, tmp_path, capsys):
+    from pysweep.cli import main
+
+    out, fig = tmp_path / "b.nc", tmp_path / "b.svg"
+    rc = main(["bifurcation", "--fmu", str(fmus["nondimensional"]), "--grid", "150:250:6", "--omega", "1.6903",
+               "--n-transient", "100", "--n-periods", "20", "--out", str(out), "--figure", str(fig), "--json",
+               "--no-progress"])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["directions"]["forward"]["n_done"] == 6
+    assert 190 < summary["directions"]["forward"]["first_jump"] < 250
+    ds = xr.open_dataset(out)
+    assert ds.sizes["direction"] == 2 and ds.sizes["F"] == 6 and len(ds.attrs["fmu_sha256"]) == 64
+    ds.close()
+    assert fig.stat().st_size > 1000
+    assert not list(tmp_path.glob("*partial*"))
+    bad = tmp_path / "bad.nc"
+    assert main(["bifurcation", "--fmu", str(fmus["nondimensional"]), "--set", "krnl3=1", "--out", str(bad)]) == 2
+    assert main(["lyapunov", "--fmu", str(fmus["nondimensional"]), "--n-periods", "-1", "--out", str(bad)]) == 2
+    assert "krnl2" in capsys.readouterr().err and not bad.exists()
+
+
+def test_phase_portraits_of_fig6(nvai, tmp_path):
+    from pysweep.plots_timedomain import plot_phase
+    from pysweep.sweep import phase_portrait
+
+    r100 = phase_portrait(nvai, 100.0, OMEGA, n_approach=11, n_periods=50)
+    assert r100.period == 1 and r100.classification == "periodic"
+    spread100 = np.ptp(r100.poincare[:, 2])
+    r300 = phase_portrait(nvai, 300.0, OMEGA, n_approach=31, n_periods=100, lyapunov=dict(n_periods=300))
+    assert r300.period == 0 and r300.classification == "quasi-periodic"
+    # a point set vs a closed curve: the stroboscopic xa values spread over a large range
+    assert spread100 < 1e-6 * np.abs(r100.poincare[:, 2]).max() and np.ptp(r300.poincare[:, 2]) > 50
+    assert plot_phase(r300, tmp_path / "p.png").stat().st_size > 1000
+
+
+@pytest.mark.slow
+def test_default_transient_and_record_lengths_are_converged(nvai):
+    """Jump locations of the forward and backward sweeps (F step 2) with the defaults (300 + 100
+    periods) equal those with twice the lengths (600 + 200)."""
+    from pysweep.jumps import sweep_jumps
+
+    F = np.linspace(0, 500, 251)
+    out = []
+    for ntr, nrec in ((300, 100), (600, 200)):
+        res = bifurcation(nvai, F, omega=OMEGA, n_transient=ntr, n_periods=nrec)
+        out.append({d: sweep_jumps(r) for d, r in res.items()})
+    for d in ("forward", "backward"):
+        a, b = out[0][d], out[1][d]
+        print(d, [(e.kind, e.location) for e in a.jumps], [(e.kind, e.location) for e in b.jumps])
+        assert [(e.kind, e.location) for e in a.jumps if e.kind in ("up", "down")] == \
+               [(e.kind, e.location) for e in b.jumps if e.kind in ("up", "down")]
+        assert a.first == b.first and a.second == b.second

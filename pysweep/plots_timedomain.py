@@ -17,8 +17,9 @@ def _plt():
 
 
 def plot_bifurcation(results: dict, path, *, coordinate: int = 0, jumps: dict | None = None,
-                     show_poincare: bool = False):
-    """plot_bifurcation(results, path, *, coordinate=0, jumps=None, show_poincare=False) -> path
+                     show_poincare: bool = False, title: str | None = None):
+    """plot_bifurcation(results, path, *, coordinate=0, jumps=None, show_poincare=False, title=None)
+    -> path
 
     One column per sweep direction: the refined extrema (maxima and minima) of the coordinate
     against the parameter, Lyapunov exponents below when the sweeps have them; jump locations
@@ -51,6 +52,10 @@ def plot_bifurcation(results: dict, path, *, coordinate: int = 0, jumps: dict | 
             for j in jumps[d].jumps:
                 if j.kind in ("up", "down"):
                     ax.axvline(j.location, color="k", lw=0.6, ls="--")
+            for label, x in (("1st", jumps[d].first), ("2nd", jumps[d].second)):
+                if x is not None:
+                    ax.annotate(f"{label} jump F={x:.4g}", (x, 1.0), xycoords=("data", "axes fraction"),
+                                fontsize=7, rotation=90, va="top", ha="right")
         if has_lyap and r.exponents is not None:
             ax2 = axes[1, c]
             for k in range(r.exponents.shape[1]):
@@ -60,8 +65,11 @@ def plot_bifurcation(results: dict, path, *, coordinate: int = 0, jumps: dict | 
             ax2.set_xlabel(r.parameter)
         else:
             ax.set_xlabel(r.parameter)
+    if title:
+        fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=150)
     plt.close(fig)
     return path

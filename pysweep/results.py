@@ -30,7 +30,10 @@ class SweepResult:
         n_maxima, n_minima (n, C): how many were found (may exceed E: then truncated).
         poincare (n, P, N): stroboscopic states, one per forcing period.
         amplitude (n, C): (max of maxima − min of minima)/2.
-        period (n,): stroboscopic period k (1 = period-1 orbit), 0 = not periodic within max_period.
+        period (n,): stroboscopic period k (1 = period-1 orbit), 0 = not periodic within max_period
+            (``sweep.stroboscopic_period``: repetition, absolute floor, Floquet check).
+        multiplier (n,): |μ|max of the period-k orbit found by shooting at that point (NaN if none
+            was computed); > 1 where the record is still near an orbit that is unstable.
         exponents (n, N+1 or N) or None: Lyapunov spectra per point (``lyapunov=`` setting).
         lyapunov_class (n,) or None; lyapunov_spread like exponents.
         wall_time (n,): seconds per point. n_steps: doStep calls in total.
@@ -62,6 +65,7 @@ class SweepResult:
     exponents: np.ndarray | None = None
     lyapunov_spread: np.ndarray | None = None
     lyapunov_class: np.ndarray | None = None
+    multiplier: np.ndarray | None = None
 
     @property
     def n_done(self) -> int:
@@ -95,6 +99,8 @@ class SweepResult:
             "poincare": (("point", "period", "state"), self.poincare),
             "amplitude": (("point", "coordinate"), self.amplitude),
             "stroboscopic_period": (("point",), self.period),
+            "floquet_multiplier": (("point",), self.multiplier if self.multiplier is not None
+                                   else np.full(n, np.nan)),
             "wall_time": (("point",), self.wall_time),
         }
         coords = {"point": np.arange(n), "coordinate": list(self.coordinates),
@@ -110,6 +116,31 @@ class SweepResult:
                      status=self.status, message=self.message, success=int(self.success),
                      n_done=self.n_done, n_points=n, n_steps=self.n_steps)
         return xr.Dataset(dv, coords=coords, attrs=attrs)
+
+
+@dataclass(frozen=True)
+class PeriodicOrbit:
+    """A fixed point of the k-fold stroboscopic map found by shooting (``system.periodic_orbit``).
+
+    state (N,): the orbit's state at the forcing phase t0; multipliers (N,) complex: Floquet
+    multipliers, modulus descending; max_modulus: |μ|max (< 1: asymptotically stable);
+    converged, iterations, residual (max_j |P^k(x)_j − x_j|/scale_j), n_runs (k-period runs);
+    period: the forcing period T; k: the orbit's period in units of T.
+    """
+
+    state: np.ndarray
+    multipliers: np.ndarray
+    max_modulus: float
+    converged: bool
+    iterations: int
+    residual: float
+    n_runs: int
+    period: float
+    k: int
+
+    @property
+    def stable(self) -> bool:
+        return bool(self.converged and self.max_modulus < 1.0)
 
 
 @dataclass(frozen=True)
@@ -178,7 +209,8 @@ class PhaseResult:
     """Phase portrait and Poincaré map after the transient.
 
     t (K,), trajectory (K, 2N): samples of [x, dx/dt]; poincare (P, N): stroboscopic states;
-    period: stroboscopic period (0 = none ≤ max_period); classification from the Lyapunov
+    period: stroboscopic period (0 = none ≤ max_period; ``sweep.stroboscopic_period``), multiplier:
+    |μ|max of the orbit found by shooting (NaN if none); classification from the Lyapunov
     spectrum if computed, else from the Poincaré points ("periodic" or "not periodic").
     """
 
@@ -195,6 +227,7 @@ class PhaseResult:
     settings: dict = field(default_factory=dict)
     fmu_path: str | None = None
     parameters: dict = field(default_factory=dict)
+    multiplier: float = float("nan")
 
     def to_dataset(self):
         import xarray as xr
@@ -207,6 +240,7 @@ class PhaseResult:
               "poincare": (("period", "state"), self.poincare)}
         attrs = provenance_attrs(self.settings, fmu_path=self.fmu_path, parameters=self.parameters)
         attrs.update(kind="phase", classification=self.classification, stroboscopic_period=self.period,
+                     floquet_multiplier=float(self.multiplier),
                      status=self.status, message=self.message, success=int(self.success))
         if self.lyapunov is not None:
             attrs["exponents"] = json.dumps([float(x) for x in self.lyapunov.exponents])

@@ -116,19 +116,39 @@ def stroboscopic(samples: np.ndarray, samples_per_period: int) -> np.ndarray:
     return samples[m - 1 :: m]
 
 
-def period_of(points: np.ndarray, *, max_period: int = 16, rtol: float = 1e-3) -> int:
-    """period_of(points, *, max_period=16, rtol=1e-3) -> k
+def period_of(points: np.ndarray, *, max_period: int = 16, rtol: float = 1e-3, atol: float = 0.0) -> int:
+    """period_of(points, *, max_period=16, rtol=1e-3, atol=0.0) -> k
 
-    The smallest k ≤ max_period with ‖P_{j+k} − P_j‖∞ ≤ rtol·scale for every recorded j (scale =
-    the largest absolute state value of the points, at least 1e-12); 0 if none (not periodic or of
-    a period above max_period). ``points`` has shape (n, N), one stroboscopic point per period.
+    The smallest k ≤ max_period with ‖P_{j+k} − P_j‖∞ ≤ max(rtol·scale, atol) for every recorded j
+    (scale = the largest absolute state value of the points); 0 if none (not periodic, or of a
+    period above max_period). ``points`` has shape (n, N), one stroboscopic point per period.
+
+    ``atol`` is an absolute floor: a motion whose stroboscopic points differ by no more than atol
+    is period 1 (at rest, or decayed to rest: a free vibration dying out has points that shrink
+    together, so the relative test alone never calls it periodic). Pass atol relative to the
+    system's scale, e.g. 1e-6 × the largest |state| of the hand-off state (``sweep`` does).
     """
     p = np.asarray(points, float)
     n = len(p)
     if n < 2:
         return 0
-    scale = max(float(np.max(np.abs(p))), 1e-12)
+    if not (rtol >= 0 and atol >= 0):
+        raise InputError(f"rtol={rtol!r}, atol={atol!r}", value=(rtol, atol), rule="rtol ≥ 0 and atol ≥ 0",
+                         fix="e.g. rtol=1e-3, atol=0")
+    scale = float(np.max(np.abs(p)))
+    bound = max(rtol * scale, float(atol))
     for k in range(1, min(max_period, n - 1) + 1):
-        if np.max(np.abs(p[k:] - p[:-k])) <= rtol * scale:
+        if np.max(np.abs(p[k:] - p[:-k])) <= bound:
             return k
     return 0
+
+
+def spread_of(points: np.ndarray, k: int) -> float:
+    """spread_of(points, k) -> max_j ‖P_{j+k} − P_j‖∞ / max|P| (inf if fewer than k + 1 points,
+    0 if all points are 0): the relative k-step spread ``period_of`` compares with rtol."""
+    p = np.asarray(points, float)
+    if len(p) <= k:
+        return float("inf")
+    scale = float(np.max(np.abs(p)))
+    d = float(np.max(np.abs(p[k:] - p[:-k])))
+    return 0.0 if d == 0 else (d / scale if scale > 0 else float("inf"))

@@ -18,13 +18,17 @@ import numpy as np
 
 from pysweep.errors import FMICallError, InputError, PysweepError
 from pysweep.results import SweepResult, write_dataset
-from pysweep.sampling import find_extrema, period_of
-from pysweep.system import FMUSystem
+from pysweep.sampling import find_extrema, period_of, spread_of
+from pysweep.system import FMUSystem, periodic_orbit
 
 FREQUENCY_NAMES = ("Omega", "omega")
 DEFAULT_N_TRANSIENT = 300
 DEFAULT_N_PERIODS = 100
 DEFAULT_SAMPLES_PER_PERIOD = 16
+DEFAULT_PERIOD_RTOL = 1e-3
+DEFAULT_PERIOD_ATOL = 1e-6
+DEFAULT_PERIOD_GATE = 0.1
+PERIOD_CHECKS = ("floquet", "direct")
 
 
 def default_coordinate(system: FMUSystem) -> str:
@@ -76,19 +80,87 @@ def _check_values(values):
     return v
 
 
+def stroboscopic_period(system: FMUSystem | None, points, x_start=None, period: float | None = None, *,
+                        max_period: int = 16, rtol: float = DEFAULT_PERIOD_RTOL,
+                        atol: float = DEFAULT_PERIOD_ATOL, check: str = "floquet",
+                        gate: float = DEFAULT_PERIOD_GATE, t0: float = 0.0) -> tuple[int, float]:
+    """stroboscopic_period(system, points, x_start=None, period=None, *, max_period=16, rtol=1e-3,
+    atol=1e-6, check="floquet", gate=0.1, t0=0.0) -> (k, multiplier)
+
+    The period (in forcing periods) of the attractor a recording has reached; 0 = not periodic.
+    ``points`` (n, N): the recorded stroboscopic states (one per period, phase t0), ``x_start``: the
+    state the point started from (its hand-off state), ``period``: the forcing period T.
+
+    Rule (every threshold a keyword):
+
+    1. direct: k_d = ``period_of(points, rtol, atol=atol·S)`` with S = max(|x_start|, |points|):
+       the points repeat after k_d periods to rtol relative, or to the absolute floor atol·S (a
+       motion decayed to rest relative to where the point started is period 1).
+    2. check="floquet" (forced systems): take k = k_d, or if k_d = 0 the smallest k whose k-step
+       spread over the last half of the record is ≤ gate (relative); find the fixed point x* of
+       P^k from the last point by shooting (``system.periodic_orbit``) and its Floquet
+       multipliers. It counts only if shooting converges within ‖x* − P_last‖∞ ≤ gate·max|P|
+       (Newton can land on a coexisting orbit far away, e.g. a stable period-7 orbit beside the
+       torus at F = 320, Ω = 1.6903). Then k is the period iff |μ|max < 1 (an unstable orbit is not the
+       attractor, however close the record still is to it) and, when k_d = 0, the record
+       approaches x* (max distance over its last quarter < over its first quarter: a slowly
+       decaying transient, e.g. near a Neimark–Sacker point where |μ| → 1). If shooting does not
+       converge the direct result stands.
+
+    Why: near a bifurcation the transient decays like |μ|^n with |μ| → 1 (critical slowing
+    down), so any fixed transient length misplaces where periodicity is lost or regained; the
+    Floquet check places it where |μ|max crosses 1, independent of the transient length.
+
+    Returns k and max|μ| of the orbit found (NaN if none was computed).
+    """
+    if check not in PERIOD_CHECKS:
+        raise InputError(f"period check {check!r} is not one of {PERIOD_CHECKS}", value=check,
+                         rule="period_check = 'floquet' | 'direct'", fix="period_check='floquet'")
+    p = np.asarray(points, float)
+    x0 = p[0] if x_start is None else np.asarray(x_start, float)
+    top = max(float(np.max(np.abs(p))) if p.size else 0.0, float(np.max(np.abs(x0))))
+    k_d = period_of(p, max_period=max_period, rtol=rtol, atol=atol * top)
+    if check == "direct" or system is None or period is None or len(p) < 2:
+        return k_d, float("nan")
+    k = k_d
+    if k == 0:
+        half = p[len(p) // 2 :]
+        k = next((j for j in range(1, min(max_period, len(half) - 1) + 1) if spread_of(half, j) <= gate), 0)
+        if k == 0:
+            return 0, float("nan")
+    s = np.maximum(np.max(np.abs(p), axis=0), np.abs(x0))
+    s = np.maximum(s, 1e-6 * top) if top > 0 else np.ones_like(s)
+    orbit = periodic_orbit(system, p[-1], period, k, t0=t0, scale=s)
+    ptop = float(np.max(np.abs(p)))
+    if not orbit.converged or np.max(np.abs(orbit.state - p[-1])) > gate * ptop:
+        return k_d, float("nan")  # none found, or another (coexisting) orbit far from the record
+    mu = orbit.max_modulus
+    if not mu < 1.0:
+        return 0, mu
+    if k_d == 0:
+        sub = p[(len(p) - 1) % k :: k]
+        d = np.max(np.abs(sub - orbit.state) / s, axis=1)
+        q = len(d) // 4
+        if q >= 2 and not np.max(d[-q:]) < np.max(d[:q]):
+            return 0, mu
+    return k, mu
+
+
 def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "forward",
           omega: float | None = None, omega_name: str | None = None, period: float | None = None,
           t_transient: float | None = None, n_transient: int = DEFAULT_N_TRANSIENT,
           n_periods: int = DEFAULT_N_PERIODS, samples_per_period: int = DEFAULT_SAMPLES_PER_PERIOD,
           coordinates=None, initial_state=None, max_extrema: int | None = None,
-          max_period: int = 16, period_rtol: float = 1e-3, lyapunov: dict | None = None,
+          max_period: int = 16, period_rtol: float = DEFAULT_PERIOD_RTOL,
+          period_atol: float = DEFAULT_PERIOD_ATOL, period_check: str = "floquet",
+          period_gate: float = DEFAULT_PERIOD_GATE, lyapunov: dict | None = None,
           checkpoint=None, checkpoint_every: float = 10.0, progress: bool = False,
           on_point=None) -> SweepResult:
     """sweep(system, values, parameter="F", *, direction="forward", omega=None, omega_name=None,
     period=None, t_transient=None, n_transient=300, n_periods=100, samples_per_period=16,
     coordinates=None, initial_state=None, max_extrema=None, max_period=16, period_rtol=1e-3,
-    lyapunov=None, checkpoint=None, checkpoint_every=10.0, progress=False, on_point=None)
-    -> SweepResult
+    period_atol=1e-6, period_check="floquet", period_gate=0.1, lyapunov=None, checkpoint=None,
+    checkpoint_every=10.0, progress=False, on_point=None) -> SweepResult
 
     One continuation sweep (numerical bifurcation diagram, Alabi et al. 2023 Sec. 4.3).
 
@@ -106,7 +178,10 @@ def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "
         coordinates: state names whose extrema are recorded (default ``xa`` or the first state).
         initial_state: the first point's start (default the FMU's start values: rest).
         max_extrema: extremum slots per coordinate and point (default 4·n_periods).
-        max_period, period_rtol: stroboscopic period detection (``sampling.period_of``).
+        max_period, period_rtol, period_atol, period_check, period_gate: the stroboscopic
+            period of each point (``stroboscopic_period``: repetition to rtol or to the absolute
+            floor atol·|hand-off state|, then a Floquet check of the orbit by shooting; "direct"
+            skips the check). The check runs only for forced systems (not with ``period``).
         lyapunov: None, or keywords for ``lyapunov.lyapunov_spectrum`` (n_periods, dt, d0, tol):
             a spectrum per point from the state after the transient, on twin instances.
         checkpoint: a .nc/.zarr path; the points done are written (atomically) every
@@ -133,6 +208,13 @@ def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "
     if t_transient is not None and not (t_transient >= 0):
         raise InputError(f"t_transient = {t_transient!r} is negative", value=t_transient,
                          rule="t_transient ≥ 0", fix="e.g. t_transient=1000")
+    if period_check not in PERIOD_CHECKS:
+        raise InputError(f"period_check {period_check!r} is not one of {PERIOD_CHECKS}", value=period_check,
+                         rule="period_check = 'floquet' | 'direct'", fix="period_check='floquet'")
+    for name, val in (("period_rtol", period_rtol), ("period_atol", period_atol), ("period_gate", period_gate)):
+        if not (isinstance(val, (int, float, np.floating)) and val >= 0 and math.isfinite(val)):
+            raise InputError(f"{name} = {val!r} is not a number ≥ 0", value=val, rule=f"0 ≤ {name} < inf",
+                             fix=f"e.g. {name}={DEFAULT_PERIOD_RTOL}")
     coords = tuple(coordinates or (default_coordinate(system),))
     ci = [system.state_index(c) for c in coords]
     vi = [system.velocity_index(c) for c in coords]
@@ -150,7 +232,8 @@ def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "
                     omega_name=omega_name, period=period, t_transient=t_transient, n_transient=n_transient,
                     n_periods=n_periods, samples_per_period=m, coordinates=list(coords),
                     initial_state=x.tolist(), tolerance=system.tolerance, max_period=max_period,
-                    period_rtol=period_rtol, lyapunov=lyapunov)
+                    period_rtol=period_rtol, period_atol=period_atol, period_check=period_check,
+                    period_gate=period_gate, lyapunov=lyapunov)
 
     n = len(v)
     arrays = dict(
@@ -158,7 +241,7 @@ def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "
         maxima=np.full((n, len(coords), E), np.nan), minima=np.full((n, len(coords), E), np.nan),
         n_maxima=np.zeros((n, len(coords)), np.int64), n_minima=np.zeros((n, len(coords)), np.int64),
         poincare=np.full((n, n_periods, N), np.nan), amplitude=np.full((n, len(coords)), np.nan),
-        period=np.zeros(n, np.int64), wall_time=np.zeros(n))
+        period=np.zeros(n, np.int64), multiplier=np.full(n, np.nan), wall_time=np.zeros(n))
     lyap = None
     if lyapunov is not None:
         from pysweep.lyapunov import TwinRuns
@@ -200,6 +283,7 @@ def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "
                 raise InputError(f"frequency {v[i]} is not positive", value=v[i], rule="omega > 0",
                                  fix="sweep over positive frequencies")
             ntr = n_transient if t_transient is None else int(math.ceil(t_transient / T - 1e-9))
+            x_start = x.copy()
             try:
                 system.reinit(x, 0.0)
                 if ntr:
@@ -230,7 +314,13 @@ def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "
                     arrays["amplitude"][i, c] = 0.5 * np.ptp(buf[:, si])
             pts = buf[m::m, :N]
             arrays["poincare"][i] = pts
-            arrays["period"][i] = period_of(pts, max_period=max_period, rtol=period_rtol)
+            try:
+                arrays["period"][i], arrays["multiplier"][i] = stroboscopic_period(
+                    None if period is not None else system, pts, x_start, T, max_period=max_period,
+                    rtol=period_rtol, atol=period_atol, check=period_check, gate=period_gate)
+            except FMICallError:  # shooting failed: the direct rule alone
+                arrays["period"][i] = stroboscopic_period(None, pts, x_start, max_period=max_period,
+                                                          rtol=period_rtol, atol=period_atol)[0]
             if lyap is not None:
                 from pysweep.lyapunov import lyapunov_spectrum
 
@@ -341,10 +431,12 @@ def phase_portrait(system: FMUSystem, F: float | None = None, omega: float | Non
                    parameter: str = "F", approach: str = "forward", n_approach: int = 51,
                    state=None, n_transient: int = DEFAULT_N_TRANSIENT, n_periods: int = 200,
                    samples_per_period: int = 64, lyapunov: dict | None = None, max_period: int = 16,
-                   period_rtol: float = 1e-3):
+                   period_rtol: float = DEFAULT_PERIOD_RTOL, period_atol: float = DEFAULT_PERIOD_ATOL,
+                   period_check: str = "floquet"):
     """phase_portrait(system, F=None, omega=None, *, parameter="F", approach="forward",
     n_approach=51, state=None, n_transient=300, n_periods=200, samples_per_period=64,
-    lyapunov=None, max_period=16, period_rtol=1e-3) -> PhaseResult
+    lyapunov=None, max_period=16, period_rtol=1e-3, period_atol=1e-6, period_check="floquet")
+    -> PhaseResult
 
     Phase portrait (trajectory samples) and stroboscopic Poincaré map at (F, Ω) after the transient
     (Alabi et al. 2023 Fig. 6). ``approach="forward"`` reaches F by a forward sweep from rest over
@@ -386,7 +478,8 @@ def phase_portrait(system: FMUSystem, F: float | None = None, omega: float | Non
     buf = np.empty((len(times), 2 * system.n_states))
     system.record(times, buf)
     pts = buf[m - 1 :: m, : system.n_states].copy()
-    per = period_of(pts, max_period=max_period, rtol=period_rtol)
+    per, mult = stroboscopic_period(system, pts, x_start, T, max_period=max_period, rtol=period_rtol,
+                                    atol=period_atol, check=period_check)
     lres = None
     if lyapunov is not None:
         from pysweep.lyapunov import lyapunov_spectrum
@@ -396,7 +489,8 @@ def phase_portrait(system: FMUSystem, F: float | None = None, omega: float | Non
     else:
         cls = "periodic" if per else "not periodic"
     settings = dict(F=F, parameter=parameter, omega=omega, approach=approach, n_approach=n_approach,
-                    n_transient=n_transient, n_periods=n_periods, samples_per_period=m, lyapunov=lyapunov)
+                    n_transient=n_transient, n_periods=n_periods, samples_per_period=m, lyapunov=lyapunov,
+                    period_rtol=period_rtol, period_atol=period_atol, period_check=period_check)
     return PhaseResult(times, buf, pts, tuple(system.state_names), per, cls, lres, True, "ok",
                        f"{cls}, stroboscopic period {per}", settings, str(system.fmu_path),
-                       dict(system.parameters))
+                       dict(system.parameters), multiplier=mult)

@@ -513,6 +513,99 @@ class StroboscopicMap:
         return out[:, : self.system.n_states].copy()
 
 
+def periodic_orbit(system: FMUSystem, x0, period: float, k: int = 1, *, t0: float = 0.0, scale=None,
+                   d0: float = 1e-6, h_min: float | None = None, xtol: float = 1e-7, max_iter: int = 8):
+    """periodic_orbit(system, x0, period, k=1, *, t0=0.0, scale=None, d0=1e-6, h_min=None, xtol=1e-7,
+    max_iter=8) -> PeriodicOrbit
+
+    A fixed point of the k-fold stroboscopic map P^k (x ↦ the state k·period after ``reinit(x, t0)``)
+    by Newton's method (shooting), and its Floquet multipliers: the eigenvalues of the monodromy
+    matrix ∂P^k/∂x, approximated by forward differences of N + 1 runs per iteration
+    (x and x + δ_j e_j, δ_j = max(d0·scale_j, h_min); base and perturbed runs are re-initialised
+    alike, so the integrator's errors largely cancel). Only ``reinit``/``advance_to``/``state`` are
+    used: any periodically forced FMU works; ``t0`` sets the forcing phase.
+
+    ``h_min`` (default 1e4 × the system's tolerance) bounds the differences from below: FMI 2 passes
+    one tolerance, which FMUs (ours included) also apply as an absolute error bound, so a
+    difference quotient with step δ carries an error ~tolerance/δ. Measured at rest (F = 0, where
+    the exact multipliers are exp(λT) of the linearisation, |μ|max = 0.600194): δ = 1e-12 gives
+    1.32 (a false instability), δ = 1e-6 gives 0.59921, δ ≥ 1e-4 gives 0.60016–0.60019.
+
+    Keywords:
+        x0: start guess (N,), e.g. the last stroboscopic point of a recording.
+        scale: positive magnitude per state (N,) for the difference steps and the convergence test
+            (default max(|x0_j|, 1e-6·‖x0‖∞), or 1 if x0 = 0).
+        xtol: converged when every Newton step |dx_j| ≤ xtol·scale_j (default 1e-7).
+        max_iter: Newton iterations (default 8).
+
+    Returns:
+        PeriodicOrbit(state, multipliers (N,) complex, sorted by modulus descending, max_modulus,
+        converged, iterations, residual = max_j |P^k(x)_j − x_j| / scale_j, n_runs). Not converged
+        (e.g. near a fold, where ∂P^k/∂x − I is singular, or a diverging run) is data:
+        ``converged=False`` with the last iterate. The system is left at the end of the last run.
+    """
+    from pysweep.results import PeriodicOrbit
+
+    if not (period > 0 and np.isfinite(period)):
+        raise InputError(f"period {period!r} is not positive", value=period, rule="period > 0",
+                         fix="pass 2*pi/omega")
+    k = int(k)
+    if k < 1:
+        raise InputError(f"k = {k} is not a whole number ≥ 1", value=k, rule="k ≥ 1", fix="k=1")
+    x = np.asarray(x0, dtype=float).reshape(-1).copy()
+    N = system.n_states
+    if x.shape != (N,):
+        raise InputError(f"x0 has shape {x.shape}, the FMU has {N} states", value=x.shape,
+                         rule=f"({N},) in state order {system.state_names}", fix="pass a state vector")
+    if scale is None:
+        top = float(np.max(np.abs(x)))
+        s = np.maximum(np.abs(x), 1e-6 * top) if top > 0 else np.ones(N)
+    else:
+        s = np.asarray(scale, dtype=float).reshape(-1)
+        if s.shape != (N,) or not np.all(s > 0):
+            raise InputError("scale must be N positive numbers", value=np.asarray(scale).tolist(),
+                             rule=f"shape ({N},), every entry > 0", fix="e.g. the largest |x_j| seen")
+    if h_min is None:
+        h_min = 1e4 * float(getattr(system, "tolerance", 0.0))
+    t_end = t0 + k * float(period)
+    n_runs = 0
+
+    def P(y):
+        nonlocal n_runs
+        system.reinit(y, t0)
+        system.advance_to(t_end)
+        n_runs += 1
+        return system.state
+
+    J = np.eye(N)
+    converged, it, residual = False, 0, np.inf
+    try:
+        for it in range(1, max_iter + 1):
+            px = P(x)
+            residual = float(np.max(np.abs(px - x) / s))
+            for j in range(N):
+                h = max(d0 * s[j], h_min)
+                e = x.copy()
+                e[j] += h
+                J[:, j] = (P(e) - px) / h
+            if not np.all(np.isfinite(J)):
+                break
+            dx = np.linalg.solve(J - np.eye(N), x - px)
+            x = x + dx
+            if not np.all(np.isfinite(x)):
+                break
+            if np.all(np.abs(dx) <= xtol * s):
+                converged = True
+                residual = float(np.max(np.abs(P(x) - x) / s))
+                break
+    except (FMICallError, np.linalg.LinAlgError):
+        converged = False
+    mu = np.linalg.eigvals(J) if np.all(np.isfinite(J)) else np.full(N, np.nan + 0j)
+    mu = mu[np.argsort(-np.abs(mu), kind="stable")]
+    return PeriodicOrbit(state=x, multipliers=mu, max_modulus=float(np.abs(mu[0])), converged=converged,
+                         iterations=it, residual=residual, n_runs=n_runs, period=float(period), k=k)
+
+
 def open_system(fmu=None, *, model: str | None = None, parameters: dict | None = None,
                 tolerance: float = 1e-8) -> FMUSystem:
     """open_system(fmu=None, *, model=None, parameters=None, tolerance=1e-8): an FMUSystem of the

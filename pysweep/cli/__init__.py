@@ -15,6 +15,7 @@ COMMAND_MODULES = (
     "pysweep.cli.timedomain",
     "pysweep.cli.hbm",
     "pysweep.cli.charts",
+    "pysweep.cli.paper",
 )
 
 

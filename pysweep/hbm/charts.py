@@ -10,11 +10,19 @@ Fourier coefficients: for a degree-d polynomial nonlinearity ∂f/∂x(t) holds 
 at the RK4 nodes by one matrix product. The branch is then cut at each F of the grid (linear
 interpolation between branch points):
 
-* ``dominant`` — |μ_dom| on the branch a forward sweep from rest follows (its first crossing of F);
+* ``dominant`` — |μ_dom| of the solution a forward sweep from rest is on (the branch from rest;
+  at a fold the path jumps to the next piece of the branch on which F increases, preferring a
+  stable one; :func:`analyse_column`);
 * ``n_solutions`` / ``n_stable`` — how many branch crossings (periodic solutions) exist at (F, Ω)
   and how many of them are stable;
-* ``boundary`` (per Ω) — the first F along the followed branch where |μ_dom| reaches 1 (the
-  stability boundary), with its ``bifurcation`` type (fold / period-doubling / Neimark–Sacker).
+* ``boundary`` (per Ω) — the first F along the branch from rest where |μ_dom| reaches 1 (the
+  stability boundary), with its ``bifurcation`` type (fold / period-doubling / Neimark–Sacker);
+* ``sweep_boundary`` (per Ω) — the first F where the forward-sweep path has no stable periodic
+  solution left: where a fold jump lands on a stable piece this is that piece's later
+  Neimark–Sacker (or period-doubling) point, otherwise it equals ``boundary``. This is what a
+  time-domain forward sweep from rest measures as its first loss of periodicity.
+
+Only the branch connected to rest is continued: solutions on isolas are not counted.
 """
 from __future__ import annotations
 
@@ -24,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pysweep.errors import InputError
-from pysweep.hbm.floquet import BIFURCATION_CODES, classify_crossing
+from pysweep.hbm.floquet import BIFURCATION_CODES, crossing_kind
 from pysweep.hbm.residual import HBMProblem
 
 
@@ -81,8 +89,9 @@ def batched_monodromy(problem: HBMProblem, X, p, *, n_steps: int = 48) -> np.nda
 @dataclass(frozen=True)
 class BatchBranches:
     """Branches of a batched continuation: ``lam`` (S, B) and ``X`` (S, B, size) per accepted step
-    (NaN where a column had finished), ``multipliers`` (S, B, n); per column ``status`` (B,)
-    (0 reached the bound, 1 step limit, 2 step below h_min) and ``n_points`` (B,)."""
+    (NaN where a column had finished), ``multipliers`` (S, B, n), ``arclength`` (S, B) (chord
+    lengths summed, in the scaled variables); per column ``status`` (B,) (0 reached the bound,
+    1 step limit, 2 step below h_min) and ``n_points`` (B,)."""
 
     lam: np.ndarray
     X: np.ndarray
@@ -91,6 +100,7 @@ class BatchBranches:
     n_points: np.ndarray
     n_newton: int
     n_rejected: int
+    arclength: np.ndarray | None = None
 
 
 def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *, x_scale=None,
@@ -136,10 +146,14 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
     h = np.full(B, h0)
     active = np.ones(B, bool)
     status = np.ones(B, int)
-    lam_hist, X_hist, mu_hist = [], [], []
+    lam_hist, X_hist, mu_hist, arc_hist = [], [], [], []
+    arc_now = np.zeros(B)
     n_newton = n_rej = 0
 
     def record(idx, Uk, Qk):
+        arc = np.full(B, np.nan)
+        arc[idx] = arc_now[idx]
+        arc_hist.append(arc)
         lam = np.full(B, np.nan)
         X = np.full((B, N), np.nan)
         mu = np.full((B, problem.n_states), np.nan, complex)
@@ -197,6 +211,7 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
             Vg = V[good]
             _, Jug, Qg = F(Vg, gi)
             tau[gi] = tangent(Jug, t0[good])
+            arc_now[gi] += np.linalg.norm(Vg - u0[good], axis=1)
             U[gi] = Vg
             record(gi, Vg, Qg)
             quick = its[good] <= 3
@@ -210,7 +225,166 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
         bar.close()
     lam = np.array(lam_hist)
     return BatchBranches(lam, np.array(X_hist), np.array(mu_hist), status,
-                         np.sum(np.isfinite(lam), axis=0), n_newton, n_rej)
+                         np.sum(np.isfinite(lam), axis=0), n_newton, n_rej, np.array(arc_hist))
+
+
+def _vertex(s, y, k, sign=1.0):
+    """Value at the vertex of the parabola through (s, y)[k-1 : k+2]: a fold's F from the three
+    branch points around the extreme F (``sign`` +1 a maximum, −1 a minimum); y[k] when that is
+    not possible."""
+    if k <= 0 or k >= len(s) - 1:
+        return float(y[k])
+    ss = s[k - 1:k + 2] - s[k]
+    if not (np.all(np.isfinite(ss)) and ss[0] < 0 < ss[2]):
+        return float(y[k])
+    a, b, c = np.polyfit(ss, sign * y[k - 1:k + 2], 2)
+    if not a < 0:
+        return float(y[k])
+    sv = -b / (2 * a)
+    if not ss[0] <= sv <= ss[2]:
+        return float(y[k])
+    return float(sign * max(sign * y[k], c - b * b / (4 * a)))
+
+
+@dataclass(frozen=True)
+class ColumnAnalysis:
+    """What one Ω column of the chart says (see :func:`analyse_column`).
+
+    Attributes:
+        dominant (nF,): |μ_dom| of the solution the forward sweep is on at each grid F (NaN where
+            the branch does not reach it).
+        n_solutions, n_stable (nF,): branch crossings at each grid F and how many are stable.
+        boundary, bifurcation: first F where the branch followed from rest (before any jump)
+            loses stability, and the type code (a fold: at the located fold).
+        sweep_boundary, sweep_bifurcation: first F where the forward-sweep path has no stable
+            periodic solution left (NS/period doubling on the piece it is on, or a fold whose jump
+            lands on an unstable piece), and the type code; NaN/0 if it stays stable.
+        first_jump: F of the first fold jump (NaN: none); jump_to_stable: whether the piece it
+            lands on is stable there.
+        folds: the F of every fold of the branch in arclength order (located by a parabola
+            through the three points around it).
+    """
+
+    dominant: np.ndarray
+    n_solutions: np.ndarray
+    n_stable: np.ndarray
+    boundary: float
+    bifurcation: int
+    sweep_boundary: float
+    sweep_bifurcation: int
+    first_jump: float
+    jump_to_stable: bool
+    folds: tuple
+
+
+def analyse_column(lam, multipliers, arclength, F) -> ColumnAnalysis:
+    """``analyse_column(lam (L,), multipliers (L, n), arclength (L,), F (nF,)) -> ColumnAnalysis``.
+
+    One branch continued in F from rest (points in arclength order) cut at the grid ``F``.
+
+    The **forward-sweep path** models what a quasi-static forward sweep in F does: it follows the
+    branch while F increases; at a fold (the branch turns back in F) it jumps to the first later
+    piece of the same branch on which F increases through the fold's F, preferring a stable one
+    (for an S-shaped response: from the lower fold up to the upper piece). Jumps to solutions that
+    are not on this branch (isolas, non-periodic attractors) are outside the model; when every
+    landing piece is unstable the path loses periodicity at the fold. ``sweep_boundary`` is where
+    the path first has no stable periodic solution: the quantity a time-domain forward sweep
+    from rest measures as its first loss of periodicity.
+
+    A real multiplier crossing +1 within two points of a fold is that fold (not a separate loss).
+    """
+    lam = np.asarray(lam, float)
+    mu = np.asarray(multipliers)
+    F = np.asarray(F, float)
+    L, nF = len(lam), len(F)
+    arc = np.arange(L, dtype=float) if arclength is None else np.asarray(arclength, float)
+    dom = np.full(nF, np.nan)
+    nsol = np.zeros(nF, int)
+    nst = np.zeros(nF, int)
+    if L < 2:
+        return ColumnAnalysis(dom, nsol, nst, np.nan, 0, np.nan, 0, np.nan, False, ())
+    mod = np.max(np.abs(mu), axis=1)
+    dmu = mu[np.arange(L), np.argmax(np.abs(mu), axis=1)]
+    a, b = lam[:-1], lam[1:]
+    lo_, hi_ = np.minimum(a, b), np.maximum(a, b)
+    last_seg = np.arange(L - 1) == L - 2
+    inside = ((F[:, None] >= lo_[None, :]) & (F[:, None] < hi_[None, :])) | \
+             ((F[:, None] == hi_[None, :]) & (b == hi_)[None, :] & last_seg[None, :])
+    w = np.where(inside, (F[:, None] - a[None, :]) / np.where(b != a, b - a, 1.0)[None, :], np.nan)
+    m_int = mod[:-1][None, :] + w * (mod[1:] - mod[:-1])[None, :]
+    nsol[:] = inside.sum(axis=1)
+    nst[:] = (inside & (m_int < 1)).sum(axis=1)
+
+    def mod_at(q, Fv):
+        """|μ_dom| interpolated on segment q at F = Fv."""
+        d = lam[q + 1] - lam[q]
+        t = 0.0 if d == 0 else np.clip((Fv - lam[q]) / d, 0.0, 1.0)
+        return mod[q] + t * (mod[q + 1] - mod[q])
+
+    def crossing_F(q):
+        t = (1 - mod[q]) / (mod[q + 1] - mod[q])
+        return lam[q] + t * (lam[q + 1] - lam[q])
+
+    turn = np.nonzero(b < a)[0]  # segment q goes backward: point q is the last before a fold
+    fold_pts = [int(q) for q in turn if q == 0 or lam[q] >= lam[q - 1]]
+    fold_F = {q: _vertex(arc, lam, q) for q in fold_pts}
+    low_pts = [int(q) + 1 for q in turn if q + 2 < L and lam[q + 2] >= lam[q + 1]]  # turning up again
+    all_folds = sorted([(q, fold_F[q]) for q in fold_pts] + [(q, _vertex(arc, lam, q, -1.0)) for q in low_pts])
+
+    def is_fold_crossing(q, k_end):
+        return crossing_kind(dmu[q], dmu[q + 1]) == "fold" and k_end < L - 1 and k_end - q <= 2
+
+    # first instability on the branch from rest, before any jump
+    boundary, bif = np.nan, 0
+    k0 = int(turn[0]) if turn.size else L - 1
+    for q in range(0, k0):
+        if mod[q] < 1 <= mod[q + 1]:
+            kind = crossing_kind(dmu[q], dmu[q + 1])
+            boundary = fold_F[k0] if is_fold_crossing(q, k0) else crossing_F(q)
+            bif = BIFURCATION_CODES[kind]
+            break
+    if np.isnan(boundary) and k0 < L - 1 and mod[k0] < 1 <= mod[k0 + 1]:
+        boundary, bif = fold_F[k0], BIFURCATION_CODES["fold"]
+
+    # the forward-sweep path
+    sweep_b, sweep_code = np.nan, 0
+    first_jump, jump_stable = np.nan, False
+    s, F0 = 0, float(lam[0])
+    for _ in range(L):
+        k = s
+        while k < L - 1 and lam[k + 1] >= lam[k]:
+            k += 1
+        Ff = fold_F.get(k, float(lam[k])) if k < L - 1 else float(lam[k])
+        # grid points on this piece
+        sel = (F >= F0) & ((F < Ff) | ((k == L - 1) & (F <= Ff))) & np.isnan(dom)
+        for i in np.nonzero(sel)[0]:
+            qs = [q for q in range(s, k) if lam[q] <= F[i] <= lam[q + 1]]
+            dom[i] = mod_at(qs[0], F[i]) if qs else mod[k]
+        if np.isnan(sweep_b):
+            if s < k and mod_at(s, F0) >= 1:  # landed on an unstable piece after a fold jump
+                sweep_b, sweep_code = F0, BIFURCATION_CODES["fold"]
+            else:
+                for q in range(s, k):
+                    if mod[q] < 1 <= mod[q + 1] and crossing_F(q) >= F0:
+                        if is_fold_crossing(q, k):
+                            break  # the approach to this piece's fold: the jump below decides
+                        sweep_b = crossing_F(q)
+                        sweep_code = BIFURCATION_CODES[crossing_kind(dmu[q], dmu[q + 1])]
+                        break
+        if k == L - 1:
+            break
+        cands = [j for j in range(k + 1, L - 1) if lam[j] <= Ff < lam[j + 1]]
+        if not cands:
+            break
+        stable = [j for j in cands if mod_at(j, Ff) < 1]
+        j = stable[0] if stable else cands[0]
+        if np.isnan(first_jump):
+            first_jump, jump_stable = Ff, bool(stable)
+        if np.isnan(sweep_b) and not stable:
+            sweep_b, sweep_code = Ff, BIFURCATION_CODES["fold"]
+        s, F0 = j, Ff
+    return ColumnAnalysis(dom, nsol, nst, float(boundary), int(bif), float(sweep_b), int(sweep_code),
+                          float(first_jump), jump_stable, tuple(f for _, f in all_folds))
 
 
 @dataclass(frozen=True)
@@ -219,12 +393,18 @@ class StabilityChart:
 
     Arrays (nF × nΩ grid):
         F (nF,), Omega (nΩ,);
-        dominant (nF, nΩ): |μ_dom| on the branch followed from rest (NaN beyond its first fold
-            where the grid F is not on it);
+        dominant (nF, nΩ): |μ_dom| of the solution the forward-sweep path is on (the branch from
+            rest, jumping at folds as in :func:`analyse_column`);
         n_solutions, n_stable (nF, nΩ) int: periodic solutions on the continued branch at (F, Ω)
             and how many are stable;
-        boundary (nΩ,): first F where the followed branch loses stability (NaN: stable up to max F);
+        boundary (nΩ,): first F where the branch followed from rest loses stability, before any
+            jump (NaN: stable up to max F); a fold is given at its located F;
         bifurcation (nΩ,) int: BIFURCATION_CODES of that crossing;
+        sweep_boundary (nΩ,), sweep_bifurcation (nΩ,): first F where the forward-sweep path has
+            no stable periodic solution (= where a time-domain forward sweep from rest should first
+            lose periodicity) and its type; equal to boundary unless the first loss is a fold whose
+            jump lands on a stable piece;
+        first_jump (nΩ,): F of the first fold jump of the path (NaN: none);
         column_status (nΩ,): 0 ok, 1 step limit, 2 step below h_min (continuation failed).
     Also: n_harmonics, n_samples, n_steps (RK4 per period), wall_time, timings (dict), settings.
     """
@@ -236,6 +416,9 @@ class StabilityChart:
     n_stable: np.ndarray
     boundary: np.ndarray
     bifurcation: np.ndarray
+    sweep_boundary: np.ndarray
+    sweep_bifurcation: np.ndarray
+    first_jump: np.ndarray
     column_status: np.ndarray
     n_harmonics: int
     n_samples: int
@@ -264,6 +447,9 @@ class StabilityChart:
              "n_stable": (("F", "Omega"), self.n_stable.astype(np.int16)),
              "boundary": ("Omega", self.boundary),
              "bifurcation": ("Omega", self.bifurcation.astype(np.int8)),
+             "sweep_boundary": ("Omega", self.sweep_boundary),
+             "sweep_bifurcation": ("Omega", self.sweep_bifurcation.astype(np.int8)),
+             "first_jump": ("Omega", self.first_jump),
              "column_status": ("Omega", self.column_status.astype(np.int8))},
             coords={"F": self.F, "Omega": self.Omega}, attrs=attrs)
 
@@ -276,6 +462,10 @@ class StabilityChart:
                 "max_coexisting": int(self.n_solutions.max()),
                 "boundary_min_F": float(np.nanmin(self.boundary)) if np.isfinite(self.boundary).any() else None,
                 "bifurcations": {inv[k]: int(np.sum(self.bifurcation == k)) for k in inv},
+                "sweep_boundary_min_F": float(np.nanmin(self.sweep_boundary))
+                if np.isfinite(self.sweep_boundary).any() else None,
+                "columns_with_jump_to_stable_branch": int(np.sum(np.isfinite(self.first_jump)
+                                                                 & (self.sweep_boundary != self.boundary))),
                 "success": self.success, "status": self.status, "message": self.message,
                 "wall_time": self.wall_time, "timings": self.timings}
 
@@ -313,45 +503,22 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
     dom = np.full((nF, nO), np.nan)
     nsol = np.zeros((nF, nO), int)
     nst = np.zeros((nF, nO), int)
-    boundary = np.full(nO, np.nan)
-    bif = np.zeros(nO, int)
+    boundary, sweep_b, first_jump = (np.full(nO, np.nan) for _ in range(3))
+    bif, sweep_code = np.zeros(nO, int), np.zeros(nO, int)
     for j in range(nO):
         ok = np.isfinite(br.lam[:, j])
-        lam = br.lam[ok, j]
-        mu = br.multipliers[ok, j]
-        mod = np.max(np.abs(mu), axis=1)
-        dmu = mu[np.arange(len(mu)), np.argmax(np.abs(mu), axis=1)]
-        if lam.size < 2:
-            continue
-        a, b = lam[:-1], lam[1:]
-        lo_, hi_ = np.minimum(a, b), np.maximum(a, b)
-        inside = (F[:, None] >= lo_[None, :]) & (F[:, None] < hi_[None, :]) | \
-                 ((F[:, None] == hi_[None, :]) & (b[None, :] == hi_[None, :]) & (np.arange(len(a)) == len(a) - 1)[None, :])
-        w = np.where(inside, (F[:, None] - a[None, :]) / np.where(b != a, b - a, 1.0)[None, :], np.nan)
-        m_int = mod[:-1][None, :] + w * (mod[1:] - mod[:-1])[None, :]
-        nsol[:, j] = inside.sum(axis=1)
-        nst[:, j] = (inside & (m_int < 1)).sum(axis=1)
-        # followed branch: segments before the first fold (first decrease of lam)
-        dec = np.nonzero(b < a)[0]
-        last = dec[0] if dec.size else len(a)
-        seg = inside[:, :last]
-        has = seg.any(axis=1)
-        first = np.argmax(seg, axis=1)
-        dom[has, j] = m_int[has, first[has]]
-        crossing = np.nonzero((mod[:-1] < 1) & (mod[1:] >= 1))[0]
-        crossing = crossing[crossing < max(last, 1) + 1] if crossing.size else crossing
-        if crossing.size:
-            k = crossing[0]
-            wk = (1 - mod[k]) / (mod[k + 1] - mod[k])
-            boundary[j] = lam[k] + wk * (lam[k + 1] - lam[k])
-            bif[j] = BIFURCATION_CODES[classify_crossing(dmu[k], dmu[k + 1])]
+        c = analyse_column(br.lam[ok, j], br.multipliers[ok, j], br.arclength[ok, j], F)
+        dom[:, j], nsol[:, j], nst[:, j] = c.dominant, c.n_solutions, c.n_stable
+        boundary[j], bif[j] = c.boundary, c.bifurcation
+        sweep_b[j], sweep_code[j], first_jump[j] = c.sweep_boundary, c.sweep_bifurcation, c.first_jump
     t2 = time.perf_counter()
     ok = bool(np.all(br.status == 0))
     msg = "ok" if ok else f"{int(np.sum(br.status != 0))} columns did not reach max F (see column_status)"
     settings = dict(n_harmonics=n_harmonics, n_samples=problem.n_samples, n_steps=n_steps, h_max=h_max,
                     F=[float(F.min()), float(F.max()), nF], Omega=[float(Om.min()), float(Om.max()), nO],
                     model=fns.name, method="batched pseudo-arclength in F + batched RK4 monodromy")
-    return StabilityChart(F, Om, dom, nsol, nst, boundary, bif, br.status, problem.n_harmonics,
+    return StabilityChart(F, Om, dom, nsol, nst, boundary, bif, sweep_b, sweep_code, first_jump,
+                          br.status, problem.n_harmonics,
                           problem.n_samples, n_steps, ok, 0 if ok else 1, msg, time.perf_counter() - t_start,
                           {"continuation_and_floquet": t1 - t0, "gridding": t2 - t1,
                            "newton_iterations": br.n_newton, "rejected_steps": br.n_rejected,

@@ -170,7 +170,14 @@ def classify_crossing(mu_before: np.ndarray, mu_after: np.ndarray, imag_tol: flo
     a, b = abs(mu_before), abs(mu_after)
     if (a < 1) == (b < 1):
         return "none"
-    mu = mu_before if abs(a - 1) < abs(b - 1) else mu_after
+    return crossing_kind(mu_before, mu_after, imag_tol)
+
+
+def crossing_kind(mu_before, mu_after, imag_tol: float = 1e-6) -> str:
+    """Type of a crossing already known to happen between two neighbouring solutions, from the
+    dominant multiplier closer to the unit circle: "neimark-sacker" (complex), "fold" (real > 0) or
+    "period-doubling" (real < 0)."""
+    mu = mu_before if abs(abs(mu_before) - 1) < abs(abs(mu_after) - 1) else mu_after
     if abs(mu.imag) > imag_tol * max(1.0, abs(mu)):
         return "neimark-sacker"
     return "fold" if mu.real > 0 else "period-doubling"

@@ -11,7 +11,8 @@ Eq. 3.13; Alabi, Gupta & Barry 2023, Sec. 4.1 with H = 1)
 
 The right-hand side and its derivatives come from :class:`pysweep.modelfunctions.ModelFunctions`
 (generated from the compiled Modelica model) or any object with the same methods
-(``rhs``/``rhs_and_jac``; ``all_derivatives`` for parameter derivatives), e.g. the FMU path
+(``rhs``/``rhs_and_jac``; ``derivatives(t, x, p, c)`` for the time and parameter
+derivatives), e.g. the FMU path
 :class:`pysweep.modelfunctions.FMUModelFunctions`.
 """
 from __future__ import annotations
@@ -108,9 +109,8 @@ class HBMProblem:
         L = self.layout
         c = self.functions.parameter_index(parameter)
         Xc, Om, t, x, pb = self._samples(X, p)
-        f, J, ft, fp = self.functions.all_derivatives(t, x, pb)
+        f, J, ft, g = self.functions.derivatives(t, x, pb, c)  # g = df/dp_c, (*b, N, n)
         R = Om[..., None, None] * np.einsum("kl,...ln->...kn", L.derivative, Xc) - L.to_freq(f)
-        g = fp[..., c]  # (*b, N, n)
         Rc = -L.to_freq(g)
         if c == self.frequency_index:
             Rc = Rc + np.einsum("kl,...ln->...kn", L.derivative, Xc) + L.to_freq(ft * (t / Om[..., None])[..., None])

@@ -1,0 +1,83 @@
+"""The chart's per-column logic (``analyse_column``) on a synthetic S-shaped branch whose folds,
+Neimark–Sacker point and solution counts are known in closed form.
+
+Branch: F(A) = A³ − 6A² + 11A, A ∈ [0, 4] (folds at A = 2 ∓ 1/√3, F = 6 ± 2/(3√3)); multipliers
+μ₁ = 1 − 0.05 F'(A) (real: crosses +1 exactly at the folds, > 1 on the middle piece) and a complex
+pair of modulus 1 + 0.2 (A − A_ns) (Neimark–Sacker where A = A_ns)."""
+import numpy as np
+import pytest
+
+from pysweep.hbm.charts import analyse_column
+from pysweep.hbm.floquet import BIFURCATION_CODES
+
+F_FOLD_HI = 6 + 2 / (3 * np.sqrt(3))  # 6.3849: the lower piece's fold
+F_FOLD_LO = 6 - 2 / (3 * np.sqrt(3))  # 5.6151
+
+
+def lam_of(A):
+    return A ** 3 - 6 * A ** 2 + 11 * A
+
+
+def branch(A_ns, n=401):
+    A = np.linspace(0, 4, n)
+    dF = 3 * A ** 2 - 12 * A + 11
+    r = 1 + 0.2 * (A - A_ns)
+    mu = np.stack([1 - 0.05 * dF + 0j, r * np.exp(0.7j), r * np.exp(-0.7j)], axis=1)
+    return lam_of(A), mu, A
+
+
+F_GRID = np.linspace(0, 12, 241)
+
+
+def test_jump_to_a_stable_piece_then_neimark_sacker():
+    A_ns = 3.2  # on the upper piece, beyond the landing point (A ≈ 3.155 at F_FOLD_HI)
+    lam, mu, arc = branch(A_ns)
+    c = analyse_column(lam, mu, arc, F_GRID)
+    assert c.boundary == pytest.approx(F_FOLD_HI, abs=1e-6)
+    assert c.bifurcation == BIFURCATION_CODES["fold"]
+    assert c.first_jump == pytest.approx(F_FOLD_HI, abs=1e-6) and c.jump_to_stable
+    assert c.sweep_boundary == pytest.approx(lam_of(A_ns), abs=1e-3)  # 6.528
+    assert c.sweep_bifurcation == BIFURCATION_CODES["neimark-sacker"]
+    assert sorted(c.folds) == pytest.approx([F_FOLD_LO, F_FOLD_HI], abs=1e-6)
+    # counts: three solutions between the folds; at F = 6 (A = 1, 2, 3) lower and upper stable
+    i = np.argmin(np.abs(F_GRID - 6.0))
+    assert c.n_solutions[i] == 3 and c.n_stable[i] == 2
+    assert np.all(c.n_solutions[(F_GRID < F_FOLD_LO - 0.05) | (F_GRID > F_FOLD_HI + 0.05)] == 1)
+    # the path's |mu_dom|: on the lower piece below the fold, on the upper piece above it
+    below = np.argmin(np.abs(F_GRID - 6.2))  # lower piece: A where F = 6.2, A < 1.42
+    A_low = [a for a in np.roots([1, -6, 11, -6.2]) if abs(a.imag) < 1e-9 and a.real < 1.42][0].real
+    exp_low = max(1 - 0.05 * (3 * A_low ** 2 - 12 * A_low + 11), 1 + 0.2 * (A_low - A_ns))
+    assert c.dominant[below] == pytest.approx(exp_low, abs=1e-3)
+    above = np.argmin(np.abs(F_GRID - 6.45))  # upper piece, still stable (6.45 < 6.528)
+    assert c.dominant[above] < 1
+
+
+def test_jump_to_an_unstable_piece_loses_periodicity_at_the_fold():
+    A_ns = 3.1  # F = 6.231 < F_FOLD_HI: the upper piece is already unstable where the jump lands
+    lam, mu, arc = branch(A_ns)
+    c = analyse_column(lam, mu, arc, F_GRID)
+    assert c.boundary == pytest.approx(F_FOLD_HI, abs=1e-6)
+    assert c.first_jump == pytest.approx(F_FOLD_HI, abs=1e-6) and not c.jump_to_stable
+    assert c.sweep_boundary == pytest.approx(F_FOLD_HI, abs=1e-6)
+    assert c.sweep_bifurcation == BIFURCATION_CODES["fold"]
+    i = np.argmin(np.abs(F_GRID - 6.3))
+    assert c.n_solutions[i] == 3 and c.n_stable[i] == 1  # only the lower piece
+
+
+def test_neimark_sacker_before_the_fold():
+    A_ns = 1.0  # on the lower piece at F = 6: the sweep loses periodicity before reaching the fold
+    lam, mu, arc = branch(A_ns)
+    c = analyse_column(lam, mu, arc, F_GRID)
+    assert c.boundary == pytest.approx(6.0, abs=1e-3)
+    assert c.bifurcation == c.sweep_bifurcation == BIFURCATION_CODES["neimark-sacker"]
+    assert c.sweep_boundary == pytest.approx(6.0, abs=1e-3)
+
+
+def test_monotone_stable_branch_has_no_boundary():
+    A = np.linspace(0, 2, 50)
+    lam = 5 * A
+    mu = np.stack([0.5 + 0j * A, 0.3 + 0j * A], axis=1)
+    c = analyse_column(lam, mu, A, np.linspace(0, 10, 11))
+    assert np.isnan(c.boundary) and np.isnan(c.sweep_boundary) and np.isnan(c.first_jump)
+    assert np.all(c.n_solutions == 1) and np.all(c.n_stable == 1)
+    assert np.allclose(c.dominant, 0.5)

@@ -224,10 +224,15 @@ def _stage_fmu(compiled, digest: str, stage: Path, cc: str) -> None:
 
 
 def _zip_dir(stage: Path, dest: Path) -> None:
+    """Pack reproducibly (fixed entry times and order): the same sources give the same FMU bytes,
+    so results stores keyed by the FMU's sha256 survive a rebuild."""
     with zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zf:
         for f in sorted(stage.rglob("*")):
             if f.is_file():
-                zf.write(f, f.relative_to(stage).as_posix())
+                info = zipfile.ZipInfo(f.relative_to(stage).as_posix(), date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = 0o644 << 16
+                zf.writestr(info, f.read_bytes())
 
 
 def _validate(fmu_path: Path) -> None:

@@ -243,12 +243,11 @@ def _parse_flat(flat: str) -> tuple[str, str, list[dict]]:
     return header.group(1), header.group(2) or "", decls
 
 
-def _attr(attrs: str | None, key: str) -> str | None:
+def _split_attrs(attrs: str | None) -> list[str]:
+    """Split ``k = v, k2 = (a, b)`` at the top-level commas (values may hold parentheses or strings)."""
     if not attrs:
-        return None
-    # attributes are "k = v, k2 = v2" where values may hold parentheses or strings
-    depth, start, parts = 0, 0, []
-    in_str = False
+        return []
+    depth, start, parts, in_str = 0, 0, [], False
     for i, ch in enumerate(attrs):
         if ch == '"':
             in_str = not in_str
@@ -260,7 +259,12 @@ def _attr(attrs: str | None, key: str) -> str | None:
             parts.append(attrs[start:i])
             start = i + 1
     parts.append(attrs[start:])
-    for part in parts:
+    return parts
+
+
+def _attr(attrs: str | None, key: str) -> str | None:
+    """The value of attribute ``key`` in a flat declaration's ``(k = v, k2 = v2)`` list."""
+    for part in _split_attrs(attrs):
         k, _, v = part.partition("=")
         if k.strip() == key:
             return v.strip()
@@ -326,24 +330,6 @@ def free_calculated_parameters(flat: str, decls: list[dict], param_names: set[st
             kept.append("start = 0")
             lines[d["lineno"]] = f'{d["indent"]}Real {d["name"]}({", ".join(kept)}){desc};'
     return "\n".join(lines) + "\n", removed
-
-
-def _split_attrs(attrs: str | None) -> list[str]:
-    if not attrs:
-        return []
-    depth, start, parts, in_str = 0, 0, [], False
-    for i, ch in enumerate(attrs):
-        if ch == '"':
-            in_str = not in_str
-        elif not in_str and ch in "([":
-            depth += 1
-        elif not in_str and ch in ")]":
-            depth -= 1
-        elif not in_str and ch == "," and depth == 0:
-            parts.append(attrs[start:i])
-            start = i + 1
-    parts.append(attrs[start:])
-    return parts
 
 
 def _binding_depth(removed: list[tuple[str, str, str]], param_names: set[str]) -> int:

@@ -5,7 +5,6 @@ The ModelVariables list is in value-reference order, so a variable's index is it
 """
 from __future__ import annotations
 
-import datetime as _dt
 import math
 import uuid
 from xml.sax.saxutils import quoteattr
@@ -36,7 +35,6 @@ def model_description_xml(
 ) -> str:
     n = len(model.states)
     units = sorted({v.unit for v in (*model.states, *model.parameters) if v.unit})
-    now = _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat().replace("+00:00", "Z")
     srcs = "".join(f'\n      <File name="{f}"/>' for f in source_files if f.endswith(".c"))
     caps = (
         'canGetAndSetFMUstate="true" canSerializeFMUstate="true" '
@@ -50,7 +48,6 @@ def model_description_xml(
         f"  guid={quoteattr(guid)}",
         f"  description={quoteattr(model.description)}",
         f"  generationTool={quoteattr(f'pysweep {version} (rumoca {RUMOCA_VERSION} front end)')}",
-        f'  generationDateAndTime="{now}"',
         '  variableNamingConvention="structured"',
         '  numberOfEventIndicators="0">',
         f'  <ModelExchange modelIdentifier="{model.identifier}" {caps}>',

@@ -9,9 +9,17 @@ amplitudes A_i, A_{i+1} and ΔA = A_{i+1} − A_i:
 
 (the second condition keeps a steep but smooth branch from counting as a jump). Periodicity is
 "lost" where the stroboscopic period goes from k ≥ 1 to 0 (no period ≤ max_period) and
-"regained" the other way. A jump's location is the midpoint of the two parameter values; the
-bracket is reported too. "First"/"second" jump = the first/second *upward* amplitude jump in sweep
-order (the paper's jumps "to higher amplitude").
+"regained" the other way; the period per point is the sweep's (``sweep.stroboscopic_period``:
+repetition to rtol or to an absolute floor, then a Floquet check by shooting, so these locations
+are where |μ|max of the followed orbit crosses 1, not where a slow transient happens to settle).
+A jump's location is the midpoint of the two parameter values; the bracket is reported too.
+"First"/"second" jump = the first/second *upward* amplitude jump in sweep order (the paper's
+jumps "to higher amplitude").
+
+Measured at Ω = 1.6903, F ∈ [0, 500] step 2 (defaults, 300 + 100 periods; identical with
+600 + 200 and 1200 + 400): forward: up jump and periodicity lost at 217, regained at 367
+(Neimark–Sacker point 367.75 by shooting), second up jump at 409; backward: periodicity lost at
+317, regained at 209, a down jump at 193.
 """
 from __future__ import annotations
 

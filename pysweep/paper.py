@@ -83,13 +83,15 @@ def _fmt(x, digits=4):
 
 
 def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: int | None = 2,
-                    fmt: str = "png", progress: bool = True, only: tuple | None = None) -> PaperResult:
+                    fmt: str = "png", progress: bool = True, only: tuple | None = None,
+                    fresh: bool = False) -> PaperResult:
     """reproduce_paper(out_dir="results/paper", *, mode="quick", workers=2, fmt="png",
-    progress=True, only=None) -> PaperResult
+    progress=True, only=None, fresh=False) -> PaperResult
 
     Runs Figs. 2–10 of Alabi et al. (2023) on the nondimensional model (settings: ``MODES[mode]``)
     and writes ``out_dir/report.md`` with the figures. ``only``: a subset of
-    ("frf", "stability", "bifurcation", "phase", "chart", "studies").
+    ("frf", "stability", "bifurcation", "phase", "chart", "studies"). The Lyapunov charts are
+    stored in ``out_dir/data`` and resumed on a re-run with the same settings; ``fresh`` starts over.
     """
     from pysweep.errors import InputError
 
@@ -122,9 +124,10 @@ def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: in
     if "phase" in parts:
         timed("fig6_phase", lambda: _fig6(fmu, out, s, fmt, figures, numbers, checks))
     if "chart" in parts:
-        timed("fig7_chart", lambda: _fig7(fmu, out, s, fmt, figures, numbers, checks, workers, progress))
+        timed("fig7_chart", lambda: _fig7(fmu, out, s, fmt, figures, numbers, checks, workers, progress, fresh))
     if "studies" in parts:
-        timed("fig8_10_studies", lambda: _figs8_10(fmu, out, s, fmt, figures, numbers, checks, workers, progress))
+        timed("fig8_10_studies", lambda: _figs8_10(fmu, out, s, fmt, figures, numbers, checks, workers, progress,
+                                                           fresh))
     wall = time.perf_counter() - t_all
     report = _write_report(out, mode, s, figures, numbers, checks, timings, wall)
     (out / "summary.json").write_text(json.dumps(
@@ -256,29 +259,32 @@ def _fig6(fmu, out, s, fmt, figures, numbers, checks):
 
 
 # -- Fig. 7: Lyapunov charts -------------------------------------------------------------------------
-def _fig7(fmu, out, s, fmt, figures, numbers, checks, workers, progress):
+def _fig7(fmu, out, s, fmt, figures, numbers, checks, workers, progress, fresh):
     from pysweep.charts import lyapunov_chart
     from pysweep.plots_charts import plot_lyapunov_chart
 
     chart = lyapunov_chart(fmu, omegas=np.linspace(1.4, 2.0, s["chart_Omega"]),
                            F_values=np.linspace(0, 500, s["chart_F"]), n_transient=s["chart_transient"],
                            n_periods=s["chart_periods"], n_lyapunov=s["chart_lyap"], workers=workers,
-                           store=out / "data" / "fig7_chart.zarr", progress=progress)
+                           store=out / "data" / "fig7_chart.zarr", fresh=fresh, progress=progress)
     figures.append(plot_lyapunov_chart(chart, out / f"fig7_lyapunov_chart.{fmt}",
                                        title=f"Fig. 7: Lyapunov charts ({s['chart_Omega']} Ω x {s['chart_F']} F)"))
     summ = chart.summary()
     numbers["fig7"] = {d: {k: summ[d][k] for k in ("unsafe_area", "unsafe_cells", "min_onset_F")} for d in ("forward", "backward")}
     on_b, on_f = chart.onset("backward"), chart.onset("forward")
     both = ~np.isnan(on_b) & ~np.isnan(on_f)
-    earlier = bool(np.all(on_b[both] <= on_f[both]) and (np.isnan(on_f) | ~np.isnan(on_b)).all())
+    only_forward = np.isnan(on_b) & ~np.isnan(on_f)
+    earlier = bool(np.all(on_b[both] <= on_f[both]) and not only_forward.any())
+    om = chart.dataset["Omega"].values
     checks.append(Check("Fig. 7", "the backward sweep detects the unsafe onset at lower or equal F than the forward one",
-                        earlier, f"columns with onset in both: {int(both.sum())}; backward ≤ forward in "
-                        f"{int(np.sum(on_b[both] <= on_f[both]))}; unsafe area backward {chart.unsafe_area('backward'):.4g}, "
-                        f"forward {chart.unsafe_area('forward'):.4g}"))
+                        earlier, f"columns unsafe in both directions: {int(both.sum())}, backward ≤ forward in "
+                        f"{int(np.sum(on_b[both] <= on_f[both]))}; unsafe only in the forward sweep at Ω = "
+                        f"{[round(float(o), 4) for o in om[only_forward]]}; unsafe area backward "
+                        f"{chart.unsafe_area('backward'):.4g}, forward {chart.unsafe_area('forward'):.4g}"))
 
 
 # -- Figs. 8-10: parametric studies ------------------------------------------------------------------
-def _figs8_10(fmu, out, s, fmt, figures, numbers, checks, workers, progress):
+def _figs8_10(fmu, out, s, fmt, figures, numbers, checks, workers, progress, fresh):
     from pysweep.studies import parametric_study
 
     for fig, (name, values, om, critical) in zip(("fig8", "fig9", "fig10"), STUDIES):
@@ -287,20 +293,46 @@ def _figs8_10(fmu, out, s, fmt, figures, numbers, checks, workers, progress):
                                  bifurcation_F=np.linspace(0, 500, s["study_bif_F"]),
                                  n_transient=s["chart_transient"], n_periods=s["chart_periods"],
                                  n_lyapunov=s["chart_lyap"], workers=workers, store_dir=out / "data" / "stores",
-                                 out_dir=out, figure_format=fmt, progress=progress)
+                                 out_dir=out, figure_format=fmt, progress=progress, fresh=fresh)
         figures.extend(study.figures)
         numbers[fig] = {"parameter": name, "bifurcation_omega": om, "table": study.table()}
         largest = study.largest_unsafe_value()
         checks.append(Check(f"Fig. {fig[3:]}", f"the unsafe area is largest at {name} = {critical:g} among {values}",
                             math.isclose(largest, critical), "unsafe areas (backward): " + ", ".join(
                                 f"{v:g}: {study.charts[v].unsafe_area('backward'):.4g}" for v in values)))
+        rows = {r[name]: r for r in study.table()}
+        first = [rows[v].get("first_jump_forward") for v in values]
+        second = [rows[v].get("second_jump_forward") for v in values]
+        onset = [rows[v]["min_onset_F"] for v in values]
+        gaps = [None if a is None or b is None else b - a for a, b in zip(first, second)]
+        evidence = f"forward sweeps at Ω = {om}: first jumps {first}, second jumps {second}, onset F {onset}"
+        if name == "krnl2":
+            checks.append(Check("Fig. 8", "the first jump's F increases with krnl2", _increasing(first, strict=True), evidence))
+            checks.append(Check("Fig. 8", "the second jump's F decreases with krnl2", _increasing(second[::-1], strict=True),
+                                evidence))
+        if name == "zeta3":
+            checks.append(Check("Fig. 9", "a larger zeta3 delays the onset of the unsafe region", _increasing(onset),
+                                evidence))
+            checks.append(Check("Fig. 9", "a larger zeta3 widens the gap between the first and second jump",
+                                _increasing(gaps, strict=True), evidence + f", gaps {gaps}"))
         if name == "alpha":
+            checks.append(Check("Fig. 10", "from alpha = 13.3 up, the gap between the first and second jump narrows",
+                                gaps[0] is not None and gaps[1] is not None and gaps[1] < gaps[0],
+                                evidence + f", gaps {gaps}"))
             j = study.jumps.get(22.2, {})
             fwd = j.get("forward")
             single = fwd is not None and fwd.first is not None and fwd.second is None
             checks.append(Check("Fig. 10", "α = 22.2 shows a single jump to high amplitude at Ω = 1.6", single,
                                 f"forward sweep: first jump {_fmt(fwd.first if fwd else None)}, "
                                 f"second {_fmt(fwd.second if fwd else None)}"))
+
+
+def _increasing(values, strict: bool = False) -> bool:
+    """True if every value is known and the sequence increases (non-strictly unless ``strict``)."""
+    if any(v is None or (isinstance(v, float) and math.isnan(v)) for v in values):
+        return False
+    pairs = list(zip(values, values[1:]))
+    return all(b > a for a, b in pairs) if strict else all(b >= a for a, b in pairs)
 
 
 DIFFERENCES = """\

@@ -104,14 +104,16 @@ def stroboscopic_period(system: FMUSystem | None, points, x_start=None, period: 
        torus at F = 320, Ω = 1.6903). Then k is the period iff |μ|max < 1 (an unstable orbit is not the
        attractor, however close the record still is to it) and, when k_d = 0, the record
        approaches x* (max distance over its last quarter < over its first quarter: a slowly
-       decaying transient, e.g. near a Neimark–Sacker point where |μ| → 1). If shooting does not
-       converge the direct result stands.
+       decaying transient, e.g. near a Neimark–Sacker point where |μ| → 1). k is then reduced to
+       the orbit's minimal period (x* = P^d(x*) for a divisor d of k: a spiral converging to a
+       period-1 orbit that turns ≈ 1/6 per period repeats after 6 periods to rtol and passes step
+       1 as "period 6"). If shooting does not converge the direct result stands.
 
     Why: near a bifurcation the transient decays like |μ|^n with |μ| → 1 (critical slowing
     down), so any fixed transient length misplaces where periodicity is lost or regained; the
     Floquet check places it where |μ|max crosses 1, independent of the transient length.
 
-    Returns k and max|μ| of the orbit found (NaN if none was computed).
+    Returns k and max|μ| of the orbit found, as a fixed point of P^k (NaN if none was computed).
     """
     if check not in PERIOD_CHECKS:
         raise InputError(f"period check {check!r} is not one of {PERIOD_CHECKS}", value=check,
@@ -137,6 +139,12 @@ def stroboscopic_period(system: FMUSystem | None, points, x_start=None, period: 
     mu = orbit.max_modulus
     if not mu < 1.0:
         return 0, mu
+    for d in (j for j in range(1, k) if k % j == 0):  # the minimal period: a spiral converging to a
+        system.reinit(orbit.state, t0)               # period-1 orbit with rotation ≈ 1/6 per period
+        system.advance_to(t0 + d * period)           # repeats after 6 periods to rtol
+        if np.max(np.abs(system.state - orbit.state) / s) <= 1e-5:
+            mu, k = mu ** (d / k), d
+            break
     if k_d == 0:
         sub = p[(len(p) - 1) % k :: k]
         d = np.max(np.abs(sub - orbit.state) / s, axis=1)

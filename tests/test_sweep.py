@@ -11,6 +11,7 @@ from pysweep.results import write_dataset
 from pysweep.sweep import bifurcation, run_column, sweep, sweeps_to_dataset
 from pysweep.system import FMUSystem
 from tests.oracles import NOMINAL, nvai_rhs, reference_solution
+from tests.test_lyapunov import _nvai_jacobian
 
 OMEGA = 1.6903
 FAST = dict(n_transient=100, n_periods=20)
@@ -157,20 +158,112 @@ def test_phase_portraits_of_fig6(nvai, tmp_path):
     assert plot_phase(r300, tmp_path / "p.png").stat().st_size > 1000
 
 
+def _variational_shooting(x, p, iterations=10):
+    """Independent oracle: the period-1 orbit of the spec's equations by Newton on P(x) - x with
+    the monodromy matrix from the variational equations (SciPy DOP853, rtol = atol = 1e-11);
+    returns (x*, |mu|max)."""
+    from scipy.integrate import solve_ivp
+
+    T = 2 * np.pi / p["Omega"]
+
+    def rhs(t, z):
+        y, Y = z[:6], z[6:].reshape(6, 6)
+        return np.concatenate([nvai_rhs(t, y, p), (_nvai_jacobian(y, p) @ Y).ravel()])
+
+    x = np.asarray(x, float)
+    for _ in range(iterations):
+        sol = solve_ivp(rhs, (0, T), np.concatenate([x, np.eye(6).ravel()]), method="DOP853",
+                        rtol=1e-11, atol=1e-11)
+        px, M = sol.y[:6, -1], sol.y[6:, -1].reshape(6, 6)
+        dx = np.linalg.solve(M - np.eye(6), x - px)
+        x = x + dx
+        if np.max(np.abs(dx)) < 1e-9 * np.max(np.abs(x)):
+            break
+    return x, float(np.max(np.abs(np.linalg.eigvals(M))))
+
+
+def _ns_point_by_oracle(x366, x368):
+    """F where |mu|max of the forward branch's period-1 orbit crosses 1 (linear in F between 366
+    and 368), from the variational oracle; returns (F_NS, mu366, mu368)."""
+    m1 = _variational_shooting(x366, dict(NOMINAL, F=366.0, Omega=OMEGA))[1]
+    m2 = _variational_shooting(x368, dict(NOMINAL, F=368.0, Omega=OMEGA))[1]
+    return 366.0 + 2.0 * (m1 - 1.0) / (m1 - m2), m1, m2
+
+
+def test_periodicity_regained_at_the_floquet_point_for_any_transient(nvai):
+    """Forward branch, Omega = 1.6903: the torus shrinks onto the period-1 orbit at a
+    Neimark-Sacker point (|mu| = 0.99946 at F = 368: transients decay over ~2000 periods). The
+    direct rule places "regained" where the transient happens to settle (it moves with the
+    transient length; a spiral turning 1/6 per period even passes as "period 6"); with the Floquet
+    check it is the bracket of the oracle's crossing for 300 + 100 and 100 + 50 periods alike."""
+    from pysweep.jumps import sweep_jumps
+
+    a = sweep(nvai, np.linspace(0, 350, 36), omega=OMEGA, n_periods=1, period_check="direct")
+    F = np.arange(356.0, 381.0, 2.0)
+    found = {}
+    for ntr, nrec in ((300, 100), (100, 50)):
+        for check in ("floquet", "direct"):
+            r = sweep(nvai, F, omega=OMEGA, n_transient=ntr, n_periods=nrec, initial_state=a.end_state,
+                      period_check=check)
+            ev = [(e.kind, e.before, e.after) for e in sweep_jumps(r).jumps if e.kind.startswith("periodicity")]
+            found[ntr, check] = (ev, r)
+            print(ntr, nrec, check, ev, dict(zip(r.values.tolist(), r.period.tolist())))
+    r = found[300, "floquet"][1]
+    i366, i368 = list(F).index(366.0), list(F).index(368.0)
+    F_ns, m366, m368 = _ns_point_by_oracle(r.poincare[i366, -1], r.poincare[i368, -1])
+    print(f"oracle: |mu| {m366:.7f} (F=366), {m368:.7f} (F=368), F_NS = {F_ns:.3f}; FMU {r.multiplier[i366]:.7f}, "
+          f"{r.multiplier[i368]:.7f}")
+    assert 366 < F_ns < 368
+    np.testing.assert_allclose(r.multiplier[[i366, i368]], [m366, m368], atol=2e-5)
+    for ntr in (300, 100):
+        assert found[ntr, "floquet"][0] == [("periodicity-regained", 366.0, 368.0)]
+        np.testing.assert_array_equal(found[ntr, "floquet"][1].period, np.where(F > F_ns, 1, 0))
+    # the direct rule: late, by an amount that depends on the transient, and a false period 6
+    assert found[300, "direct"][0] != found[100, "direct"][0]
+    assert all(e[2] > F_ns + 2 for e in found[300, "direct"][0] + found[100, "direct"][0])  # 370, 374
+    assert 6 in found[300, "direct"][1].period.tolist() or 6 in found[100, "direct"][1].period.tolist()
+
+
+def test_rest_at_F0_is_periodic_with_the_linearisation_multiplier(nvai):
+    """The backward sweep ends at F = 0 in a decaying free vibration: rest, period 1 (not
+    "periodicity lost"). At rest the cubic springs vanish, so |mu|max = exp(max Re(lambda) T) of
+    the linearisation (the spec's Jacobian at 0, eigenvalues by NumPy): 0.600194."""
+    from pysweep.jumps import sweep_jumps
+
+    res = bifurcation(nvai, [0.0, 2.0, 4.0], omega=OMEGA, **FAST)
+    lam = np.linalg.eigvals(_nvai_jacobian(np.zeros(6), NOMINAL))
+    mu = float(np.exp(lam.real.max() * 2 * np.pi / OMEGA))
+    for d, r in res.items():
+        print(d, r.period, r.multiplier, "oracle", mu)
+        np.testing.assert_array_equal(r.period, [1, 1, 1])
+        np.testing.assert_allclose(r.multiplier, mu, rtol=3e-4)
+        assert not [e for e in sweep_jumps(r).jumps if e.kind.startswith("periodicity")]
+    assert np.abs(res["backward"].final_state[-1]).max() < 1e-6  # it is the decayed motion
+    assert res["backward"].settings["period_atol"] == 1e-6
+
+
 @pytest.mark.slow
 def test_default_transient_and_record_lengths_are_converged(nvai):
-    """Jump locations of the forward and backward sweeps (F step 2) with the defaults (300 + 100
-    periods) equal those with twice the lengths (600 + 200)."""
+    """All events of the forward and backward sweeps (F step 2), amplitude jumps and periodicity
+    changes, with the defaults (300 + 100 periods) equal those with twice the lengths (600 + 200),
+    and "periodicity regained" on the forward sweep brackets the Neimark-Sacker point of the
+    variational oracle. Measured (2 cores): 9 s and 18 s."""
     from pysweep.jumps import sweep_jumps
 
     F = np.linspace(0, 500, 251)
-    out = []
+    out, runs = [], []
     for ntr, nrec in ((300, 100), (600, 200)):
         res = bifurcation(nvai, F, omega=OMEGA, n_transient=ntr, n_periods=nrec)
+        runs.append(res)
         out.append({d: sweep_jumps(r) for d, r in res.items()})
     for d in ("forward", "backward"):
         a, b = out[0][d], out[1][d]
         print(d, [(e.kind, e.location) for e in a.jumps], [(e.kind, e.location) for e in b.jumps])
-        assert [(e.kind, e.location) for e in a.jumps if e.kind in ("up", "down")] == \
-               [(e.kind, e.location) for e in b.jumps if e.kind in ("up", "down")]
+        assert [(e.kind, e.location) for e in a.jumps] == [(e.kind, e.location) for e in b.jumps]
         assert a.first == b.first and a.second == b.second
+    fw = runs[0]["forward"]
+    F_ns = _ns_point_by_oracle(fw.poincare[183, -1], fw.poincare[184, -1])[0]
+    regained = [e for e in out[0]["forward"].jumps if e.kind == "periodicity-regained"]
+    print("F_NS", F_ns, "regained", [(e.before, e.after) for e in regained])
+    assert len(regained) == 1 and regained[0].before < F_ns < regained[0].after
+    assert not [e for e in out[0]["backward"].jumps if e.kind == "periodicity-lost" and e.location < 5]

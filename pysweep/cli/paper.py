@@ -16,6 +16,7 @@ def add_parser(sub) -> None:
     p.add_argument("--format", default="png", choices=["png", "svg"])
     p.add_argument("--only", nargs="*", default=None,
                    choices=["frf", "stability", "bifurcation", "phase", "chart", "studies"])
+    p.add_argument("--fresh", action="store_true", help="discard stored charts and start over")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
@@ -24,7 +25,8 @@ def run(args) -> int:
     from pysweep.paper import reproduce_paper
 
     result = reproduce_paper(args.out, mode=args.mode, workers=args.workers, fmt=args.format,
-                             only=tuple(args.only) if args.only else None, progress=not args.json)
+                             only=tuple(args.only) if args.only else None, progress=not args.json,
+                             fresh=args.fresh)
     if args.json:
         print(json.dumps(result.summary(), indent=1, default=float))
     else:

@@ -60,6 +60,10 @@ def _sweep_args(p):
     p.add_argument("--coordinate", action="append", default=None, help="state whose extrema are recorded (xa)")
     p.add_argument("--lyapunov", action="store_true", help="Lyapunov spectrum at every point")
     p.add_argument("--lyapunov-periods", type=int, default=300, help="averaging periods per point (300)")
+    p.add_argument("--period-check", default="floquet", choices=("floquet", "direct"),
+                   help="stroboscopic period: repetition + Floquet check by shooting (floquet), or repetition only")
+    p.add_argument("--poincare", action="store_true", help="draw the stroboscopic Poincaré points in the figure")
+    p.add_argument("--title", default=None, help="figure title (default: model, parameter, Ω)")
 
 
 def add_parser(sub) -> None:
@@ -87,8 +91,14 @@ def add_parser(sub) -> None:
 
     p = sub.add_parser("phase", help="phase portrait and Poincaré map after the transient")
     _common(p, periods=200, spp=64)
-    p.add_argument("--approach", default="forward", choices=("forward", "rest"))
+    p.add_argument("--approach", default="forward", choices=("forward", "rest"),
+                   help="reach the point by a forward sweep from rest (default) or start at rest")
+    p.add_argument("--parameter", default="F", help="the parameter --values sets (F)")
+    p.add_argument("--values", default=None,
+                   help="comma-separated values of --parameter, one figure row each (e.g. 100,300,7900 for Fig. 6)")
     p.add_argument("--lyapunov", action="store_true", help="classify by the Lyapunov spectrum")
+    p.add_argument("--lyapunov-periods", type=int, default=1000, help="averaging periods (1000)")
+    p.add_argument("--title", default=None, help="figure title")
     p.set_defaults(func=cmd_phase)
 
 
@@ -114,7 +124,8 @@ def _run_sweeps(args):
     res = bifurcation(system, values, args.parameter, direction=args.direction, omega=args.omega,
                       t_transient=args.t_transient, n_transient=args.n_transient, n_periods=args.n_periods,
                       samples_per_period=args.samples_per_period, coordinates=args.coordinate,
-                      lyapunov=lyap, checkpoint=checkpoint, progress=not args.no_progress)
+                      period_check=args.period_check, lyapunov=lyap, checkpoint=checkpoint,
+                      progress=not args.no_progress)
     return system, res, checkpoint, time.perf_counter() - t0
 
 
@@ -137,6 +148,17 @@ def _write_sweeps(args, res, checkpoint):
     return args.out
 
 
+def _figure_title(args, system, what: str) -> str:
+    if getattr(args, "title", None):
+        return args.title
+    name = system.model_description.modelName
+    om = args.omega
+    if om is None:
+        om = next((system.parameter_value(n) for n in ("Omega", "omega") if n in system.parameter_names), None)
+    sets = ", ".join(f"{k} = {v:g}" for k, v in parse_assignments(args.set).items() if k not in ("F", "Omega"))
+    return f"{name}: {what}" + (f", Ω = {om:g}" if om is not None else "") + (f" ({sets})" if sets else "")
+
+
 def cmd_bifurcation(args):
     from pysweep.jumps import sweep_jumps
 
@@ -146,12 +168,19 @@ def cmd_bifurcation(args):
     if args.figure:
         from pysweep.plots_timedomain import plot_bifurcation
 
-        plot_bifurcation(res, args.figure, jumps=jumps)
+        what = f"bifurcation diagram in {args.parameter}" + (" with Lyapunov spectra" if args.lyapunov else "")
+        plot_bifurcation(res, args.figure, jumps=jumps, show_poincare=args.poincare,
+                         title=_figure_title(args, system, what))
     summary = {"command": "bifurcation", "parameter": args.parameter, "wall_time": wall, "out": out,
                "figure": args.figure, "fmu": str(system.fmu_path),
                "directions": {d: {"status": r.status, "message": r.message, "n_done": r.n_done,
                                   "n_points": len(r.values), "first_jump": jumps[d].first,
-                                  "second_jump": jumps[d].second} for d, r in res.items()}}
+                                  "second_jump": jumps[d].second,
+                                  "events": [(e.kind, e.location) for e in jumps[d].jumps],
+                                  "classes": None if r.lyapunov_class is None else
+                                  {c: int(np.sum(np.asarray(r.lyapunov_class) == c))
+                                   for c in ("periodic", "quasi-periodic", "chaotic", "failed")}}
+                              for d, r in res.items()}}
     text = "\n".join(f"{d}: {r.status}, {r.n_done}/{len(r.values)} points, jumps at "
                      f"{jumps[d].first}, {jumps[d].second}" for d, r in res.items())
     _emit(args, summary, text + f"\n{wall:.2f} s" + (f"; results in {out}" if out else ""))
@@ -167,7 +196,8 @@ def cmd_jumps(args):
     if args.figure:
         from pysweep.plots_timedomain import plot_bifurcation
 
-        plot_bifurcation(res, args.figure, jumps=jumps)
+        plot_bifurcation(res, args.figure, jumps=jumps, show_poincare=args.poincare,
+                         title=_figure_title(args, system, f"jumps in {args.parameter}"))
     summary = {"command": "jumps", "wall_time": wall, "out": out,
                "directions": {d: j.summary() for d, j in jumps.items()}}
     lines = []
@@ -217,25 +247,59 @@ def cmd_lyapunov(args):
     return 0 if r.success else 1
 
 
+def _parse_values(text: str | None):
+    if text is None:
+        return None
+    try:
+        vals = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise InputError(f"--values {text!r} is not a comma-separated list of numbers", value=text,
+                         rule="v1,v2,... (e.g. 100,300,7900)", fix="--values 100,300,7900") from None
+    if not vals:
+        raise InputError("--values is empty", value=text, rule="at least one value", fix="--values 100")
+    return vals
+
+
 def cmd_phase(args):
     from pysweep.sweep import phase_portrait
 
     _check_outputs(args)
+    values = _parse_values(args.values)
     system = _open_system(args)
-    F = system.parameter_value("F") if "F" in system.parameter_names else None
-    r = phase_portrait(system, F, args.omega, approach=args.approach, n_transient=args.n_transient,
-                       n_periods=args.n_periods, samples_per_period=args.samples_per_period,
-                       lyapunov={} if args.lyapunov else None)
+    if values is None:
+        F = system.parameter_value(args.parameter) if args.parameter in system.parameter_names else None
+        values = [F]
+    elif args.parameter not in system.parameter_names:
+        from pysweep.errors import UnknownNameError
+
+        raise UnknownNameError(args.parameter, "parameter", list(system.parameter_names))
+    results = []
+    for v in values:
+        results.append(phase_portrait(system, v, args.omega, parameter=args.parameter, approach=args.approach,
+                                      n_transient=args.n_transient, n_periods=args.n_periods,
+                                      samples_per_period=args.samples_per_period,
+                                      lyapunov={"n_periods": args.lyapunov_periods} if args.lyapunov else None))
+    outs = []
     if args.out:
         from pysweep.results import write_dataset
 
-        write_dataset(r.to_dataset(), args.out)
+        p = Path(args.out)
+        for v, r in zip(values, results):
+            target = p if len(values) == 1 else p.with_name(f"{p.stem}.{args.parameter}={v:g}{p.suffix}")
+            outs.append(str(write_dataset(r.to_dataset(), target)))
     if args.figure:
-        from pysweep.plots_timedomain import plot_phase
+        from pysweep.plots_timedomain import plot_phase_grid
 
-        plot_phase(r, args.figure)
-    summary = {"command": "phase", "classification": r.classification, "stroboscopic_period": r.period,
-               "exponents": None if r.lyapunov is None else [float(x) for x in r.lyapunov.exponents],
-               "out": args.out, "figure": args.figure, "status": r.status}
-    _emit(args, summary, f"{r.classification}; stroboscopic period {r.period}")
-    return 0 if r.success else 1
+        what = "phase portraits and Poincaré maps" + (" after a forward sweep" if args.approach == "forward" else "")
+        plot_phase_grid(results, args.figure, title=_figure_title(args, system, what))
+    items = [{args.parameter: v, "classification": r.classification, "stroboscopic_period": r.period,
+              "floquet_multiplier": None if not np.isfinite(r.multiplier) else float(r.multiplier),
+              "exponents": None if r.lyapunov is None else [float(x) for x in r.lyapunov.exponents],
+              "status": r.status, "message": r.message} for v, r in zip(values, results)]
+    summary = {"command": "phase", "out": outs or None, "figure": args.figure, "points": items}
+    if len(items) == 1:  # the single-point form of earlier versions
+        summary.update({k: items[0][k] for k in ("classification", "stroboscopic_period", "exponents", "status")})
+    text = "\n".join(f"{args.parameter} = {v:g}: {r.classification}; stroboscopic period {r.period}"
+                     for v, r in zip(values, results))
+    _emit(args, summary, text)
+    return 0 if all(r.success for r in results) else 1

@@ -89,7 +89,8 @@ def batched_monodromy(problem: HBMProblem, X, p, *, n_steps: int = 48) -> np.nda
 @dataclass(frozen=True)
 class BatchBranches:
     """Branches of a batched continuation: ``lam`` (S, B) and ``X`` (S, B, size) per accepted step
-    (NaN where a column had finished), ``multipliers`` (S, B, n), ``arclength`` (S, B) (chord
+    (NaN where a column had finished), ``multipliers`` (S, B, n) = eig ``monodromy`` (S, B, n, n),
+    ``arclength`` (S, B) (chord
     lengths summed, in the scaled variables); per column ``status`` (B,) (0 reached the bound,
     1 step limit, 2 step below h_min) and ``n_points`` (B,)."""
 
@@ -101,6 +102,7 @@ class BatchBranches:
     n_newton: int
     n_rejected: int
     arclength: np.ndarray | None = None
+    monodromy: np.ndarray | None = None
 
 
 def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *, x_scale=None,
@@ -146,7 +148,7 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
     h = np.full(B, h0)
     active = np.ones(B, bool)
     status = np.ones(B, int)
-    lam_hist, X_hist, mu_hist, arc_hist = [], [], [], []
+    lam_hist, X_hist, mu_hist, arc_hist, phi_hist = [], [], [], [], []
     arc_now = np.zeros(B)
     n_newton = n_rej = 0
 
@@ -157,9 +159,12 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
         lam = np.full(B, np.nan)
         X = np.full((B, N), np.nan)
         mu = np.full((B, problem.n_states), np.nan, complex)
+        phi = np.full((B, problem.n_states, problem.n_states), np.nan)
         lam[idx] = Uk[:, N] * lam_scale
         X[idx] = Uk[:, :N] * xs[idx, None]
-        mu[idx] = np.linalg.eigvals(batched_monodromy(problem, X[idx], Qk, n_steps=n_steps))
+        phi[idx] = batched_monodromy(problem, X[idx], Qk, n_steps=n_steps)
+        mu[idx] = np.linalg.eigvals(phi[idx])
+        phi_hist.append(phi)
         lam_hist.append(lam)
         X_hist.append(X)
         mu_hist.append(mu)
@@ -225,7 +230,8 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
         bar.close()
     lam = np.array(lam_hist)
     return BatchBranches(lam, np.array(X_hist), np.array(mu_hist), status,
-                         np.sum(np.isfinite(lam), axis=0), n_newton, n_rej, np.array(arc_hist))
+                         np.sum(np.isfinite(lam), axis=0), n_newton, n_rej, np.array(arc_hist),
+                         np.array(phi_hist))
 
 
 def _vertex(s, y, k, sign=1.0):
@@ -277,10 +283,19 @@ class ColumnAnalysis:
     folds: tuple
 
 
-def analyse_column(lam, multipliers, arclength, F) -> ColumnAnalysis:
-    """``analyse_column(lam (L,), multipliers (L, n), arclength (L,), F (nF,)) -> ColumnAnalysis``.
+def analyse_column(lam, multipliers, arclength, F, monodromy=None) -> ColumnAnalysis:
+    """``analyse_column(lam (L,), multipliers (L, n), arclength (L,), F (nF,), monodromy=None)
+    -> ColumnAnalysis``.
 
     One branch continued in F from rest (points in arclength order) cut at the grid ``F``.
+
+    Values between branch points: |μ_dom| is interpolated linearly in F, except on segments across
+    which the multipliers change structure (a complex pair collides and splits into two reals, or
+    the dominant one changes kind): there |μ_dom| = max |eig Φ| has a kink (of square-root type at a
+    collision) and, with ``monodromy`` (L, n, n) given, the monodromy matrix Φ — smooth in F — is
+    interpolated instead and its eigenvalues taken; stability crossings on such segments are
+    located by bisection. (Interpolating |μ_dom| across a collision was off by 1.1e-2 at Ω = 1.4,
+    F = 133 on the paper's grid; with Φ, 6e-4, the RK4 monodromy's level.)
 
     The **forward-sweep path** models what a quasi-static forward sweep in F does: it follows the
     branch while F increases; at a fold (the branch turns back in F) it jumps to the first later
@@ -298,6 +313,7 @@ def analyse_column(lam, multipliers, arclength, F) -> ColumnAnalysis:
     F = np.asarray(F, float)
     L, nF = len(lam), len(F)
     arc = np.arange(L, dtype=float) if arclength is None else np.asarray(arclength, float)
+    Phi = None if monodromy is None else np.asarray(monodromy, float)
     dom = np.full(nF, np.nan)
     nsol = np.zeros(nF, int)
     nst = np.zeros(nF, int)
@@ -305,25 +321,62 @@ def analyse_column(lam, multipliers, arclength, F) -> ColumnAnalysis:
         return ColumnAnalysis(dom, nsol, nst, np.nan, 0, np.nan, 0, np.nan, False, ())
     mod = np.max(np.abs(mu), axis=1)
     dmu = mu[np.arange(L), np.argmax(np.abs(mu), axis=1)]
+
+    def seg_t(q, Fv):
+        q = np.asarray(q)
+        d = lam[q + 1] - lam[q]
+        return np.clip(np.where(d != 0, (Fv - lam[q]) / np.where(d != 0, d, 1.0), 0.0), 0.0, 1.0)
+
+    # segments across which the multipliers change structure (a complex pair turns into two
+    # reals or back, or the dominant one changes kind): |μ_dom| has a kink there, so those use the
+    # interpolated monodromy matrix; elsewhere |μ_dom| is smooth and its linear interpolation is
+    # the more accurate of the two (the RK4 monodromy's own error is smooth in F)
+    n_real = np.sum(mu.imag == 0, axis=1)
+    dom_real = dmu.imag == 0
+    kink = (n_real[:-1] != n_real[1:]) | (dom_real[:-1] != dom_real[1:])
+    if Phi is None:
+        kink[:] = False
+
+    def values(q, t):
+        """(|μ_dom|, μ_dom) on segments q at fractions t (arrays)."""
+        q, t = np.atleast_1d(q), np.atleast_1d(t).astype(float)
+        m = mod[q] + t * (mod[q + 1] - mod[q])
+        d = np.where(t < 0.5, dmu[q], dmu[q + 1])
+        kq = kink[q]
+        if kq.any():
+            qk, tk = q[kq], t[kq]
+            ev = np.linalg.eigvals((1 - tk)[:, None, None] * Phi[qk] + tk[:, None, None] * Phi[qk + 1])
+            d[kq] = ev[np.arange(len(qk)), np.argmax(np.abs(ev), axis=1)]
+            m[kq] = np.abs(d[kq])
+        return m, d
+
+    def crossing(q):
+        """(F, μ_dom) where |μ_dom| = 1 on segment q (mod[q] < 1 <= mod[q+1] or the reverse)."""
+        if not kink[q]:
+            t = (1 - mod[q]) / (mod[q + 1] - mod[q])
+            return lam[q] + t * (lam[q + 1] - lam[q]), (dmu[q] if t < 0.5 else dmu[q + 1])
+        a, b = 0.0, 1.0
+        below = mod[q] < 1
+        for _ in range(40):
+            c = 0.5 * (a + b)
+            if (values(q, c)[0][0] < 1) == below:
+                a = c
+            else:
+                b = c
+        t = 0.5 * (a + b)
+        return lam[q] + t * (lam[q + 1] - lam[q]), values(q, t)[1][0]
+
+    # counts: every branch crossing of each grid F
     a, b = lam[:-1], lam[1:]
     lo_, hi_ = np.minimum(a, b), np.maximum(a, b)
     last_seg = np.arange(L - 1) == L - 2
     inside = ((F[:, None] >= lo_[None, :]) & (F[:, None] < hi_[None, :])) | \
              ((F[:, None] == hi_[None, :]) & (b == hi_)[None, :] & last_seg[None, :])
-    w = np.where(inside, (F[:, None] - a[None, :]) / np.where(b != a, b - a, 1.0)[None, :], np.nan)
-    m_int = mod[:-1][None, :] + w * (mod[1:] - mod[:-1])[None, :]
     nsol[:] = inside.sum(axis=1)
-    nst[:] = (inside & (m_int < 1)).sum(axis=1)
-
-    def mod_at(q, Fv):
-        """|μ_dom| interpolated on segment q at F = Fv."""
-        d = lam[q + 1] - lam[q]
-        t = 0.0 if d == 0 else np.clip((Fv - lam[q]) / d, 0.0, 1.0)
-        return mod[q] + t * (mod[q + 1] - mod[q])
-
-    def crossing_F(q):
-        t = (1 - mod[q]) / (mod[q + 1] - mod[q])
-        return lam[q] + t * (lam[q + 1] - lam[q])
+    ii, qq = np.nonzero(inside)
+    if ii.size:
+        m_in, _ = values(qq, seg_t(qq, F[ii]))
+        np.add.at(nst, ii, (m_in < 1).astype(int))
 
     turn = np.nonzero(b < a)[0]  # segment q goes backward: point q is the last before a fold
     fold_pts = [int(q) for q in turn if q == 0 or lam[q] >= lam[q - 1]]
@@ -331,17 +384,18 @@ def analyse_column(lam, multipliers, arclength, F) -> ColumnAnalysis:
     low_pts = [int(q) + 1 for q in turn if q + 2 < L and lam[q + 2] >= lam[q + 1]]  # turning up again
     all_folds = sorted([(q, fold_F[q]) for q in fold_pts] + [(q, _vertex(arc, lam, q, -1.0)) for q in low_pts])
 
-    def is_fold_crossing(q, k_end):
-        return crossing_kind(dmu[q], dmu[q + 1]) == "fold" and k_end < L - 1 and k_end - q <= 2
+    def is_fold_crossing(q, k_end, mu_c):
+        return crossing_kind(mu_c, mu_c) == "fold" and k_end < L - 1 and k_end - q <= 2
 
     # first instability on the branch from rest, before any jump
     boundary, bif = np.nan, 0
     k0 = int(turn[0]) if turn.size else L - 1
     for q in range(0, k0):
         if mod[q] < 1 <= mod[q + 1]:
-            kind = crossing_kind(dmu[q], dmu[q + 1])
-            boundary = fold_F[k0] if is_fold_crossing(q, k0) else crossing_F(q)
-            bif = BIFURCATION_CODES[kind]
+            Fc, mu_c = crossing(q)
+            fold = is_fold_crossing(q, k0, mu_c)
+            boundary = fold_F[k0] if fold else Fc
+            bif = BIFURCATION_CODES["fold" if fold else crossing_kind(mu_c, mu_c)]
             break
     if np.isnan(boundary) and k0 < L - 1 and mod[k0] < 1 <= mod[k0 + 1]:
         boundary, bif = fold_F[k0], BIFURCATION_CODES["fold"]
@@ -355,28 +409,31 @@ def analyse_column(lam, multipliers, arclength, F) -> ColumnAnalysis:
         while k < L - 1 and lam[k + 1] >= lam[k]:
             k += 1
         Ff = fold_F.get(k, float(lam[k])) if k < L - 1 else float(lam[k])
-        # grid points on this piece
-        sel = (F >= F0) & ((F < Ff) | ((k == L - 1) & (F <= Ff))) & np.isnan(dom)
-        for i in np.nonzero(sel)[0]:
-            qs = [q for q in range(s, k) if lam[q] <= F[i] <= lam[q + 1]]
-            dom[i] = mod_at(qs[0], F[i]) if qs else mod[k]
-        if np.isnan(sweep_b):
-            if s < k and mod_at(s, F0) >= 1:  # landed on an unstable piece after a fold jump
-                sweep_b, sweep_code = F0, BIFURCATION_CODES["fold"]
+        # grid points on this piece (segments s..k-1, F increasing)
+        sel = np.nonzero((F >= F0) & ((F < Ff) | ((k == L - 1) & (F <= Ff))) & np.isnan(dom))[0]
+        if sel.size:
+            if k > s:
+                q = s + np.clip(np.searchsorted(lam[s:k + 1], F[sel], side="right") - 1, 0, k - s - 1)
+                dom[sel] = values(q, seg_t(q, F[sel]))[0]
             else:
-                for q in range(s, k):
-                    if mod[q] < 1 <= mod[q + 1] and crossing_F(q) >= F0:
-                        if is_fold_crossing(q, k):
-                            break  # the approach to this piece's fold: the jump below decides
-                        sweep_b = crossing_F(q)
-                        sweep_code = BIFURCATION_CODES[crossing_kind(dmu[q], dmu[q + 1])]
-                        break
+                dom[sel] = mod[k]
+        if np.isnan(sweep_b):
+            for q in range(s, k):
+                if mod[q] < 1 <= mod[q + 1]:
+                    Fc, mu_c = crossing(q)
+                    if Fc < F0:
+                        continue
+                    if is_fold_crossing(q, k, mu_c):
+                        break  # the approach to this piece's fold: the jump below decides
+                    sweep_b, sweep_code = Fc, BIFURCATION_CODES[crossing_kind(mu_c, mu_c)]
+                    break
         if k == L - 1:
             break
         cands = [j for j in range(k + 1, L - 1) if lam[j] <= Ff < lam[j + 1]]
         if not cands:
             break
-        stable = [j for j in cands if mod_at(j, Ff) < 1]
+        m_c = values(np.array(cands), seg_t(np.array(cands), Ff))[0]
+        stable = [j for j, m in zip(cands, m_c) if m < 1]
         j = stable[0] if stable else cands[0]
         if np.isnan(first_jump):
             first_jump, jump_stable = Ff, bool(stable)
@@ -507,7 +564,8 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
     bif, sweep_code = np.zeros(nO, int), np.zeros(nO, int)
     for j in range(nO):
         ok = np.isfinite(br.lam[:, j])
-        c = analyse_column(br.lam[ok, j], br.multipliers[ok, j], br.arclength[ok, j], F)
+        c = analyse_column(br.lam[ok, j], br.multipliers[ok, j], br.arclength[ok, j], F,
+                           br.monodromy[ok, j])
         dom[:, j], nsol[:, j], nst[:, j] = c.dominant, c.n_solutions, c.n_stable
         boundary[j], bif[j] = c.boundary, c.bifurcation
         sweep_b[j], sweep_code[j], first_jump[j] = c.sweep_boundary, c.sweep_bifurcation, c.first_jump

@@ -134,3 +134,13 @@ def test_openmodelica_backend_names_what_is_missing(tmp_path, monkeypatch):
     with pytest.raises(ToolchainError) as info:
         build_fmu("linear", backend="openmodelica", cache_dir=tmp_path / "c")
     assert info.value.missing.startswith("omc") and "OpenModelica" in info.value.fix
+
+
+def test_builds_are_reproducible(tmp_path):
+    """The same sources give the same FMU bytes (stores keyed by the FMU hash survive a rebuild)."""
+    from pysweep.provenance import file_sha256
+
+    mo = _copy_model(tmp_path)
+    a = build_fmu("Oracles.LinearOscillator", mo_path=mo, cache_dir=tmp_path / "a")
+    b = build_fmu("Oracles.LinearOscillator", mo_path=mo, cache_dir=tmp_path / "b", force=True)
+    assert file_sha256(a.path) == file_sha256(b.path)

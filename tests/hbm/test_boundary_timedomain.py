@@ -100,14 +100,14 @@ def test_chart_boundary_vs_forward_sweep(nvai, charts, converged_h, system):
         # 1. converged H: first non-periodic grid point is the first one at or past the prediction
         assert F_lost - DF < pred_c <= F_lost + 1e-9, (W, pred_c, F_lost)
         # 2. before it the sweep sat on the HBM solution of the path
-        assert abs(amp[i - 1] - a_hbm) / a_hbm < 2e-3, (W, amp[i - 1], a_hbm)
+        assert abs(amp[i - 1] - a_hbm) / a_hbm < 1e-4, (W, amp[i - 1], a_hbm)  # measured ≤ 1.7e-5
         # 3. H = 1: its disagreement is its truncation error, within the grid spacing
         assert abs(F_lost - pred_1) <= abs(pred_1 - pred_c) + DF, (W, pred_1, pred_c, F_lost)
         # 4. type: soft onset past a Neimark-Sacker point, hard past a fold with unstable landing
         if chc.sweep_bifurcation[j] == NS:
-            assert r.period[i] == 0 and spread < 0.1, (W, spread)
+            assert r.period[i] == 0 and spread < 0.2, (W, spread)  # measured 0.04, 0.08
         else:
-            assert spread > 0.5, (W, spread)
+            assert spread > 0.5, (W, spread)  # measured 1.1, 2.6
         # 5. a fold whose jump lands on a stable piece: the sweep jumps there and stays periodic
         if chc.bifurcation[j] == FOLD and chc.sweep_bifurcation[j] == NS:
             Fj = chc.first_jump[j]
@@ -116,7 +116,9 @@ def test_chart_boundary_vs_forward_sweep(nvai, charts, converged_h, system):
             assert amp[k] > 1.3 * amp[k - 1], (W, amp[k - 1], amp[k])
             up = start_from_rest(prob, nvai.parameter_vector(dict(F=F[k], Omega=W)))
             a_up = amplitude(up.X[None], xa)[0]  # only the upper piece exists past the fold
-            assert abs(amp[k] - a_up) / a_up < 2e-3, (W, amp[k], a_up)
+            assert abs(amp[k] - a_up) / a_up < 1e-4, (W, amp[k], a_up)
+            print(f"Omega={W}: fold jump at F={Fj:.2f} (chart): sweep amplitude {amp[k - 1]:.2f} at "
+                  f"F={F[k - 1]:g} -> {amp[k]:.3f} at F={F[k]:g}, period 1; HBM upper piece {a_up:.3f}")
     print(f"\n  Omega  bnd(H=1)  bnd(H={Hc})  type  sweep-pred(H=1)  sweep-pred(H={Hc})  type  "
           "sweep lost at  period  spread/amp  |A_td-A_hbm|/A")
     for row in rows:

@@ -19,20 +19,33 @@ def lam_of(A):
 
 
 def branch(A_ns, n=401):
+    """Points, multipliers, arclength and a monodromy matrix with exactly these multipliers
+    (block diagonal: μ₁ and r·rotation(0.7), so its linear interpolation has the interpolated
+    multipliers)."""
     A = np.linspace(0, 4, n)
     dF = 3 * A ** 2 - 12 * A + 11
     r = 1 + 0.2 * (A - A_ns)
     mu = np.stack([1 - 0.05 * dF + 0j, r * np.exp(0.7j), r * np.exp(-0.7j)], axis=1)
-    return lam_of(A), mu, A
+    Phi = np.zeros((n, 3, 3))
+    Phi[:, 0, 0] = mu[:, 0].real
+    c, s = np.cos(0.7), np.sin(0.7)
+    Phi[:, 1:, 1:] = r[:, None, None] * np.array([[c, -s], [s, c]])
+    return lam_of(A), mu, A, Phi
 
 
 F_GRID = np.linspace(0, 12, 241)
+WITH_PHI = pytest.mark.parametrize("use_phi", [False, True], ids=["interp-mu", "interp-monodromy"])
 
 
-def test_jump_to_a_stable_piece_then_neimark_sacker():
+def column(A_ns, use_phi):
+    lam, mu, arc, Phi = branch(A_ns)
+    return analyse_column(lam, mu, arc, F_GRID, Phi if use_phi else None)
+
+
+@WITH_PHI
+def test_jump_to_a_stable_piece_then_neimark_sacker(use_phi):
     A_ns = 3.2  # on the upper piece, beyond the landing point (A ≈ 3.155 at F_FOLD_HI)
-    lam, mu, arc = branch(A_ns)
-    c = analyse_column(lam, mu, arc, F_GRID)
+    c = column(A_ns, use_phi)
     assert c.boundary == pytest.approx(F_FOLD_HI, abs=1e-6)
     assert c.bifurcation == BIFURCATION_CODES["fold"]
     assert c.first_jump == pytest.approx(F_FOLD_HI, abs=1e-6) and c.jump_to_stable
@@ -52,10 +65,10 @@ def test_jump_to_a_stable_piece_then_neimark_sacker():
     assert c.dominant[above] < 1
 
 
-def test_jump_to_an_unstable_piece_loses_periodicity_at_the_fold():
+@WITH_PHI
+def test_jump_to_an_unstable_piece_loses_periodicity_at_the_fold(use_phi):
     A_ns = 3.1  # F = 6.231 < F_FOLD_HI: the upper piece is already unstable where the jump lands
-    lam, mu, arc = branch(A_ns)
-    c = analyse_column(lam, mu, arc, F_GRID)
+    c = column(A_ns, use_phi)
     assert c.boundary == pytest.approx(F_FOLD_HI, abs=1e-6)
     assert c.first_jump == pytest.approx(F_FOLD_HI, abs=1e-6) and not c.jump_to_stable
     assert c.sweep_boundary == pytest.approx(F_FOLD_HI, abs=1e-6)
@@ -64,10 +77,10 @@ def test_jump_to_an_unstable_piece_loses_periodicity_at_the_fold():
     assert c.n_solutions[i] == 3 and c.n_stable[i] == 1  # only the lower piece
 
 
-def test_neimark_sacker_before_the_fold():
+@WITH_PHI
+def test_neimark_sacker_before_the_fold(use_phi):
     A_ns = 1.0  # on the lower piece at F = 6: the sweep loses periodicity before reaching the fold
-    lam, mu, arc = branch(A_ns)
-    c = analyse_column(lam, mu, arc, F_GRID)
+    c = column(A_ns, use_phi)
     assert c.boundary == pytest.approx(6.0, abs=1e-3)
     assert c.bifurcation == c.sweep_bifurcation == BIFURCATION_CODES["neimark-sacker"]
     assert c.sweep_boundary == pytest.approx(6.0, abs=1e-3)
@@ -81,3 +94,26 @@ def test_monotone_stable_branch_has_no_boundary():
     assert np.isnan(c.boundary) and np.isnan(c.sweep_boundary) and np.isnan(c.first_jump)
     assert np.all(c.n_solutions == 1) and np.all(c.n_stable == 1)
     assert np.allclose(c.dominant, 0.5)
+
+
+def test_eigenvalue_collision_needs_the_monodromy_interpolation():
+    """Φ(F) = [[0.5, 1], [−g, 0.5]], g = 0.1 − 0.01 F: a complex pair (|μ| = √(0.25 + g)) collides
+    at F = 10 and splits into two reals (μ = 0.5 ± √−g): |μ_dom| has a square-root kink there.
+    Φ is linear in F, so interpolating Φ is exact; interpolating |μ_dom| between branch points 4
+    apart is not (the benchmark's 1.1e-2 disagreement at Ω = 1.4, F = 133 was this)."""
+    lam = np.arange(0.0, 24.1, 4.0)  # branch points 4 apart (like the chart's steps there)
+    g = 0.1 - 0.01 * lam
+    Phi = np.zeros((len(lam), 2, 2))
+    Phi[:, 0, 0] = Phi[:, 1, 1] = 0.5
+    Phi[:, 0, 1] = 1.0
+    Phi[:, 1, 0] = -g
+    mu = np.linalg.eigvals(Phi)
+    Fg = np.linspace(0, 24, 97)
+    gg = 0.1 - 0.01 * Fg
+    exact = np.where(gg > 0, np.sqrt(0.25 + np.abs(gg)), 0.5 + np.sqrt(np.abs(gg)))
+    with_phi = analyse_column(lam, mu, lam, Fg, Phi).dominant
+    without = analyse_column(lam, mu, lam, Fg).dominant
+    print("max error: interpolating Phi", np.max(np.abs(with_phi - exact)),
+          "interpolating |mu|", np.max(np.abs(without - exact)))
+    assert np.max(np.abs(with_phi - exact)) < 1e-12
+    assert np.max(np.abs(without - exact)) > 1e-2

@@ -1,10 +1,9 @@
-"""The vectorised F–Ω chart against per-point computations and a time-domain forward sweep."""
+"""The vectorised F–Ω chart against per-point computations (the comparison with time-domain
+forward sweeps is in test_boundary_timedomain.py)."""
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
-from conftest import SPEC, spec_rhs
-from pysweep.hbm.charts import stability_chart
+from pysweep.hbm.charts import analyse_column, stability_chart
 from pysweep.hbm.floquet import floquet_monodromy
 from pysweep.hbm.frf import force_response, start_from_rest
 from pysweep.hbm.residual import HBMProblem
@@ -32,49 +31,26 @@ def test_chart_dominant_equals_per_point_dop853(nvai, chart):
 
 
 def test_chart_boundary_equals_single_branch(nvai, chart):
-    """The boundary of the batched chart = the first stability change of a single force-response
-    branch (scalar pseudo-arclength continuation, DOP853-free RK4 n_steps=200)."""
+    """The boundaries of the batched chart = those of a single force-response branch (scalar
+    pseudo-arclength continuation with located folds, RK4 n_steps=200, steps 5× smaller): the
+    first stability change, and the forward-sweep path's first loss (``analyse_column`` on the
+    scalar branch)."""
     for j, W in enumerate(OMEGAS):
         b = force_response(nvai, Omega=W, F_range=(0, 500), n_steps=200, h_max=0.01)
         first = b.bifurcations[0][2] if b.bifurcations else np.nan
-        print(W, chart.boundary[j], first, b.bifurcations[:1])
-        assert abs(chart.boundary[j] - first) < 0.5  # grid spacing 2.5
+        if b.bifurcations and b.bifurcations[0][1] == "fold":
+            first = b.folds[0][0]  # located fold (1e-12)
+        arc = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(b.X.reshape(len(b.values), -1) / 100,
+                                                                    axis=0), axis=1))])
+        path = analyse_column(b.values, b.multipliers, arc, chart.F)
+        print(f"Omega={W}: boundary chart {chart.boundary[j]:.3f} / scalar {first:.3f}; sweep boundary "
+              f"chart {chart.sweep_boundary[j]:.3f} / scalar {path.sweep_boundary:.3f}")
+        assert abs(chart.boundary[j] - first) < 0.1  # measured ≤ 0.03 (grid spacing 2.5)
+        assert abs(chart.sweep_boundary[j] - path.sweep_boundary) < 0.1
+        assert chart.sweep_bifurcation[j] == path.sweep_bifurcation
 
 
 def test_counts_are_consistent(chart):
     assert np.all(chart.n_stable <= chart.n_solutions)
     assert np.all(chart.n_solutions[0] == 1)  # at F = 0 only the rest state
     assert np.all(chart.n_solutions % 2 == 1)  # a branch from F = 0 to beyond max F crosses an odd number of times
-
-
-def _periodic_after(W, F, x0, n_transient=300, tol=1e-4):
-    P = dict(SPEC, F=F, Omega=W)
-    T = 2 * np.pi / W
-    sol = solve_ivp(spec_rhs, (0, (n_transient + 8) * T), x0, method="DOP853", rtol=1e-9, atol=1e-8, args=(P,),
-                    t_eval=np.arange(n_transient, n_transient + 9) * T)
-    pts = sol.y.T
-    scale = np.max(np.abs(pts)) + 1.0
-    return np.max(np.abs(pts[1:] - pts[:-1])) < tol * scale, sol.y[:, -1]
-
-
-@pytest.mark.slow
-def test_boundary_vs_time_domain_forward_sweep(chart):
-    """Forward sweep in F (from rest, state handed on) at each Ω: the first F where the stroboscopic
-    points stop repeating is compared with the chart's boundary. A fold boundary (bifurcation code
-    1) is a jump to another periodic branch, where the sweep stays periodic: there the check is
-    only that the amplitude jumps; see the report for the H = 1 truncation effects."""
-    dF = chart.F[1] - chart.F[0]
-    for j, W in enumerate(OMEGAS):
-        Fb = chart.boundary[j]
-        if not np.isfinite(Fb):
-            continue
-        x = np.zeros(6)
-        lost = np.nan
-        for F in np.arange(max(0.0, Fb - 10 * dF), min(500.0, Fb + 10 * dF), dF):
-            periodic, x = _periodic_after(W, F, x)
-            if not periodic:
-                lost = F
-                break
-        print(f"Omega={W}: chart boundary {Fb:.1f} ({chart.bifurcation[j]}), sweep loses periodicity at {lost}")
-        if chart.bifurcation[j] == 3:
-            assert abs(lost - Fb) <= 2 * dF

@@ -23,7 +23,7 @@ MODES = {
         stability_F=200, stability_Omega=100,
         fig4_F=51, fig4_lyap=200, fig5_F=41, fig5_lyap=150,
         fig6_lyap=1000, transient=300, periods=50,
-        chart_Omega=13, chart_F=11, chart_transient=100, chart_periods=20, chart_lyap=100,
+        chart_Omega=13, chart_F=11, chart_transient=100, chart_periods=20, chart_lyap=300,
         study_Omega=7, study_F=11, study_bif_F=51,
     ),
     "full": dict(

@@ -1,6 +1,20 @@
 """Benchmark: the full 1000 (F) × 500 (Ω) HBM stability chart, F ∈ [0, 500], Ω ∈ [1.4, 2], H = 1
-(target < 60 s on 2 cores), against a straightforward per-point SciPy approach (fsolve on the HBM
-residual + solve_ivp monodromy) timed on a sample of points in the same run and extrapolated.
+(target < 60 s on 2 cores), against a straightforward per-point SciPy approach timed on sample
+points in the same run and extrapolated to the whole grid.
+
+The per-point baseline solves the same problem as the chart: at each grid F of an Ω column, from
+F = 0 upwards, ``scipy.optimize.fsolve`` on the same HBM residual (analytic Jacobian) started from
+the previous grid point's solution (natural continuation along the grid, as a per-point user would
+do; the chart's branch from rest), then ``solve_ivp`` (RK45, rtol 1e-8) on the variational
+equation for the monodromy at the sample points. Sample points are restricted to F below the first
+point where the chart finds more than one periodic solution on the column, so the solution is
+unique and both sides compute it; each fsolve's convergence flag and residual are checked and
+reported (an earlier version warm-started fsolve 5 apart in F without the Jacobian: it stalled at
+Ω = 1.4, F ≈ 160 and returned the previous point's solution; and the chart interpolated |μ_dom|
+linearly across an eigenvalue collision at Ω = 1.4, F ≈ 133 — those two caused the 1.1e-2
+disagreement).
+
+Extrapolated per-point cost = nF·nΩ·(mean fsolve time + mean monodromy time).
 
     .venv/bin/python benchmarks/bench_stability_chart.py [--nF 1000 --nO 500 --sample 40 --json out.json]
 """
@@ -17,8 +31,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-def per_point_scipy(mf, F_values, Omega, n_harmonics=1):
-    """fsolve at each F (warm start from the previous one) + solve_ivp (RK45, rtol 1e-8) monodromy."""
+def per_point_scipy(mf, F_grid, Omega, sample_idx, n_harmonics=1):
+    """Natural continuation along ``F_grid`` with fsolve (warm start, analytic Jacobian) up to the
+    last sample index; RK45 monodromy at ``sample_idx``. Returns dict(mods, t_solve, n_solve,
+    t_mono, n_mono, max_residual, n_not_converged)."""
     from scipy.integrate import solve_ivp
     from scipy.optimize import fsolve
 
@@ -28,19 +44,35 @@ def per_point_scipy(mf, F_values, Omega, n_harmonics=1):
     prob = HBMProblem(mf, n_harmonics)
     n = prob.n_states
     X = np.zeros(prob.size)
-    mods = []
-    for F in F_values:
-        p = mf.parameter_vector({"F": F, "Omega": Omega})
-        X = fsolve(lambda y: prob.residual(y, p), X, xtol=1e-10)
+    want = set(int(i) for i in sample_idx)
+    mods = {}
+    t_solve = t_mono = 0.0
+    n_solve = n_bad = 0
+    max_res = 0.0
+    for i in range(int(max(sample_idx)) + 1):
+        p = mf.parameter_vector({"F": F_grid[i], "Omega": Omega})
+        t0 = time.perf_counter()
+        X, info, ier, msg = fsolve(lambda y: prob.residual(y, p), X, fprime=lambda y: prob.jacobian(y, p),
+                                   xtol=1e-12, full_output=True)
+        t_solve += time.perf_counter() - t0
+        n_solve += 1
+        res = float(np.max(np.abs(info["fvec"])))
+        max_res = max(max_res, res)
+        n_bad += int(ier != 1 and res > 1e-8)
+        if i not in want:
+            continue
         Xc = prob.unflatten(X)
 
         def var(t, y):
             x = evaluate(Xc, np.array([Omega * t]))[0]
             return (mf.jac_x(t, x, p) @ y.reshape(n, n)).ravel()
 
+        t0 = time.perf_counter()
         Phi = solve_ivp(var, (0, 2 * np.pi / Omega), np.eye(n).ravel(), rtol=1e-8, atol=1e-10).y[:, -1]
-        mods.append(np.max(np.abs(np.linalg.eigvals(Phi.reshape(n, n)))))
-    return np.array(mods)
+        mods[i] = np.max(np.abs(np.linalg.eigvals(Phi.reshape(n, n))))
+        t_mono += time.perf_counter() - t0
+    return dict(mods=np.array([mods[i] for i in sample_idx]), t_solve=t_solve, n_solve=n_solve,
+                t_mono=t_mono, n_mono=len(sample_idx), max_residual=max_res, n_not_converged=n_bad)
 
 
 def main(argv=None):
@@ -60,21 +92,37 @@ def main(argv=None):
     t0 = time.perf_counter()
     chart = stability_chart(mf, F=F, Omega=Om, n_harmonics=1, n_steps=a.n_steps)
     t_vec = time.perf_counter() - t0
-    # per-point baseline on a sample: a few F values (warm-started) at 4 Ω columns
+    # per-point baseline on a sample: 4 Ω columns, points spread over the unique-solution range
     cols = np.linspace(0, a.nO - 1, 4).astype(int)
     per_col = max(1, a.sample // len(cols))
-    t0 = time.perf_counter()
-    diffs = []
+    t_solve = t_mono = 0.0
+    n_solve = n_mono = n_bad = 0
+    max_res = 0.0
+    diffs, where = [], []
     for j in cols:
-        Fi = np.linspace(0, 150, per_col)  # below the first instabilities: the same (unique) branch
-        mods = per_point_scipy(mf, Fi, Om[j])
-        ref = np.interp(Fi, F, chart.dominant[:, j])
-        diffs.append(np.max(np.abs(mods - ref)))
-    t_pp = (time.perf_counter() - t0) / (per_col * len(cols))
+        multi = np.nonzero(chart.n_solutions[:, j] != 1)[0]
+        i_max = (multi[0] if multi.size else a.nF) - 1
+        idx = np.unique(np.linspace(0, i_max, per_col).astype(int))
+        r = per_point_scipy(mf, F, Om[j], idx)
+        t_solve += r["t_solve"]
+        n_solve += r["n_solve"]
+        t_mono += r["t_mono"]
+        n_mono += r["n_mono"]
+        n_bad += r["n_not_converged"]
+        max_res = max(max_res, r["max_residual"])
+        d = np.abs(r["mods"] - chart.dominant[idx, j])
+        diffs.append(float(d.max()))
+        where.append({"Omega": float(Om[j]), "F_max_sampled": float(F[idx[-1]]),
+                      "max_difference": float(d.max()), "at_F": float(F[idx[np.argmax(d)]])})
+    t_pp = t_solve / n_solve + t_mono / n_mono
     t_pp_total = t_pp * a.nF * a.nO
     out = {"grid": [a.nF, a.nO], "n_harmonics": 1, "n_steps": a.n_steps, "chart_seconds": t_vec,
-           "timings": chart.timings, "per_point_seconds": t_pp, "per_point_extrapolated_seconds": t_pp_total,
-           "speedup": t_pp_total / t_vec, "max_dominant_difference_on_sample": float(max(diffs)),
+           "timings": chart.timings, "per_point_seconds": t_pp,
+           "per_point_fsolve_seconds": t_solve / n_solve, "per_point_monodromy_seconds": t_mono / n_mono,
+           "per_point_extrapolated_seconds": t_pp_total, "speedup": t_pp_total / t_vec,
+           "baseline_fsolve_calls": n_solve, "baseline_monodromies": n_mono,
+           "baseline_not_converged": n_bad, "baseline_max_residual": max_res,
+           "max_dominant_difference_on_sample": float(max(diffs)), "sample_columns": where,
            "summary": chart.summary()}
     print(json.dumps(out, indent=1, default=float))
     if a.json:

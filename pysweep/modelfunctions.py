@@ -304,6 +304,12 @@ class FMUModelFunctions:
         from fmpy.fmi2 import FMU2Model
 
         self.fmu_path = str(fmu_path)
+        from pathlib import Path
+
+        if not Path(self.fmu_path).is_file():
+            raise InputError(f"no FMU file at {self.fmu_path!r}", value=self.fmu_path,
+                             rule="the path of an existing FMI 2.0 .fmu file with Model Exchange",
+                             fix="build one with fmu.build.build_fmu(...) or fix the path")
         md = read_model_description(self.fmu_path)
         if md.modelExchange is None:
             raise InputError(f"{fmu_path} has no Model Exchange interface", value=str(fmu_path),

@@ -15,7 +15,8 @@ def _harmonics(text):
 def add_parser(sub) -> None:
     p = sub.add_parser("frf", help="HBM frequency response with stability, over a time-domain FMU sweep")
     add_model_arguments(p)
-    p.add_argument("--F", type=float, default=100.0, help="forcing amplitude F (default 100)")
+    p.add_argument("--F", type=float, default=None,
+                   help="forcing amplitude F (default 100; --set F=... is the same)")
     p.add_argument("--omega", default="1.4:2.0:61",
                    help="Ω range start:stop:count (count = time-domain sweep points; default 1.4:2.0:61)")
     p.add_argument("--n-harmonics", type=_harmonics, default="auto",
@@ -26,7 +27,8 @@ def add_parser(sub) -> None:
     p.add_argument("--no-sweep", action="store_true", help="skip the time-domain FMU sweep overlay")
     p.add_argument("--n-transient", type=int, default=300)
     p.add_argument("--n-periods", type=int, default=20)
-    p.add_argument("--output", default="results/frf.nc", help=".nc or .zarr")
+    p.add_argument("--output", default="results/frf.nc",
+                   help=".nc or .zarr (the time-domain sweeps go next to it as NAME.sweeps.nc)")
     p.add_argument("--plot", default=None, help="figure (default next to --output, .png)")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(func=run_frf)
@@ -37,6 +39,9 @@ def add_parser(sub) -> None:
     s.add_argument("--omega", default="1.4:2.0:500", help="Ω grid (default 1.4:2.0:500)")
     s.add_argument("--n-harmonics", type=int, default=1, help="H (default 1, the paper's)")
     s.add_argument("--n-steps", type=int, default=48, help="RK4 steps per period of the monodromy")
+    s.add_argument("--stability", default="monodromy", choices=["monodromy", "hill"],
+                   help="Floquet multipliers by the monodromy matrix (default, the paper's) or Hill's "
+                   "method (consistent with the HBM's folds; misses the Neimark-Sacker loss at H = 1)")
     s.add_argument("--output", default="results/stability.nc")
     s.add_argument("--plot", default=None)
     s.add_argument("--json", action="store_true")
@@ -56,8 +61,15 @@ def run_frf(args) -> int:
     from pysweep.plots_hbm import plot_frf
     from pysweep.results import write_dataset
 
+    from pysweep.errors import InputError
+
     mf = _functions(args)
     params = parse_assignments(args.set)
+    if args.F is not None and "F" in params and params["F"] != args.F:
+        raise InputError(f"--F {args.F:g} and --set F={params['F']:g} disagree", value=[args.F, params["F"]],
+                         rule="the forcing amplitude is given once", fix="drop one of --F / --set F=")
+    args.F = args.F if args.F is not None else params.pop("F", 100.0)
+    params.pop("F", None)
     grid = parse_grid(args.omega, "--omega")
     lo, hi = float(grid.min()), float(grid.max())
     info = {}
@@ -83,9 +95,17 @@ def run_frf(args) -> int:
         sweeps = bifurcation(system, grid, "Omega", direction="both", n_transient=args.n_transient,
                              n_periods=args.n_periods, coordinates=[branches[0].state], progress=True)
     out = write_dataset(branches[0].to_dataset(), args.output)
+    if sweeps:
+        from pysweep.sweep import sweeps_to_dataset
+
+        sw_path = Path(args.output).with_name(Path(args.output).stem + ".sweeps" + Path(args.output).suffix)
+        info["sweeps_output"] = str(write_dataset(sweeps_to_dataset(sweeps), sw_path))
+        info["sweep_points"] = int(len(grid))
+        info["sweeps_not_period1"] = {d: int(np.sum(r.period != 1)) for d, r in sweeps.items()}
     fig = plot_frf(branches, args.plot or Path(args.output).with_suffix(".png"), sweeps=sweeps)
     if args.json:
-        print(json.dumps(dict(branches[0].summary(), output=str(out), figure=str(fig), **info), indent=1))
+        print(json.dumps(dict(branches[0].summary(), F=args.F, output=str(out), figure=str(fig), **info),
+                         indent=1))
     else:
         print(f"{out}\n{fig}")
     return 0 if branches[0].success else 1
@@ -99,7 +119,7 @@ def run_stability(args) -> int:
     mf = _functions(args)
     chart = stability_chart(mf, F=parse_grid(args.F, "--F"), Omega=parse_grid(args.omega, "--omega"),
                             n_harmonics=args.n_harmonics, parameters=parse_assignments(args.set),
-                            n_steps=args.n_steps, progress=True)
+                            n_steps=args.n_steps, stability=args.stability, progress=True)
     out = write_dataset(chart.to_dataset(), args.output)
     fig = plot_stability_chart(chart, args.plot or Path(args.output).with_suffix(".png"))
     if args.json:

@@ -1,28 +1,39 @@
 """The F–Ω stability chart (Alabi, Gupta & Barry 2023, Fig. 3), vectorised across the grid.
 
 Method: for every Ω column at once, batched pseudo-arclength continuation of the HBM residual in F
-from rest (F = 0, X = 0) up to max(F) — one stacked ``np.linalg.solve`` per Newton iteration for
-all columns, per-column step sizes — so folds in F are passed and every coexisting periodic
-solution on the branch is found. At every branch point the Floquet multipliers come from a batched
-RK4 monodromy (``n_steps`` per period) whose Jacobian along the orbit is synthesised from its exact
-Fourier coefficients: for a degree-d polynomial nonlinearity ∂f/∂x(t) holds harmonics up to
-(d−1)H, so it is sampled at 2(d−1)H+1 phases (model functions called once per point) and evaluated
-at the RK4 nodes by one matrix product. The branch is then cut at each F of the grid (linear
-interpolation between branch points):
+from rest (F = 0, X = 0) up to ``overshoot``·max(F) (default 1.25, so that pieces coming back into
+the chart after a fold above max F are seen) — one stacked ``np.linalg.solve`` per Newton
+iteration for all columns, per-column step sizes — so folds in F are passed and every coexisting
+periodic solution on the branch is found. At every branch point the Floquet multipliers come from
+a batched RK4 monodromy (``n_steps`` per period) whose Jacobian along the orbit is synthesised from
+its exact Fourier coefficients: for a degree-d polynomial nonlinearity ∂f/∂x(t) holds harmonics up
+to (d−1)H, so it is sampled at 2(d−1)H+1 phases (model functions called once per point) and
+evaluated at the RK4 nodes by one matrix product; or (``stability="hill"``) from Hill's method on
+the HBM Jacobian. The branch is then cut at each F of the grid (interpolation between branch
+points in arclength, with the monodromy matrix interpolated across multiplier collisions:
+:func:`analyse_column`):
 
 * ``dominant`` — |μ_dom| of the solution a forward sweep from rest is on (the branch from rest;
   at a fold the path jumps to the next piece of the branch on which F increases, preferring a
-  stable one; :func:`analyse_column`);
+  stable one);
 * ``n_solutions`` / ``n_stable`` — how many branch crossings (periodic solutions) exist at (F, Ω)
   and how many of them are stable;
-* ``boundary`` (per Ω) — the first F along the branch from rest where |μ_dom| reaches 1 (the
-  stability boundary), with its ``bifurcation`` type (fold / period-doubling / Neimark–Sacker);
+* ``boundary`` (per Ω) — the first F along the branch from rest where it loses stability: |μ_dom|
+  reaches 1, or the branch folds, with its ``bifurcation`` type (fold / period-doubling /
+  Neimark–Sacker);
 * ``sweep_boundary`` (per Ω) — the first F where the forward-sweep path has no stable periodic
   solution left: where a fold jump lands on a stable piece this is that piece's later
   Neimark–Sacker (or period-doubling) point, otherwise it equals ``boundary``. This is what a
   time-domain forward sweep from rest measures as its first loss of periodicity.
 
-Only the branch connected to rest is continued: solutions on isolas are not counted.
+Only the branch connected to rest is continued: solutions on isolas are not counted, nor pieces
+that return below max F only after a fold above ``overshoot``·max F.
+
+Accuracy notes (measured, nondimensional model): the H = 1 monodromy of a truncated orbit can call
+the middle (saddle) piece of an S-shaped response stable (|μ| down to 0.61 on the piece from
+F = 375 back to 312 at Ω = 1.6; at H = 3 and 5 ≥ 0.99, reaching 1 only at the folds), so n_stable
+at H = 1 is too large there; H = 1 Hill misses the Neimark–Sacker loss
+altogether (|μ| = 0.55 at Ω = 1.45, F = 210, converged 1.058). Use H ≥ 3 for the boundaries.
 """
 from __future__ import annotations
 
@@ -32,7 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pysweep.errors import InputError
-from pysweep.hbm.floquet import BIFURCATION_CODES, crossing_kind
+from pysweep.hbm.floquet import BIFURCATION_CODES, crossing_kind, hill_exponents
 from pysweep.hbm.residual import HBMProblem
 
 
@@ -108,10 +119,18 @@ class BatchBranches:
 def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *, x_scale=None,
                        lam_scale: float | None = None, h0: float = 0.02, h_max: float = 0.05,
                        h_min: float = 1e-6, max_steps: int = 2000, max_iter: int = 8,
-                       tol: float = 1e-8, n_steps: int = 48, progress: bool = False) -> BatchBranches:
-    """``batch_continuation(problem, P (B, n_parameters), parameter, lam_max, ...)``: pseudo-arclength
-    continuation of B independent HBM problems in ``parameter`` from the value in P (with X = 0,
-    which must solve R there, e.g. F = 0) up to ``lam_max``; multipliers at every point."""
+                       tol: float = 1e-8, n_steps: int = 48, stability: str = "monodromy",
+                       progress: bool = False) -> BatchBranches:
+    """``batch_continuation(problem, P (B, n_parameters), parameter, lam_max, ...,
+    stability="monodromy")``: pseudo-arclength continuation of B independent HBM problems in
+    ``parameter`` from the value in P (with X = 0, which must solve R there, e.g. F = 0) up to
+    ``lam_max``; multipliers at every point: ``stability="monodromy"`` (batched RK4, ``n_steps``;
+    the monodromy matrices are kept) or ``"hill"`` (Hill's method on the HBM Jacobian the
+    continuation has anyway; no monodromy matrices)."""
+    if stability not in ("monodromy", "hill"):
+        raise InputError(f"stability = {stability!r}", value=stability,
+                         rule="the chart's stability method is 'monodromy' or 'hill'",
+                         fix="use stability='monodromy' (default) or 'hill'")
     fns = problem.functions
     c = fns.parameter_index(parameter)
     B, N = P.shape[0], problem.size
@@ -152,7 +171,7 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
     arc_now = np.zeros(B)
     n_newton = n_rej = 0
 
-    def record(idx, Uk, Qk):
+    def record(idx, Uk, Qk, Juk):
         arc = np.full(B, np.nan)
         arc[idx] = arc_now[idx]
         arc_hist.append(arc)
@@ -162,14 +181,19 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
         phi = np.full((B, problem.n_states, problem.n_states), np.nan)
         lam[idx] = Uk[:, N] * lam_scale
         X[idx] = Uk[:, :N] * xs[idx, None]
-        phi[idx] = batched_monodromy(problem, X[idx], Qk, n_steps=n_steps)
-        mu[idx] = np.linalg.eigvals(phi[idx])
-        phi_hist.append(phi)
+        if stability == "hill":
+            Om = Qk[:, problem.frequency_index]
+            lam_h = hill_exponents(problem, Juk[:, :, :N] / xs[idx, None, None], Om)
+            mu[idx] = np.exp(lam_h * (2 * np.pi / Om)[:, None])
+        else:
+            phi[idx] = batched_monodromy(problem, X[idx], Qk, n_steps=n_steps)
+            mu[idx] = np.linalg.eigvals(phi[idx])
+            phi_hist.append(phi)
         lam_hist.append(lam)
         X_hist.append(X)
         mu_hist.append(mu)
 
-    record(allidx, U, Q)
+    record(allidx, U, Q, Ju)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -218,7 +242,7 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
             tau[gi] = tangent(Jug, t0[good])
             arc_now[gi] += np.linalg.norm(Vg - u0[good], axis=1)
             U[gi] = Vg
-            record(gi, Vg, Qg)
+            record(gi, Vg, Qg, Jug)
             quick = its[good] <= 3
             h[gi] = np.where(quick, np.minimum(h_max, h[gi] * 1.5), np.where(its[good] > 5, h[gi] * 0.7, h[gi]))
             done = gi[Vg[:, N] * lam_scale > lam_max]
@@ -231,7 +255,7 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
     lam = np.array(lam_hist)
     return BatchBranches(lam, np.array(X_hist), np.array(mu_hist), status,
                          np.sum(np.isfinite(lam), axis=0), n_newton, n_rej, np.array(arc_hist),
-                         np.array(phi_hist))
+                         np.array(phi_hist) if phi_hist else None)
 
 
 def _vertex(s, y, k, sign=1.0):
@@ -289,13 +313,19 @@ def analyse_column(lam, multipliers, arclength, F, monodromy=None) -> ColumnAnal
 
     One branch continued in F from rest (points in arclength order) cut at the grid ``F``.
 
-    Values between branch points: |μ_dom| is interpolated linearly in F, except on segments across
-    which the multipliers change structure (a complex pair collides and splits into two reals, or
-    the dominant one changes kind): there |μ_dom| = max |eig Φ| has a kink (of square-root type at a
-    collision) and, with ``monodromy`` (L, n, n) given, the monodromy matrix Φ — smooth in F — is
-    interpolated instead and its eigenvalues taken; stability crossings on such segments are
-    located by bisection. (Interpolating |μ_dom| across a collision was off by 1.1e-2 at Ω = 1.4,
-    F = 133 on the paper's grid; with Φ, 6e-4, the RK4 monodromy's level.)
+    Values between branch points: the branch is parametrised by its arclength, in which F, the
+    monodromy matrix and the multipliers are smooth also through folds (in F they have square-root
+    shapes there); at a grid F the quadratic F(s) through neighbouring points is solved for s and
+    |μ_dom| evaluated by quadratic interpolation in s (the mean of the two 3-point stencils; linear
+    where none applies). On segments across which the multipliers change structure (a complex pair
+    collides and splits into two reals, or the dominant one changes kind) |μ_dom| = max |eig Φ| has
+    a kink, so there (with ``monodromy`` (L, n, n) given) the monodromy matrix Φ, smooth, is
+    interpolated instead and its eigenvalues taken. Stability crossings are located on the
+    segment by bisection on the interpolant. (Interpolating |μ_dom| linearly in F across a
+    collision was off by 1.1e-2 at Ω = 1.4, F = 133 on the paper's grid; interpolating Φ, by
+    2e-5.) Right after a collision the multipliers are ill-conditioned (an error δ in Φ moves them
+    by ~√δ), so there the monodromy's own integration error dominates: 5e-4 with the chart's RK4
+    of 48 steps at Ω = 1.4, F = 286.4 (0.3 past a collision), 3e-5 with 96 steps, 2e-6 with 200.
 
     The **forward-sweep path** models what a quasi-static forward sweep in F does: it follows the
     branch while F increases; at a fold (the branch turns back in F) it jumps to the first later
@@ -340,29 +370,80 @@ def analyse_column(lam, multipliers, arclength, F, monodromy=None) -> ColumnAnal
     def values(q, t):
         """(|μ_dom|, μ_dom) on segments q at fractions t (arrays)."""
         q, t = np.atleast_1d(q), np.atleast_1d(t).astype(float)
-        m = mod[q] + t * (mod[q + 1] - mod[q])
+        m = interpolate(mod, q, t, smooth_only=True)
         d = np.where(t < 0.5, dmu[q], dmu[q + 1])
         kq = kink[q]
         if kq.any():
             qk, tk = q[kq], t[kq]
-            ev = np.linalg.eigvals((1 - tk)[:, None, None] * Phi[qk] + tk[:, None, None] * Phi[qk + 1])
+            ev = np.linalg.eigvals(interpolate(Phi, qk, tk, smooth_only=False))
             d[kq] = ev[np.arange(len(qk)), np.argmax(np.abs(ev), axis=1)]
             m[kq] = np.abs(d[kq])
         return m, d
 
+    def interpolate(Y, q, t, smooth_only):
+        """Y (L, ...) on segments q at F = lam[q] + t (lam[q+1] − lam[q]): the branch is
+        parametrised by its arclength s, in which F and Y are smooth also through folds; for each
+        of the stencils (q−1, q, q+1) and (q, q+1, q+2) the quadratic F(s) is solved for the s in
+        the segment and the quadratic Y(s) evaluated there; the mean of the valid stencils is taken
+        (with ``smooth_only``, stencils spanning a kink are invalid), else linear in F."""
+        Fv = lam[q] + t * (lam[q + 1] - lam[q])
+        ex = (slice(None),) + (None,) * (Y.ndim - 1)
+        out = (1 - t)[ex] * Y[q] + t[ex] * Y[q + 1]
+        if L < 3:
+            return out
+        acc = np.zeros_like(out)
+        cnt = np.zeros(len(q))
+        sa, sb = np.zeros(len(q)), arc[q + 1] - arc[q]  # the segment in s, shifted by arc[q]
+        for off in (-1, 0):
+            i0 = q + off
+            valid = (i0 >= 0) & (i0 + 2 < L)
+            i0 = np.clip(i0, 0, L - 3)
+            if smooth_only:
+                valid &= ~kink[i0] & ~kink[i0 + 1]
+            x0, x1, x2 = (arc[i0 + k] - arc[q] for k in range(3))
+            l0, l1, l2 = lam[i0], lam[i0 + 1], lam[i0 + 2]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                d01 = (l1 - l0) / (x1 - x0)
+                d012 = ((l2 - l1) / (x2 - x1) - d01) / (x2 - x0)
+                A = d012
+                B = d01 - d012 * (x0 + x1)
+                C = l0 - d01 * x0 + d012 * x0 * x1 - Fv
+                disc = np.sqrt(np.maximum(B * B - 4 * A * C, 0.0))
+                lin_root = -C / B
+                r1 = (-B + disc) / (2 * A)
+                r2 = (-B - disc) / (2 * A)
+            tol = 1e-9 * np.maximum(sb, 1e-300)
+            small = np.abs(A * sb) < 1e-12 * np.abs(B)
+            in1 = (r1 >= sa - tol) & (r1 <= sb + tol)
+            in2 = (r2 >= sa - tol) & (r2 <= sb + tol)
+            sv = np.where(small, lin_root, np.where(in1, r1, r2))
+            valid &= np.isfinite(sv) & (small | in1 | in2) & (sv >= sa - tol) & (sv <= sb + tol)
+            if not valid.any():
+                continue
+            with np.errstate(divide="ignore", invalid="ignore"):
+                w0 = (sv - x1) * (sv - x2) / ((x0 - x1) * (x0 - x2))
+                w1 = (sv - x0) * (sv - x2) / ((x1 - x0) * (x1 - x2))
+                w2 = (sv - x0) * (sv - x1) / ((x2 - x0) * (x2 - x1))
+            quad = w0[ex] * Y[i0] + w1[ex] * Y[i0 + 1] + w2[ex] * Y[i0 + 2]
+            valid &= np.all(np.isfinite(quad.reshape(len(q), -1)), axis=1)
+            acc[valid] += quad[valid]
+            cnt[valid] += 1
+        has = cnt > 0
+        out[has] = acc[has] / cnt[has][ex]
+        return out
+
     def crossing(q):
         """(F, μ_dom) where |μ_dom| = 1 on segment q (mod[q] < 1 <= mod[q+1] or the reverse)."""
-        if not kink[q]:
+        if L < 3:
             t = (1 - mod[q]) / (mod[q + 1] - mod[q])
             return lam[q] + t * (lam[q + 1] - lam[q]), (dmu[q] if t < 0.5 else dmu[q + 1])
         a, b = 0.0, 1.0
         below = mod[q] < 1
-        for _ in range(40):
-            c = 0.5 * (a + b)
-            if (values(q, c)[0][0] < 1) == below:
-                a = c
-            else:
-                b = c
+        for _ in range(4):  # 4 rounds of 32 subintervals: t to 1e-6
+            tt = np.linspace(a, b, 33)
+            side = (values(np.full(33, q), tt)[0] < 1) == below
+            k = int(np.argmin(side)) if not side.all() else 32
+            a, b = tt[max(k - 1, 0)], tt[k]
         t = 0.5 * (a + b)
         return lam[q] + t * (lam[q + 1] - lam[q]), values(q, t)[1][0]
 
@@ -374,9 +455,11 @@ def analyse_column(lam, multipliers, arclength, F, monodromy=None) -> ColumnAnal
              ((F[:, None] == hi_[None, :]) & (b == hi_)[None, :] & last_seg[None, :])
     nsol[:] = inside.sum(axis=1)
     ii, qq = np.nonzero(inside)
+    cache = np.full(inside.shape, np.nan)  # |μ_dom| at (grid F, segment) pairs on the branch
     if ii.size:
         m_in, _ = values(qq, seg_t(qq, F[ii]))
         np.add.at(nst, ii, (m_in < 1).astype(int))
+        cache[ii, qq] = m_in
 
     turn = np.nonzero(b < a)[0]  # segment q goes backward: point q is the last before a fold
     fold_pts = [int(q) for q in turn if q == 0 or lam[q] >= lam[q - 1]]
@@ -397,7 +480,9 @@ def analyse_column(lam, multipliers, arclength, F, monodromy=None) -> ColumnAnal
             boundary = fold_F[k0] if fold else Fc
             bif = BIFURCATION_CODES["fold" if fold else crossing_kind(mu_c, mu_c)]
             break
-    if np.isnan(boundary) and k0 < L - 1 and mod[k0] < 1 <= mod[k0 + 1]:
+    if np.isnan(boundary) and k0 < L - 1:
+        # the branch folds before any multiplier reaches 1: still a fold (at low H the monodromy
+        # of the truncated orbit need not show the +1 multiplier there; Hill's method does)
         boundary, bif = fold_F[k0], BIFURCATION_CODES["fold"]
 
     # the forward-sweep path
@@ -414,7 +499,10 @@ def analyse_column(lam, multipliers, arclength, F, monodromy=None) -> ColumnAnal
         if sel.size:
             if k > s:
                 q = s + np.clip(np.searchsorted(lam[s:k + 1], F[sel], side="right") - 1, 0, k - s - 1)
-                dom[sel] = values(q, seg_t(q, F[sel]))[0]
+                dom[sel] = cache[sel, q]
+                hit = np.isfinite(dom[sel])
+                if (~hit).any():
+                    dom[sel[~hit]] = values(q[~hit], seg_t(q[~hit], F[sel[~hit]]))[0]
             else:
                 dom[sel] = mod[k]
         if np.isnan(sweep_b):
@@ -512,7 +600,8 @@ class StabilityChart:
 
     def summary(self) -> dict:
         inv = {v: k for k, v in BIFURCATION_CODES.items()}
-        return {"n_harmonics": self.n_harmonics, "shape": [len(self.F), len(self.Omega)],
+        return {"n_harmonics": self.n_harmonics, "stability": self.settings.get("stability", "monodromy"),
+                "n_steps": self.n_steps, "shape": [len(self.F), len(self.Omega)],
                 "F": [float(self.F.min()), float(self.F.max())],
                 "Omega": [float(self.Omega.min()), float(self.Omega.max())],
                 "unstable_fraction": float(np.mean(self.n_stable < np.maximum(self.n_solutions, 1))),
@@ -530,12 +619,19 @@ class StabilityChart:
 def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: int = 1,
                     parameters: dict | None = None, n_steps: int = 48, n_samples: int | None = None,
                     frequency: str = "Omega", amplitude_name: str = "F", h_max: float = 0.05,
+                    stability: str = "monodromy", overshoot: float = 1.25,
                     progress: bool = False) -> StabilityChart:
     """``stability_chart(model="nondimensional", F=np.linspace(0, 500, 1000), Omega=np.linspace(1.4, 2,
-    500), n_harmonics=1, parameters=None, n_steps=48, h_max=0.05, progress=False) -> StabilityChart``.
+    500), n_harmonics=1, parameters=None, n_steps=48, h_max=0.05, stability="monodromy",
+    overshoot=1.25, progress=False) -> StabilityChart``.
 
     See the module docstring for the method. ``F`` must start at or above 0 (the branches start
-    from rest at F = 0).
+    from rest at F = 0). ``stability``: "monodromy" (the paper's; batched RK4 with ``n_steps``) or
+    "hill" (Hill's method on the continuation's HBM Jacobian: consistent with the HBM's own folds
+    at any H, where the monodromy of a truncated H = 1 orbit can call a middle, saddle piece
+    stable; no monodromy matrices, so |μ_dom| is not refined across multiplier collisions).
+    ``overshoot``: the branches are continued to ``overshoot``·max(F), so that pieces which come
+    back into the chart after a fold above max(F) are counted.
     """
     from pysweep.hbm.frf import _functions
 
@@ -553,8 +649,12 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
     P = np.broadcast_to(p, (len(Om), len(p))).copy()
     P[:, problem.frequency_index] = Om
     t0 = time.perf_counter()
-    br = batch_continuation(problem, P, amplitude_name, float(F.max()) * (1 + 1e-9) + 1e-9,
-                            n_steps=n_steps, h_max=h_max, progress=progress)
+    if not (isinstance(overshoot, (int, float)) and overshoot >= 1):
+        raise InputError(f"overshoot = {overshoot!r}", value=overshoot, rule="overshoot ≥ 1",
+                         fix="use overshoot=1.25 (default) or 1 (stop at max F)")
+    F_end = float(F.max()) * float(overshoot) * (1 + 1e-9) + 1e-9
+    br = batch_continuation(problem, P, amplitude_name, F_end, n_steps=n_steps, h_max=h_max,
+                            stability=stability, progress=progress)
     t1 = time.perf_counter()
     nF, nO = len(F), len(Om)
     dom = np.full((nF, nO), np.nan)
@@ -565,16 +665,24 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
     for j in range(nO):
         ok = np.isfinite(br.lam[:, j])
         c = analyse_column(br.lam[ok, j], br.multipliers[ok, j], br.arclength[ok, j], F,
-                           br.monodromy[ok, j])
+                           None if br.monodromy is None else br.monodromy[ok, j])
         dom[:, j], nsol[:, j], nst[:, j] = c.dominant, c.n_solutions, c.n_stable
         boundary[j], bif[j] = c.boundary, c.bifurcation
         sweep_b[j], sweep_code[j], first_jump[j] = c.sweep_boundary, c.sweep_bifurcation, c.first_jump
     t2 = time.perf_counter()
     ok = bool(np.all(br.status == 0))
     msg = "ok" if ok else f"{int(np.sum(br.status != 0))} columns did not reach max F (see column_status)"
+    beyond = lambda v: v > F.max() * (1 + 1e-12)  # noqa: E731 - found in the overshoot only
+    bif[beyond(boundary)] = 0
+    sweep_code[beyond(sweep_b)] = 0
+    boundary[beyond(boundary)] = np.nan
+    sweep_b[beyond(sweep_b)] = np.nan
+    first_jump[beyond(first_jump)] = np.nan
+    method = ("batched pseudo-arclength in F + " +
+              ("Hill's method on the HBM Jacobian" if stability == "hill" else "batched RK4 monodromy"))
     settings = dict(n_harmonics=n_harmonics, n_samples=problem.n_samples, n_steps=n_steps, h_max=h_max,
                     F=[float(F.min()), float(F.max()), nF], Omega=[float(Om.min()), float(Om.max()), nO],
-                    model=fns.name, method="batched pseudo-arclength in F + batched RK4 monodromy")
+                    model=fns.name, stability=stability, overshoot=overshoot, method=method)
     return StabilityChart(F, Om, dom, nsol, nst, boundary, bif, sweep_b, sweep_code, first_jump,
                           br.status, problem.n_harmonics,
                           problem.n_samples, n_steps, ok, 0 if ok else 1, msg, time.perf_counter() - t_start,

@@ -219,13 +219,12 @@ def hbm_branch(problem: HBMProblem, parameter: str, bounds, p, *, X0=None, direc
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=hi - lo, desc=f"HBM H={problem.n_harmonics} in {parameter}", unit=parameter,
-                   leave=False)
-        last = [p[c]]
+        bar = tqdm(total=100, desc=f"HBM H={problem.n_harmonics} in {parameter} [{lo:g}, {hi:g}]",
+                   unit="%", leave=False, bar_format="{desc}: {percentage:3.0f}%|{bar}| {postfix}")
 
         def cb(k, y, lam):
-            bar.n = float(np.clip(lam - lo, 0, hi - lo))
-            bar.refresh()
+            bar.n = int(round(100 * float(np.clip((lam - lo) / (hi - lo), 0, 1))))
+            bar.set_postfix_str(f"{parameter}={lam:.5g}, {k + 1} points", refresh=True)
 
     X0 = problem.linear_guess(p) if X0 is None else np.asarray(X0, float).reshape(-1)
     br: Branch = continuation(fun, X0, p[c], (lo, hi), direction=direction, h0=h0, h_max=h_max,
@@ -327,9 +326,18 @@ def frequency_response(model="nondimensional", *, F: float = 100.0, omega_range=
                          start.X[None], np.array([np.nan]), None, None, None, None, problem.n_harmonics,
                          problem.n_samples, (), (), False, 3, "start point: " + start.message,
                          start.residual_norm, 0, 0, 0, 0.0, settings, {})
+    # scale of the unknowns in the arclength: the largest linear response over the range (the
+    # start point's amplitude can be orders of magnitude smaller than the resonance's)
+    Pw = np.broadcast_to(p, (33, len(p))).copy()
+    Pw[:, problem.frequency_index] = np.linspace(lo, hi, 33)
+    with np.errstate(all="ignore"):
+        lin = np.abs(problem.linear_guess(Pw))
+    y_scale = max(1.0, float(np.max(np.abs(start.X))),
+                  float(np.nanmax(lin)) if np.isfinite(lin).any() else 1.0)
     return hbm_branch(problem, frequency, (lo, hi), p, X0=start.X.reshape(-1),
                       direction=1.0 if direction == "up" else -1.0, state=state, stability=stability,
-                      n_steps=n_steps, h0=h0, h_max=h_max, progress=progress, settings=settings)
+                      n_steps=n_steps, h0=h0, h_max=h_max, progress=progress, settings=settings,
+                      y_scale=y_scale)
 
 
 def force_response(model="nondimensional", *, Omega: float = 1.6, F_range=(0.0, 500.0),

@@ -42,3 +42,22 @@ def test_bad_stability_method(duffing):
 
     with pytest.raises(InputError, match="stability"):
         frequency_response(duffing, F=1.0, omega_range=(0.5, 1.0), stability="eigen")
+
+
+def test_chart_bad_stability_method_and_overshoot(duffing):
+    from pysweep.hbm.charts import stability_chart
+
+    with pytest.raises(InputError, match="stability = 'eigen'") as e:
+        stability_chart(duffing, F=np.linspace(0, 1, 3), Omega=np.array([1.0]), stability="eigen")
+    assert "monodromy" in e.value.rule and e.value.fix
+    with pytest.raises(InputError, match="overshoot") as e:
+        stability_chart(duffing, F=np.linspace(0, 1, 3), Omega=np.array([1.0]), overshoot=0.5)
+    assert e.value.rule == "overshoot ≥ 1"
+
+
+def test_fmu_functions_missing_file(tmp_path):
+    from pysweep.modelfunctions import FMUModelFunctions
+
+    with pytest.raises(InputError, match="no FMU file") as e:
+        FMUModelFunctions(tmp_path / "missing.fmu")
+    assert "Model Exchange" in e.value.rule and "build_fmu" in e.value.fix

@@ -99,8 +99,8 @@ def test_monotone_stable_branch_has_no_boundary():
 def test_eigenvalue_collision_needs_the_monodromy_interpolation():
     """Φ(F) = [[0.5, 1], [−g, 0.5]], g = 0.1 − 0.01 F: a complex pair (|μ| = √(0.25 + g)) collides
     at F = 10 and splits into two reals (μ = 0.5 ± √−g): |μ_dom| has a square-root kink there.
-    Φ is linear in F, so interpolating Φ is exact; interpolating |μ_dom| between branch points 4
-    apart is not (the benchmark's 1.1e-2 disagreement at Ω = 1.4, F = 133 was this)."""
+    Φ is linear in F, so interpolating Φ on the segment across the collision is exact;
+    interpolating |μ_dom| between branch points 4 apart is not (the benchmark's 1.1e-2 disagreement at Ω = 1.4, F = 133 was this)."""
     lam = np.arange(0.0, 24.1, 4.0)  # branch points 4 apart (like the chart's steps there)
     g = 0.1 - 0.01 * lam
     Phi = np.zeros((len(lam), 2, 2))
@@ -113,7 +113,14 @@ def test_eigenvalue_collision_needs_the_monodromy_interpolation():
     exact = np.where(gg > 0, np.sqrt(0.25 + np.abs(gg)), 0.5 + np.sqrt(np.abs(gg)))
     with_phi = analyse_column(lam, mu, lam, Fg, Phi).dominant
     without = analyse_column(lam, mu, lam, Fg).dominant
-    print("max error: interpolating Phi", np.max(np.abs(with_phi - exact)),
-          "interpolating |mu|", np.max(np.abs(without - exact)))
-    assert np.max(np.abs(with_phi - exact)) < 1e-12
-    assert np.max(np.abs(without - exact)) > 1e-2
+    seg = (Fg >= 8) & (Fg < 12)  # the segment across which the pair collides
+    print("max error on the collision segment: interpolating Phi", np.max(np.abs(with_phi - exact)[seg]),
+          "interpolating |mu|", np.max(np.abs(without - exact)[seg]))
+    print("max error elsewhere: with Phi", np.max(np.abs(with_phi - exact)[~seg]),
+          "without", np.max(np.abs(without - exact)[~seg]))
+    assert np.max(np.abs(with_phi - exact)[seg]) < 1e-12
+    assert np.max(np.abs(without - exact)[seg]) > 1e-2
+    # elsewhere |mu_dom| is interpolated in both cases (quadratically; with Phi, the stencils
+    # do not reach across the kink): the square-root shape is resolved only so far
+    assert np.max(np.abs(with_phi - exact)[~seg]) < 1e-2  # measured 3.1e-3
+    assert np.max(np.abs(with_phi - exact)) < np.max(np.abs(without - exact))

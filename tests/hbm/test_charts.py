@@ -1,5 +1,7 @@
 """The vectorised F–Ω chart against per-point computations (the comparison with time-domain
 forward sweeps is in test_boundary_timedomain.py)."""
+import json
+
 import numpy as np
 import pytest
 
@@ -26,7 +28,7 @@ def test_chart_dominant_equals_per_point_dop853(nvai, chart):
             ref = abs(floquet_monodromy(prob, s.X.reshape(-1), p, method="dop853").dominant)
             err = max(err, abs(chart.dominant[i, j] - ref))
     print("chart |mu_dom| vs per-point DOP853 monodromy:", err)
-    assert err < 1e-3  # measured 6e-4: linear interpolation across an eigenvalue collision (kink of |mu|)
+    assert err < 5e-4  # measured 1.6e-4 (RK4, 48 steps); 6e-4 when |mu_dom| was interpolated linearly
     assert chart.n_harmonics == 1 and chart.success
 
 
@@ -54,3 +56,21 @@ def test_counts_are_consistent(chart):
     assert np.all(chart.n_stable <= chart.n_solutions)
     assert np.all(chart.n_solutions[0] == 1)  # at F = 0 only the rest state
     assert np.all(chart.n_solutions % 2 == 1)  # a branch from F = 0 to beyond max F crosses an odd number of times
+
+
+def test_hill_option_converges_to_the_monodromy_chart(nvai):
+    """``stability="hill"``: at H = 5 the boundaries equal the monodromy chart's (measured ≤ 0.01
+    in F); at H = 1 Hill's method misses the Neimark–Sacker loss entirely (|μ_dom| = 0.55 at
+    Ω = 1.45, F = 210 against 1.058 converged), so the paper's H = 1 needs the monodromy."""
+    W = np.array([1.45, 1.6, 1.7, 1.95])
+    F = np.linspace(0, 500, 201)
+    for H, tol in ((5, 0.05),):
+        mono = stability_chart(nvai, F=F, Omega=W, n_harmonics=H)
+        hill = stability_chart(nvai, F=F, Omega=W, n_harmonics=H, stability="hill")
+        print(f"H={H}: sweep boundary monodromy {np.round(mono.sweep_boundary, 3)}, Hill {np.round(hill.sweep_boundary, 3)}")
+        assert np.array_equal(mono.sweep_bifurcation, hill.sweep_bifurcation)
+        assert np.max(np.abs(mono.sweep_boundary - hill.sweep_boundary)) < tol
+        assert np.max(np.abs(mono.boundary - hill.boundary)) < tol
+        assert json.loads(hill.to_dataset().attrs["settings"])["stability"] == "hill"
+    h1 = stability_chart(nvai, F=F, Omega=W[:1], n_harmonics=1, stability="hill")
+    assert np.isnan(h1.sweep_boundary[0]) and h1.boundary[0] > 300  # only the fold at F = 312

@@ -35,9 +35,9 @@ def branches(nvai, fmu_functions):
 
 def test_fmu_and_generated_functions_give_the_same_branch(nvai, branches):
     """Amplitudes and multipliers along a frequency response at F = 100 (H = 3, monodromy RK4
-    200 steps). Tolerances: coefficients 1e-10 relative (measured 7e-14: the continuation takes
-    the same steps), multipliers 1e-7 (measured 3.4e-10: the FMU's Jacobian is central
-    differences with relative step 1e-6)."""
+    200 steps). Tolerances: distance of each FMU-path point to the generated solution at its Ω
+    (one Newton step) 1e-10 relative (measured 7e-16), multipliers 1e-7 (measured 3.4e-10: the
+    FMU's Jacobian is central differences with relative step 1e-6)."""
     gen, fmu = branches
     assert gen.success and fmu.success, (gen.message, fmu.message)
     assert fmu.n_harmonics == gen.n_harmonics == H
@@ -62,10 +62,10 @@ def test_fmu_and_generated_functions_give_the_same_branch(nvai, branches):
     assert max(newton_step) < 1e-10
     assert rel_amp_interp < 1e-6  # linear interpolation between the generated branch's points
     assert max(d_mu) < 1e-7
-    if len(fmu.values) == len(gen.values):  # same steps taken: compare point by point as well
-        assert np.max(np.abs(fmu.values - gen.values)) < 1e-9
-        assert np.max(np.abs(fmu.amplitude - gen.amplitude) / gen.amplitude) < 1e-10
-        assert np.max(multiplier_distance(fmu.multipliers, gen.multipliers)) < 1e-7
+    # the step placement follows the tangent, whose dR/dΩ is a finite difference on the FMU path:
+    # the points themselves may drift apart slightly (measured 2e-9 in Ω), the solutions do not
+    assert len(fmu.values) == len(gen.values)
+    assert np.max(np.abs(fmu.values - gen.values)) < 1e-7
 
 
 def test_fmu_path_parameter_helpers(nvai, fmu_functions):

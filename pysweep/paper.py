@@ -121,6 +121,7 @@ def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: in
         timed("fig3_stability", lambda: _fig3(out, s, fmt, figures, numbers, checks))
     if "bifurcation" in parts:
         timed("fig4_5_bifurcation", lambda: _fig45(fmu, out, s, fmt, figures, numbers, checks))
+    _fig3_vs_fig4(numbers, checks)
     if "phase" in parts:
         timed("fig6_phase", lambda: _fig6(fmu, out, s, fmt, figures, numbers, checks))
     if "chart" in parts:
@@ -172,7 +173,7 @@ def _fig2(fmu, out, s, fmt, figures, numbers, checks):
                         f"max relative difference {np.nanmax(rel):.2e} (H = {H}) over {len(grid)} sweep points"))
 
 
-# -- Fig. 3: F–Ω stability chart --------------------------------------------------------------------
+# -- Fig. 3: F–Ω stability chart (the paper's H = 1 and the converged H = 3) ------------------------
 def _fig3(out, s, fmt, figures, numbers, checks):
     from pysweep.hbm.charts import stability_chart
     from pysweep.modelfunctions import ModelFunctions
@@ -182,15 +183,34 @@ def _fig3(out, s, fmt, figures, numbers, checks):
     mf = ModelFunctions.from_name("nondimensional")
     F = np.linspace(0, 500, s["stability_F"])
     Om = np.linspace(1.4, 2.0, s["stability_Omega"])
-    t0 = time.perf_counter()
-    chart = stability_chart(mf, F=F, Omega=Om, n_harmonics=1)
-    dt = time.perf_counter() - t0
-    write_dataset(chart.to_dataset(), out / "data" / "fig3_stability.nc")
-    figures.append(plot_stability_chart(chart, out / f"fig3_stability.{fmt}",
-                                        title=f"Fig. 3: dominant Floquet multiplier, H = 1, {len(F)} x {len(Om)}"))
-    summ = chart.summary()
-    numbers["fig3"] = {"grid": [len(F), len(Om)], "wall_time_s": round(dt, 2),
-                       **{k: v for k, v in summ.items() if isinstance(v, (int, float, str, bool))}}
+    numbers["fig3"] = {}
+    for H in (1, 3):
+        t0 = time.perf_counter()
+        chart = stability_chart(mf, F=F, Omega=Om, n_harmonics=H)
+        dt = time.perf_counter() - t0
+        write_dataset(chart.to_dataset(), out / "data" / f"fig3_stability_H{H}.nc")
+        figures.append(plot_stability_chart(chart, out / f"fig3_stability_H{H}.{fmt}",
+                                            title=f"Fig. 3: dominant Floquet multiplier, H = {H}, {len(F)} x {len(Om)}"))
+        summ = chart.summary()
+        j = int(np.argmin(np.abs(Om - OMEGA_BIF)))
+        numbers["fig3"][f"H{H}"] = {
+            "grid": [len(F), len(Om)], "wall_time_s": round(dt, 2),
+            "sweep_boundary_at_Omega": [float(Om[j]), float(chart.sweep_boundary[j])],
+            **{k: v for k, v in summ.items() if isinstance(v, (int, float, str, bool))}}
+
+
+def _fig3_vs_fig4(numbers, checks):
+    """The Floquet chart's predicted loss of periodicity on a forward sweep vs the time-domain sweep."""
+    if "fig3" not in numbers or "fig4" not in numbers:
+        return
+    td = numbers["fig4"]["forward"]["first_unsafe_F"]
+    for H, entry in numbers["fig3"].items():
+        om, pred = entry["sweep_boundary_at_Omega"]
+        checks.append(Check("Figs. 3-4", f"the {H[1:]}-harmonic Floquet chart predicts where the forward sweep at "
+                            f"Ω ≈ {om:.4g} first leaves periodic motion",
+                            td is not None and abs(pred - td) <= numbers["fig4"]["dF"] + 1e-9,
+                            f"chart (H = {H[1:]}) {pred:.4g}, time-domain sweep {_fmt(td)} "
+                            f"(F step {numbers['fig4']['dF']:g})"))
 
 
 # -- Figs. 4-5: bifurcation diagrams with Lyapunov spectra ------------------------------------------
@@ -219,6 +239,7 @@ def _fig45(fmu, out, s, fmt, figures, numbers, checks):
                             "first_unsafe_F": float(r.values[unsafe].min()) if unsafe.size else None,
                             "chaotic_F": [float(x) for x in r.values[cls == "chaotic"]][:50],
                             "status": r.status}
+            entry["dF"] = float(F_max / (n - 1))
             numbers[fig] = entry
     f4 = numbers["fig4"]
     checks.append(Check("Fig. 4", "the periodic solution loses stability through quasi-periodic motion (two zero "
@@ -364,12 +385,15 @@ def _write_report(out, mode, s, figures, numbers, checks, timings, wall) -> Path
                   f"amplitude of xa: max relative difference {_fmt(n['max_rel_difference_hbm_vs_time_domain_up'])}, "
                   f"median {_fmt(n['median_rel_difference'])}; peak amplitude {_fmt(n['peak_amplitude_xa'])}."]
     if "fig3" in numbers:
-        lines += ["", "## Fig. 3 — stability chart (H = 1)", "", "```", json.dumps(numbers["fig3"], indent=1, default=float), "```"]
+        lines += ["", "## Fig. 3 — Floquet stability chart, H = 1 (the paper's) and H = 3 (converged)", "",
+                  "```", json.dumps(numbers["fig3"], indent=1, default=float), "```"]
     for fig in ("fig4", "fig5"):
         if fig in numbers:
             lines += ["", f"## Fig. {fig[3:]} — bifurcation diagram, Ω = {OMEGA_BIF}", "",
                       "| direction | first jump F | second jump F | first unsafe F |", "|---|---|---|---|"]
             for d, e in numbers[fig].items():
+                if d == "dF":
+                    continue
                 lines.append(f"| {d} | {_fmt(e['first_jump'])} | {_fmt(e['second_jump'])} | {_fmt(e['first_unsafe_F'])} |")
     if "fig6" in numbers:
         lines += ["", "## Fig. 6 — Lyapunov exponents after a forward sweep, Ω = 1.6903", "",

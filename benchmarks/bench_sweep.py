@@ -1,7 +1,9 @@
 """Benchmark: a forward+backward sweep of the HIM–HAS–NVAI FMU (Ω = 1.6903, 251 values of F in
 [0, 500], 300 transient + 100 recorded periods, tolerance 1e-8), three ways, in one run:
 
-1. pysweep (``pysweep.sweep.bifurcation``: FMI calls through the system interface);
+1. pysweep (``pysweep.sweep.bifurcation``: FMI calls through the system interface), with
+   ``period_check="direct"`` for the like-for-like ratio (the C driver does no Floquet check), and
+   again with the default ``"floquet"`` check to report what the check costs;
 2. a C driver doing the same work with the FMU's own compiled right-hand side and DP5(4)
    integrator (compiled here from the FMU's sources/, without the FMI layer): per point re-init the
    integrator, one call for the transient, the same communication points while recording, the
@@ -145,9 +147,15 @@ def main(argv=None):
     kw = dict(omega=omega, n_transient=args.n_transient, n_periods=args.n_periods,
               samples_per_period=args.samples_per_period)
     t0 = time.perf_counter()
-    res = bifurcation(system, F, "F", direction="both", **kw)
+    res = bifurcation(system, F, "F", direction="both", period_check="direct", **kw)
     t_py = time.perf_counter() - t0
     amp_py = sum(float(np.nansum(r.amplitude[:, 0])) for r in res.values())
+    t0 = time.perf_counter()
+    res_fl = bifurcation(system, F, "F", direction="both", **kw)
+    t_py_floquet = time.perf_counter() - t0
+    for d in res:  # the check changes only the period classification, never the trajectory
+        assert np.array_equal(res[d].final_state, res_fl[d].final_state)
+        assert np.array_equal(res[d].maxima, res_fl[d].maxima, equal_nan=True)
 
     n2 = 2 * system.n_states
     vr = {v.name: v.valueReference for v in system.model_description.modelVariables}
@@ -190,7 +198,8 @@ def main(argv=None):
     t_sp_point = float(np.mean(t_sp_pts))
     t_sp = float(np.sum(t_sp_pts) / np.sum(t_py_pts) * t_py)
     summary = {
-        "points": 2 * len(F), "pysweep_s": t_py, "c_driver_s": t_c, "scipy_s_extrapolated": t_sp,
+        "points": 2 * len(F), "pysweep_s": t_py, "pysweep_floquet_check_s": t_py_floquet,
+        "floquet_check_cost": t_py_floquet / t_py - 1, "c_driver_s": t_c, "scipy_s_extrapolated": t_sp,
         "scipy_s_per_point": t_sp_point, "ratio_pysweep_over_c": t_py / t_c,
         "speedup_over_scipy": t_sp / t_py, "scipy_point_F": F[idx].tolist(),
         "scipy_point_s": t_sp_pts, "pysweep_point_s": t_py_pts.tolist(), "amplitude_sum_pysweep": amp_py, "amplitude_sum_c": amp_c,

@@ -5,9 +5,16 @@ Rule (all thresholds are settings), for consecutive computed points i, i+1 in sw
 amplitudes A_i, A_{i+1} and ΔA = A_{i+1} − A_i:
 
     amplitude jump  ⇔  |ΔA| ≥ rel_jump · max(|A_i|, |A_{i+1}|)          (default rel_jump = 0.2)
-                       and |ΔA| ≥ trend_factor · median_j |ΔA_j|       (default trend_factor = 5)
+                       and |ΔA| ≥ trend_factor · local trend           (default trend_factor = 5)
 
-(the second condition keeps a steep but smooth branch from counting as a jump). Periodicity is
+    local trend = max(median of |ΔA| over the ``window`` steps before, over the ``window`` steps
+                  after)                                                 (default window = 3)
+
+(the side without steps, at the ends of a sweep, is left out). The second condition keeps a
+steep but smooth branch from counting as a jump: the step must stand out from the trend on both
+sides (with "either side", the last step of a steep branch before a flat one counted). (An earlier version compared with the median step of the whole sweep; on a
+coarse grid, F ∈ [0, 8000] in steps of 50, the amplitude's proportional growth from F = 0 then
+passed as four "up jumps" at F = 25–175; with the local trend it does not.) Periodicity is
 "lost" where the stroboscopic period goes from k ≥ 1 to 0 (no period ≤ max_period) and
 "regained" the other way; the period per point is the sweep's (``sweep.stroboscopic_period``:
 repetition to rtol or to an absolute floor, then a Floquet check by shooting, so these locations
@@ -69,8 +76,9 @@ class JumpResult:
 
 
 def detect_jumps(values, amplitude, period=None, *, rel_jump: float = 0.2, trend_factor: float = 5.0,
-                 count: str = "up", parameter: str = "F", direction: str = "forward") -> JumpResult:
-    """detect_jumps(values, amplitude, period=None, *, rel_jump=0.2, trend_factor=5.0,
+                 window: int = 3, count: str = "up", parameter: str = "F",
+                 direction: str = "forward") -> JumpResult:
+    """detect_jumps(values, amplitude, period=None, *, rel_jump=0.2, trend_factor=5.0, window=3,
     count="up", parameter="F", direction="forward") -> JumpResult
 
     Jumps along a sweep (module docstring: the rule). values, amplitude, period: shape (n,), in
@@ -85,15 +93,20 @@ def detect_jumps(values, amplitude, period=None, *, rel_jump: float = 0.2, trend
     if not (rel_jump > 0 and trend_factor >= 0):
         raise InputError(f"rel_jump={rel_jump!r}, trend_factor={trend_factor!r}", value=(rel_jump, trend_factor),
                          rule="rel_jump > 0, trend_factor ≥ 0", fix="e.g. rel_jump=0.2, trend_factor=5")
+    if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1:
+        raise InputError(f"window = {window!r} is not a whole number ≥ 1", value=window,
+                         rule="window ≥ 1 steps each side", fix="window=3")
     ok = np.flatnonzero(np.isfinite(A))
     jumps: list[Jump] = []
     if ok.size >= 2:
         dA = np.diff(A[ok])
-        med = float(np.median(np.abs(dA)))
+        adA = np.abs(dA)
         for j, d in enumerate(dA):
             i0, i1 = ok[j], ok[j + 1]
             big = max(abs(A[i0]), abs(A[i1]))
-            if abs(d) >= rel_jump * big and abs(d) >= trend_factor * med and big > 0:
+            sides = [adA[max(0, j - window) : j], adA[j + 1 : j + 1 + window]]
+            trend = max((float(np.median(x)) for x in sides if x.size), default=0.0)
+            if abs(d) >= rel_jump * big and abs(d) >= trend_factor * trend and big > 0:
                 jumps.append(Jump("up" if d > 0 else "down", int(i0), float(v[i0]), float(v[i1]),
                                   float(0.5 * (v[i0] + v[i1])), float(A[i0]), float(A[i1])))
         if period is not None:
@@ -109,7 +122,7 @@ def detect_jumps(values, amplitude, period=None, *, rel_jump: float = 0.2, trend
         raise InputError(f"count {count!r} is not 'up' or 'any'", value=count, rule="count = up | any",
                          fix="count='up'")
     ups = [j.location for j in jumps if j.kind == "up" or (count == "any" and j.kind == "down")]
-    settings = dict(rel_jump=rel_jump, trend_factor=trend_factor, count=count)
+    settings = dict(rel_jump=rel_jump, trend_factor=trend_factor, window=int(window), count=count)
     return JumpResult(parameter, direction, tuple(jumps), float(ups[0]) if ups else None,
                       float(ups[1]) if len(ups) > 1 else None, True, "ok",
                       f"{len(jumps)} events, {len(ups)} upward jumps", settings)

@@ -121,8 +121,9 @@ def bifurcation_figure(results: dict, *, coordinate: int = 0, jumps: dict | None
                     ax.axvline(j.location, color="0.3", lw=0.7, ls="--")
             for label, x in (("1st", jumps[d].first), ("2nd", jumps[d].second)):
                 if x is not None:
-                    ax.annotate(f"{label} jump {r.parameter} = {x:.4g}", (x, 0.98), xycoords=("data", "axes fraction"),
-                                fontsize=7, rotation=90, va="top", ha="right")
+                    ax.annotate(f"{label} jump {r.parameter} = {x:.4g}", (x, 0.02), xycoords=("data", "axes fraction"),
+                                fontsize=7, rotation=90, va="bottom", ha="right",
+                                bbox=dict(boxstyle="square,pad=0.1", fc="white", ec="none", alpha=0.8))
         if has_lyap and r.exponents is not None:
             ax2 = axes[1, c]
             order = np.argsort(r.values)

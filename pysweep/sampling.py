@@ -93,13 +93,16 @@ def find_extrema(t, q, v, a=None, *, iterations: int = 40):
         hi = np.where(same, hi, s)
         fp = _polyval(ddc, s)
         with np.errstate(divide="ignore", invalid="ignore"):
-            s_new = s - f / fp
-        bad = ~np.isfinite(s_new) | (s_new <= lo) | (s_new >= hi)
+            step = f / fp
+        s_new = s - step
+        # a Newton step of rounding size is converged, even if rounding put s just outside the
+        # bracket (before: such a point was sent to bisection and iterated 40 times)
+        conv = np.isfinite(step) & (np.abs(step) <= 1e-15)
+        bad = ~conv & (~np.isfinite(s_new) | (s_new <= lo) | (s_new >= hi))
         s_new = np.where(bad, 0.5 * (lo + hi), s_new)
-        if np.all(np.abs(s_new - s) <= 1e-15):
-            s = s_new
-            break
         s = s_new
+        if np.all(conv):
+            break
     t_ext = t[k] + s * h
     q_ext = _polyval(c, s)
     kind = np.where(is_max[k], 1, -1).astype(np.int8)

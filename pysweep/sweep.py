@@ -3,7 +3,10 @@
 Each point: set the parameter → ``reinit(previous final state, t=0)`` → transient of n_transient
 forcing periods (one ``doStep``) → ``n_periods`` recorded periods at ``samples_per_period``
 communication points each (``FMUSystem.record``) → extrema of the chosen coordinates (velocity sign
-change, Hermite-refined, ``pysweep.sampling``) and the stroboscopic Poincaré points (t = k·T).
+change, Hermite-refined, ``pysweep.sampling``) and the stroboscopic Poincaré points (t = k·T) →
+the period of the attractor reached (``stroboscopic_period``: repetition of the Poincaré points,
+an absolute floor for motion decayed to rest, and a Floquet check of the orbit by shooting, so
+that periodicity changes sit where |μ|max crosses 1 whatever the transient length).
 Every point runs an integer number of periods from t = 0, so the forcing phase at hand-off is 0 and
 re-initialising at t = 0 continues the motion exactly in phase, for sweeps in F as well as in Ω.
 The backward sweep starts from the forward sweep's last final state. A sweep resumed from a
@@ -97,7 +100,8 @@ def stroboscopic_period(system: FMUSystem | None, points, x_start=None, period: 
        the points repeat after k_d periods to rtol relative, or to the absolute floor atol·S (a
        motion decayed to rest relative to where the point started is period 1).
     2. check="floquet" (forced systems): take k = k_d, or if k_d = 0 the smallest k whose k-step
-       spread over the last half of the record is ≤ gate (relative); find the fixed point x* of
+       spread over the last half of the record is ≤ gate (relative) and still shrinking (its
+       maximum over the last quarter of the record below that over the first); find the fixed point x* of
        P^k from the last point by shooting (``system.periodic_orbit``) and its Floquet
        multipliers. It counts only if shooting converges within ‖x* − P_last‖∞ ≤ gate·max|P|
        (Newton can land on a coexisting orbit far away, e.g. a stable period-7 orbit beside the
@@ -127,7 +131,15 @@ def stroboscopic_period(system: FMUSystem | None, points, x_start=None, period: 
     k = k_d
     if k == 0:
         half = p[len(p) // 2 :]
-        k = next((j for j in range(1, min(max_period, len(half) - 1) + 1) if spread_of(half, j) <= gate), 0)
+
+        def settling(j):  # small and still shrinking: max over the last quarter < the first
+            if spread_of(half, j) > gate:
+                return False
+            e = np.max(np.abs(p[j:] - p[:-j]), axis=1)
+            q = len(e) // 4
+            return q < 2 or np.max(e[-q:]) < np.max(e[:q])
+
+        k = next((j for j in range(1, min(max_period, len(half) - 1) + 1) if settling(j)), 0)
         if k == 0:
             return 0, float("nan")
     s = np.maximum(np.max(np.abs(p), axis=0), np.abs(x0))
@@ -411,6 +423,49 @@ def sweeps_to_dataset(results: dict[str, SweepResult]):
     return ds
 
 
+def sweeps_from_dataset(ds) -> dict[str, SweepResult]:
+    """sweeps_from_dataset(ds) -> {direction: SweepResult}
+
+    The inverse of ``sweeps_to_dataset`` (e.g. of a file written by ``pysweep bifurcation --out``,
+    opened with ``xarray.open_dataset``): each direction's points back in sweep order, to re-plot
+    or to detect jumps with other settings without re-running. Arrays round-trip exactly;
+    ``parameters`` are not stored per direction and come back empty.
+    """
+    import json
+
+    par = ds.attrs.get("parameter")
+    if par is None or "direction" not in ds.dims:
+        raise InputError("the dataset is not a sweeps_to_dataset result", value=list(ds.dims),
+                         rule="dims (direction, <parameter>, ...) and a 'parameter' attribute",
+                         fix="open a file written by pysweep bifurcation --out / sweeps_to_dataset")
+    out = {}
+    for d in ds["direction"].values.tolist():
+        x = ds.sel(direction=d)
+        settings = json.loads(str(x["settings"].values))
+        vals = np.asarray(settings["values"], float)
+        grid = x[par].values
+        idx = np.array([int(np.flatnonzero(grid == v)[0]) for v in vals])
+
+        def arr(name, dtype=None):
+            a = x[name].values[idx]
+            return a.astype(dtype) if dtype is not None else a
+
+        has_lyap = "exponents" in x and np.isfinite(x["exponents"].values).any()
+        out[d] = SweepResult(
+            parameter=par, direction=d, values=vals, coordinates=tuple(x["coordinate"].values.tolist()),
+            state_names=tuple(x["state"].values.tolist()), done=arr("done", bool),
+            transient_state=arr("transient_state"), final_state=arr("final_state"), maxima=arr("maxima"),
+            minima=arr("minima"), n_maxima=arr("n_maxima"), n_minima=arr("n_minima"), poincare=arr("poincare"),
+            amplitude=arr("amplitude"), period=arr("stroboscopic_period", np.int64), wall_time=arr("wall_time"),
+            n_steps=int(x["n_steps"].values), success=bool(x["success"].values), status=str(x["status"].values),
+            message=str(x["message"].values), settings=settings, fmu_path=ds.attrs.get("fmu_path"),
+            exponents=arr("exponents") if has_lyap else None,
+            lyapunov_spread=arr("lyapunov_spread") if has_lyap else None,
+            lyapunov_class=arr("lyapunov_class").astype(str) if has_lyap else None,
+            multiplier=arr("floquet_multiplier") if "floquet_multiplier" in x else None)
+    return out
+
+
 def run_column(system: FMUSystem, F_values, omega: float, *, parameter: str = "F",
                lyapunov: dict | None = None, **kwargs) -> dict[str, dict[str, np.ndarray]]:
     """run_column(system, F_values, omega, *, parameter="F", lyapunov=None, **kwargs)
@@ -420,7 +475,8 @@ def run_column(system: FMUSystem, F_values, omega: float, *, parameter: str = "F
     end state, with a Lyapunov spectrum and class per point when ``lyapunov`` is given (default
     ``{}`` = the ``lyapunov_spectrum`` defaults; pass None to skip). Each direction's dict holds
     arrays in ascending F: ``F`` (n,), ``amplitude`` (n, C), ``period`` (n,), ``exponents``
-    (n, M), ``spread`` (n, M), ``classification`` (n,) str, ``done`` (n,), and ``status``.
+    (n, M), ``spread`` (n, M), ``classification`` (n,) str, ``multiplier`` (n,) (|μ|max by
+    shooting, ``stroboscopic_period``), ``done`` (n,), and ``status``.
     """
     res = bifurcation(system, F_values, parameter, direction="both", omega=omega,
                       lyapunov={} if lyapunov is None else lyapunov, **kwargs)
@@ -431,6 +487,7 @@ def run_column(system: FMUSystem, F_values, omega: float, *, parameter: str = "F
                       exponents=None if r.exponents is None else r.exponents[order],
                       spread=None if r.lyapunov_spread is None else r.lyapunov_spread[order],
                       classification=None if r.lyapunov_class is None else r.lyapunov_class[order],
+                      multiplier=None if r.multiplier is None else r.multiplier[order],
                       done=r.done[order], status=r.status)
     return out
 

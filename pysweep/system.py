@@ -228,6 +228,9 @@ class FMUSystem:
         self._rec_vr = np.concatenate([self.state_vr, self.derivative_vr]).astype(np.uint32)
         self._state_buf = np.zeros(self.n_states)
         self._rec_buf = np.zeros(2 * self.n_states)
+        self._state_vr_addr = self.state_vr.ctypes.data
+        self._state_buf_addr = self._state_buf.ctypes.data
+        self._pkey = None  # reinit's cache of the parameter value references and values
 
     def _check(self, function: str, status: int) -> None:
         if status > 1:  # fmi2Warning = 1 is fine
@@ -267,40 +270,53 @@ class FMUSystem:
         """reinit(state=None, t=0.0): reset the FMU, apply ``parameters``, set ``state`` (shape
         (N,); default the FMU's start values) as start values and initialise at time ``t``.
         The FMU's integrator restarts (fresh step-size selection)."""
-        vrs = list(self._param_vr[n] for n in self.parameters)
-        vals = list(self.parameters.values())
+        items = tuple(self.parameters.items())
+        if items != self._pkey:  # rebuild the value-reference/value arrays only when they change
+            self._pkey = items
+            self._np = len(items)
+            self._pvr = np.array([self._param_vr[n] for n, _ in items] + self.state_vr.tolist(), dtype=np.uint32)
+            self._pval = np.array([v for _, v in items] + [0.0] * self.n_states, dtype=float)
+        n_set = self._np
         if state is not None:
             x = np.asarray(state, dtype=float).reshape(-1)
             if x.shape != (self.n_states,):
                 raise InputError(f"state has shape {x.shape}, the FMU has {self.n_states} states",
                                  value=x.shape, rule=f"a state is a vector of {self.n_states} values "
                                  f"({', '.join(self.state_names)})", fix="pass a vector in state order")
-            if not np.all(np.isfinite(x)):
+            if not np.isfinite(x).all():
                 raise InputError("state contains non-finite values", value=x.tolist(),
                                  rule="finite state", fix="the run diverged; check the parameters")
-            vrs += self.state_vr.tolist()
-            vals += x.tolist()
+            self._pval[n_set:] = x
+            n_set += self.n_states
         t = float(t)
         if self._v3:
             s = self._slave
             if self._initialised:
                 s.reset()
-            if vrs:
-                s.setFloat64(vrs, vals)
+            if n_set:
+                s.setFloat64(self._pvr[:n_set].tolist(), self._pval[:n_set].tolist())
             s.enterInitializationMode(tolerance=self.tolerance, startTime=t)
             s.exitInitializationMode()
         else:
             c = self._c
             if self._initialised:
-                self._check("fmi2Reset", self._reset(c))
+                st = self._reset(c)
+                if st > 1:
+                    self._check("fmi2Reset", st)
             self._initialised = False
-            self._check("fmi2SetupExperiment", self._setup(c, 1, self.tolerance, t, 0, 0.0))
-            if vrs:
-                vr = np.array(vrs, dtype=np.uint32)
-                val = np.array(vals, dtype=float)
-                self._check("fmi2SetReal", self._setReal(c, vr.ctypes.data, len(vrs), val.ctypes.data))
-            self._check("fmi2EnterInitializationMode", self._enter(c))
-            self._check("fmi2ExitInitializationMode", self._exit(c))
+            st = self._setup(c, 1, self.tolerance, t, 0, 0.0)
+            if st > 1:
+                self._check("fmi2SetupExperiment", st)
+            if n_set:
+                st = self._setReal(c, self._pvr.ctypes.data, n_set, self._pval.ctypes.data)
+                if st > 1:
+                    self._check("fmi2SetReal", st)
+            st = self._enter(c)
+            if st > 1:
+                self._check("fmi2EnterInitializationMode", st)
+            st = self._exit(c)
+            if st > 1:
+                self._check("fmi2ExitInitializationMode", st)
         self._initialised = True
         self.t = t
         self.n_reinits += 1
@@ -312,7 +328,12 @@ class FMUSystem:
     @property
     def state(self) -> np.ndarray:
         """The state vector, shape (N,), a fresh copy."""
-        self._get(self.state_vr, self._state_buf)
+        if self._v3:
+            self._get(self.state_vr, self._state_buf)
+        else:
+            st = self._getReal(self._c, self._state_vr_addr, self.n_states, self._state_buf_addr)
+            if st > 1:
+                self._check("fmi2GetReal", st)
         return self._state_buf.copy()
 
     def state_and_derivative(self) -> np.ndarray:
@@ -536,7 +557,8 @@ def periodic_orbit(system: FMUSystem, x0, period: float, k: int = 1, *, t0: floa
         scale: positive magnitude per state (N,) for the difference steps and the convergence test
             (default max(|x0_j|, 1e-6·‖x0‖∞), or 1 if x0 = 0).
         xtol: converged when every Newton step |dx_j| ≤ xtol·scale_j (default 1e-7).
-        max_iter: Newton iterations (default 8).
+        max_iter: Newton iterations (default 8); from the third on, a residual that has not
+            halved stops the iteration (not converging).
 
     Returns:
         PeriodicOrbit(state, multipliers (N,) complex, sorted by modulus descending, max_modulus,
@@ -582,7 +604,9 @@ def periodic_orbit(system: FMUSystem, x0, period: float, k: int = 1, *, t0: floa
     try:
         for it in range(1, max_iter + 1):
             px = P(x)
-            residual = float(np.max(np.abs(px - x) / s))
+            previous, residual = residual, float(np.max(np.abs(px - x) / s))
+            if it >= 3 and residual > 0.5 * previous:
+                break  # not converging (no orbit nearby, or a fold where ∂P/∂x − I is singular)
             for j in range(N):
                 h = max(d0 * s[j], h_min)
                 e = x.copy()

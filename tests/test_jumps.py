@@ -37,3 +37,22 @@ def test_nvai_forward_sweep_jumps(fmus):
     lost = [e.location for e in j.jumps if e.kind == "periodicity-lost"]
     assert lost and 190 < lost[0] < 240
     s.close()
+
+
+def test_proportional_growth_on_a_coarse_grid_is_not_a_jump():
+    """A coarse grid (step 50) over a branch growing in proportion to F from 0 (each step +100%,
+    +50%, ... of the amplitude) and then flat, with one true jump at 1475: the step must stand out
+    from the local trend; against the whole sweep's median step (flat: 5) the growth from F = 0
+    looked like four jumps (Fig. 5 grid)."""
+    F = np.arange(0, 2001, 50.0)
+    A = np.where(F <= 200, 2 * F, 400 + 0.1 * (F - 200))
+    A = np.where(F >= 1500, A + 600, A)
+    r = detect_jumps(F, A)
+    assert [(j.kind, j.location) for j in r.jumps] == [("up", 1475.0)]
+    assert r.first == 1475.0 and r.second is None
+    # the old rule (whole-sweep median; here: window covering all steps on a side is not it, but a
+    # trend of 0 reproduces "no trend") flags the growth
+    assert detect_jumps(F, A, trend_factor=0.0).first == 25.0
+    assert detect_jumps(F, A, window=1).first == 1475.0
+    with pytest.raises(InputError, match="window"):
+        detect_jumps(F, A, window=0)

@@ -61,6 +61,15 @@ def test_nvai_regimes_of_fig6(fmus, F, n_points, expected):
     lam = r.state_exponents
     if expected == "periodic":
         assert lam[0] < -0.05
+        # on a periodic orbit the spectrum is the Floquet exponents ln|mu_i| / T: shooting and
+        # twin runs are two different computations of the same six numbers
+        from pysweep.system import periodic_orbit
+
+        o = periodic_orbit(s, x, 2 * np.pi / OMEGA)
+        floquet = np.sort(np.log(np.abs(o.multipliers)) / (2 * np.pi / OMEGA))[::-1]
+        print("Floquet exponents", np.round(floquet, 5))
+        assert o.converged and o.stable
+        np.testing.assert_allclose(lam, floquet, atol=3e-4)
     elif expected == "quasi-periodic":  # two zero exponents of the autonomous form
         assert abs(lam[0]) < 1e-3 and lam[1] < -0.01
         assert np.sum(np.abs(r.exponents) < 1e-3) == 2

@@ -103,13 +103,31 @@ def test_interrupted_sweep_keeps_points_done(nvai, tmp_path):
 
 
 def test_dataset_roundtrip_netcdf_and_zarr(nvai, tmp_path):
+    from pysweep.jumps import sweep_jumps
+    from pysweep.sweep import sweeps_from_dataset
+
     r = sweep(nvai, [10.0, 20.0], omega=OMEGA, **FAST)
     for name in ("a.nc", "a.zarr"):
         p = write_dataset(r.to_dataset(), tmp_path / name)
         ds = xr.open_dataset(p, engine=None if name.endswith(".nc") else "zarr")
         np.testing.assert_array_equal(ds["amplitude"].values, r.amplitude)
+        np.testing.assert_array_equal(ds["floquet_multiplier"].values, r.multiplier)
         assert ds.attrs["status"] == "ok"
         ds.close()
+    # both directions to a file and back (re-plot / re-detect without re-running)
+    res = bifurcation(nvai, [190.0, 200.0, 230.0], omega=OMEGA, lyapunov=dict(n_periods=20), **FAST)
+    p = write_dataset(sweeps_to_dataset(res), tmp_path / "b.nc")
+    with xr.open_dataset(p) as ds:
+        back = sweeps_from_dataset(ds)
+    for d, r in res.items():
+        b = back[d]
+        np.testing.assert_array_equal(b.values, r.values)
+        for name in ("maxima", "poincare", "amplitude", "period", "multiplier", "exponents", "final_state"):
+            np.testing.assert_array_equal(getattr(b, name), getattr(r, name), err_msg=name)
+        assert list(b.lyapunov_class) == list(r.lyapunov_class) and b.settings == r.settings
+        assert sweep_jumps(b).summary() == sweep_jumps(r).summary()
+    with pytest.raises(InputError, match="sweeps_to_dataset"):
+        sweeps_from_dataset(r.to_dataset())
 
 
 def test_run_column_returns_classified_arrays(nvai):
@@ -138,6 +156,18 @@ def test_cli_bifurcation_json_files_and_bad_input(fmus, tmp_path, capsys):
     ds.close()
     assert fig.stat().st_size > 1000
     assert not list(tmp_path.glob("*partial*"))
+    events = summary["directions"]["forward"]["events"]
+    assert ["up", summary["directions"]["forward"]["first_jump"]] in events
+    # phase at several values: one dataset per value, one figure row each
+    rc = main(["phase", "--fmu", str(fmus["nondimensional"]), "--omega", "1.6903", "--values", "50,100",
+               "--n-transient", "100", "--n-periods", "20", "--out", str(tmp_path / "p.nc"),
+               "--figure", str(tmp_path / "p.png"), "--json", "--no-progress"])
+    assert rc == 0
+    ph = json.loads(capsys.readouterr().out)
+    assert [pt["F"] for pt in ph["points"]] == [50.0, 100.0]
+    assert all(pt["stroboscopic_period"] == 1 and 0.5 < pt["floquet_multiplier"] < 0.7 for pt in ph["points"])
+    assert (tmp_path / "p.F=50.nc").exists() and (tmp_path / "p.F=100.nc").exists() and (tmp_path / "p.png").exists()
+    assert main(["phase", "--fmu", str(fmus["nondimensional"]), "--values", "1,x"]) == 2
     bad = tmp_path / "bad.nc"
     assert main(["bifurcation", "--fmu", str(fmus["nondimensional"]), "--set", "krnl3=1", "--out", str(bad)]) == 2
     assert main(["lyapunov", "--fmu", str(fmus["nondimensional"]), "--n-periods", "-1", "--out", str(bad)]) == 2
@@ -267,3 +297,68 @@ def test_default_transient_and_record_lengths_are_converged(nvai):
     print("F_NS", F_ns, "regained", [(e.before, e.after) for e in regained])
     assert len(regained) == 1 and regained[0].before < F_ns < regained[0].after
     assert not [e for e in out[0]["backward"].jumps if e.kind == "periodicity-lost" and e.location < 5]
+
+
+def test_cli_bifurcation_lyapunov_figure_shows_the_spectrum(fmus, tmp_path, capsys):
+    """``pysweep bifurcation --lyapunov --figure`` (Figs. 4-5 layout): the PNG has the two-row
+    layout, and the figure's lower panels hold exactly the computed spectra (the six exponents of
+    the state part; the phase exponent's exact 0 is the black line), titled with the direction
+    and Omega, the quasi-periodic F range shaded."""
+    from pysweep.cli import main
+    from pysweep.plots_timedomain import bifurcation_figure
+
+    import matplotlib.image as mpimg
+
+    out, fig_path = tmp_path / "b.nc", tmp_path / "b.png"
+    rc = main(["bifurcation", "--fmu", str(fmus["nondimensional"]), "--grid", "0:300:16", "--omega", "1.6903",
+               "--n-transient", "100", "--n-periods", "20", "--lyapunov", "--lyapunov-periods", "200",
+               "--poincare", "--out", str(out), "--figure", str(fig_path), "--json", "--no-progress"])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    fw = summary["directions"]["forward"]
+    print(fw)
+    assert fw["classes"]["periodic"] >= 10 and fw["classes"]["quasi-periodic"] >= 2
+    img = mpimg.imread(fig_path)
+    assert img.shape[:2] == (1110, 1800)  # (3.4 * 2 rows + 0.6) x (6 * 2 columns) inches at 150 dpi
+    assert img[..., :3].std() > 0.05  # not blank
+    # rebuild the figure from the stored dataset's sweep and inspect what it draws
+    ds = xr.open_dataset(out)
+    E = ds["exponents"].sel(direction="forward").values
+    cls = ds["lyapunov_class"].sel(direction="forward").values
+    ds.close()
+    res = bifurcation(FMUSystem(fmus["nondimensional"]), np.linspace(0, 300, 16), omega=OMEGA, n_transient=100,
+                      n_periods=20, lyapunov=dict(n_periods=200))
+    np.testing.assert_array_equal(res["forward"].exponents, E)  # deterministic: the CLI figure's data
+    fig = bifurcation_figure(res, show_poincare=True)
+    top, low = fig.axes[0], fig.axes[2]
+    assert len(fig.axes) == 4 and "forward" in top.get_title() and "Ω = 1.6903" in top.get_title()
+    assert "backward" in fig.axes[1].get_title() and low.get_xlabel() == "F"
+    lines = [ln for ln in low.get_lines() if ln.get_label().startswith("λ")]
+    assert [ln.get_label() for ln in lines] == [f"λ{k}" for k in range(1, 7)]
+    state = np.array([np.delete(row, np.flatnonzero(row == 0.0)[0]) for row in E])
+    for k, ln in enumerate(lines):
+        np.testing.assert_array_equal(ln.get_xdata(), np.linspace(0, 300, 16))
+        np.testing.assert_array_equal(ln.get_ydata(), state[:, k])
+    assert state[0, 0] < -0.1 and abs(state[-1, 0]) < 2e-3  # periodic at F = 0, a torus at F = 300
+    # shading: one span per run of quasi-periodic points, covering them
+    qp = np.linspace(0, 300, 16)[cls == "quasi-periodic"]
+    spans = [p for p in low.patches]
+    assert spans and all(any(s.get_x() <= f <= s.get_x() + s.get_width() for s in spans) for f in qp)
+    poincare = [ln for ln in top.get_lines() if ln.get_label() == "Poincaré points"]
+    assert len(poincare) == 1 and len(poincare[0].get_xdata()) == 16 * 20
+
+
+def test_phase_grid_figure_of_fig6_layout(nvai, tmp_path):
+    from pysweep.plots_timedomain import phase_figure, plot_phase_grid
+    from pysweep.sweep import phase_portrait
+
+    rs = [phase_portrait(nvai, F, OMEGA, n_approach=n, n_periods=60) for F, n in ((100.0, 11), (300.0, 31))]
+    fig = phase_figure(rs)
+    assert len(fig.axes) == 4
+    assert fig.axes[1].get_title().startswith("(ii) Poincaré map (periodic, period 1")
+    assert fig.axes[3].get_title().startswith("(iv) Poincaré map (not periodic")
+    for ax, r in zip(fig.axes[1::2], rs):
+        (pts,) = ax.get_lines()
+        np.testing.assert_array_equal(pts.get_xdata(), r.poincare[:, 2])  # xa at t = kT
+    assert "F = 300" in fig.axes[2].texts[0].get_text() and "after a forward sweep" in fig.axes[2].texts[0].get_text()
+    assert plot_phase_grid(rs, tmp_path / "g.png").stat().st_size > 10000

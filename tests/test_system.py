@@ -78,6 +78,20 @@ def test_parameters_by_name_take_effect_at_reinit(linear):
         linear.set_parameters(k=4.0)
 
 
+def test_reinit_sees_every_parameter_change(linear):
+    """reinit caches the value-reference/value arrays; a change made through set_parameters or
+    straight into the ``parameters`` dict (as TwinRuns does) must reach the FMU."""
+    for k, via in ((9.0, "dict"), (4.0, "set"), (2.25, "dict")):
+        if via == "dict":
+            linear.parameters["k"] = k
+        else:
+            linear.set_parameters(k=k)
+        linear.reinit([1.0, 0.0], 0.0)
+        linear.advance_to(2.0)
+        assert abs(linear.state[0] - linear_free_response(2.0, 1.0, 0.2, k, 1.0, 0.0)) < 1e-7, k
+    linear.set_parameters(k=4.0)
+
+
 def test_lorenz_trajectory_matches_scipy(fmus):
     s = FMUSystem(fmus["lorenz"], tolerance=1e-10)
     t = np.linspace(0, 2.0, 11)

@@ -59,7 +59,8 @@ def _sweep_args(p):
     p.add_argument("--direction", default="both", choices=("forward", "backward", "both"))
     p.add_argument("--coordinate", action="append", default=None, help="state whose extrema are recorded (xa)")
     p.add_argument("--lyapunov", action="store_true", help="Lyapunov spectrum at every point")
-    p.add_argument("--lyapunov-periods", type=int, default=300, help="averaging periods per point (300)")
+    p.add_argument("--lyapunov-periods", type=int, default=1000,
+                   help="averaging periods per point (1000; 300 calls tori at F = 228-326 chaotic: λ1 ≈ 0.0025 > tol)")
     p.add_argument("--period-check", default="floquet", choices=("floquet", "direct"),
                    help="stroboscopic period: repetition + Floquet check by shooting (floquet), or repetition only")
     p.add_argument("--poincare", action="store_true", help="draw the stroboscopic Poincaré points in the figure")

@@ -52,23 +52,27 @@ def main() -> None:
               f"plain sweep point {sweep_point * 1e3:.1f} ms")
         return
     omegas = omegas_full[np.linspace(0, 59, args.columns).round().astype(int)]
-    times = {}
-    for workers in (1, 2):
-        t0 = time.perf_counter()
-        chart = lyapunov_chart(fmu, omegas=omegas, F_values=F, workers=workers, **SETTINGS)
-        times[workers] = time.perf_counter() - t0
-        assert chart.success, chart.message
     n_points = 2 * len(omegas) * len(F)
-    per_point = times[1] / n_points
-    eff = times[1] / (2 * times[2])
     print(f"sample: {len(omegas)} Ω columns x {len(F)} F, both directions ({n_points} points), "
           f"{SETTINGS['n_transient']} transient + {SETTINGS['n_lyapunov']} Lyapunov periods")
-    print(f"  1 worker : {times[1]:7.1f} s   ({per_point * 1e3:.1f} ms per point)")
-    print(f"  2 workers: {times[2]:7.1f} s   (scaling efficiency {eff:.2f})")
-    print(f"  plain sweep point (300 + 50 periods, no spectrum): {sweep_point * 1e3:.2f} ms "
-          f"-> a chart point costs {per_point / sweep_point:.1f} sweep points")
-    full = per_point * n_points_full / (2 * eff)
-    print(f"  extrapolated full 60 x 50 chart on 2 workers: {full:.0f} s (target 300 s)")
+    for method in ("floquet", "twin"):
+        times = {}
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            chart = lyapunov_chart(fmu, omegas=omegas, F_values=F, workers=workers, lyapunov_method=method,
+                                   **SETTINGS)
+            times[workers] = time.perf_counter() - t0
+            assert chart.success, chart.message
+        per_point = times[1] / n_points
+        eff = times[1] / (2 * times[2])
+        periodic = float((chart.dataset["classification"].values == 0).mean())
+        print(f" lyapunov_method={method} ({periodic:.0%} of the points periodic)")
+        print(f"  1 worker : {times[1]:7.1f} s   ({per_point * 1e3:.1f} ms per point)")
+        print(f"  2 workers: {times[2]:7.1f} s   (scaling efficiency {eff:.2f})")
+        print(f"  a chart point costs {per_point / sweep_point:.1f} plain sweep points "
+              f"({sweep_point * 1e3:.2f} ms: 300 + 50 periods, no spectrum)")
+        full = per_point * n_points_full / (2 * eff)
+        print(f"  extrapolated full 60 x 50 chart on 2 workers: {full:.0f} s (target 300 s)")
 
 
 if __name__ == "__main__":

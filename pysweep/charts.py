@@ -192,12 +192,12 @@ def _check_grid(name: str, values) -> np.ndarray:
 def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values, parameters: dict | None = None,
                    parameter: str = "F", omega_name: str = "Omega", n_transient: int = 300, n_periods: int = 50,
                    n_lyapunov: int = 1000, lyapunov_tol: float | None = None, tolerance: float = 1e-8,
-                   store=None, fresh: bool = False, workers: int | None = 1, scheduler=None,
-                   progress: bool = False, extra_sweep: dict | None = None) -> ChartResult:
+                   n_exponents: int | None = 2, lyapunov_method: str = "floquet", store=None, fresh: bool = False, workers: int | None = 1,
+                   scheduler=None, progress: bool = False, extra_sweep: dict | None = None) -> ChartResult:
     """lyapunov_chart(fmu=None, *, model="nondimensional", omegas, F_values, parameters=None,
     parameter="F", omega_name="Omega", n_transient=300, n_periods=50, n_lyapunov=1000,
-    lyapunov_tol=None, tolerance=1e-8, store=None, fresh=False, workers=1, scheduler=None,
-    progress=False) -> ChartResult
+    lyapunov_tol=None, tolerance=1e-8, n_exponents=2, lyapunov_method="floquet", store=None,
+    fresh=False, workers=1, scheduler=None, progress=False) -> ChartResult
 
     The safe/unsafe Lyapunov chart (Fig. 7) over ``omegas`` × ``F_values``, both sweep directions.
 
@@ -208,6 +208,12 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
         n_periods: recorded periods per point for the amplitude and the period (default 50).
         n_lyapunov: averaging periods of each point's spectrum (default 1000).
         lyapunov_tol: classification tolerance on λ₁ (default: ``pysweep.lyapunov``'s).
+        n_exponents: leading exponents per point (default 2: λ₁ decides the class and λ₂ shows the
+            second zero of a torus; the phase exponent 0 is added); None = the full spectrum.
+        lyapunov_method: "floquet" (default): at points where shooting verified an asymptotically
+            stable periodic orbit, its exact Floquet exponents ln|μ|/T; twin runs at every other
+            point. "twin": twin runs at every point (the paper's method; ~3x the cost on the
+            nominal chart, same classes: tests/test_charts.py).
         store: a Zarr path: columns are written as they complete; re-running resumes; a store of
             other settings is refused (``StoreMismatchError``); ``fresh=True`` starts over.
         workers: local processes (1 = serial; None = one per CPU). scheduler: a Dask address or
@@ -236,11 +242,19 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
     for name in list(parameters) + [parameter, omega_name]:
         if name not in probe.parameter_names:
             raise UnknownNameError(name, "parameter", list(probe.parameter_names))
-    lyap = {"n_periods": int(n_lyapunov)}
+    n_states = probe.n_states
+    if n_exponents is not None and not (isinstance(n_exponents, int) and 1 <= n_exponents <= n_states):
+        raise InputError(f"n_exponents = {n_exponents!r} is not in 1..{n_states}", value=n_exponents,
+                         rule=f"1 <= n_exponents <= {n_states}", fix="n_exponents=2, or None for all")
+    k = n_states if n_exponents is None else n_exponents
+    if lyapunov_method not in ("floquet", "twin"):
+        raise InputError(f"lyapunov_method {lyapunov_method!r} is not floquet or twin", value=lyapunov_method,
+                         rule="floquet | twin", fix="lyapunov_method='floquet'")
+    lyap = {"n_periods": int(n_lyapunov), "n_exponents": k, "method": lyapunov_method}
     if lyapunov_tol is not None:
         lyap["tol"] = float(lyapunov_tol)
     sweep_kw = {"n_transient": int(n_transient), "n_periods": int(n_periods), **(extra_sweep or {})}
-    n_exp = probe.n_states + 1  # autonomous form: the forcing phase adds the exponent 0
+    n_exp = k + 1  # autonomous form: the forcing phase adds the exponent 0
     settings = {"omegas": [float(o) for o in omegas], "F_values": [float(f) for f in F_values],
                 "parameters": parameters, "parameter": parameter, "omega_name": omega_name,
                 "sweep": sweep_kw, "lyapunov": lyap, "tolerance": tolerance, "fmu_sha256": file_sha256(fmu)}

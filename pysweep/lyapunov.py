@@ -83,13 +83,15 @@ def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | Non
                       omega_name: str | None = None, period: float | None = None,
                       t_transient: float | None = None, n_transient: int = 300,
                       n_periods: int = 1000, dt: float | None = None, d0: float = 1e-6,
-                      n_blocks: int = 10, tol: float = DEFAULT_TOL, progress: bool = False
-                      ) -> LyapunovResult:
+                      n_blocks: int = 10, tol: float = DEFAULT_TOL, n_exponents: int | None = None,
+                      progress: bool = False) -> LyapunovResult:
     """lyapunov_spectrum(system, *, state=None, t0=0.0, omega=None, omega_name=None, period=None,
     t_transient=None, n_transient=300, n_periods=1000, dt=None, d0=1e-6, n_blocks=10, tol=2e-3,
-    progress=False) -> LyapunovResult
+    n_exponents=None, progress=False) -> LyapunovResult
 
-    The full Lyapunov spectrum by twin runs (module docstring: formula, autonomous form).
+    The Lyapunov spectrum by twin runs (module docstring: formula, autonomous form): the full
+    spectrum, or its ``n_exponents`` leading exponents (k twins and a k-column QR, Benettin et al.
+    1980: the k-volume growth rates give λ₁ ≥ … ≥ λ_k at (k+1)/(N+1) of the cost).
 
     Keywords:
         system: an FMUSystem (its parameters are used) or a TwinRuns built on one (reused).
@@ -104,15 +106,26 @@ def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | Non
         d0: twin separation relative to max(1, ‖x‖₂) (default 1e-6).
         n_blocks: blocks for the convergence estimate (default 10).
         tol: classification tolerance on λ₁ (default 2e-3).
+        n_exponents: how many leading exponents of the N-dimensional part (default N, all); the
+            class needs only λ₁, so charts use 2.
 
     Returns:
-        LyapunovResult with exponents (N+1 or N,), spread, block estimates, class, cost counters.
+        LyapunovResult with exponents (k+1 or k,), spread, block estimates, class, cost counters.
     """
     t_wall = time.perf_counter()
-    twins = system if isinstance(system, TwinRuns) else TwinRuns(system)
+    twins = system if isinstance(system, TwinRuns) else TwinRuns(system, n_twins=n_exponents)
     sysm = twins.system
     twins.sync_parameters()
     N = sysm.n_states
+    k_exp = N if n_exponents is None else n_exponents
+    if isinstance(k_exp, bool) or not isinstance(k_exp, (int, np.integer)) or not 1 <= k_exp <= N:
+        raise InputError(f"n_exponents = {n_exponents!r} is not a whole number in 1..{N}", value=n_exponents,
+                         rule=f"1 <= n_exponents <= {N} (the number of states)", fix=f"n_exponents={N} or None")
+    if len(twins.twins) < k_exp:
+        raise InputError(f"the TwinRuns given have {len(twins.twins)} twins, {k_exp} exponents need {k_exp}",
+                         value=len(twins.twins), rule="one twin per exponent",
+                         fix=f"TwinRuns(system, n_twins={k_exp})")
+    active = twins.twins[:k_exp]
     if omega_name is None:
         omega_name = next((nm for nm in ("Omega", "omega") if nm in sysm.parameter_names), None)
     forced = period is None and (omega is not None or omega_name is not None)
@@ -149,12 +162,12 @@ def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | Non
             base.advance_to(t + n_tr * T)
             x, t = base.state, base.t
     except FMICallError as exc:
-        return _failed(f"transient failed: {exc}", N, forced, tol, x, twins, steps0, reinit0, t_wall)
+        return _failed(f"transient failed: {exc}", k_exp, forced, tol, x, twins, steps0, reinit0, t_wall)
     t_avg = n_periods * T
     n_int = max(1, int(round(t_avg / dt)))
     dt = t_avg / n_int
-    Q = np.eye(N)
-    logs = np.zeros((n_int, N))
+    Q = np.eye(N)[:, :k_exp]
+    logs = np.zeros((n_int, k_exp))
     bar = None
     if progress:
         from tqdm import tqdm
@@ -167,11 +180,11 @@ def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | Non
             t1 = t0 + n_tr * T + (k + 1) * dt
             base.reinit(x, t)
             base.advance_to(t1)
-            for j, tw in enumerate(twins.twins):
+            for j, tw in enumerate(active):
                 tw.reinit(x + delta * Q[:, j], t)
                 tw.advance_to(t1)
             xb = base.state
-            D = np.column_stack([tw.state - xb for tw in twins.twins]) / delta
+            D = np.column_stack([tw.state - xb for tw in active]) / delta
             Q, R = np.linalg.qr(D)
             sgn = np.sign(np.diag(R))
             sgn[sgn == 0] = 1.0
@@ -194,7 +207,7 @@ def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | Non
             bar.close()
     logs = logs[:k_done]
     if k_done == 0:
-        return _failed(message or "no interval done", N, forced, tol, x, twins, steps0, reinit0, t_wall)
+        return _failed(message or "no interval done", k_exp, forced, tol, x, twins, steps0, reinit0, t_wall)
     cum = np.cumsum(logs, axis=0)
     history = cum / (dt * np.arange(1, k_done + 1))[:, None]
     lam = history[-1]
@@ -219,7 +232,7 @@ def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | Non
         message = (f"spread of the largest exponent over the last blocks {spread_sorted[0]:.2g} > tol {tol:g}; "
                    "average longer (n_periods)")
     settings = dict(omega=omega, period=None if forced else T, t_transient=t_transient, n_transient=n_tr,
-                    n_periods=n_periods, dt=dt, d0=d0, n_blocks=n_blocks, tol=tol, t0=t0,
+                    n_periods=n_periods, dt=dt, d0=d0, n_blocks=n_blocks, tol=tol, t0=t0, n_exponents=k_exp,
                     tolerance=sysm.tolerance)
     return LyapunovResult(exponents=exps, state_exponents=lam_sorted, spread=spread, block_exponents=blocks,
                           history=history, phase_index=phase_index, classification=cls, tol=tol,
@@ -228,6 +241,33 @@ def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | Non
                           wall_time=time.perf_counter() - t_wall, success=status in ("ok", "unconverged"),
                           status=status, message=message or "ok", settings=settings,
                           fmu_path=str(sysm.fmu_path), parameters=dict(sysm.parameters))
+
+
+def floquet_spectrum(orbit, *, n_exponents: int | None = None, tol: float | None = None) -> LyapunovResult:
+    """floquet_spectrum(orbit, *, n_exponents=None, tol=2e-3) -> LyapunovResult
+
+    The Lyapunov spectrum of an asymptotically stable periodic orbit from its Floquet multipliers
+    (a ``PeriodicOrbit`` found by shooting, ``system.periodic_orbit``): λ_j = ln|μ_j| / (k·T), the
+    exact exponents of the orbit (Floquet theory), in the layout of ``lyapunov_spectrum`` (leading
+    ``n_exponents``, the forcing-phase exponent 0 inserted, classified by the same rule). The
+    twin-run spectrum converges to these numbers; the sweeps use this when asked
+    (``lyapunov={"method": "floquet"}``) for the points whose periodicity the shooting verified,
+    and twin runs elsewhere.
+    """
+    tol = DEFAULT_TOL if tol is None else tol
+    mods = np.abs(np.asarray(orbit.multipliers))
+    lam = np.sort(np.log(np.maximum(mods, 1e-300)) / (orbit.k * orbit.period))[::-1]
+    k_exp = lam.size if n_exponents is None else int(n_exponents)
+    lam = lam[:k_exp]
+    pos = int(np.searchsorted(-lam, 0.0))
+    exps = np.insert(lam, pos, 0.0)
+    return LyapunovResult(exponents=exps, state_exponents=lam, spread=np.zeros_like(exps),
+                          block_exponents=np.zeros((0, k_exp)), history=np.zeros((0, k_exp)), phase_index=pos,
+                          classification=classify(lam, tol), tol=tol, t_average=0.0, n_intervals=0,
+                          final_state=np.asarray(orbit.state, float), n_steps=0, n_reinits=0, wall_time=0.0,
+                          success=True, status="ok", message="Floquet exponents of the shooting orbit",
+                          settings=dict(method="floquet", k=orbit.k, period=orbit.period, tol=tol,
+                                        n_exponents=k_exp))
 
 
 def _failed(message, N, forced, tol, x, twins, steps0, reinit0, t_wall):
@@ -248,7 +288,7 @@ def lyapunov_along_sweep(sweep_result, system: FMUSystem, **kwargs) -> np.ndarra
     post-transient state (``transient_state``) with n_transient=0, the point's parameter set on
     ``system`` (``lyapunov_spectrum`` keywords). Twin instances are created once.
     """
-    twins = TwinRuns(system)
+    twins = TwinRuns(system, n_twins=kwargs.get("n_exponents"))
     r = sweep_result
     exps, classes = [], []
     omega = r.settings.get("omega")

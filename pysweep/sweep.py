@@ -86,9 +86,9 @@ def _check_values(values):
 def stroboscopic_period(system: FMUSystem | None, points, x_start=None, period: float | None = None, *,
                         max_period: int = 16, rtol: float = DEFAULT_PERIOD_RTOL,
                         atol: float = DEFAULT_PERIOD_ATOL, check: str = "floquet",
-                        gate: float = DEFAULT_PERIOD_GATE, t0: float = 0.0) -> tuple[int, float]:
+                        gate: float = DEFAULT_PERIOD_GATE, t0: float = 0.0, return_orbit: bool = False):
     """stroboscopic_period(system, points, x_start=None, period=None, *, max_period=16, rtol=1e-3,
-    atol=1e-6, check="floquet", gate=0.1, t0=0.0) -> (k, multiplier)
+    atol=1e-6, check="floquet", gate=0.1, t0=0.0, return_orbit=False) -> (k, multiplier[, orbit])
 
     The period (in forcing periods) of the attractor a recording has reached; 0 = not periodic.
     ``points`` (n, N): the recorded stroboscopic states (one per period, phase t0), ``x_start``: the
@@ -117,8 +117,15 @@ def stroboscopic_period(system: FMUSystem | None, points, x_start=None, period: 
     down), so any fixed transient length misplaces where periodicity is lost or regained; the
     Floquet check places it where |μ|max crosses 1, independent of the transient length.
 
-    Returns k and max|μ| of the orbit found, as a fixed point of P^k (NaN if none was computed).
+    Returns k and max|μ| of the orbit found, as a fixed point of P^k (NaN if none was computed);
+    with ``return_orbit`` also the ``PeriodicOrbit`` when it is the attractor (k > 0), else None.
     """
+    result = _stroboscopic_period(system, points, x_start, period, max_period=max_period, rtol=rtol, atol=atol,
+                                  check=check, gate=gate, t0=t0)
+    return result if return_orbit else result[:2]
+
+
+def _stroboscopic_period(system, points, x_start, period, *, max_period, rtol, atol, check, gate, t0):
     if check not in PERIOD_CHECKS:
         raise InputError(f"period check {check!r} is not one of {PERIOD_CHECKS}", value=check,
                          rule="period_check = 'floquet' | 'direct'", fix="period_check='floquet'")
@@ -127,7 +134,7 @@ def stroboscopic_period(system: FMUSystem | None, points, x_start=None, period: 
     top = max(float(np.max(np.abs(p))) if p.size else 0.0, float(np.max(np.abs(x0))))
     k_d = period_of(p, max_period=max_period, rtol=rtol, atol=atol * top)
     if check == "direct" or system is None or period is None or len(p) < 2:
-        return k_d, float("nan")
+        return k_d, float("nan"), None
     k = k_d
     if k == 0:
         half = p[len(p) // 2 :]
@@ -141,16 +148,16 @@ def stroboscopic_period(system: FMUSystem | None, points, x_start=None, period: 
 
         k = next((j for j in range(1, min(max_period, len(half) - 1) + 1) if settling(j)), 0)
         if k == 0:
-            return 0, float("nan")
+            return 0, float("nan"), None
     s = np.maximum(np.max(np.abs(p), axis=0), np.abs(x0))
     s = np.maximum(s, 1e-6 * top) if top > 0 else np.ones_like(s)
     orbit = periodic_orbit(system, p[-1], period, k, t0=t0, scale=s)
     ptop = float(np.max(np.abs(p)))
     if not orbit.converged or np.max(np.abs(orbit.state - p[-1])) > gate * ptop:
-        return k_d, float("nan")  # none found, or another (coexisting) orbit far from the record
+        return k_d, float("nan"), None  # none found, or another (coexisting) orbit far from the record
     mu = orbit.max_modulus
     if not mu < 1.0:
-        return 0, mu
+        return 0, mu, None
     for d in (j for j in range(1, k) if k % j == 0):  # the minimal period: a spiral converging to a
         system.reinit(orbit.state, t0)               # period-1 orbit with rotation ≈ 1/6 per period
         system.advance_to(t0 + d * period)           # repeats after 6 periods to rtol
@@ -162,8 +169,8 @@ def stroboscopic_period(system: FMUSystem | None, points, x_start=None, period: 
         d = np.max(np.abs(sub - orbit.state) / s, axis=1)
         q = len(d) // 4
         if q >= 2 and not np.max(d[-q:]) < np.max(d[:q]):
-            return 0, mu
-    return k, mu
+            return 0, mu, None
+    return k, mu, orbit
 
 
 def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "forward",
@@ -266,7 +273,7 @@ def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "
     if lyapunov is not None:
         from pysweep.lyapunov import TwinRuns
 
-        twins = TwinRuns(system)
+        twins = TwinRuns(system, n_twins=lyapunov.get("n_exponents"))
         lyap = dict(exponents=None, spread=None, cls=np.full(n, "", dtype=object))
     buf = np.empty((n_periods * m + 1, 2 * N))
     steps0 = system.n_steps
@@ -334,20 +341,26 @@ def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "
                     arrays["amplitude"][i, c] = 0.5 * np.ptp(buf[:, si])
             pts = buf[m::m, :N]
             arrays["poincare"][i] = pts
+            orbit = None
             try:
-                arrays["period"][i], arrays["multiplier"][i] = stroboscopic_period(
+                arrays["period"][i], arrays["multiplier"][i], orbit = stroboscopic_period(
                     None if period is not None else system, pts, x_start, T, max_period=max_period,
-                    rtol=period_rtol, atol=period_atol, check=period_check, gate=period_gate)
+                    rtol=period_rtol, atol=period_atol, check=period_check, gate=period_gate,
+                    return_orbit=True)
             except FMICallError:  # shooting failed: the direct rule alone
                 arrays["period"][i] = stroboscopic_period(None, pts, x_start, max_period=max_period,
                                                           rtol=period_rtol, atol=period_atol)[0]
             if lyap is not None:
-                from pysweep.lyapunov import lyapunov_spectrum
+                from pysweep.lyapunov import floquet_spectrum, lyapunov_spectrum
 
                 kw = dict(lyapunov)
-                res = lyapunov_spectrum(twins, state=arrays["transient_state"][i], n_transient=0,
-                                        omega=None if period else 2 * math.pi / T,
-                                        period=period, **kw)
+                method = kw.pop("method", "twin")
+                if method == "floquet" and orbit is not None and orbit.stable:
+                    res = floquet_spectrum(orbit, n_exponents=kw.get("n_exponents"), tol=kw.get("tol"))
+                else:
+                    res = lyapunov_spectrum(twins, state=arrays["transient_state"][i], n_transient=0,
+                                            omega=None if period else 2 * math.pi / T,
+                                            period=period, **kw)
                 if lyap["exponents"] is None:
                     lyap["exponents"] = np.full((n, res.exponents.size), np.nan)
                     lyap["spread"] = np.full((n, res.exponents.size), np.nan)

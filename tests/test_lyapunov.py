@@ -137,3 +137,30 @@ def test_classify_rule_and_bad_input(fmus):
     tw = TwinRuns(s)
     assert len(tw.twins) == 2
     s.close()
+
+
+def test_leading_exponents_equal_the_full_spectrum_head(fmus):
+    """n_exponents=k gives the k leading exponents of the full spectrum (same twins' algebra on a
+    k-column QR), at about (k+1)/(N+1) of the cost."""
+    from pysweep.lyapunov import lyapunov_spectrum
+    from pysweep.system import FMUSystem
+
+    with FMUSystem(fmus["nondimensional"], parameters={"F": 100.0, "Omega": 1.6903}) as system:
+        system.reinit()
+        full = lyapunov_spectrum(system, n_transient=200, n_periods=300)
+        head = lyapunov_spectrum(system, n_transient=200, n_periods=300, n_exponents=2)
+    assert head.exponents.shape == (3,) and full.exponents.shape == (7,)
+    print("full", full.exponents, "k=2", head.exponents, "steps", full.n_steps, head.n_steps)
+    np.testing.assert_allclose(head.state_exponents, full.state_exponents[:2], atol=2e-4)
+    assert head.classification == full.classification == "periodic"
+    assert head.n_steps < 0.55 * full.n_steps
+
+
+def test_n_exponents_out_of_range_is_refused(fmus):
+    from pysweep.errors import InputError
+    from pysweep.lyapunov import lyapunov_spectrum
+    from pysweep.system import FMUSystem
+
+    with FMUSystem(fmus["lorenz"]) as system:
+        with pytest.raises(InputError, match="n_exponents"):
+            lyapunov_spectrum(system, period=0.1, n_periods=10, n_transient=0, n_exponents=4)

@@ -23,6 +23,28 @@ def nvai_rhs(t, y, p):
     return np.array([vH, aH, va, aa, vN, aN])
 
 
+def nvai_jacobian(t, y, p):
+    """∂f/∂y of ``nvai_rhs`` (written out from the same spec equations)."""
+    yH, vH, ya, va, yN, vN = y
+    d = yH - yN
+    J = np.zeros((6, 6))
+    J[0, 1] = J[2, 3] = J[4, 5] = 1.0
+    c = 3 * p["krnl2"] * d ** 2
+    J[1] = [-1 - p["kr1"] - p["kr2"] - 3 * p["krnl1"] * yH ** 2 - c,
+            -2 * (p["zeta1"] + p["zeta2"] + p["zeta3"]), p["kr1"], 2 * p["zeta2"], p["kr2"] + c, 2 * p["zeta3"]]
+    a2 = p["alpha2"]
+    J[3] = [a2 * p["kr1"], a2 * 2 * p["zeta2"], -a2 * (p["kr3"] + p["kr1"]), -a2 * 2 * (p["zeta4"] + p["zeta2"]), 0, 0]
+    a = p["alpha"]
+    J[5] = [a * (p["kr2"] + c), a * 2 * p["zeta3"], 0, 0, -a * (p["kr2"] + c), -a * 2 * p["zeta3"]]
+    return J
+
+
+# the names the HBM tests use: the nominal parameters at Omega = 1.6
+SPEC = dict(NOMINAL, Omega=1.6)
+spec_rhs = nvai_rhs
+spec_jac = nvai_jacobian
+
+
 def reference_solution(rhs, y0, t_eval, params, rtol=1e-11, atol=1e-11):
     sol = solve_ivp(lambda t, y: rhs(t, y, params), (t_eval[0], t_eval[-1]), y0, method="DOP853",
                     t_eval=t_eval, rtol=rtol, atol=atol)

@@ -9,7 +9,7 @@ from pysweep.errors import InputError
 from pysweep.lyapunov import TwinRuns, classify, lyapunov_spectrum
 from pysweep.sweep import sweep
 from pysweep.system import FMUSystem
-from tests.oracles import NOMINAL, nvai_rhs
+from tests.oracles import NOMINAL, nvai_jacobian, nvai_rhs
 
 OMEGA = 1.6903
 
@@ -79,26 +79,12 @@ def test_nvai_regimes_of_fig6(fmus, F, n_points, expected):
 
 
 # ---------------------------------------------------------------- variational reference
-def _nvai_jacobian(y, p):
-    yH, vH, ya, va, yN, vN = y
-    d2 = (yH - yN) ** 2
-    z1, z2, z3, z4 = p["zeta1"], p["zeta2"], p["zeta3"], p["zeta4"]
-    a, a2 = p["alpha"], p["alpha2"]
-    kn = p["kr2"] + 3 * p["krnl2"] * d2
-    J = np.zeros((6, 6))
-    J[0, 1] = J[2, 3] = J[4, 5] = 1.0
-    J[1] = [-1 - p["kr1"] - 3 * p["krnl1"] * yH**2 - kn, -2 * (z1 + z2 + z3), p["kr1"], 2 * z2, kn, 2 * z3]
-    J[3] = [a2 * p["kr1"], 2 * a2 * z2, -a2 * (p["kr3"] + p["kr1"]), -2 * a2 * (z4 + z2), 0, 0]
-    J[5] = [a * kn, 2 * a * z3, 0, 0, -a * kn, -2 * a * z3]
-    return J
-
-
 def _variational_spectrum(x0, p, n_periods):
     T = 2 * np.pi / p["Omega"]
 
     def rhs(t, z):
         y, Y = z[:6], z[6:].reshape(6, 6)
-        return np.concatenate([nvai_rhs(t, y, p), (_nvai_jacobian(y, p) @ Y).ravel()])
+        return np.concatenate([nvai_rhs(t, y, p), (nvai_jacobian(t, y, p) @ Y).ravel()])
 
     y, Q, logs = np.asarray(x0, float), np.eye(6), np.zeros(6)
     for k in range(n_periods):

@@ -10,8 +10,7 @@ from pysweep.errors import InputError, UnknownNameError
 from pysweep.results import write_dataset
 from pysweep.sweep import bifurcation, run_column, sweep, sweeps_to_dataset
 from pysweep.system import FMUSystem
-from tests.oracles import NOMINAL, nvai_rhs, reference_solution
-from tests.test_lyapunov import _nvai_jacobian
+from tests.oracles import NOMINAL, nvai_jacobian, nvai_rhs, reference_solution
 
 OMEGA = 1.6903
 FAST = dict(n_transient=100, n_periods=20)
@@ -198,7 +197,7 @@ def _variational_shooting(x, p, iterations=10):
 
     def rhs(t, z):
         y, Y = z[:6], z[6:].reshape(6, 6)
-        return np.concatenate([nvai_rhs(t, y, p), (_nvai_jacobian(y, p) @ Y).ravel()])
+        return np.concatenate([nvai_rhs(t, y, p), (nvai_jacobian(t, y, p) @ Y).ravel()])
 
     x = np.asarray(x, float)
     for _ in range(iterations):
@@ -261,7 +260,7 @@ def test_rest_at_F0_is_periodic_with_the_linearisation_multiplier(nvai):
     from pysweep.jumps import sweep_jumps
 
     res = bifurcation(nvai, [0.0, 2.0, 4.0], omega=OMEGA, **FAST)
-    lam = np.linalg.eigvals(_nvai_jacobian(np.zeros(6), NOMINAL))
+    lam = np.linalg.eigvals(nvai_jacobian(0.0, np.zeros(6), NOMINAL))
     mu = float(np.exp(lam.real.max() * 2 * np.pi / OMEGA))
     for d, r in res.items():
         print(d, r.period, r.multiplier, "oracle", mu)

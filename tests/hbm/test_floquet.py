@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from conftest import SPEC, spec_jac, spec_rhs
+from tests.oracles import SPEC, spec_jac, spec_rhs
 from pysweep.hbm.floquet import (classify_crossing, floquet_hill, floquet_monodromy,
                                  multiplier_distance)
 from pysweep.hbm.fourier import evaluate

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from conftest import SPEC, spec_rhs
+from tests.oracles import SPEC, spec_rhs
 from pysweep.hbm.fourier import evaluate
 from pysweep.hbm.frf import frequency_response
 

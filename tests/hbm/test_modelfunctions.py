@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import SPEC, spec_jac, spec_rhs
+from tests.oracles import SPEC, spec_jac, spec_rhs
 
 
 def test_rhs_and_jacobian_match_spec_oracle(nvai):

@@ -1,9 +1,20 @@
 """pysweep: nonlinear-vibration analysis of lumped models exchanged as FMUs.
 
-Public API: ``build_fmu``, ``compile_model``, ``simulate`` and the error family; the analysis
-modules (``pysweep.system``, ``pysweep.sweep``, ``pysweep.lyapunov``, ``pysweep.hbm``, ...) are
-imported on use. Names are resolved lazily so that ``fmu`` (the build) and ``pysweep`` can import
-each other's pieces in any order.
+The public API, re-exported here and imported on first use (so that ``fmu``, the build, and
+``pysweep`` can import each other's pieces in any order, and ``import pysweep`` stays fast):
+
+- build: ``build_fmu``, ``compile_model``, ``simulate``
+- time domain (any FMI 2.0 co-simulation FMU): ``FMUSystem``, ``open_system``, ``StroboscopicMap``,
+  ``periodic_orbit``, ``bifurcation``, ``run_column``, ``phase_portrait``, ``find_extrema``,
+  ``detect_jumps``, ``sweep_jumps``, ``lyapunov_spectrum``, ``floquet_spectrum``,
+  ``lyapunov_along_sweep``, ``classify``, ``TwinRuns``
+- harmonic balance: ``ModelFunctions``, ``FMUModelFunctions``, ``HBMProblem``,
+  ``frequency_response``, ``force_response``, ``select_harmonics``, ``stability_chart``
+- charts and studies: ``lyapunov_chart``, ``parametric_study``, ``reproduce_paper``
+- errors: ``PysweepError`` and its family.
+
+(The single-direction sweep is ``pysweep.sweep.sweep``; it is not re-exported because its name is
+that of its module.)
 """
 from importlib import import_module
 
@@ -14,6 +25,17 @@ _EXPORTS = {
     "BuildError": "pysweep.errors", "FMICallError": "pysweep.errors", "InputError": "pysweep.errors",
     "ModelicaError": "pysweep.errors", "PysweepError": "pysweep.errors",
     "ToolchainError": "pysweep.errors", "UnknownNameError": "pysweep.errors",
+    "FMUSystem": "pysweep.system", "open_system": "pysweep.system", "StroboscopicMap": "pysweep.system",
+    "periodic_orbit": "pysweep.system",
+    "bifurcation": "pysweep.sweep", "run_column": "pysweep.sweep", "phase_portrait": "pysweep.sweep",
+    "find_extrema": "pysweep.sampling", "detect_jumps": "pysweep.jumps", "sweep_jumps": "pysweep.jumps",
+    "lyapunov_spectrum": "pysweep.lyapunov", "floquet_spectrum": "pysweep.lyapunov",
+    "lyapunov_along_sweep": "pysweep.lyapunov", "classify": "pysweep.lyapunov", "TwinRuns": "pysweep.lyapunov",
+    "ModelFunctions": "pysweep.modelfunctions", "FMUModelFunctions": "pysweep.modelfunctions",
+    "HBMProblem": "pysweep.hbm.residual", "frequency_response": "pysweep.hbm.frf",
+    "force_response": "pysweep.hbm.frf", "select_harmonics": "pysweep.hbm.frf",
+    "stability_chart": "pysweep.hbm.charts",
+    "lyapunov_chart": "pysweep.charts", "parametric_study": "pysweep.studies", "reproduce_paper": "pysweep.paper",
 }
 __all__ = sorted(_EXPORTS)
 __version__ = "0.1.0"

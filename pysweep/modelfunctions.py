@@ -144,8 +144,31 @@ def casadi_to_numpy(function, name: str = "f"):
     return f
 
 
+class _ParameterLayout:
+    """Name -> index helpers shared by both right-hand-side providers (they need the attributes
+    ``state_names``, ``parameter_names``, ``settable_names`` and ``defaults``)."""
+
+    def parameter_index(self, name: str) -> int:
+        """Index of the settable parameter ``name`` in the parameter vector."""
+        if name not in self.settable_names:
+            raise UnknownNameError(name, "settable parameter", list(self.settable_names))
+        return self.parameter_names.index(name)
+
+    def state_index(self, name: str) -> int:
+        if name not in self.state_names:
+            raise UnknownNameError(name, "state", list(self.state_names))
+        return self.state_names.index(name)
+
+    def parameter_vector(self, overrides: dict | None = None) -> np.ndarray:
+        """``(n_parameters,)`` vector of ``defaults`` with ``overrides`` (settable names) applied."""
+        p = np.array([self.defaults.get(n, 0.0) for n in self.parameter_names])
+        for key, val in (overrides or {}).items():
+            p[self.parameter_index(key)] = float(val)
+        return p
+
+
 @dataclass(frozen=True)
-class ModelFunctions:
+class ModelFunctions(_ParameterLayout):
     """``ModelFunctions.from_compiled(model)``: the model's right-hand side and its exact derivatives
     as vectorised NumPy functions, generated from the compiled Modelica model.
 
@@ -228,24 +251,6 @@ class ModelFunctions:
     def n_states(self) -> int:
         return len(self.state_names)
 
-    def parameter_index(self, name: str) -> int:
-        """Index of the settable parameter ``name`` in the parameter vector."""
-        if name not in self.settable_names:
-            raise UnknownNameError(name, "settable parameter", list(self.settable_names))
-        return self.parameter_names.index(name)
-
-    def state_index(self, name: str) -> int:
-        if name not in self.state_names:
-            raise UnknownNameError(name, "state", list(self.state_names))
-        return self.state_names.index(name)
-
-    def parameter_vector(self, overrides: dict | None = None) -> np.ndarray:
-        """``(n_parameters,)`` vector of the defaults with ``overrides`` (settable names) applied."""
-        p = np.array([self.defaults.get(n, 0.0) for n in self.parameter_names])
-        for key, val in (overrides or {}).items():
-            p[self.parameter_index(key)] = float(val)
-        return p
-
     # ---- evaluation ----
     @staticmethod
     def _inputs(t, x, p):
@@ -281,7 +286,7 @@ class ModelFunctions:
         return f, jx, jt, jp[..., int(parameter_index)]
 
 
-class FMUModelFunctions:
+class FMUModelFunctions(_ParameterLayout):
     """``FMUModelFunctions(fmu_path)``: the right-hand side of any FMI 2.0 Model Exchange FMU, point by
     point through ``fmi2GetDerivatives``; ``jac_x`` through ``fmi2GetDirectionalDerivative`` when the
     FMU declares ``providesDirectionalDerivative``, else central finite differences (relative step
@@ -341,25 +346,6 @@ class FMUModelFunctions:
                 self.defaults[n] = float(starts.get(n))
             except (TypeError, ValueError):
                 self.defaults[n] = 0.0  # calculated parameter: the FMU computes it, the entry is ignored
-
-    # ---- parameters (same helpers as ModelFunctions) ----
-    def parameter_index(self, name: str) -> int:
-        """Index of the settable parameter ``name`` in the parameter vector."""
-        if name not in self.settable_names:
-            raise UnknownNameError(name, "settable parameter", list(self.settable_names))
-        return self.parameter_names.index(name)
-
-    def state_index(self, name: str) -> int:
-        if name not in self.state_names:
-            raise UnknownNameError(name, "state", list(self.state_names))
-        return self.state_names.index(name)
-
-    def parameter_vector(self, overrides: dict | None = None) -> np.ndarray:
-        """``(n_parameters,)`` vector of the FMU's start values with ``overrides`` applied."""
-        p = np.array([self.defaults.get(n, 0.0) for n in self.parameter_names])
-        for key, val in (overrides or {}).items():
-            p[self.parameter_index(key)] = float(val)
-        return p
 
     def _set_parameters(self, p):
         p = tuple(float(v) for v in p)

@@ -5,25 +5,17 @@ from pathlib import Path
 
 import numpy as np
 
+from pysweep.plotting import save_figure
+
 CLASS_COLOURS = ("#d9ecd0", "#f4b183", "#c00000")  # periodic, quasi-periodic, chaotic
 FAILED_COLOUR = "#bbbbbb"
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+from pysweep.plotting import pyplot as _plt
 
 
 def _save(fig, path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=130)
-    _plt().close(fig)
-    return path
+    return save_figure(fig, path, dpi=130)
 
 
 def _class_mesh(ax, chart, direction):

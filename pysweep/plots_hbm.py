@@ -18,13 +18,8 @@ def _split_runs(mask):
     return runs
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+from pysweep.plotting import pyplot as _pyplot
+from pysweep.plotting import save_figure
 
 
 def _branch_amplitude_near(branch, omega, amp):
@@ -114,11 +109,7 @@ def plot_frf(branches, path, *, sweeps=None, title=None):
     ax.legend(fontsize=7.5, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     ax.grid(alpha=0.3)
     fig.tight_layout(rect=(0, 0, 0.8, 1))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_stability_chart(chart, path, *, title=None):
@@ -189,8 +180,4 @@ def plot_stability_chart(chart, path, *, title=None):
     fig.suptitle(title or f"F–Ω stability chart, HBM H = {chart.n_harmonics}, monodromy RK4 "
                  f"{chart.n_steps} steps/period, grid {len(F)} × {len(Om)}", fontsize=11)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

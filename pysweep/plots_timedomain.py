@@ -13,21 +13,8 @@ CLASS_COLOURS = {"quasi-periodic": "#f4b183", "chaotic": "#c00000"}  # as plots_
 CLASS_ALPHA = 0.25
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150)
-    _plt().close(fig)
-    return path
+from pysweep.plotting import pyplot as _plt
+from pysweep.plotting import save_figure as _save
 
 
 def _omega_of(r) -> float | None:

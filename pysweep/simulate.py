@@ -144,11 +144,9 @@ def simulate(
 
 
 def plot_simulation(result: SimulationResult, path: str | Path, variables: list[str] | None = None) -> Path:
-    import matplotlib
+    from pysweep.plotting import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     names = variables or list(result.values)
     fig, axes = plt.subplots(len(names), 1, sharex=True, figsize=(8, 1.6 * len(names) + 1), squeeze=False)
     for ax, name in zip(axes[:, 0], names):
@@ -158,8 +156,4 @@ def plot_simulation(result: SimulationResult, path: str | Path, variables: list[
     axes[-1, 0].set_xlabel("time")
     fig.suptitle(f"{result.fmu_path.name} ({result.fmi_type})", fontsize=9)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=120)

@@ -69,7 +69,8 @@ class StudyResult:
 def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimensional", omegas, F_values,
                      parameters: dict | None = None, bifurcation_omega: float | None = None,
                      bifurcation_F=None, n_transient: int = 300, n_periods: int = 50, n_lyapunov: int = 1000,
-                     tolerance: float = 1e-8, workers: int | None = 1, scheduler=None, fresh: bool = False,
+                     tolerance: float = 1e-8, n_exponents: int | None = 2, lyapunov_method: str = "floquet",
+                     workers: int | None = 1, scheduler=None, fresh: bool = False,
                      store_dir=None, out_dir=None, figure_format: str = "png", progress: bool = False,
                      direction: str = "backward", jump_settings: dict | None = None) -> StudyResult:
     """parametric_study(parameter, values, *, fmu=None, model="nondimensional", omegas, F_values,
@@ -98,7 +99,8 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
         store = Path(store_dir) / f"{parameter}={v:g}.zarr" if store_dir else None
         charts[v] = lyapunov_chart(fmu, omegas=omegas, F_values=F_values, parameters={**parameters, parameter: v},
                                    n_transient=n_transient, n_periods=n_periods, n_lyapunov=n_lyapunov,
-                                   tolerance=tolerance, store=store, fresh=fresh, workers=workers,
+                                   tolerance=tolerance, n_exponents=n_exponents, lyapunov_method=lyapunov_method,
+                                   store=store, fresh=fresh, workers=workers,
                                    scheduler=scheduler, progress=progress)
     if bifurcation_omega is not None:
         from pysweep.jumps import sweep_jumps

@@ -15,6 +15,10 @@ def _chart_arguments(p) -> None:
     p.add_argument("--n-periods", type=int, default=50, help="recorded periods per point")
     p.add_argument("--n-lyapunov", type=int, default=1000, help="Lyapunov averaging periods per point")
     p.add_argument("--tolerance", type=float, default=1e-8)
+    p.add_argument("--n-exponents", type=int, default=2, help="leading Lyapunov exponents per point (default 2)")
+    p.add_argument("--lyapunov-method", default="floquet", choices=["floquet", "twin"],
+                   help="floquet: exact Floquet exponents where shooting verified a stable periodic orbit, "
+                   "twin runs elsewhere (default); twin: twin runs at every point")
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     p.add_argument("--scheduler", default=None, help="a Dask scheduler address: run the columns there")
     p.add_argument("--fresh", action="store_true", help="discard an existing store and start over")
@@ -47,7 +51,8 @@ def _common(args) -> dict:
     fmu = args.fmu or build_fmu(args.model, mo_path=args.mo).path
     return dict(fmu=fmu, omegas=parse_grid(args.omega, "--omega"), F_values=parse_grid(args.F, "--F"),
                 n_transient=args.n_transient, n_periods=args.n_periods, n_lyapunov=args.n_lyapunov,
-                tolerance=args.tolerance, workers=args.workers, scheduler=args.scheduler, fresh=args.fresh,
+                tolerance=args.tolerance, n_exponents=args.n_exponents, lyapunov_method=args.lyapunov_method,
+                workers=args.workers, scheduler=args.scheduler, fresh=args.fresh,
                 progress=not args.no_progress)
 
 

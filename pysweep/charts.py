@@ -242,6 +242,11 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
     for name in list(parameters) + [parameter, omega_name]:
         if name not in probe.parameter_names:
             raise UnknownNameError(name, "parameter", list(probe.parameter_names))
+    for axis in (parameter, omega_name):
+        if axis in parameters:
+            raise InputError(f"{axis} = {parameters[axis]!r} is set, but {axis} is an axis of the chart",
+                             value=axis, rule=f"the chart's grids give {parameter} and {omega_name}",
+                             fix=f"drop --set {axis}=...; give its grid instead")
     n_states = probe.n_states
     if n_exponents is not None and not (isinstance(n_exponents, int) and 1 <= n_exponents <= n_states):
         raise InputError(f"n_exponents = {n_exponents!r} is not in 1..{n_states}", value=n_exponents,

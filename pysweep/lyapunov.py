@@ -147,6 +147,12 @@ def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | Non
         if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < lo:
             raise InputError(f"{name} = {val!r} is not a whole number ≥ {lo}", value=val,
                              rule=f"{name} is an integer ≥ {lo}", fix=f"e.g. {name}=1000")
+    if t_transient is not None and not t_transient >= 0:
+        raise InputError(f"t_transient = {t_transient!r} is negative", value=t_transient,
+                         rule="a transient time is >= 0", fix="e.g. t_transient=0 or n_transient=300")
+    if period is not None and not period > 0:
+        raise InputError(f"period = {period!r} is not positive", value=period, rule="period > 0",
+                         fix="e.g. period=0.1 (the sampling period of an autonomous system)")
     if not (dt > 0 and d0 > 0 and tol > 0):
         raise InputError(f"dt={dt!r}, d0={d0!r}, tol={tol!r} must be positive", value=(dt, d0, tol),
                          rule="dt > 0, d0 > 0, tol > 0", fix="e.g. dt=None (one period), d0=1e-6")
@@ -281,7 +287,7 @@ def _failed(message, N, forced, tol, x, twins, steps0, reinit0, t_wall):
                           success=False, status="failed", message=message)
 
 
-def lyapunov_along_sweep(sweep_result, system: FMUSystem, **kwargs) -> np.ndarray:
+def lyapunov_along_sweep(sweep_result, system: FMUSystem, **kwargs) -> tuple[np.ndarray, np.ndarray]:
     """lyapunov_along_sweep(sweep_result, system, **kwargs) -> (exponents (n, M), classes (n,))
 
     Spectra at every computed point of a finished sweep, each started from that point's

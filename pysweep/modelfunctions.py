@@ -305,7 +305,7 @@ class FMUModelFunctions(_ParameterLayout):
     """
 
     def __init__(self, fmu_path, parameter_names=None, settable_names=None, fd_step: float = 1e-6):
-        from fmpy import extract, read_model_description
+        from fmpy import read_model_description
         from fmpy.fmi2 import FMU2Model
 
         self.fmu_path = str(fmu_path)
@@ -330,7 +330,9 @@ class FMUModelFunctions(_ParameterLayout):
         self.provides_directional = bool(md.modelExchange.providesDirectionalDerivative)
         self.fd_step = fd_step
         self.n_calls = 0
-        unzip = extract(self.fmu_path)
+        from pysweep.system import _unzip  # one unzipped copy per FMU, removed at exit
+
+        unzip = _unzip(Path(self.fmu_path))
         self._fmu = FMU2Model(guid=md.guid, unzipDirectory=unzip,
                               modelIdentifier=md.modelExchange.modelIdentifier, instanceName="hbm")
         self._fmu.instantiate()
@@ -416,7 +418,8 @@ class FMUModelFunctions(_ParameterLayout):
 
     def derivatives(self, t, x, p, parameter_index: int):
         """``derivatives(t, x, p, c) -> (f, df/dx, df/dt (*b, n), df/dp_c (*b, n))``; df/dt and
-        df/dp_c by central differences (steps ``fd_step``·max(1, |value|))."""
+        df/dp_c by central differences (time step ``fd_step``·max(1, |t|), parameter step
+        ``fd_step``·|value|, or ``fd_step`` at 0)."""
         f, J = self.rhs_and_jac(t, x, p)
         batch, tb, xb, pb = self._batch(t, x, p)
         ft = np.empty((len(tb), self.n_states))
@@ -429,7 +432,8 @@ class FMUModelFunctions(_ParameterLayout):
         for key in {tuple(q) for q in pb}:
             q = np.array(key)
             sel = np.nonzero(np.all(pb == q, axis=1))[0]
-            h = self.fd_step * max(1.0, abs(q[c]))
+            # relative to the value (krnl2 ~ 1e-8 needs a step of its own size), absolute at 0
+            h = self.fd_step * (abs(q[c]) if q[c] != 0 else 1.0)
             qp, qm = q.copy(), q.copy()
             qp[c] += h
             qm[c] -= h

@@ -115,6 +115,9 @@ def simulate(
     if not stop_time > start_time:
         raise InputError(f"stop_time {stop_time} is not after start_time {start_time}", value=stop_time,
                          rule="stop_time > start_time", fix="give a later --stop-time")
+    if not tolerance > 0:
+        raise InputError(f"tolerance {tolerance!r} is not positive", value=tolerance,
+                         rule="the integrator's relative tolerance is > 0", fix="e.g. --tolerance 1e-8")
     if output_interval is not None and not output_interval > 0:
         raise InputError(f"output_interval {output_interval} is not positive", value=output_interval,
                          rule="output_interval > 0", fix="e.g. --output-interval 0.01")

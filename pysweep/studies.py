@@ -85,6 +85,10 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
     """
     from pysweep.charts import lyapunov_chart
 
+    if parameter in ("F", "Omega"):
+        raise InputError(f"{parameter} is an axis of the charts, it cannot be the studied parameter",
+                         value=parameter, rule="study an absorber (or other) parameter, not F or Omega",
+                         fix="e.g. --parameter krnl2")
     values = tuple(float(v) for v in np.atleast_1d(values))
     if not values:
         raise InputError("no values to study", value=values, rule="at least one value",

@@ -105,3 +105,16 @@ def test_killed_chart_resumes_to_the_uninterrupted_result(fmus, serial, tmp_path
     summary = json.loads(out.stdout)
     assert summary["n_resumed"] == int(done.sum()) and summary["n_computed"] == 3 - int(done.sum())
     _assert_identical(_arrays(serial.dataset), _arrays(xr.open_zarr(store, consolidated=False)))
+
+
+def test_store_of_another_grid_is_refused(fmus, tmp_path):
+    """A grid that does not fit the store's chunks (other Ω columns or F values) is refused, and
+    the stored columns stay as they were."""
+    store = tmp_path / "g.zarr"
+    lyapunov_chart(fmus["nondimensional"], **SMALL, store=store)
+    before = xr.open_zarr(store, consolidated=False)["classification"].values.copy()
+    with pytest.raises(StoreMismatchError, match="omegas"):
+        lyapunov_chart(fmus["nondimensional"], **{**SMALL, "omegas": np.linspace(1.6, 1.8, 4)}, store=store)
+    with pytest.raises(StoreMismatchError, match="F_values"):
+        lyapunov_chart(fmus["nondimensional"], **{**SMALL, "F_values": np.linspace(150, 400, 5)}, store=store)
+    np.testing.assert_array_equal(xr.open_zarr(store, consolidated=False)["classification"].values, before)

@@ -50,3 +50,14 @@ def add_model_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mo", default=None, help="a .mo file of your own")
     parser.add_argument("--fmu", default=None, help="use this FMU instead of building one")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter (repeatable)")
+
+
+def nonnegative_float(text: str) -> float:
+    """argparse type: a number >= 0 (a time span such as --t-transient)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is negative; t_transient is a time span >= 0")
+    return value

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pysweep.cli.common import add_model_arguments, parse_assignments, parse_grid
+from pysweep.cli.common import add_model_arguments, nonnegative_float, parse_assignments, parse_grid
 from pysweep.errors import InputError
 
 
@@ -43,7 +43,7 @@ def _common(p, *, periods=100, spp=16):
     add_model_arguments(p)
     p.add_argument("--omega", type=float, default=None, help="forcing frequency (default: the FMU's Omega/omega)")
     p.add_argument("--n-transient", type=int, default=300, help="transient periods discarded per point (300)")
-    p.add_argument("--t-transient", type=float, default=None, help="transient time (overrides --n-transient)")
+    p.add_argument("--t-transient", type=nonnegative_float, default=None, help="transient time (overrides --n-transient)")
     p.add_argument("--n-periods", type=int, default=periods, help=f"recorded periods ({periods})")
     p.add_argument("--samples-per-period", type=int, default=spp, help=f"communication points per period ({spp})")
     p.add_argument("--tolerance", type=float, default=1e-8, help="FMU integrator tolerance (1e-8)")
@@ -242,8 +242,9 @@ def cmd_lyapunov(args):
 
         write_dataset(r.to_dataset(), args.out)
     summary = dict(r.summary(), command="lyapunov", out=args.out, parameters=system.parameters)
-    text = (f"exponents {np.array2string(r.exponents, precision=5)}\nspread    "
-            f"{np.array2string(r.spread, precision=1)}\nclass {r.classification} ({r.status}); {r.wall_time:.2f} s")
+    spread = " ".join(f"{v:.1e}" for v in r.spread)
+    text = (f"exponents {np.array2string(r.exponents, precision=5)}\nspread    [{spread}]\n"
+            f"class {r.classification} ({r.status}); {r.wall_time:.2f} s")
     _emit(args, summary, text)
     return 0 if r.success else 1
 

@@ -58,9 +58,16 @@ def _check_grid(values, name):
     return v
 
 
+def _check_n_steps(n_steps) -> None:
+    if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
+        raise InputError(f"n_steps = {n_steps!r} is not a whole number >= 1", value=n_steps,
+                         rule="RK4 steps per period of the monodromy: n_steps >= 1", fix="e.g. --n-steps 48")
+
+
 def batched_monodromy(problem: HBMProblem, X, p, *, n_steps: int = 48) -> np.ndarray:
     """``batched_monodromy(problem, X (B, size), p (B, n_parameters), n_steps=48) -> (B, n, n)``:
     RK4 monodromy with the Jacobian synthesised from its 2(d−1)H+1-point Fourier coefficients."""
+    _check_n_steps(n_steps)
     fns = problem.functions
     H, n, d = problem.n_harmonics, problem.n_states, problem.degree
     Hj = max(1, (d - 1) * H)
@@ -639,6 +646,10 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
     fns = _functions(model)
     F = _check_grid(np.linspace(0, 500, 1000) if F is None else F, "F")
     Om = _check_grid(np.linspace(1.4, 2.0, 500) if Omega is None else Omega, "Omega")
+    if not np.all(Om > 0):
+        raise InputError(f"the Omega grid holds non-positive values (min {Om.min():g})", value=float(Om.min()),
+                         rule="forcing frequencies are > 0 (the period is 2π/Ω)", fix="e.g. --omega 1.4:2:500")
+    _check_n_steps(n_steps)
     if F.min() < 0:
         raise InputError(f"F grid starts at {F.min()}", value=float(F.min()), rule="F ≥ 0 (branches start from rest at F = 0)",
                          fix="use F from 0 upwards")

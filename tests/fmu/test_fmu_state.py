@@ -51,9 +51,26 @@ def test_serialized_state_restores_in_another_instance(fmus, tmp_path):
     assert np.array_equal(cont, restored)
 
 
+def test_variable_communication_steps_stay_within_tolerance(fmus, tmp_path):
+    """Mixed communication steps (0.03 / 0.07) land on the same states as steps of 0.1, to the
+    integration tolerance (the integrator keeps its step size across doStep calls)."""
+    _, a = _slave(fmus["duffing"], tmp_path, "a")
+    _, even = _run(a, 0.0, 100, 0.1, [0, 1])
+    _, b = _slave(fmus["duffing"], tmp_path, "b")
+    t, mixed = 0.0, []
+    for _ in range(100):
+        for h in (0.03, 0.07):
+            b.doStep(t, h)
+            t += h
+        mixed.append(b.getReal([0, 1]))
+    diff = np.max(np.abs(np.array(mixed) - even))
+    print(f"mixed vs even steps: max difference {diff:.1e}")
+    assert 0 < diff < 1e-6
+
+
 def test_split_run_equals_single_run(fmus, tmp_path):
-    """Variable communication steps do not change the result beyond the tolerance; equal steps
-    from a restored state are exact."""
+    """A run split in two (the second half in another instance, from the serialized state of the
+    first) equals the single run bit for bit."""
     md, a = _slave(fmus["duffing"], tmp_path, "a")
     _, single = _run(a, 0.0, 100, 0.1, [0, 1])
     _, b = _slave(fmus["duffing"], tmp_path, "b")

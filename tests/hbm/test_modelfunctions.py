@@ -41,10 +41,6 @@ def test_unknown_parameter_is_named(nvai):
 
 def test_fmu_path_agrees_with_generated_functions(nvai):
     """Second path: the FMU's fmi2GetDerivatives (+ directional derivatives or differences)."""
-    from pathlib import Path
-
-    if not Path(__file__).resolve().parents[2].joinpath("fmu/fmi2/fmi2_glue.c").exists():
-        pytest.skip("the FMI 2.0 glue is not there yet")
     from fmu.build import build_fmu
     from pysweep.modelfunctions import FMUModelFunctions
 

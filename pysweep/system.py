@@ -169,11 +169,16 @@ class FMUSystem:
                     rule="pysweep needs the continuous states and their derivatives to set and sample the state",
                     fix="pass state_names=[...] of states whose derivatives the FMU lists")
             state_names = list(by_state)
-        missing = [s for s in state_names if s not in by_state]
+        # a co-simulation FMU need not list derivatives: any variable with a settable start value
+        # may be named as a state; its time derivative is then estimated from the samples
+        startable = [n for n, v in self._vars.items() if v.causality not in ("parameter", "calculatedParameter",
+                     "independent") and v.start is not None and v.initial in (None, "exact", "approx")]
+        missing = [s for s in state_names if s not in by_state and s not in startable]
         if missing:
-            raise UnknownNameError(missing[0], "state", list(by_state))
+            raise UnknownNameError(missing[0], "state", list(by_state) or startable)
         self.state_names = tuple(state_names)
-        self.derivative_names = tuple(by_state[s].name for s in state_names)
+        self.has_derivatives = all(s in by_state for s in state_names)
+        self.derivative_names = tuple(by_state[s].name if s in by_state else None for s in state_names)
         self.n_states = len(state_names)
         bad = [s for s in state_names if self._vars[s].start is None
                or self._vars[s].initial not in (None, "exact", "approx")]
@@ -183,8 +188,8 @@ class FMUSystem:
                 value=bad, rule="every state needs a start value with initial='exact' or 'approx'",
                 fix="give the states start values (fixed=true in Modelica) and re-export the FMU")
         self.state_vr = np.array([self._vars[s].valueReference for s in state_names], dtype=np.uint32)
-        self.derivative_vr = np.array([self._vars[d].valueReference for d in self.derivative_names],
-                                      dtype=np.uint32)
+        self.derivative_vr = (np.array([self._vars[d].valueReference for d in self.derivative_names], dtype=np.uint32)
+                              if self.has_derivatives else self.state_vr.copy())  # placeholder reads
         self.default_state = np.array([float(self._vars[s].start) for s in state_names])
         self._velocity_map = None
 
@@ -337,9 +342,13 @@ class FMUSystem:
         return self._state_buf.copy()
 
     def state_and_derivative(self) -> np.ndarray:
-        """[x (N), dx/dt (N)] at the current time, shape (2N,)."""
+        """[x (N), dx/dt (N)] at the current time, shape (2N,); dx/dt is NaN if the FMU does not
+        list the states' derivatives."""
         self._get(self._rec_vr, self._rec_buf)
-        return self._rec_buf.copy()
+        out = self._rec_buf.copy()
+        if not self.has_derivatives:
+            out[self.n_states:] = np.nan
+        return out
 
     def _get(self, vr: np.ndarray, out: np.ndarray) -> None:
         if self._v3:
@@ -427,6 +436,9 @@ class FMUSystem:
         finally:
             self.t = t
             self.n_steps += n
+        if not self.has_derivatives:  # second-order differences of the samples (use many per period)
+            N = self.n_states
+            out[:, N:] = np.gradient(out[:, :N], times, axis=0, edge_order=2) if n >= 3 else np.nan
 
     # ------------------------------------------------------------------ snapshots, clones
     def snapshot(self, serialize: bool = False) -> Snapshot:

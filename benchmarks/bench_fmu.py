@@ -82,7 +82,7 @@ def main() -> None:
 
     n_scipy = 100  # periods actually run by SciPy (scaled to 1000 below; it is slow)
     t0 = time.perf_counter()
-    sol = solve_ivp(rhs, (0, n_scipy * period), np.zeros(6), method="DOP853", rtol=TOL, atol=TOL,
+    solve_ivp(rhs, (0, n_scipy * period), np.zeros(6), method="DOP853", rtol=TOL, atol=TOL,
                     t_eval=period * np.arange(1, n_scipy + 1))
     t_scipy = (time.perf_counter() - t0) * N_PERIODS / n_scipy
 

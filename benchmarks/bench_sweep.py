@@ -24,10 +24,12 @@ import subprocess
 import sys
 import tempfile
 import time
-import zipfile
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from benchmarks.common import build_c_driver  # noqa: E402
 
 C_MAIN = r"""
 #include <stdio.h>
@@ -111,18 +113,7 @@ int main(int argc, char **argv) {
 
 
 def build_driver(fmu_path: Path, work: Path) -> Path:
-    with zipfile.ZipFile(fmu_path) as zf:
-        for name in zf.namelist():
-            if name.startswith("sources/"):
-                zf.extract(name, work)
-    src = work / "sources"
-    (src / "bench_sweep_main.c").write_text(C_MAIN)
-    files = [f for f in ("model_rhs.c", "model_calc.c", "model_glue.c", "dopri5.c", "bench_sweep_main.c")
-             if (src / f).exists()]
-    exe = work / "bench_sweep"
-    subprocess.run(["gcc", "-std=gnu99", "-O2", "-I", str(src), "-o", str(exe), *[str(src / f) for f in files],
-                    "-lm"], check=True)
-    return exe
+    return build_c_driver(fmu_path, work, C_MAIN, name="bench_sweep")
 
 
 def main(argv=None):

@@ -48,17 +48,20 @@ int main(int argc, char **argv) {
 """
 
 
-def build_c_driver(fmu_path: str | Path, workdir: str | Path | None = None) -> Path:
-    """Compile C_DRIVER against the FMU's sources/ (model code + dopri5, without the FMI glue)."""
+def build_c_driver(fmu_path: str | Path, workdir: str | Path | None = None, main_source: str = C_DRIVER,
+                   name: str = "driver") -> Path:
+    """Compile a C ``main_source`` against the FMU's own sources/ (its model code and dopri5,
+    without the FMI glue): the same right-hand side and integrator as the FMU, no FMI layer."""
     work = Path(workdir or tempfile.mkdtemp(prefix="pysweep-bench-"))
     with zipfile.ZipFile(fmu_path) as zf:
-        for name in zf.namelist():
-            if name.startswith("sources/"):
-                zf.extract(name, work)
+        for member in zf.namelist():
+            if member.startswith("sources/"):
+                zf.extract(member, work)
     src = work / "sources"
-    (src / "driver_main.c").write_text(C_DRIVER)
-    files = [f for f in ("model_rhs.c", "model_calc.c", "model_glue.c", "dopri5.c", "driver_main.c") if (src / f).exists()]
-    exe = work / "driver"
+    (src / f"{name}_main.c").write_text(main_source)
+    files = [f for f in ("model_rhs.c", "model_calc.c", "model_glue.c", "dopri5.c", f"{name}_main.c")
+             if (src / f).exists()]
+    exe = work / name
     subprocess.run(["gcc", "-std=gnu99", "-O2", "-I", str(src), "-o", str(exe), *[str(src / f) for f in files], "-lm"],
                    check=True)
     return exe

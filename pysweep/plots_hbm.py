@@ -1,7 +1,6 @@
 """Figures of the harmonic-balance analyses: one function per figure kind."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 

@@ -5,7 +5,6 @@ spectrum below (Alabi et al. 2023 Figs. 4–5), phase portraits with Poincaré m
 ``plot_bifurcation`` / ``plot_phase`` / ``plot_phase_grid`` save it (PNG or SVG by the suffix)."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 

@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from pysweep.errors import FMICallError, InputError, PysweepError
+from pysweep.errors import FMICallError, InputError
 from pysweep.results import SweepResult, write_dataset
 from pysweep.sampling import find_extrema, period_of, spread_of
 from pysweep.system import FMUSystem, periodic_orbit

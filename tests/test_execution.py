@@ -1,12 +1,10 @@
 """Charts run serially, on local processes and on a Dask LocalCluster give identical arrays; a
 killed run resumes; a store of other settings is refused; an unreachable scheduler is named."""
 import json
-import os
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest

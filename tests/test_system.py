@@ -1,5 +1,4 @@
 """The system interface on the oracle FMUs: states, parameters, stepping, snapshots, bad input."""
-import shutil
 import zipfile
 
 import numpy as np

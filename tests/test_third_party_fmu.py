@@ -1,7 +1,6 @@
 """The time-domain layer on an FMU that is not ours: a co-simulation FMU made by PythonFMU (a
 different exporter, no ModelStructure derivatives, states as outputs with exact start values,
 an exact-propagation doStep). Oracle: the analytic damped oscillator."""
-import shutil
 import subprocess
 import sys
 from pathlib import Path

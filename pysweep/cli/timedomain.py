@@ -2,9 +2,7 @@
 pysweep.sweep, pysweep.jumps, pysweep.lyapunov and pysweep.plots_timedomain."""
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 import time
 from pathlib import Path
 

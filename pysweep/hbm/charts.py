@@ -51,7 +51,7 @@ def _check_grid(values, name):
     v = np.atleast_1d(np.asarray(values, float))
     if v.ndim != 1 or v.size < 1:
         raise InputError(f"the {name} grid has {v.size} points", value=v.size,
-                         rule=f"a grid has at least 1 point", fix=f"e.g. {name} = np.linspace(...)")
+                         rule="a grid has at least 1 point", fix=f"e.g. {name} = np.linspace(...)")
     if not np.all(np.isfinite(v)):
         raise InputError(f"the {name} grid has non-finite values", value=v, rule="finite values",
                          fix="remove NaN/inf")

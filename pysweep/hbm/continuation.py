@@ -18,7 +18,7 @@ det[[R_y, R_lam], [τᵀ]] changes without a fold.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -251,7 +251,6 @@ def _locate_fold(corrector, tangent, u_k, tau_k, h, n, ys, lam_scale, index, fol
     a, fa = 0.0, tau_k[n]
     b = h
     fb, vb = g(b)
-    va = u_k
     side = 0
     v = vb
     for _ in range(100):

@@ -17,7 +17,7 @@ import numpy as np
 
 from pysweep.errors import InputError
 from pysweep.hbm.continuation import Branch, continuation, newton
-from pysweep.hbm.floquet import (BIFURCATION_CODES, classify_crossing, floquet_hill,
+from pysweep.hbm.floquet import (classify_crossing, floquet_hill,
                                  floquet_monodromy)
 from pysweep.hbm.fourier import amplitude as _amplitude
 from pysweep.hbm.residual import HBMProblem

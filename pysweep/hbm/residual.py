@@ -21,7 +21,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pysweep.errors import InputError
 from pysweep.hbm.fourier import FourierLayout, fourier_layout
 
 

@@ -99,7 +99,7 @@ def test_syntax_error_reports_file_line_column(tmp_path):
         compile_model(path)
     err = info.value
     assert (Path(err.file).name, err.line, err.column) == ("Broken.mo", 4, 16)
-    assert f"Broken.mo:4:16" in str(err) and "unexpected" in str(err)
+    assert "Broken.mo:4:16" in str(err) and "unexpected" in str(err)
 
 
 def test_unknown_name_is_located_in_the_source(tmp_path):

@@ -146,7 +146,7 @@ def _fig2(fmu, out, s, fmt, figures, numbers, checks):
     from pysweep.system import FMUSystem
 
     mf = ModelFunctions.from_name("nondimensional")
-    F, lo, hi = 100.0, 1.4, 2.0
+    F, lo, hi = 100.0, 0.5, 2.5  # wide enough to show the resonances, not only the studied band
     check = select_harmonics(mf, [dict(F=F, Omega=w) for w in np.linspace(lo, hi, 4)])
     H = check.n_harmonics
     branch = frequency_response(mf, F=F, omega_range=(lo, hi), n_harmonics=H)
@@ -157,7 +157,8 @@ def _fig2(fmu, out, s, fmt, figures, numbers, checks):
                              n_periods=s["frf_periods"], coordinates=[branch.state])
     write_dataset(branch.to_dataset(), out / "data" / "fig2_frf.nc")
     figures.append(plot_frf([branch, branch1] if H != 1 else [branch], out / f"fig2_frf.{fmt}", sweeps=sweeps,
-                            title=f"Fig. 2: F = {F:g}, HBM H = {H} (and H = 1) vs FMU time-domain sweeps"))
+                            title=f"Fig. 2: F = {F:g}, HBM H = {H}" + (" and H = 1" if H != 1 else "")
+                            + " vs FMU time-domain sweeps"))
     # agreement HBM vs time domain on the stable branch: interpolate the HBM amplitude at the sweep Ω
     up = sweeps["forward"]
     amp_td = up.amplitude[:, 0]

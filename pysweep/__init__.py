@@ -33,7 +33,7 @@ _EXPORTS = {
     "lyapunov_along_sweep": "pysweep.lyapunov", "classify": "pysweep.lyapunov", "TwinRuns": "pysweep.lyapunov",
     "ModelFunctions": "pysweep.modelfunctions", "FMUModelFunctions": "pysweep.modelfunctions",
     "HBMProblem": "pysweep.hbm.residual", "frequency_response": "pysweep.hbm.frf",
-    "force_response": "pysweep.hbm.frf", "select_harmonics": "pysweep.hbm.frf",
+    "force_response": "pysweep.hbm.frf", "select_harmonics": "pysweep.hbm.frf", "frf_analysis": "pysweep.hbm.frf",
     "stability_chart": "pysweep.hbm.charts",
     "lyapunov_chart": "pysweep.charts", "parametric_study": "pysweep.studies", "reproduce_paper": "pysweep.paper",
 }

@@ -138,25 +138,19 @@ def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: in
 
 # -- Fig. 2: HBM frequency response at F = 100 against time-domain sweeps ---------------------------
 def _fig2(fmu, out, s, fmt, figures, numbers, checks):
-    from pysweep.hbm.frf import frequency_response, select_harmonics
+    from pysweep.hbm.frf import frf_analysis
     from pysweep.modelfunctions import ModelFunctions
     from pysweep.plots_hbm import plot_frf
     from pysweep.results import write_dataset
-    from pysweep.sweep import bifurcation
-    from pysweep.system import FMUSystem
 
     mf = ModelFunctions.from_name("nondimensional")
     F, lo, hi = 100.0, 0.5, 2.5  # wide enough to show the resonances, not only the studied band
-    check = select_harmonics(mf, [dict(F=F, Omega=w) for w in np.linspace(lo, hi, 4)])
-    H = check.n_harmonics
-    branch = frequency_response(mf, F=F, omega_range=(lo, hi), n_harmonics=H)
-    branch1 = branch if H == 1 else frequency_response(mf, F=F, omega_range=(lo, hi), n_harmonics=1)
     grid = np.linspace(lo, hi, s["frf_sweep"])
-    with FMUSystem(fmu, parameters={"F": F}) as system:
-        sweeps = bifurcation(system, grid, "Omega", direction="both", n_transient=s["frf_transient"],
-                             n_periods=s["frf_periods"], coordinates=[branch.state])
+    res = frf_analysis(mf, F=F, omega_grid=grid, compare_h1=True, fmu=fmu, n_transient=s["frf_transient"],
+                       n_periods=s["frf_periods"])
+    branch, sweeps, check, H = res.branches[0], res.sweeps, res.harmonics_check, res.n_harmonics
     write_dataset(branch.to_dataset(), out / "data" / "fig2_frf.nc")
-    figures.append(plot_frf([branch, branch1] if H != 1 else [branch], out / f"fig2_frf.{fmt}", sweeps=sweeps,
+    figures.append(plot_frf(list(res.branches), out / f"fig2_frf.{fmt}", sweeps=sweeps,
                             title=f"Fig. 2: F = {F:g}, HBM H = {H}" + (" and H = 1" if H != 1 else "")
                             + " vs FMU time-domain sweeps"))
     # agreement HBM vs time domain on the stable branch: interpolate the HBM amplitude at the sweep Ω

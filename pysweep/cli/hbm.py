@@ -57,7 +57,7 @@ def _functions(args):
 def run_frf(args) -> int:
     import numpy as np
 
-    from pysweep.hbm.frf import frequency_response, select_harmonics
+    from pysweep.hbm.frf import frf_analysis
     from pysweep.plots_hbm import plot_frf
     from pysweep.results import write_dataset
 
@@ -71,29 +71,16 @@ def run_frf(args) -> int:
     args.F = args.F if args.F is not None else params.pop("F", 100.0)
     params.pop("F", None)
     grid = parse_grid(args.omega, "--omega")
-    lo, hi = float(grid.min()), float(grid.max())
+    res = frf_analysis(mf, F=args.F, omega_grid=grid, parameters=params, n_harmonics=args.n_harmonics,
+                       compare_h1=args.compare_h1, state=args.state, stability=args.stability, fmu=args.fmu,
+                       model=args.model, sweep=not args.no_sweep, n_transient=args.n_transient,
+                       n_periods=args.n_periods, progress=True)
+    branches, sweeps, check = list(res.branches), res.sweeps, res.harmonics_check
     info = {}
-    H = args.n_harmonics
-    if H == "auto":
-        pts = [dict(params, F=args.F, Omega=w) for w in np.linspace(lo, hi, 4)]
-        check = select_harmonics(mf, pts)
-        H = check.n_harmonics
-        info["harmonics_check"] = {"chosen": H, "message": check.message,
+    if check is not None:
+        info["harmonics_check"] = {"chosen": check.n_harmonics, "message": check.message,
                                    "amplitude_change": check.amplitude_change.tolist(),
                                    "multiplier_change": check.multiplier_change.tolist()}
-    branches = [frequency_response(mf, F=args.F, omega_range=(lo, hi), n_harmonics=H, parameters=params,
-                                   state=args.state, stability=args.stability, progress=True)]
-    if args.compare_h1 and H != 1:
-        branches.append(frequency_response(mf, F=args.F, omega_range=(lo, hi), n_harmonics=1,
-                                           parameters=params, state=args.state, stability=args.stability))
-    sweeps = None
-    if not args.no_sweep:
-        from pysweep.sweep import bifurcation
-        from pysweep.system import open_system
-
-        system = open_system(args.fmu, model=args.model, parameters=dict(params, F=args.F))
-        sweeps = bifurcation(system, grid, "Omega", direction="both", n_transient=args.n_transient,
-                             n_periods=args.n_periods, coordinates=[branches[0].state], progress=True)
     out = write_dataset(branches[0].to_dataset(), args.output)
     if sweeps:
         from pysweep.sweep import sweeps_to_dataset

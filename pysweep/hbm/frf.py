@@ -418,3 +418,56 @@ def select_harmonics(model="nondimensional", points=None, *, candidates=(1, 3, 5
         H = candidates[-1]
         msg = f"not converged within {candidates}; using the largest H = {H}"
     return HarmonicsCheck(H, tuple(candidates), amps, mus, da, dm, bool(len(ok)), tol, msg)
+
+
+@dataclass(frozen=True)
+class FRFAnalysis:
+    """Result of ``frf_analysis``: ``branches`` (the HBM frequency response at the chosen H, then
+    H = 1 if compared), ``sweeps`` ({"forward", "backward"}: SweepResult in Ω on the FMU, or None),
+    ``harmonics_check`` (HarmonicsCheck when H was chosen automatically, else None), ``F``."""
+
+    branches: tuple
+    sweeps: dict | None
+    harmonics_check: object | None
+    F: float
+
+    @property
+    def n_harmonics(self) -> int:
+        return self.branches[0].n_harmonics
+
+
+def frf_analysis(functions, *, F: float, omega_grid, parameters: dict | None = None, n_harmonics="auto",
+                 compare_h1: bool = False, state: str | None = None, stability: str = "monodromy",
+                 fmu=None, model: str = "nondimensional", sweep: bool = True, n_transient: int = 300,
+                 n_periods: int = 20, progress: bool = False) -> FRFAnalysis:
+    """frf_analysis(functions, *, F, omega_grid, parameters=None, n_harmonics="auto", compare_h1=False,
+    state=None, stability="monodromy", fmu=None, model="nondimensional", sweep=True, n_transient=300,
+    n_periods=20, progress=False) -> FRFAnalysis
+
+    Fig. 2 of Alabi et al. (2023): the HBM frequency response over [min, max] of ``omega_grid``
+    at amplitude ``F``, with H from ``select_harmonics`` (4 points of the range) when
+    ``n_harmonics="auto"``, optionally also H = 1, and time-domain FMU sweeps up and down in Ω over
+    ``omega_grid`` (state hand-off, ``n_transient`` + ``n_periods`` periods per point).
+    """
+    params = dict(parameters or {})
+    grid = np.asarray(omega_grid, float)
+    lo, hi = float(grid.min()), float(grid.max())
+    check = None
+    H = n_harmonics
+    if H == "auto":
+        check = select_harmonics(functions, [dict(params, F=F, Omega=w) for w in np.linspace(lo, hi, 4)])
+        H = check.n_harmonics
+    branches = [frequency_response(functions, F=F, omega_range=(lo, hi), n_harmonics=H, parameters=params,
+                                   state=state, stability=stability, progress=progress)]
+    if compare_h1 and H != 1:
+        branches.append(frequency_response(functions, F=F, omega_range=(lo, hi), n_harmonics=1,
+                                           parameters=params, state=state, stability=stability))
+    sweeps = None
+    if sweep:
+        from pysweep.sweep import bifurcation
+        from pysweep.system import open_system
+
+        with open_system(fmu, model=model, parameters=dict(params, F=F)) as system:
+            sweeps = bifurcation(system, grid, "Omega", direction="both", n_transient=n_transient,
+                                 n_periods=n_periods, coordinates=[branches[0].state], progress=progress)
+    return FRFAnalysis(tuple(branches), sweeps, check, float(F))

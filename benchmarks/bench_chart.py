@@ -27,7 +27,7 @@ def main() -> None:
     ap.add_argument("--columns", type=int, default=4)
     ap.add_argument("--full", action="store_true")
     args = ap.parse_args()
-    from fmu.build import build_fmu
+    from pysweep.build import build_fmu
     from pysweep.charts import lyapunov_chart
     from pysweep.sweep import bifurcation
     from pysweep.system import FMUSystem

@@ -30,8 +30,8 @@ def main() -> None:
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    from fmu.build import MODELICA_DIR, build_fmu
-    from fmu.compiler import compile_model
+    from pysweep.build import MODELICA_DIR, build_fmu
+    from pysweep.build.compiler import compile_model
     from pysweep.modelfunctions import _exec_casadi_module, evaluate_calculated
 
     fmu = build_fmu("nondimensional").path

@@ -15,7 +15,7 @@ import numpy as np
 
 
 def main():
-    from fmu.build import build_fmu
+    from pysweep.build import build_fmu
     from pysweep.lyapunov import TwinRuns, lyapunov_spectrum
     from pysweep.system import FMUSystem
 

@@ -126,7 +126,7 @@ def main(argv=None):
     ap.add_argument("--tolerance", type=float, default=1e-8)
     args = ap.parse_args(argv)
 
-    from fmu.build import build_fmu
+    from pysweep.build import build_fmu
     from pysweep.sampling import find_extrema
     from pysweep.sweep import bifurcation
     from pysweep.system import FMUSystem
@@ -163,8 +163,9 @@ def main(argv=None):
 
     # SciPy: the same per-point work on the first points of the forward sweep
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-    from tests.oracles import NOMINAL, nvai_rhs
     from scipy.integrate import solve_ivp
+
+    from tests.oracles import NOMINAL, nvai_rhs
 
     T = 2 * math.pi / omega
     m, ntr, nrec = args.samples_per_period, args.n_transient, args.n_periods

@@ -1,7 +1,6 @@
 """pysweep: nonlinear-vibration analysis of lumped models exchanged as FMUs.
 
-The public API, re-exported here and imported on first use (so that ``fmu``, the build, and
-``pysweep`` can import each other's pieces in any order, and ``import pysweep`` stays fast):
+The public API, re-exported here and imported on first use (so that ``import pysweep`` stays fast):
 
 - build: ``build_fmu``, ``compile_model``, ``simulate``
 - time domain (any FMI 2.0 co-simulation FMU): ``FMUSystem``, ``open_system``, ``StroboscopicMap``,
@@ -18,9 +17,11 @@ that of its module.)
 """
 from importlib import import_module
 
+from pysweep._version import __version__
+
 _EXPORTS = {
-    "BuiltFMU": "fmu.build", "build_fmu": "fmu.build",
-    "CompiledModel": "fmu.compiler", "compile_model": "fmu.compiler",
+    "BuiltFMU": "pysweep.build", "build_fmu": "pysweep.build",
+    "CompiledModel": "pysweep.build", "compile_model": "pysweep.build",
     "SimulationResult": "pysweep.simulate", "simulate": "pysweep.simulate",
     "BuildError": "pysweep.errors", "FMICallError": "pysweep.errors", "InputError": "pysweep.errors",
     "ModelicaError": "pysweep.errors", "PysweepError": "pysweep.errors",
@@ -37,8 +38,7 @@ _EXPORTS = {
     "stability_chart": "pysweep.hbm.charts",
     "lyapunov_chart": "pysweep.charts", "parametric_study": "pysweep.studies", "reproduce_paper": "pysweep.paper",
 }
-__all__ = sorted(_EXPORTS)
-__version__ = "0.1.0"
+__all__ = sorted(_EXPORTS) + ["__version__"]
 
 
 def __getattr__(name):

@@ -14,8 +14,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
-from pysweep.errors import InputError
+from pysweep.build import build_fmu
+from pysweep.errors import InputError, UnknownNameError
+from pysweep.execution import ColumnStore, run_columns
+from pysweep.provenance import file_sha256, package_versions
+from pysweep.sweep import run_column
+from pysweep.system import FMUSystem
 
 CLASSES = ("periodic", "quasi-periodic", "chaotic")
 FAILED = -1
@@ -31,7 +37,6 @@ _SYSTEMS: dict = {}
 
 
 def _system(fmu: str, tolerance: float):
-    from pysweep.system import FMUSystem
 
     key = (fmu, tolerance)
     if key not in _SYSTEMS:
@@ -41,7 +46,6 @@ def _system(fmu: str, tolerance: float):
 
 def chart_column(item: dict) -> dict:
     """Compute one Ω column (module-level so that it can be sent to worker processes)."""
-    from pysweep.sweep import run_column
 
     system = _system(item["fmu"], item["tolerance"])
     system.set_parameters(**item["parameters"], **{item["omega_name"]: item["omega"]})
@@ -119,7 +123,6 @@ class ChartResult:
 
 
 def _template(omegas, F_values, n_exp: int):
-    import xarray as xr
 
     nO, nF = len(omegas), len(F_values)
     shape = (2, nO, nF)
@@ -151,7 +154,6 @@ def _largest_state_exponent(exps: np.ndarray) -> np.ndarray:
 
 
 def _column_dataset(result: dict, omega: float, F_values, n_exp: int):
-    import xarray as xr
 
     nF = len(F_values)
     arrays = {k: [] for k in ("classification", "lambda_max", "exponents", "spread", "amplitude", "period")}
@@ -219,8 +221,6 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
         workers: local processes (1 = serial; None = one per CPU). scheduler: a Dask address or
             Client (then the columns run there). Every mode gives the same arrays.
     """
-    from pysweep.execution import ColumnStore, run_columns
-    from pysweep.provenance import file_sha256, package_versions
 
     t0 = time.perf_counter()
     omegas = _check_grid("Omega", omegas)
@@ -230,14 +230,12 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
             raise InputError(f"{name} = {v!r} is not a whole number >= {lo}", value=v, rule=f"{name} >= {lo}",
                              fix=f"e.g. --{name.replace('_', '-')} 300")
     if fmu is None:
-        from fmu.build import build_fmu
 
         fmu = build_fmu(model).path
     fmu = str(Path(fmu).resolve())
     parameters = dict(parameters or {})
     # validate names now, before any worker starts
     probe = _system(fmu, tolerance)
-    from pysweep.errors import UnknownNameError
 
     for name in list(parameters) + [parameter, omega_name]:
         if name not in probe.parameter_names:
@@ -289,7 +287,6 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
     if cstore:
         ds = cstore.load()
     else:
-        import xarray as xr
 
         ds = xr.concat([columns[i] for i in sorted(columns)], dim="Omega")
         ds["column_done"] = (("Omega",), np.ones(len(omegas), bool))

@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterable
 
 import numpy as np
+import xarray as xr
 
 from pysweep.errors import InputError, PysweepError
 
@@ -52,10 +53,9 @@ class ColumnStore:
     settings: dict
 
     @classmethod
-    def open(cls, path, template, settings: dict, *, column_dim: str, fresh: bool = False) -> "ColumnStore":
+    def open(cls, path, template, settings: dict, *, column_dim: str, fresh: bool = False) -> ColumnStore:
         import shutil
 
-        import xarray as xr
 
         path = Path(path)
         settings_json = json.loads(json.dumps(settings, sort_keys=True, default=str))
@@ -92,7 +92,6 @@ class ColumnStore:
         return cls(path, column_dim, settings_json)
 
     def done(self) -> np.ndarray:
-        import xarray as xr
 
         with xr.open_zarr(self.path, consolidated=False) as ds:
             return ds["column_done"].values.copy()
@@ -100,7 +99,6 @@ class ColumnStore:
     def write_column(self, index: int, column) -> None:
         """Write one column (a Dataset whose variables have ``column_dim`` of length 1), then mark
         it done: a column interrupted mid-write is not marked and is recomputed on resume."""
-        import xarray as xr
 
         region = {self.column_dim: slice(index, index + 1)}
         data = column.drop_vars([v for v in column.coords if self.column_dim not in column[v].dims])
@@ -110,7 +108,6 @@ class ColumnStore:
         flag.to_zarr(self.path, region=region, consolidated=False)
 
     def load(self):
-        import xarray as xr
 
         with xr.open_zarr(self.path, consolidated=False) as ds:
             return ds.load()

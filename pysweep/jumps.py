@@ -12,7 +12,8 @@ amplitudes A_i, A_{i+1} and ΔA = A_{i+1} − A_i:
 
 (the side without steps, at the ends of a sweep, is left out). The second condition keeps a
 steep but smooth branch from counting as a jump: the step must stand out from the trend on both
-sides (with "either side", the last step of a steep branch before a flat one counted). (An earlier version compared with the median step of the whole sweep; on a
+sides (with "either side", the last step of a steep branch before a flat one counted).
+(An earlier version compared with the median step of the whole sweep; on a
 coarse grid, F ∈ [0, 8000] in steps of 50, the amplitude's proportional growth from F = 0 then
 passed as four "up jumps" at F = 25–175; with the local trend it does not.) Periodicity is
 "lost" where the stroboscopic period goes from k ≥ 1 to 0 (no period ≤ max_period) and

@@ -20,46 +20,18 @@ run on either.
 """
 from __future__ import annotations
 
-import math
-import types
 from dataclasses import dataclass, field
 
 import numpy as np
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Model
 
+from pysweep.build import resolve_model
+from pysweep.build.calculated import evaluate_calculated  # noqa: F401  (re-exported)
+from pysweep.build.calculated import exec_casadi_module as _exec_casadi_module
+from pysweep.build.compiler import compile_model
 from pysweep.errors import InputError, PysweepError, UnknownNameError
-
-
-def _exec_casadi_module(source: str, name: str) -> types.ModuleType:
-    module = types.ModuleType(name)
-    exec(compile(source, f"<rumoca casadi-ode {name}>", "exec"), module.__dict__)
-    return module
-
-
-def evaluate_calculated(model, overrides: dict[str, float]) -> dict[str, float]:
-    """All parameter values of ``model`` with ``overrides`` applied to the settable ones and the
-    calculated ones evaluated from their bindings.
-
-    Raises:
-        UnknownNameError: an override names no parameter, or a calculated one.
-    """
-    names = model.parameter_names
-    settable = [v.name for v in model.parameters if v.settable]
-    for key in overrides:
-        if key not in settable:
-            raise UnknownNameError(key, "settable parameter", settable)
-    p = np.array([0.0 if v.value is None else v.value for v in model.parameters])
-    for key, val in overrides.items():
-        p[names.index(key)] = float(val)
-    if model.casadi_calc_source:
-        calc = _exec_casadi_module(model.casadi_calc_source, model.identifier + "__calc").rhs
-        n_out = len(model.calc_targets)
-        for _ in range(model.calc_depth):
-            out = np.asarray(calc(0.0, np.zeros(n_out), np.zeros(0), p)).reshape(-1)
-            for (kind, index), value in zip(model.calc_targets, out):
-                if kind == "parameter":
-                    p[index] = value
-    return {n: float(v) for n, v in zip(names, p) if not math.isnan(v)}
-
+from pysweep.system import _unzip
 
 # --------------------------------------------------------------------------------------------
 # CasADi SX function -> vectorised NumPy function
@@ -196,8 +168,8 @@ class ModelFunctions(_ParameterLayout):
     casadi_function: object = field(repr=False)
 
     @classmethod
-    def from_compiled(cls, model) -> "ModelFunctions":
-        """Build from a ``fmu.compiler.CompiledModel`` (rumoca ``casadi-ode`` module + bindings)."""
+    def from_compiled(cls, model) -> ModelFunctions:
+        """Build from a ``pysweep.build.compiler.CompiledModel`` (rumoca ``casadi-ode`` module + bindings)."""
         import casadi as ca
 
         rhs = _exec_casadi_module(model.casadi_rhs_source, model.identifier).rhs
@@ -238,10 +210,8 @@ class ModelFunctions(_ParameterLayout):
         )
 
     @classmethod
-    def from_name(cls, model: str = "nondimensional", mo_path=None) -> "ModelFunctions":
+    def from_name(cls, model: str = "nondimensional", mo_path=None) -> ModelFunctions:
         """Compile a shipped model (``nondimensional``, ``duffing``, ...) or a class in ``mo_path``."""
-        from fmu.build import resolve_model
-        from fmu.compiler import compile_model
 
         path, cls_name = resolve_model(model, mo_path)
         return cls.from_compiled(compile_model(path, cls_name))
@@ -305,8 +275,6 @@ class FMUModelFunctions(_ParameterLayout):
     """
 
     def __init__(self, fmu_path, parameter_names=None, settable_names=None, fd_step: float = 1e-6):
-        from fmpy import read_model_description
-        from fmpy.fmi2 import FMU2Model
 
         self.fmu_path = str(fmu_path)
         from pathlib import Path
@@ -314,12 +282,12 @@ class FMUModelFunctions(_ParameterLayout):
         if not Path(self.fmu_path).is_file():
             raise InputError(f"no FMU file at {self.fmu_path!r}", value=self.fmu_path,
                              rule="the path of an existing FMI 2.0 .fmu file with Model Exchange",
-                             fix="build one with fmu.build.build_fmu(...) or fix the path")
+                             fix="build one with pysweep.build.builder.build_fmu(...) or fix the path")
         md = read_model_description(self.fmu_path)
         if md.modelExchange is None:
             raise InputError(f"{fmu_path} has no Model Exchange interface", value=str(fmu_path),
                              rule="FMUModelFunctions needs an FMI 2.0 Model Exchange FMU",
-                             fix="build the FMU with Model Exchange (fmu.build.build_fmu does)")
+                             fix="build the FMU with Model Exchange (pysweep.build.builder.build_fmu does)")
         self._vr = {v.name: v.valueReference for v in md.modelVariables}
         self.state_names = tuple(d.variable.derivative.name for d in md.derivatives)
         self.n_states = len(self.state_names)
@@ -330,7 +298,6 @@ class FMUModelFunctions(_ParameterLayout):
         self.provides_directional = bool(md.modelExchange.providesDirectionalDerivative)
         self.fd_step = fd_step
         self.n_calls = 0
-        from pysweep.system import _unzip  # one unzipped copy per FMU, removed at exit
 
         unzip = _unzip(Path(self.fmu_path))
         self._fmu = FMU2Model(guid=md.guid, unzipDirectory=unzip,
@@ -401,8 +368,10 @@ class FMUModelFunctions(_ParameterLayout):
         J = np.zeros((n, n))
         for j in range(n):
             h = self.fd_step * max(1.0, abs(x[j]))
-            xp = np.array(x, float); xp[j] += h
-            xm = np.array(x, float); xm[j] -= h
+            xp = np.array(x, float)
+            xp[j] += h
+            xm = np.array(x, float)
+            xm[j] -= h
             J[:, j] = (self._point(t, xp, p) - self._point(t, xm, p)) / (2 * h)
         return J
 

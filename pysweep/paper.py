@@ -15,6 +15,21 @@ from pathlib import Path
 
 import numpy as np
 
+from pysweep.build import build_fmu
+from pysweep.charts import lyapunov_chart
+from pysweep.errors import InputError
+from pysweep.hbm.charts import stability_chart
+from pysweep.hbm.frf import frf_analysis
+from pysweep.jumps import sweep_jumps
+from pysweep.modelfunctions import ModelFunctions
+from pysweep.plots_charts import plot_lyapunov_chart
+from pysweep.plots_hbm import plot_frf, plot_stability_chart
+from pysweep.plots_timedomain import plot_bifurcation, plot_phase
+from pysweep.results import write_dataset
+from pysweep.studies import parametric_study
+from pysweep.sweep import bifurcation, phase_portrait, sweeps_to_dataset
+from pysweep.system import FMUSystem
+
 OMEGA_BIF = 1.6903  # the paper's Ω for Figs. 4-6
 
 MODES = {
@@ -93,7 +108,6 @@ def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: in
     ("frf", "stability", "bifurcation", "phase", "chart", "studies"). The Lyapunov charts are
     stored in ``out_dir/data`` and resumed on a re-run with the same settings; ``fresh`` starts over.
     """
-    from pysweep.errors import InputError
 
     if mode not in MODES:
         raise InputError(f"mode {mode!r} is not quick or full", value=mode, rule="quick | full", fix="--quick")
@@ -102,7 +116,6 @@ def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: in
     out = Path(out_dir)
     (out / "data").mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()
-    from fmu.build import build_fmu
 
     fmu = build_fmu("nondimensional").path
     figures, numbers, checks, timings = [], {}, [], {}
@@ -138,10 +151,6 @@ def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: in
 
 # -- Fig. 2: HBM frequency response at F = 100 against time-domain sweeps ---------------------------
 def _fig2(fmu, out, s, fmt, figures, numbers, checks):
-    from pysweep.hbm.frf import frf_analysis
-    from pysweep.modelfunctions import ModelFunctions
-    from pysweep.plots_hbm import plot_frf
-    from pysweep.results import write_dataset
 
     mf = ModelFunctions.from_name("nondimensional")
     F, lo, hi = 100.0, 0.5, 2.5  # wide enough to show the resonances, not only the studied band
@@ -170,10 +179,6 @@ def _fig2(fmu, out, s, fmt, figures, numbers, checks):
 
 # -- Fig. 3: F–Ω stability chart (the paper's H = 1 and the converged H = 3) ------------------------
 def _fig3(out, s, fmt, figures, numbers, checks):
-    from pysweep.hbm.charts import stability_chart
-    from pysweep.modelfunctions import ModelFunctions
-    from pysweep.plots_hbm import plot_stability_chart
-    from pysweep.results import write_dataset
 
     mf = ModelFunctions.from_name("nondimensional")
     F = np.linspace(0, 500, s["stability_F"])
@@ -210,11 +215,6 @@ def _fig3_vs_fig4(numbers, checks):
 
 # -- Figs. 4-5: bifurcation diagrams with Lyapunov spectra ------------------------------------------
 def _fig45(fmu, out, s, fmt, figures, numbers, checks):
-    from pysweep.jumps import sweep_jumps
-    from pysweep.plots_timedomain import plot_bifurcation
-    from pysweep.results import write_dataset
-    from pysweep.sweep import bifurcation, sweeps_to_dataset
-    from pysweep.system import FMUSystem
 
     with FMUSystem(fmu) as system:
         for fig, F_max, n, n_lyap in (("fig4", 500.0, s["fig4_F"], s["fig4_lyap"]),
@@ -250,10 +250,6 @@ def _fig45(fmu, out, s, fmt, figures, numbers, checks):
 
 # -- Fig. 6: phase portraits and Poincaré maps -------------------------------------------------------
 def _fig6(fmu, out, s, fmt, figures, numbers, checks):
-    from pysweep.plots_timedomain import plot_phase
-    from pysweep.results import write_dataset
-    from pysweep.sweep import phase_portrait
-    from pysweep.system import FMUSystem
 
     expected = {100.0: "periodic", 300.0: "quasi-periodic", 7900.0: "chaotic"}
     entry = {}
@@ -276,8 +272,6 @@ def _fig6(fmu, out, s, fmt, figures, numbers, checks):
 
 # -- Fig. 7: Lyapunov charts -------------------------------------------------------------------------
 def _fig7(fmu, out, s, fmt, figures, numbers, checks, workers, progress, fresh):
-    from pysweep.charts import lyapunov_chart
-    from pysweep.plots_charts import plot_lyapunov_chart
 
     chart = lyapunov_chart(fmu, omegas=np.linspace(1.4, 2.0, s["chart_Omega"]),
                            F_values=np.linspace(0, 500, s["chart_F"]), n_transient=s["chart_transient"],
@@ -301,7 +295,6 @@ def _fig7(fmu, out, s, fmt, figures, numbers, checks, workers, progress, fresh):
 
 # -- Figs. 8-10: parametric studies ------------------------------------------------------------------
 def _figs8_10(fmu, out, s, fmt, figures, numbers, checks, workers, progress, fresh):
-    from pysweep.studies import parametric_study
 
     for fig, (name, values, om, critical) in zip(("fig8", "fig9", "fig10"), STUDIES):
         study = parametric_study(name, values, fmu=fmu, omegas=np.linspace(1.4, 2.0, s["study_Omega"]),

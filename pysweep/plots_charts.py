@@ -3,14 +3,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-
+from pysweep.plotting import pyplot as _plt
 from pysweep.plotting import save_figure
 
 CLASS_COLOURS = ("#d9ecd0", "#f4b183", "#c00000")  # periodic, quasi-periodic, chaotic
 FAILED_COLOUR = "#bbbbbb"
 
 
-from pysweep.plotting import pyplot as _plt
 
 
 def _save(fig, path) -> Path:

@@ -1,8 +1,11 @@
 """Figures of the harmonic-balance analyses: one function per figure kind."""
 from __future__ import annotations
 
-
 import numpy as np
+
+from pysweep.hbm.floquet import BIFURCATION_CODES
+from pysweep.plotting import pyplot as _pyplot
+from pysweep.plotting import save_figure
 
 STATE_LABELS = {"xa": r"$y_a$ (hand-arm, xa)", "xH": r"$y_H$ (machine, xH)", "xN": r"$y_N$ (absorber, xN)"}
 
@@ -17,8 +20,6 @@ def _split_runs(mask):
     return runs
 
 
-from pysweep.plotting import pyplot as _pyplot
-from pysweep.plotting import save_figure
 
 
 def _branch_amplitude_near(branch, omega, amp):
@@ -123,7 +124,6 @@ def plot_stability_chart(chart, path, *, title=None):
     plt = _pyplot()
     from matplotlib.colors import BoundaryNorm, ListedColormap, TwoSlopeNorm
 
-    from pysweep.hbm.floquet import BIFURCATION_CODES
 
     Om, F = chart.Omega, chart.F
     fig, axes = plt.subplots(1, 2, figsize=(13, 5.2), sharey=True)

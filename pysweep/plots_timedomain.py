@@ -5,15 +5,15 @@ spectrum below (Alabi et al. 2023 Figs. 4–5), phase portraits with Poincaré m
 ``plot_bifurcation`` / ``plot_phase`` / ``plot_phase_grid`` save it (PNG or SVG by the suffix)."""
 from __future__ import annotations
 
-
 import numpy as np
+
+from pysweep.plotting import pyplot as _plt
+from pysweep.plotting import save_figure as _save
 
 CLASS_COLOURS = {"quasi-periodic": "#f4b183", "chaotic": "#c00000"}  # as plots_charts; periodic unshaded
 CLASS_ALPHA = 0.25
 
 
-from pysweep.plotting import pyplot as _plt
-from pysweep.plotting import save_figure as _save
 
 
 def _omega_of(r) -> float | None:

@@ -12,8 +12,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
 from pysweep.errors import InputError
+from pysweep.provenance import provenance_attrs
 
 
 @dataclass(frozen=True)
@@ -82,9 +84,7 @@ class SweepResult:
 
     def to_dataset(self):
         """xarray Dataset with dims (point, coordinate, extremum, period, state[, exponent])."""
-        import xarray as xr
 
-        from pysweep.provenance import provenance_attrs
 
         n = len(self.values)
         dv = {
@@ -185,9 +185,7 @@ class LyapunovResult:
                 "n_steps": self.n_steps, "status": self.status, "message": self.message}
 
     def to_dataset(self):
-        import xarray as xr
 
-        from pysweep.provenance import provenance_attrs
 
         dv = {
             "exponents": (("exponent",), self.exponents),
@@ -230,9 +228,7 @@ class PhaseResult:
     multiplier: float = float("nan")
 
     def to_dataset(self):
-        import xarray as xr
 
-        from pysweep.provenance import provenance_attrs
 
         n = len(self.state_names)
         names = list(self.state_names) + [f"der({s})" for s in self.state_names]

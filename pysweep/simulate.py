@@ -5,9 +5,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import fmpy
 import numpy as np
+import xarray as xr
+from fmpy import read_model_description
 
 from pysweep.errors import InputError, UnknownNameError
+from pysweep.plotting import pyplot, save_figure
+from pysweep.provenance import provenance_attrs
 
 
 @dataclass(frozen=True)
@@ -33,9 +38,7 @@ class SimulationResult:
     message: str = "the simulation reached stop_time"
 
     def to_dataset(self):
-        import xarray as xr
 
-        from pysweep.provenance import provenance_attrs
 
         ds = xr.Dataset({k: ("time", v) for k, v in self.values.items()}, coords={"time": self.time})
         ds.attrs.update(provenance_attrs({**self.settings, "start_values": self.start_values},
@@ -107,8 +110,6 @@ def simulate(
         UnknownNameError: a parameter or start value the FMU does not have.
         InputError: stop_time not after start_time, a non-positive output_interval.
     """
-    import fmpy
-    from fmpy import read_model_description
 
     fmu_path = Path(fmu_path)
     parameters, start_values = dict(parameters or {}), dict(start_values or {})
@@ -147,7 +148,6 @@ def simulate(
 
 
 def plot_simulation(result: SimulationResult, path: str | Path, variables: list[str] | None = None) -> Path:
-    from pysweep.plotting import pyplot, save_figure
 
     plt = pyplot()
     names = variables or list(result.values)

@@ -8,7 +8,14 @@ from pathlib import Path
 
 import numpy as np
 
+from pysweep.build import build_fmu
+from pysweep.charts import lyapunov_chart
 from pysweep.errors import InputError
+from pysweep.jumps import sweep_jumps
+from pysweep.plots_charts import plot_study_charts
+from pysweep.plots_timedomain import plot_bifurcation
+from pysweep.sweep import bifurcation
+from pysweep.system import FMUSystem
 
 
 @dataclass(frozen=True)
@@ -83,7 +90,6 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
     (``pysweep.jumps.detect_jumps`` rule, ``jump_settings``) for each value; a table of unsafe
     area and onset F (``direction`` sweeps, the paper's choice: backward).
     """
-    from pysweep.charts import lyapunov_chart
 
     if parameter in ("F", "Omega"):
         raise InputError(f"{parameter} is an axis of the charts, it cannot be the studied parameter",
@@ -94,7 +100,6 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
         raise InputError("no values to study", value=values, rule="at least one value",
                          fix="e.g. --values 1.3e-8,1.9e-8,2.7e-8")
     if fmu is None:
-        from fmu.build import build_fmu
 
         fmu = build_fmu(model).path
     parameters = dict(parameters or {})
@@ -107,9 +112,6 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
                                    store=store, fresh=fresh, workers=workers,
                                    scheduler=scheduler, progress=progress)
     if bifurcation_omega is not None:
-        from pysweep.jumps import sweep_jumps
-        from pysweep.sweep import bifurcation
-        from pysweep.system import FMUSystem
 
         grid = np.linspace(0, 500, 251) if bifurcation_F is None else np.asarray(bifurcation_F, float)
         with FMUSystem(fmu, tolerance=tolerance) as system:
@@ -119,13 +121,11 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
                                       n_transient=n_transient, n_periods=n_periods, progress=progress)
                 jumps[v] = {d: sweep_jumps(r, **(jump_settings or {})) for d, r in bifs[v].items()}
     if out_dir is not None:
-        from pysweep.plots_charts import plot_study_charts
 
         out = Path(out_dir)
         figures.append(plot_study_charts(parameter, charts, out / f"study_{parameter}_charts.{figure_format}",
                                          direction=direction))
         if bifs:
-            from pysweep.plots_timedomain import plot_bifurcation
 
             for v in values:
                 figures.append(plot_bifurcation(

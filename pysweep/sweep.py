@@ -18,9 +18,11 @@ import math
 import time
 
 import numpy as np
+import xarray as xr
 
-from pysweep.errors import FMICallError, InputError
-from pysweep.results import SweepResult, write_dataset
+from pysweep.errors import FMICallError, InputError, UnknownNameError
+from pysweep.lyapunov import TwinRuns, floquet_spectrum, lyapunov_spectrum
+from pysweep.results import PhaseResult, SweepResult, write_dataset
 from pysweep.sampling import find_extrema, period_of, spread_of
 from pysweep.system import FMUSystem, periodic_orbit
 
@@ -220,7 +222,6 @@ def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "
         points before it are kept, ``done`` marks them).
     """
     if parameter not in system.parameter_names:
-        from pysweep.errors import UnknownNameError
 
         raise UnknownNameError(parameter, "parameter", list(system.parameter_names))
     v = _check_values(values)
@@ -271,7 +272,6 @@ def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "
         period=np.zeros(n, np.int64), multiplier=np.full(n, np.nan), wall_time=np.zeros(n))
     lyap = None
     if lyapunov is not None:
-        from pysweep.lyapunov import TwinRuns
 
         twins = TwinRuns(system, n_twins=lyapunov.get("n_exponents"))
         lyap = dict(exponents=None, spread=None, cls=np.full(n, "", dtype=object))
@@ -351,7 +351,6 @@ def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "
                 arrays["period"][i] = stroboscopic_period(None, pts, x_start, max_period=max_period,
                                                           rtol=period_rtol, atol=period_atol)[0]
             if lyap is not None:
-                from pysweep.lyapunov import floquet_spectrum, lyapunov_spectrum
 
                 kw = dict(lyapunov)
                 method = kw.pop("method", "twin")
@@ -421,7 +420,6 @@ def bifurcation(system: FMUSystem, values, parameter: str = "F", *, direction: s
 def sweeps_to_dataset(results: dict[str, SweepResult]):
     """sweeps_to_dataset(results) -> xarray.Dataset with a leading ``direction`` dimension; points
     are indexed by the parameter value in ascending order so the directions align."""
-    import xarray as xr
 
     parts = []
     for d, r in results.items():
@@ -523,7 +521,6 @@ def phase_portrait(system: FMUSystem, F: float | None = None, omega: float | Non
     class comes from the spectrum; otherwise from the Poincaré points ("periodic" with period k,
     else "not periodic"). Arrays: t (K,), trajectory (K, 2N), poincare (n_periods, N).
     """
-    from pysweep.results import PhaseResult
 
     if F is None:
         F = system.parameter_value(parameter)
@@ -560,7 +557,6 @@ def phase_portrait(system: FMUSystem, F: float | None = None, omega: float | Non
                                     atol=period_atol, check=period_check)
     lres = None
     if lyapunov is not None:
-        from pysweep.lyapunov import lyapunov_spectrum
 
         lres = lyapunov_spectrum(system, state=x_start, n_transient=0, omega=2 * math.pi / T, **lyapunov)
         cls = lres.classification

@@ -31,8 +31,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
 
+from pysweep.build import build_fmu
 from pysweep.errors import FMICallError, InputError, PysweepError, UnknownNameError
+from pysweep.results import PeriodicOrbit
 
 _c_double_p = ctypes.c_void_p  # we pass raw addresses
 
@@ -49,7 +54,6 @@ atexit.register(_cleanup_unzipped)
 
 
 def _unzip(fmu_path: Path) -> str:
-    from fmpy import extract
 
     st = fmu_path.stat()
     key = (str(fmu_path.resolve()), st.st_mtime_ns, st.st_size)
@@ -103,7 +107,7 @@ class FMUSystem:
 
     def __init__(self, fmu, *, parameters: dict | None = None, tolerance: float = 1e-8,
                  state_names: list[str] | None = None, instance_name: str | None = None,
-                 _template: "FMUSystem | None" = None):
+                 _template: FMUSystem | None = None):
         if _template is not None:
             self.fmu_path = _template.fmu_path
             self.model_description = _template.model_description
@@ -113,8 +117,7 @@ class FMUSystem:
             if not self.fmu_path.is_file():
                 raise InputError(f"no FMU file at {str(fmu)!r}", value=str(fmu),
                                  rule="the path of an existing .fmu file",
-                                 fix="build one with pysweep build / fmu.build.build_fmu, or fix the path")
-            from fmpy import read_model_description
+                                 fix="build one with pysweep build / pysweep.build.builder.build_fmu, or fix the path")
 
             try:
                 self.model_description = read_model_description(str(self.fmu_path))
@@ -196,7 +199,6 @@ class FMUSystem:
     def _instantiate(self):
         md = self.model_description
         if md.fmiVersion.startswith("2"):
-            from fmpy.fmi2 import FMU2Slave
 
             self._slave = FMU2Slave(guid=md.guid, unzipDirectory=self._unzipdir,
                                     modelIdentifier=md.coSimulation.modelIdentifier,
@@ -219,7 +221,6 @@ class FMUSystem:
             self._exit = proto("fmi2ExitInitializationMode", vp)
             self._v3 = False
         elif md.fmiVersion.startswith("3"):
-            from fmpy.fmi3 import FMU3Slave
 
             self._slave = FMU3Slave(instantiationToken=md.instantiationToken, unzipDirectory=self._unzipdir,
                                     modelIdentifier=md.coSimulation.modelIdentifier,
@@ -465,7 +466,7 @@ class FMUSystem:
         self.t = snap.t
         self._initialised = True
 
-    def clone(self) -> "FMUSystem":
+    def clone(self) -> FMUSystem:
         """clone(): a new instance of the same FMU with the same parameters and tolerance."""
         return FMUSystem(None, tolerance=self.tolerance, state_names=list(self.state_names),
                          _template=self)
@@ -578,7 +579,6 @@ def periodic_orbit(system: FMUSystem, x0, period: float, k: int = 1, *, t0: floa
         (e.g. near a fold, where ∂P^k/∂x − I is singular, or a diverging run) is data:
         ``converged=False`` with the last iterate. The system is left at the end of the last run.
     """
-    from pysweep.results import PeriodicOrbit
 
     if not (period > 0 and np.isfinite(period)):
         raise InputError(f"period {period!r} is not positive", value=period, rule="period > 0",
@@ -645,9 +645,8 @@ def periodic_orbit(system: FMUSystem, x0, period: float, k: int = 1, *, t0: floa
 def open_system(fmu=None, *, model: str | None = None, parameters: dict | None = None,
                 tolerance: float = 1e-8) -> FMUSystem:
     """open_system(fmu=None, *, model=None, parameters=None, tolerance=1e-8): an FMUSystem of the
-    given FMU file, or of a shipped model built with ``fmu.build.build_fmu(model)``."""
+    given FMU file, or of a shipped model built with ``pysweep.build.builder.build_fmu(model)``."""
     if fmu is None:
-        from fmu.build import build_fmu
 
         fmu = build_fmu(model or "nondimensional").path
     return FMUSystem(fmu, parameters=parameters, tolerance=tolerance)

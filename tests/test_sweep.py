@@ -303,10 +303,10 @@ def test_cli_bifurcation_lyapunov_figure_shows_the_spectrum(fmus, tmp_path, caps
     layout, and the figure's lower panels hold exactly the computed spectra (the six exponents of
     the state part; the phase exponent's exact 0 is the black line), titled with the direction
     and Omega, the quasi-periodic F range shaded."""
+    import matplotlib.image as mpimg
+
     from pysweep.cli import main
     from pysweep.plots_timedomain import bifurcation_figure
-
-    import matplotlib.image as mpimg
 
     out, fig_path = tmp_path / "b.nc", tmp_path / "b.png"
     rc = main(["bifurcation", "--fmu", str(fmus["nondimensional"]), "--grid", "0:300:16", "--omega", "1.6903",

@@ -9,6 +9,9 @@ import argparse
 import importlib
 import sys
 
+from pysweep._version import __version__
+from pysweep.errors import PysweepError
+
 COMMAND_MODULES = (
     "pysweep.cli.build",
     "pysweep.cli.simulate",
@@ -21,6 +24,8 @@ COMMAND_MODULES = (
 
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pysweep", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"pysweep {__version__}",
+                        help="print the version and exit")
     sub = parser.add_subparsers(dest="command", required=True)
     for name in COMMAND_MODULES:
         try:
@@ -34,7 +39,6 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from pysweep.errors import PysweepError
 
     args = make_parser().parse_args(argv)
     try:

@@ -1,6 +1,9 @@
 """pysweep build: compile Modelica models to FMUs (or reuse the cached ones)."""
 from __future__ import annotations
 
+from pysweep import build_fmu
+from pysweep.build import MODELS
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("build", help="build the FMU of a model (prints the path of each FMU)")
@@ -15,8 +18,6 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from fmu.build import MODELS
-    from pysweep import build_fmu
 
     names = args.model or ([None] if args.mo else ["all"])
     if "all" in names:

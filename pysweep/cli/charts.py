@@ -4,7 +4,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from pysweep.build import build_fmu
+from pysweep.charts import lyapunov_chart
 from pysweep.cli.common import add_model_arguments, parse_assignments, parse_grid
+from pysweep.errors import InputError
+from pysweep.plots_charts import plot_lyapunov_chart
+from pysweep.studies import parametric_study
 
 
 def _chart_arguments(p) -> None:
@@ -46,7 +51,6 @@ def add_parser(sub) -> None:
 
 
 def _common(args) -> dict:
-    from fmu.build import build_fmu
 
     fmu = args.fmu or build_fmu(args.model, mo_path=args.mo).path
     return dict(fmu=fmu, omegas=parse_grid(args.omega, "--omega"), F_values=parse_grid(args.F, "--F"),
@@ -57,8 +61,6 @@ def _common(args) -> dict:
 
 
 def run_chart(args) -> int:
-    from pysweep.charts import lyapunov_chart
-    from pysweep.plots_charts import plot_lyapunov_chart
 
     out = Path(args.out)
     chart = lyapunov_chart(**_common(args), parameters=parse_assignments(args.set),
@@ -75,12 +77,10 @@ def run_chart(args) -> int:
 
 
 def run_study(args) -> int:
-    from pysweep.studies import parametric_study
 
     try:
         values = [float(v) for v in args.values.split(",") if v.strip()]
     except ValueError:
-        from pysweep.errors import InputError
 
         raise InputError(f"--values {args.values!r} is not a comma-separated list of numbers",
                          value=args.values, fix="e.g. --values 1.3e-8,1.9e-8,2.7e-8") from None

@@ -5,7 +5,16 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
+
 from pysweep.cli.common import add_model_arguments, parse_assignments, parse_grid
+from pysweep.errors import InputError
+from pysweep.hbm.charts import stability_chart
+from pysweep.hbm.frf import frf_analysis
+from pysweep.modelfunctions import ModelFunctions
+from pysweep.plots_hbm import plot_frf, plot_stability_chart
+from pysweep.results import write_dataset
+from pysweep.sweep import sweeps_to_dataset
 
 
 def _harmonics(text):
@@ -49,19 +58,13 @@ def add_parser(sub) -> None:
 
 
 def _functions(args):
-    from pysweep.modelfunctions import ModelFunctions
 
     return ModelFunctions.from_name(args.model, args.mo)
 
 
 def run_frf(args) -> int:
-    import numpy as np
 
-    from pysweep.hbm.frf import frf_analysis
-    from pysweep.plots_hbm import plot_frf
-    from pysweep.results import write_dataset
 
-    from pysweep.errors import InputError
 
     mf = _functions(args)
     params = parse_assignments(args.set)
@@ -83,7 +86,6 @@ def run_frf(args) -> int:
                                    "multiplier_change": check.multiplier_change.tolist()}
     out = write_dataset(branches[0].to_dataset(), args.output)
     if sweeps:
-        from pysweep.sweep import sweeps_to_dataset
 
         sw_path = Path(args.output).with_name(Path(args.output).stem + ".sweeps" + Path(args.output).suffix)
         info["sweeps_output"] = str(write_dataset(sweeps_to_dataset(sweeps), sw_path))
@@ -99,9 +101,6 @@ def run_frf(args) -> int:
 
 
 def run_stability(args) -> int:
-    from pysweep.hbm.charts import stability_chart
-    from pysweep.plots_hbm import plot_stability_chart
-    from pysweep.results import write_dataset
 
     mf = _functions(args)
     chart = stability_chart(mf, F=parse_grid(args.F, "--F"), Omega=parse_grid(args.omega, "--omega"),

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import json
 
+from pysweep.paper import reproduce_paper
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("paper", help="reproduce Figs. 2-10 of the paper into a folder with a Markdown report")
@@ -22,7 +24,6 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from pysweep.paper import reproduce_paper
 
     result = reproduce_paper(args.out, mode=args.mode, workers=args.workers, fmt=args.format,
                              only=tuple(args.only) if args.only else None, progress=not args.json,

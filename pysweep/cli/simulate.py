@@ -3,7 +3,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from pysweep import build_fmu, simulate
 from pysweep.cli.common import add_model_arguments, parse_assignments
+from pysweep.simulate import plot_simulation
 
 
 def add_parser(sub) -> None:
@@ -21,8 +23,6 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from pysweep import build_fmu, simulate
-    from pysweep.simulate import plot_simulation
 
     fmu = args.fmu or build_fmu(args.model, mo_path=args.mo).path
     result = simulate(fmu, stop_time=args.stop_time, parameters=parse_assignments(args.set),

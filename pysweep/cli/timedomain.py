@@ -8,17 +8,22 @@ from pathlib import Path
 
 import numpy as np
 
+from pysweep.build import build_fmu
 from pysweep.cli.common import add_model_arguments, nonnegative_float, parse_assignments, parse_grid
-from pysweep.errors import InputError
+from pysweep.errors import InputError, UnknownNameError
+from pysweep.jumps import sweep_jumps
+from pysweep.lyapunov import lyapunov_spectrum
+from pysweep.plots_timedomain import plot_bifurcation, plot_phase_grid
+from pysweep.results import write_dataset
+from pysweep.sweep import bifurcation, phase_portrait, sweep, sweeps_to_dataset
+from pysweep.system import FMUSystem
 
 
 def _open_system(args):
-    from pysweep.system import FMUSystem
 
     if args.fmu:
         path = args.fmu
     else:
-        from fmu.build import build_fmu
 
         path = build_fmu(args.model, mo_path=args.mo).path
     params = parse_assignments(args.set)
@@ -109,7 +114,6 @@ def _emit(args, summary: dict, text: str):
 
 
 def _run_sweeps(args):
-    from pysweep.sweep import bifurcation
 
     _check_outputs(args)
     values = parse_grid(args.grid, "--grid")
@@ -131,8 +135,6 @@ def _run_sweeps(args):
 def _write_sweeps(args, res, checkpoint):
     if not args.out:
         return None
-    from pysweep.results import write_dataset
-    from pysweep.sweep import sweeps_to_dataset
 
     write_dataset(sweeps_to_dataset(res), args.out)
     if checkpoint is not None:  # the per-direction checkpoints are superseded
@@ -159,13 +161,11 @@ def _figure_title(args, system, what: str) -> str:
 
 
 def cmd_bifurcation(args):
-    from pysweep.jumps import sweep_jumps
 
     system, res, cp, wall = _run_sweeps(args)
     jumps = {d: sweep_jumps(r) for d, r in res.items()}
     out = _write_sweeps(args, res, cp)
     if args.figure:
-        from pysweep.plots_timedomain import plot_bifurcation
 
         what = f"bifurcation diagram in {args.parameter}" + (" with Lyapunov spectra" if args.lyapunov else "")
         plot_bifurcation(res, args.figure, jumps=jumps, show_poincare=args.poincare,
@@ -187,13 +187,11 @@ def cmd_bifurcation(args):
 
 
 def cmd_jumps(args):
-    from pysweep.jumps import sweep_jumps
 
     system, res, cp, wall = _run_sweeps(args)
     jumps = {d: sweep_jumps(r, rel_jump=args.rel_jump, trend_factor=args.trend_factor) for d, r in res.items()}
     out = _write_sweeps(args, res, cp)
     if args.figure:
-        from pysweep.plots_timedomain import plot_bifurcation
 
         plot_bifurcation(res, args.figure, jumps=jumps, show_poincare=args.poincare,
                          title=_figure_title(args, system, f"jumps in {args.parameter}"))
@@ -209,7 +207,6 @@ def cmd_jumps(args):
 
 
 def _reach_state(args, system):
-    from pysweep.sweep import sweep
 
     F = system.parameter_value("F") if "F" in system.parameter_names else None
     if args.approach == "forward" and F is not None and F > 0:
@@ -223,7 +220,6 @@ def _reach_state(args, system):
 
 
 def cmd_lyapunov(args):
-    from pysweep.lyapunov import lyapunov_spectrum
 
     _check_outputs(args)
     if args.figure:
@@ -236,7 +232,6 @@ def cmd_lyapunov(args):
                           n_periods=args.n_periods, dt=args.dt, d0=args.d0, tol=args.tol,
                           progress=not args.no_progress)
     if args.out:
-        from pysweep.results import write_dataset
 
         write_dataset(r.to_dataset(), args.out)
     summary = dict(r.summary(), command="lyapunov", out=args.out, parameters=system.parameters)
@@ -261,7 +256,6 @@ def _parse_values(text: str | None):
 
 
 def cmd_phase(args):
-    from pysweep.sweep import phase_portrait
 
     _check_outputs(args)
     values = _parse_values(args.values)
@@ -270,7 +264,6 @@ def cmd_phase(args):
         F = system.parameter_value(args.parameter) if args.parameter in system.parameter_names else None
         values = [F]
     elif args.parameter not in system.parameter_names:
-        from pysweep.errors import UnknownNameError
 
         raise UnknownNameError(args.parameter, "parameter", list(system.parameter_names))
     results = []
@@ -281,14 +274,12 @@ def cmd_phase(args):
                                       lyapunov={"n_periods": args.lyapunov_periods} if args.lyapunov else None))
     outs = []
     if args.out:
-        from pysweep.results import write_dataset
 
         p = Path(args.out)
         for v, r in zip(values, results):
             target = p if len(values) == 1 else p.with_name(f"{p.stem}.{args.parameter}={v:g}{p.suffix}")
             outs.append(str(write_dataset(r.to_dataset(), target)))
     if args.figure:
-        from pysweep.plots_timedomain import plot_phase_grid
 
         what = "phase portraits and Poincaré maps" + (" after a forward sweep" if args.approach == "forward" else "")
         plot_phase_grid(results, args.figure, title=_figure_title(args, system, what))

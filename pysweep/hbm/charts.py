@@ -41,10 +41,14 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import xarray as xr
 
 from pysweep.errors import InputError
 from pysweep.hbm.floquet import BIFURCATION_CODES, crossing_kind, hill_exponents
+from pysweep.hbm.fourier import evaluate
+from pysweep.hbm.frf import _functions
 from pysweep.hbm.residual import HBMProblem
+from pysweep.provenance import provenance_attrs
 
 
 def _check_grid(values, name):
@@ -75,7 +79,6 @@ def batched_monodromy(problem: HBMProblem, X, p, *, n_steps: int = 48) -> np.nda
     Xc = problem.unflatten(X)
     Om = p[:, problem.frequency_index]
     th = 2 * np.pi * np.arange(Nj) / Nj
-    from pysweep.hbm.fourier import evaluate
 
     xs = evaluate(Xc, th)  # (B, Nj, n)
     J = fns.jac_x(th[None, :] / Om[:, None], xs, p[:, None, :])  # (B, Nj, n, n)
@@ -206,7 +209,7 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
         from tqdm import tqdm
 
         bar = tqdm(total=B, desc=f"chart: columns done (H={problem.n_harmonics})", leave=False)
-    for step in range(max_steps):
+    for _step in range(max_steps):
         idx = np.nonzero(active)[0]
         if idx.size == 0:
             break
@@ -584,9 +587,7 @@ class StabilityChart:
     parameters: dict = field(default_factory=dict)
 
     def to_dataset(self):
-        import xarray as xr
 
-        from pysweep.provenance import provenance_attrs
 
         attrs = provenance_attrs(self.settings, parameters=self.parameters)
         attrs.update(kind="stability_chart", n_harmonics=self.n_harmonics, n_samples=self.n_samples,
@@ -640,7 +641,6 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
     ``overshoot``: the branches are continued to ``overshoot``·max(F), so that pieces which come
     back into the chart after a fold above max(F) are counted.
     """
-    from pysweep.hbm.frf import _functions
 
     t_start = time.perf_counter()
     fns = _functions(model)

@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.integrate import solve_ivp
 
 from pysweep.errors import InputError
 from pysweep.hbm.fourier import evaluate
@@ -78,7 +79,6 @@ def monodromy_matrix(problem, X, p, *, n_steps: int = 200, method: str = "rk4") 
     fns = problem.functions
     batch = Xc.shape[:-2]
     if method == "dop853":
-        from scipy.integrate import solve_ivp
 
         out = np.empty(batch + (n, n))
         pb = np.broadcast_to(p, batch + p.shape[-1:])

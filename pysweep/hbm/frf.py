@@ -14,19 +14,22 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import xarray as xr
 
 from pysweep.errors import InputError
 from pysweep.hbm.continuation import Branch, continuation, newton
-from pysweep.hbm.floquet import (classify_crossing, floquet_hill,
-                                 floquet_monodromy)
+from pysweep.hbm.floquet import classify_crossing, floquet_hill, floquet_monodromy
 from pysweep.hbm.fourier import amplitude as _amplitude
 from pysweep.hbm.residual import HBMProblem
+from pysweep.modelfunctions import ModelFunctions
+from pysweep.provenance import provenance_attrs
+from pysweep.sweep import bifurcation
+from pysweep.system import open_system
 
 DEFAULT_STATE = "xa"
 
 
 def _functions(model):
-    from pysweep.modelfunctions import ModelFunctions
 
     if isinstance(model, str) or model is None:
         return ModelFunctions.from_name(model or "nondimensional")
@@ -119,9 +122,7 @@ class HBMBranch:
     def to_dataset(self):
         """xarray Dataset (dims ``point``, ``coefficient``, ``state``, ``multiplier``); settings,
         parameters and provenance in the attributes; complex multipliers stored as re/im."""
-        import xarray as xr
 
-        from pysweep.provenance import provenance_attrs
 
         m = len(self.values)
         data = {
@@ -464,8 +465,6 @@ def frf_analysis(functions, *, F: float, omega_grid, parameters: dict | None = N
                                            parameters=params, state=state, stability=stability))
     sweeps = None
     if sweep:
-        from pysweep.sweep import bifurcation
-        from pysweep.system import open_system
 
         with open_system(fmu, model=model, parameters=dict(params, F=F)) as system:
             sweeps = bifurcation(system, grid, "Omega", direction="both", n_transient=n_transient,

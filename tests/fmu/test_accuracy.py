@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from pysweep import simulate
-from tests.oracles import (NOMINAL, STATE_ORDER, duffing_rhs, linear_free_response, nvai_rhs,
-                           reference_solution)
+from tests.oracles import NOMINAL, STATE_ORDER, duffing_rhs, linear_free_response, nvai_rhs, reference_solution
 
 T_END = 200.0
 N_OUT = 2001

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from fmu.build import MODELS, build_fmu
-from pysweep.errors import ToolchainError, BuildError
+from pysweep.build import MODELS, build_fmu
+from pysweep.errors import BuildError, ToolchainError
 
 FMI2_FUNCTIONS = """fmi2GetTypesPlatform fmi2GetVersion fmi2SetDebugLogging fmi2Instantiate fmi2FreeInstance
 fmi2SetupExperiment fmi2EnterInitializationMode fmi2ExitInitializationMode fmi2Terminate fmi2Reset

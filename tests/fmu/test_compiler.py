@@ -5,10 +5,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 import rumoca
-from fmu.build import MODELICA_DIR
-from fmu.compiler import compile_model, scope_equation_blocks
+
+from pysweep.build import MODELICA_DIR
+from pysweep.build.compiler import compile_model, scope_equation_blocks
 from pysweep.errors import ModelicaError
 from pysweep.modelfunctions import evaluate_calculated
 from tests.oracles import NOMINAL

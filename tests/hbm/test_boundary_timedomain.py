@@ -59,7 +59,7 @@ def charts(nvai, converged_h):
 
 @pytest.fixture(scope="module")
 def system():
-    from fmu.build import build_fmu
+    from pysweep.build import build_fmu
     from pysweep.system import FMUSystem
 
     with FMUSystem(build_fmu("nondimensional").path) as s:

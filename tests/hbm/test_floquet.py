@@ -5,12 +5,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from tests.oracles import SPEC, spec_jac, spec_rhs
-from pysweep.hbm.floquet import (classify_crossing, floquet_hill, floquet_monodromy,
-                                 multiplier_distance)
+from pysweep.hbm.floquet import classify_crossing, floquet_hill, floquet_monodromy, multiplier_distance
 from pysweep.hbm.fourier import evaluate
 from pysweep.hbm.frf import start_from_rest
 from pysweep.hbm.residual import HBMProblem
+from tests.oracles import SPEC, spec_jac, spec_rhs
 
 
 def lyapunov_reference(P, x0, n_periods=150, n_transient=40, n_align=30):

@@ -15,7 +15,7 @@ OMEGA_RANGE = (1.55, 1.75)
 
 @pytest.fixture(scope="module")
 def fmu_functions(nvai):
-    from fmu.build import build_fmu
+    from pysweep.build import build_fmu
     from pysweep.modelfunctions import FMUModelFunctions
 
     fm = FMUModelFunctions(build_fmu("nondimensional").path, parameter_names=nvai.parameter_names,

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from tests.oracles import SPEC, spec_rhs
 from pysweep.hbm.fourier import evaluate
 from pysweep.hbm.frf import frequency_response
+from tests.oracles import SPEC, spec_rhs
 
 OMEGAS = (1.4, 1.55, 1.7, 1.85, 2.0)
 
@@ -48,7 +48,7 @@ def test_hbm_amplitudes_converge_to_time_domain(branches, reference):
     for H, b in branches.items():
         assert b.success and b.n_harmonics == H
         e = []
-        for W, (Wi, A_ref) in reference.items():
+        for Wi, A_ref in reference.values():
             A = np.interp(Wi, b.values, b.amplitude)
             e.append(abs(A - A_ref) / A_ref)
         errs[H] = max(e)

@@ -13,15 +13,18 @@ import shutil
 import subprocess
 import tempfile
 import zipfile
-from dataclasses import dataclass
 from pathlib import Path
 
-from pysweep.errors import BuildError, ToolchainError
+import fmpy
+from fmpy.validation import validate_fmu
 
-PROJECT_ROOT = Path(__file__).resolve().parent.parent
-MODELICA_DIR = PROJECT_ROOT / "modelica"
-GLUE_DIR = Path(__file__).resolve().parent / "fmi2"
-DEFAULT_CACHE = PROJECT_ROOT / "build" / "fmus"
+from pysweep.build.cache import BuiltFMU, writable_cache
+from pysweep.build.compiler import RUMOCA_VERSION, c_identifier, compile_model, default_model_name
+from pysweep.build.description import model_config_h, model_description_xml, model_glue_c, model_guid
+from pysweep.build.openmodelica import build_with_openmodelica
+from pysweep.build.resources import GLUE_DIR, MODELICA_DIR
+from pysweep.errors import BuildError, InputError, ModelicaError, ToolchainError, UnknownNameError
+
 CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror"]
 GLUE_SOURCES = ("fmi2_glue.c", "dopri5.c")
 GLUE_HEADERS = ("model.h", "dopri5.h")
@@ -35,17 +38,6 @@ MODELS: dict[str, tuple[str, str]] = {
     "duffing": ("Oracles/Duffing.mo", "Oracles.Duffing"),
     "lorenz": ("Oracles/Lorenz.mo", "Oracles.Lorenz"),
 }
-
-
-@dataclass(frozen=True)
-class BuiltFMU:
-    """Result of ``build_fmu``: ``path`` of the FMU, the Modelica ``model`` name, whether it was
-    ``reused`` from the cache, and the build ``hash``."""
-
-    path: Path
-    model: str
-    reused: bool
-    hash: str
 
 
 def _version() -> str:
@@ -77,8 +69,6 @@ def _compiler_version(cc: str) -> str:
 
 
 def fmi2_header_dir() -> Path:
-    import fmpy
-
     path = Path(fmpy.__file__).parent / "c-code"
     if not (path / "fmi2Functions.h").exists():
         raise ToolchainError("FMI 2.0 headers not found in the fmpy package", missing="fmpy/c-code")
@@ -88,9 +78,6 @@ def fmi2_header_dir() -> Path:
 def resolve_model(model: str | None, mo_path: str | Path | None = None) -> tuple[Path, str]:
     """(file, class name) from a short name of ``MODELS``, a full class name of a shipped model, or
     an explicit ``.mo`` path (the class name then defaults to the file's)."""
-    from fmu.compiler import default_model_name
-    from pysweep.errors import UnknownNameError
-
     if mo_path is not None:
         path = Path(mo_path).resolve()
         return path, model or default_model_name(path)
@@ -110,12 +97,10 @@ def build_hash(mo_path: Path, cc: str, model: str) -> str:
         h.update(f.name.encode() + b"\0" + f.read_bytes())
     for f in sorted(GLUE_DIR.glob("*.[ch]")):
         h.update(f.name.encode() + b"\0" + f.read_bytes())
-    for f in sorted(Path(__file__).parent.glob("*.py")):
+    for f in sorted(Path(__file__).resolve().parent.glob("*.py")):
         h.update(f.name.encode() + b"\0" + f.read_bytes())
     h.update(_compiler_version(cc).encode())
     h.update(" ".join(CFLAGS).encode())
-    from fmu.compiler import RUMOCA_VERSION
-
     h.update(RUMOCA_VERSION.encode())
     return h.hexdigest()
 
@@ -135,7 +120,7 @@ def build_fmu(
         model: a short name from ``MODELS`` (default ``"nondimensional"``), a shipped class name, or
             the class name inside ``mo_path``.
         mo_path: a ``.mo`` file of your own.
-        cache_dir: where FMUs are kept (default ``build/fmus`` in the project).
+        cache_dir: where FMUs are kept (default: the user cache, see ``pysweep.build.cache``).
         backend: ``"rumoca"`` (the project's own C path) or ``"openmodelica"`` (OMPython
             ``buildModelFMU``; needs ``omc`` on PATH).
         force: rebuild even if a cached FMU with the same hash exists.
@@ -145,32 +130,21 @@ def build_fmu(
         BuiltFMU with the FMU's path and whether it was reused.
     """
     path, name = resolve_model(model, mo_path)
-    cache = Path(cache_dir) if cache_dir else DEFAULT_CACHE
     if backend == "openmodelica":
-        from fmu.openmodelica import build_with_openmodelica
-
-        return build_with_openmodelica(path, name, cache)
+        return build_with_openmodelica(path, name, writable_cache(cache_dir))
     if backend != "rumoca":
-        from pysweep.errors import InputError
-
         raise InputError(f"unknown build backend {backend!r}", value=backend,
                          rule="backend is 'rumoca' or 'openmodelica'", fix="use --backend rumoca")
     cc_path = find_c_compiler(cc)
+    cache = writable_cache(cache_dir)
     if not path.is_file():
-        from pysweep.errors import ModelicaError
-
         raise ModelicaError(f"no Modelica file at {path}", file=str(path))
     digest = build_hash(path, cc_path, name)
-    from fmu.compiler import c_identifier
-
     target = cache / f"{c_identifier(name)}-{digest[:16]}.fmu"
     if target.exists() and not force:
         return BuiltFMU(target, name, True, digest)
 
-    from fmu.compiler import compile_model
-
     compiled = compile_model(path, name)
-    cache.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="pysweep-fmu-") as tmp:
         stage = Path(tmp) / "fmu"
         _stage_fmu(compiled, digest, stage, cc_path)
@@ -185,8 +159,6 @@ def build_fmu(
 
 
 def _stage_fmu(compiled, digest: str, stage: Path, cc: str) -> None:
-    from fmu.description import model_config_h, model_description_xml, model_glue_c, model_guid
-
     guid = model_guid(compiled, digest)
     sources = stage / "sources"
     binaries = stage / "binaries" / "linux64"
@@ -236,8 +208,6 @@ def _zip_dir(stage: Path, dest: Path) -> None:
 
 
 def _validate(fmu_path: Path) -> None:
-    from fmpy.validation import validate_fmu
-
     problems = validate_fmu(str(fmu_path))
     if problems:
         raise BuildError(f"the built FMU does not validate ({len(problems)} problems)",

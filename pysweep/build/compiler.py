@@ -25,6 +25,7 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pysweep.build.calculated import evaluate_calculated
 from pysweep.errors import ModelicaError, ToolchainError
 
 RUMOCA_VERSION = "0.10.2"
@@ -99,8 +100,6 @@ class CompiledModel:
 
     def default_parameters(self) -> dict[str, float]:
         """Declared values of all parameters, the calculated ones evaluated."""
-        from pysweep.modelfunctions import evaluate_calculated
-
         return evaluate_calculated(self, {})
 
 

@@ -10,13 +10,11 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from pysweep.build.cache import BuiltFMU, file_sha256
 from pysweep.errors import BuildError, ToolchainError
 
 
 def build_with_openmodelica(mo_path: Path, model: str, cache: Path):
-    from fmu.build import BuiltFMU
-    from pysweep.provenance import file_sha256
-
     omc = shutil.which("omc")
     if omc is None:
         raise ToolchainError(
@@ -30,7 +28,6 @@ def build_with_openmodelica(mo_path: Path, model: str, cache: Path):
     except ImportError as exc:
         raise ToolchainError("the OpenModelica backend needs OMPython", missing="OMPython",
                              fix="pip install OMPython (or pip install 'pysweep[openmodelica]')") from exc
-    cache.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="pysweep-omc-") as tmp:
         session = OMCSessionZMQ()
         session.sendExpression(f'cd("{tmp}")')

@@ -9,7 +9,7 @@ import math
 import uuid
 from xml.sax.saxutils import quoteattr
 
-from fmu.compiler import RUMOCA_VERSION, CompiledModel
+from pysweep.build.compiler import RUMOCA_VERSION, CompiledModel
 
 # the categories fmi2_glue.c logs under
 FMI_LOG_CATEGORIES = ("logEvents", "logStatusWarning", "logStatusDiscard", "logStatusError",

@@ -1,0 +1,34 @@
+"""Where FMUs are kept: the user cache by default, overridable, checked for writability."""
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from pysweep.build import cache
+from pysweep.errors import InputError
+
+
+def test_default_is_the_user_cache_not_the_install(monkeypatch, tmp_path):
+    monkeypatch.delenv(cache.CACHE_ENV, raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache.default_cache_dir() == tmp_path / "xdg" / "pysweep" / "fmus"
+    monkeypatch.setenv(cache.CACHE_ENV, str(tmp_path / "mine"))
+    assert cache.default_cache_dir() == tmp_path / "mine"
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root can write into read-only directories")
+def test_unwritable_cache_is_a_clear_error(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    with pytest.raises(InputError, match="not writable"):
+        cache.writable_cache(ro / "fmus")
+
+
+def test_cache_path_that_is_a_file_is_a_clear_error(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises(InputError, match="not writable") as info:
+        cache.writable_cache(f)
+    assert "--cache-dir" in info.value.fix

@@ -65,12 +65,40 @@ const char *dopri5_error_string(int code)
 {
     switch (code) {
     case DOPRI5_OK: return "success";
-    case DOPRI5_ERR_ARGS: return "invalid arguments (t1 < t0, non-finite time or bad tolerance)";
+    case DOPRI5_ERR_ARGS:
+        return "invalid arguments (t1 < t0, non-finite time, tolerance outside [1e-14, 0.1] or "
+               "bad step limits)";
     case DOPRI5_ERR_MAX_STEPS: return "maximum number of steps exceeded";
     case DOPRI5_ERR_STEP_TOO_SMALL: return "step size became too small";
     case DOPRI5_ERR_RHS: return "the model derivatives could not be evaluated";
     default: return "unknown error";
     }
+}
+
+static int tol_ok(double tol) { return tol >= DOPRI5_MIN_TOL && tol <= DOPRI5_MAX_TOL; }
+
+/* the settings dopri5_integrate relies on for termination */
+static int settings_ok(const dopri5_ctx *ctx)
+{
+    return tol_ok(ctx->rtol) && tol_ok(ctx->atol) && ctx->hmax >= 0.0 && isfinite(ctx->hmax) &&
+           ctx->max_steps > 0 && ctx->max_steps <= DOPRI5_MAX_STEPS;
+}
+
+const char *dopri5_check(const dopri5_ctx *ctx)
+{
+    int i;
+    if (!tol_ok(ctx->rtol)) return "rtol";
+    if (!tol_ok(ctx->atol)) return "atol";
+    if (!(ctx->hmax >= 0.0) || !isfinite(ctx->hmax)) return "hmax";
+    if (ctx->max_steps <= 0 || ctx->max_steps > DOPRI5_MAX_STEPS) return "max_steps";
+    if (!(ctx->h >= 0.0) || !isfinite(ctx->h)) return "h";
+    if (!(ctx->log_errold >= LOG_ERROLD_MIN) || !(ctx->log_errold <= 0.0)) return "log_errold";
+    if (ctx->k1_valid != 0 && ctx->k1_valid != 1) return "k1_valid";
+    if (!isfinite(ctx->t_k1)) return "t_k1";
+    for (i = 0; i < MODEL_N_STATES; i++)
+        if (!isfinite(ctx->k1[i])) return "k1";
+    if (ctx->n_rhs < 0 || ctx->n_accept < 0 || ctx->n_reject < 0) return "statistics";
+    return NULL;
 }
 
 /* One evaluation of the right-hand side; non-zero if the model failed or returned
@@ -142,9 +170,7 @@ int dopri5_integrate(dopri5_ctx *ctx, double t0, double t1, double *x, const dou
     int reject = 0, status = DOPRI5_OK, i;
 
     if (t_reached) *t_reached = t0;
-    if (!isfinite(t0) || !isfinite(t1) || t1 < t0 || !(ctx->rtol > 0.0) || !(ctx->atol > 0.0) ||
-        !isfinite(ctx->rtol) || !isfinite(ctx->atol))
-        return DOPRI5_ERR_ARGS;
+    if (!isfinite(t0) || !isfinite(t1) || t1 < t0 || !settings_ok(ctx)) return DOPRI5_ERR_ARGS;
     if (MODEL_N_STATES == 0) {
         if (t_reached) *t_reached = t1;
         return DOPRI5_OK;
@@ -216,6 +242,7 @@ int dopri5_integrate(dopri5_ctx *ctx, double t0, double t1, double *x, const dou
                 double ax = fabs(x[i]), an = fabs(ynew[i]);
                 double sk = ctx->atol + ctx->rtol * MAX(ax, an);
                 err += (e / sk) * (e / sk);
+                if (!isfinite(ynew[i])) err = NAN; /* an infinite state passes e/sk = 0 */
             }
             err = sqrt(err / (double)MODEL_STATES_ALLOC); /* = N (N == 0 returned early) */
             ok = isfinite(err); /* NaN or Inf: treat like a failed evaluation */

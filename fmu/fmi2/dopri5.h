@@ -37,14 +37,26 @@ PYSWEEP_HIDDEN_BEGIN
 
 #include "model.h"
 
+#define dopri5_init PYSWEEP_INTERNAL(dopri5_init)
+#define dopri5_restart PYSWEEP_INTERNAL(dopri5_restart)
+#define dopri5_invalidate_cache PYSWEEP_INTERNAL(dopri5_invalidate_cache)
+#define dopri5_reset_statistics PYSWEEP_INTERNAL(dopri5_reset_statistics)
+#define dopri5_integrate PYSWEEP_INTERNAL(dopri5_integrate)
+#define dopri5_error_string PYSWEEP_INTERNAL(dopri5_error_string)
+#define dopri5_check PYSWEEP_INTERNAL(dopri5_check)
+
 /* Maximum number of attempted (accepted + rejected) steps per dopri5_integrate call. */
 #ifndef DOPRI5_MAX_STEPS
 #define DOPRI5_MAX_STEPS 1000000L
 #endif
 
+/* admissible tolerances (relative and absolute) */
+#define DOPRI5_MIN_TOL 1e-14
+#define DOPRI5_MAX_TOL 1e-1
+
 /* return codes of dopri5_integrate */
 #define DOPRI5_OK 0
-#define DOPRI5_ERR_ARGS (-1)           /* t1 < t0, non-finite times or tolerances */
+#define DOPRI5_ERR_ARGS (-1)           /* t1 < t0, non-finite times, inadmissible settings */
 #define DOPRI5_ERR_MAX_STEPS (-2)      /* more than max_steps attempted steps in one call */
 #define DOPRI5_ERR_STEP_TOO_SMALL (-3) /* step size fell below 10*eps*|t| */
 #define DOPRI5_ERR_RHS (-4)            /* model_derivatives failed at an accepted point */
@@ -91,6 +103,12 @@ void dopri5_reset_statistics(dopri5_ctx *ctx);
  * one of the DOPRI5_ERR_* codes. After DOPRI5_OK, ctx->k1 holds f(t1, x). */
 int dopri5_integrate(dopri5_ctx *ctx, double t0, double t1, double *x, const double *p,
                      double *t_reached);
+
+/* NULL if every field of ctx is admissible (as dopri5_init and dopri5_integrate leave them:
+ * tolerances in [DOPRI5_MIN_TOL, DOPRI5_MAX_TOL], 0 < max_steps <= DOPRI5_MAX_STEPS, finite
+ * non-negative step sizes, finite errold and FSAL cache, non-negative counters), else the name of
+ * the first field that is not. Used on FMU states that come from outside (de-serialised). */
+const char *dopri5_check(const dopri5_ctx *ctx);
 
 /* Human-readable text for a return code. */
 const char *dopri5_error_string(int code);

@@ -7,7 +7,20 @@
  *
  * Co-Simulation integrates with the adaptive Dormand-Prince 5(4) method (dopri5.c); the
  * step size and the FSAL derivative carry over between fmi2DoStep calls. The relative
- * tolerance comes from fmi2SetupExperiment (default 1e-6); atol = rtol.
+ * tolerance comes from fmi2SetupExperiment, default MODEL_DEFAULT_TOLERANCE (the
+ * DefaultExperiment tolerance of modelDescription.xml); atol = rtol. Admissible tolerances:
+ * (0, 0.1]; below 1e-14 the FMU uses 1e-14 (with a warning); 0, > 0.1 or non-finite: fmi2Error.
+ *
+ * Identity: instances and FMU states start with a header (magic, FNV-1a 64 hash of the GUID,
+ * N, P and the size of the core data). Every function that takes an instance or an FMU state
+ * checks it, so that an instance or state of another pysweep FMU in the same process is refused
+ * with fmi2Error instead of being read with the wrong layout. De-serialised states are checked
+ * field by field (finite times, states and parameters, admissible integrator settings such as
+ * a bounded max_steps) before they are accepted.
+ *
+ * Non-finite values are refused with fmi2Error and a log message naming the variable
+ * (parameters, inputs, start values, continuous states, time, tolerance, seeds of directional
+ * derivatives); a refused call changes nothing and does not enter the error state.
  *
  * All instance data lives in memory from the environment's allocateMemory; there are
  * no mutable globals, so any number of instances can coexist.
@@ -23,9 +36,12 @@
  * everything, fmi2SetDebugLogging(c, fmi2True, n, cats) enables exactly cats,
  * fmi2SetDebugLogging(c, fmi2False, n, cats) disables cats.
  *
- * Besides the 44 FMI 2.0 functions one extra function is exported:
- *   fmi2Status pysweepGetIntegratorStatistics(fmi2Component c, double stats[], size_t n)
- * stats = {rhs evaluations, accepted steps, rejected steps, current natural step size}.
+ * Exactly the 44 FMI 2.0 functions are exported (FMI2_Export, the builder compiles with
+ * -fvisibility=hidden); integrator statistics are logged under logIntegrator.
+ *
+ * Directional derivatives (providesDirectionalDerivative="true"): d(der(x))/d(x) and
+ * d(der(x))/d(u) for the inputs u, by central differences of the right-hand side; any other
+ * unknown or known (e.g. a parameter) is refused with fmi2Error without entering the error state.
  */
 #include <float.h>
 #include <math.h>
@@ -39,8 +55,11 @@
 
 #include "dopri5.h" /* includes model.h (with hidden visibility for the internal symbols) */
 
-#if MODEL_N_STATES < 0 || MODEL_N_PARAMS < 0
-#error "MODEL_N_STATES and MODEL_N_PARAMS must be >= 0"
+#if MODEL_N_STATES < 0 || MODEL_N_PARAMS < 0 || MODEL_N_INPUTS < 0 || MODEL_N_INPUTS > MODEL_N_PARAMS
+#error "MODEL_N_STATES, MODEL_N_PARAMS must be >= 0 and 0 <= MODEL_N_INPUTS <= MODEL_N_PARAMS"
+#endif
+#ifndef MODEL_DEFAULT_TOLERANCE
+#error "model_config.h must define MODEL_DEFAULT_TOLERANCE (the DefaultExperiment tolerance)"
 #endif
 
 #define NX MODEL_N_STATES
@@ -61,11 +80,6 @@ static const struct {
     model_default_parameters, model_parameter_is_settable, model_update_calculated,
     model_default_start,      model_derivatives,           model_variable_name};
 #endif
-
-/* extra (non-FMI) export, prefixed like the fmi2 functions if FMI2_FUNCTION_PREFIX is used */
-#define pysweepGetIntegratorStatistics fmi2FullName(pysweepGetIntegratorStatistics)
-FMI2_Export fmi2Status pysweepGetIntegratorStatistics(fmi2Component c, fmi2Real stats[],
-                                                      size_t n);
 
 /* ------------------------------------------------------------------------------------ */
 /* machine states                                                                         */
@@ -127,10 +141,13 @@ static const char *const log_category_names[LOG_N_CATEGORIES] = {
 /* ------------------------------------------------------------------------------------ */
 /* instance data                                                                          */
 
-#define INSTANCE_MAGIC 0x50534931u /* "PSI1" */
-#define SNAPSHOT_MAGIC 0x50535331u /* "PSS1" */
-#define DEFAULT_TOLERANCE 1e-6
-#define MIN_TOLERANCE 1e-14
+#define INSTANCE_MAGIC 0x32495350u /* "PSI2": instance header, version 2 (with identity) */
+#define SNAPSHOT_MAGIC 0x32535350u /* "PSS2" */
+#define DEFAULT_TOLERANCE (MODEL_DEFAULT_TOLERANCE)
+#define MIN_TOLERANCE DOPRI5_MIN_TOL /* smaller requests are raised to this (warning) */
+#define MAX_TOLERANCE DOPRI5_MAX_TOL /* larger requests are refused */
+#define NU MODEL_N_INPUTS
+#define FIRST_INPUT (NP - NU) /* inputs are the last NU parameters */
 
 /* Everything that determines future results; copied verbatim into FMU states. */
 typedef struct {
@@ -150,9 +167,19 @@ typedef struct {
     dopri5_ctx ode;
 } core_t;
 
+/* First member of instances and FMU states: which model (and which layout) they belong to.
+ * The same layout in every pysweep FMU, so it can be read from another FMU's object. */
 typedef struct {
-    unsigned magic;
-    fmi2Type type;
+    uint32_t magic;
+    uint32_t n_states;
+    uint32_t n_params;
+    uint32_t type; /* fmi2Type */
+    uint64_t guid_hash;
+    uint64_t core_size;
+} identity_t;
+
+typedef struct {
+    identity_t id;
     char *name;
     fmi2CallbackFunctions cb;
     int logging_on;
@@ -164,10 +191,41 @@ typedef struct {
 } instance_t;
 
 typedef struct {
-    unsigned magic;
-    fmi2Type type;
+    identity_t id;
     core_t s;
 } snapshot_t;
+
+/* FNV-1a (64 bit) */
+static uint64_t fnv1a64(const char *text)
+{
+    uint64_t h = 14695981039346656037u;
+    for (; *text; text++) {
+        h ^= (unsigned char)*text;
+        h *= 1099511628211u;
+    }
+    return h;
+}
+
+static identity_t model_identity(uint32_t magic, fmi2Type type)
+{
+    identity_t id;
+    memset(&id, 0, sizeof(id));
+    id.magic = magic;
+    id.n_states = (uint32_t)NX;
+    id.n_params = (uint32_t)NP;
+    id.type = (uint32_t)type;
+    id.guid_hash = fnv1a64(MODEL_GUID);
+    id.core_size = (uint64_t)sizeof(core_t);
+    return id;
+}
+
+/* 1 if id is an object of this model with the given magic (the magic is compared first, so
+ * nothing else is read from an object that is not a pysweep instance or state of this version) */
+static int identity_ok(const identity_t *id, uint32_t magic)
+{
+    return id->magic == magic && id->n_states == (uint32_t)NX && id->n_params == (uint32_t)NP &&
+           id->core_size == (uint64_t)sizeof(core_t) && id->guid_hash == fnv1a64(MODEL_GUID);
+}
 
 /* ------------------------------------------------------------------------------------ */
 /* logging                                                                               */
@@ -240,13 +298,24 @@ static fmi2Status discard(instance_t *inst, const char *fn, const char *fmt, ...
     return fmi2Discard;
 }
 
+/* Log an error and return fmi2Error without changing anything (a refused request). */
+static fmi2Status refuse(instance_t *inst, const char *fn, const char *fmt, ...) PRINTF_LIKE(3, 4);
+static fmi2Status refuse(instance_t *inst, const char *fn, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vlog_msg(inst, fmi2Error, LOG_ERROR, fn, fmt, ap);
+    va_end(ap);
+    return fmi2Error;
+}
+
 /* ------------------------------------------------------------------------------------ */
 /* common checks                                                                          */
 
 static instance_t *as_instance(fmi2Component c)
 {
     instance_t *inst = (instance_t *)c;
-    return (inst && inst->magic == INSTANCE_MAGIC) ? inst : NULL;
+    return (inst && identity_ok(&inst->id, INSTANCE_MAGIC)) ? inst : NULL;
 }
 
 /* 1 if the call is not allowed (logged, error state entered) */
@@ -259,7 +328,7 @@ static int bad_state(instance_t *inst, const char *fn, int mask)
 
 static int bad_type(instance_t *inst, const char *fn, fmi2Type required)
 {
-    if (inst->type == required) return 0;
+    if (inst->id.type == (uint32_t)required) return 0;
     fail(inst, fn, "only available for %s instances",
          required == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation");
     return 1;
@@ -270,6 +339,64 @@ static int null_arg(instance_t *inst, const char *fn, const char *arg, const voi
     if (ptr) return 0;
     fail(inst, fn, "argument %s is NULL", arg);
     return 1;
+}
+
+#define INST_TYPE(inst) ((fmi2Type)(inst)->id.type)
+#define TYPE_NAME(t) ((t) == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation")
+
+/* NULL if every value of s is finite and every setting admissible, i.e. s is a state this FMU
+ * can continue from; else what is wrong (written to buf). */
+static const char *core_problem(const core_t *s, fmi2Type type, char *buf, size_t n)
+{
+    const int me = ST_INSTANTIATED | ST_INIT | ST_EVENT | ST_CONT | ST_TERMINATED | ST_ERROR;
+    const int cs = ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED |
+                   ST_TERMINATED | ST_ERROR;
+    const char *field;
+    int i;
+    if (!(s->mstate & (type == fmi2ModelExchange ? me : cs)) || (s->mstate & (s->mstate - 1)))
+        return "invalid machine state";
+    if (s->last_step_status < (int)fmi2OK || s->last_step_status > (int)fmi2Pending)
+        return "invalid last step status";
+    if ((s->tolerance_defined | s->stop_time_defined | s->terminate_requested) & ~1)
+        return "invalid flags";
+    if (!isfinite(s->time) || !isfinite(s->start_time)) return "non-finite time";
+    if (s->stop_time_defined && !(s->stop_time >= s->start_time)) return "invalid stop time";
+    if (s->tolerance_defined && !(s->tolerance > 0.0 && s->tolerance <= MAX_TOLERANCE))
+        return "tolerance outside (0, 0.1]";
+    if (!(s->rtol >= MIN_TOLERANCE && s->rtol <= MAX_TOLERANCE))
+        return "tolerance outside [1e-14, 0.1]";
+    if (s->ode.rtol != s->rtol || s->ode.atol != s->rtol)
+        return "integrator tolerances differ from the FMU tolerance";
+    for (i = 0; i < NX; i++) {
+        if (!isfinite(s->x[i])) {
+            snprintf(buf, n, "state %s is not finite", model_variable_name(i));
+            return buf;
+        }
+        if (s->x_set[i] & ~1) return "invalid start-value flags";
+    }
+    for (i = 0; i < NP; i++) {
+        if (!isfinite(s->p[i])) {
+            snprintf(buf, n, "parameter %s is not finite", model_variable_name(2 * NX + i));
+            return buf;
+        }
+    }
+    field = dopri5_check(&s->ode);
+    if (field) {
+        snprintf(buf, n, "integrator field %s is out of range", field);
+        return buf;
+    }
+    return NULL;
+}
+
+/* name of the first non-finite entry of x (states) and p (parameters), or NULL */
+static const char *first_non_finite(const double *x, const double *p)
+{
+    int i;
+    for (i = 0; i < NX; i++)
+        if (!isfinite(x[i])) return model_variable_name(i);
+    for (i = 0; i < NP; i++)
+        if (!isfinite(p[i])) return model_variable_name(2 * NX + i);
+    return NULL;
 }
 
 #define BEGIN_(fn, mask, type_check)                                                        \
@@ -430,12 +557,24 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 #undef INSTANTIATE_ERROR
     memcpy(inst->name, instanceName, len + 1);
     inst->cb = *functions;
-    inst->type = fmuType;
     inst->logging_on = loggingOn ? 1 : 0;
     inst->log_mask = loggingOn ? LOG_MASK_ALL : LOG_MASK_DEFAULT;
     reset_core(&inst->s);
     inst->dx_valid = 0;
-    inst->magic = INSTANCE_MAGIC;
+    {
+        const char *bad = first_non_finite(inst->s.x, inst->s.p);
+        if (bad || !(inst->s.rtol >= MIN_TOLERANCE && inst->s.rtol <= MAX_TOLERANCE)) {
+            if (functions->logger)
+                functions->logger(functions->componentEnvironment, name, fmi2Error,
+                                  "logStatusError",
+                                  "fmi2Instantiate: the declared default of %s is not finite",
+                                  bad ? bad : "the tolerance");
+            functions->freeMemory(inst->name);
+            functions->freeMemory(inst);
+            return NULL;
+        }
+    }
+    inst->id = model_identity(INSTANCE_MAGIC, fmuType);
     log_msg(inst, fmi2OK, LOG_FMI_CALL, "fmi2Instantiate", "%s instance of %s created",
             fmuType == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation", MODEL_GUID);
     return (fmi2Component)inst;
@@ -448,7 +587,7 @@ void fmi2FreeInstance(fmi2Component c)
     if (!inst) return;
     log_msg(inst, fmi2OK, LOG_FMI_CALL, "fmi2FreeInstance", "freeing instance");
     free_memory = inst->cb.freeMemory;
-    inst->magic = 0;
+    inst->id.magic = 0;
     free_memory(inst->name);
     free_memory(inst);
 }
@@ -462,12 +601,15 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
     double rtol = DEFAULT_TOLERANCE;
     BEGIN(fn, ST_INSTANTIATED);
 
-    if (!isfinite(startTime)) return fail(inst, fn, "startTime %g is not finite", startTime);
+    if (!isfinite(startTime)) return refuse(inst, fn, "startTime %g is not finite", startTime);
     if (stopTimeDefined && !(stopTime >= startTime))
-        return fail(inst, fn, "stopTime %.17g < startTime %.17g", stopTime, startTime);
+        return refuse(inst, fn, "stopTime %.17g is not >= startTime %.17g", stopTime, startTime);
     if (toleranceDefined) {
-        if (!(tolerance > 0.0) || !isfinite(tolerance))
-            return fail(inst, fn, "tolerance %g must be positive and finite", tolerance);
+        if (!(tolerance > 0.0 && tolerance <= MAX_TOLERANCE))
+            return refuse(inst, fn,
+                          "tolerance %g is outside (0, %g]: pass a relative tolerance such as "
+                          "%g (the DefaultExperiment tolerance)",
+                          tolerance, MAX_TOLERANCE, DEFAULT_TOLERANCE);
         rtol = tolerance;
         if (rtol < MIN_TOLERANCE) {
             log_msg(inst, fmi2Warning, LOG_WARNING, fn,
@@ -512,7 +654,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
                         model_variable_name(NX + i), inst->s.time);
     inst->s.terminate_requested = 0;
     inst->s.last_step_status = fmi2OK;
-    inst->s.mstate = inst->type == fmi2ModelExchange ? ST_EVENT : ST_STEP_COMPLETE;
+    inst->s.mstate = INST_TYPE(inst) == fmi2ModelExchange ? ST_EVENT : ST_STEP_COMPLETE;
     return fmi2OK;
 }
 
@@ -520,7 +662,7 @@ fmi2Status fmi2Terminate(fmi2Component c)
 {
     const char *fn = "fmi2Terminate";
     BEGIN(fn, ST_EVENT | ST_CONT | ST_STEP_COMPLETE | ST_STEP_FAILED);
-    if (inst->type == fmi2CoSimulation)
+    if (INST_TYPE(inst) == fmi2CoSimulation)
         log_msg(inst, fmi2OK, LOG_INTEGRATOR, fn,
                 "t = %.17g, rhs evaluations %ld, accepted steps %ld, rejected steps %ld",
                 inst->s.time, inst->s.ode.n_rhs, inst->s.ode.n_accept, inst->s.ode.n_reject);
@@ -583,6 +725,9 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     const char *fn = "fmi2SetReal";
     const int before_init_end = ST_INSTANTIATED | ST_INIT;
     const int tunable = ST_INSTANTIATED | ST_INIT | ST_EVENT | ST_STEP_COMPLETE;
+    double x_new[MODEL_STATES_ALLOC], p_new[MODEL_PARAMS_ALLOC];
+    int x_set_new[MODEL_STATES_ALLOC];
+    const char *bad;
     size_t k;
     int idx, any_state = 0, any_param = 0, i;
     BEGIN(fn, ST_INSTANTIATED | ST_INIT | ST_EVENT | ST_CONT | ST_STEP_COMPLETE);
@@ -592,6 +737,9 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 
     /* validate everything first, so that a failing call changes nothing */
     for (k = 0; k < nvr; k++) {
+        if (vr_kind(vr[k], &idx) != VR_INVALID && !isfinite(value[k]))
+            return refuse(inst, fn, "%s (value reference %u) = %g refused: values must be finite",
+                          model_variable_name((int)vr[k]), vr[k], value[k]);
         switch (vr_kind(vr[k], &idx)) {
         case VR_INVALID: return fail(inst, fn, "invalid value reference %u", vr[k]);
         case VR_DERIVATIVE:
@@ -619,30 +767,43 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             break;
         }
     }
+    /* apply to copies: calculated parameters and start values derived from the new values
+     * must be finite too, else nothing changes */
+    memcpy(x_new, inst->s.x, sizeof(x_new));
+    memcpy(p_new, inst->s.p, sizeof(p_new));
+    memcpy(x_set_new, inst->s.x_set, sizeof(x_set_new));
     for (k = 0; k < nvr; k++) {
         switch (vr_kind(vr[k], &idx)) {
         case VR_STATE:
-            inst->s.x[idx] = value[k];
-            inst->s.x_set[idx] = 1;
+            x_new[idx] = value[k];
+            x_set_new[idx] = 1;
             any_state = 1;
             break;
         case VR_PARAMETER:
-            inst->s.p[idx] = value[k];
+            p_new[idx] = value[k];
             any_param = 1;
             break;
         default: break; /* not reached: validated above */
         }
     }
     if (any_param) {
-        model_update_calculated(inst->s.p);
+        model_update_calculated(p_new);
         if (inst->s.mstate & before_init_end) {
             /* start values that were not set explicitly may depend on parameters */
             double x0[MODEL_STATES_ALLOC];
-            model_default_start(inst->s.p, x0);
+            model_default_start(p_new, x0);
             for (i = 0; i < NX; i++)
-                if (!inst->s.x_set[i]) inst->s.x[i] = x0[i];
+                if (!x_set_new[i]) x_new[i] = x0[i];
         }
+        bad = first_non_finite(x_new, p_new);
+        if (bad)
+            return refuse(inst, fn,
+                          "refused: with these values %s (calculated from them) is not finite",
+                          bad);
     }
+    memcpy(inst->s.x, x_new, sizeof(x_new));
+    memcpy(inst->s.p, p_new, sizeof(p_new));
+    memcpy(inst->s.x_set, x_set_new, sizeof(x_set_new));
     if (any_state || any_param) continuous_state_changed(inst);
     return fmi2OK;
 }
@@ -708,7 +869,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 static snapshot_t *as_snapshot(fmi2FMUstate state)
 {
     snapshot_t *snap = (snapshot_t *)state;
-    return (snap && snap->magic == SNAPSHOT_MAGIC) ? snap : NULL;
+    return (snap && identity_ok(&snap->id, SNAPSHOT_MAGIC)) ? snap : NULL;
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
@@ -719,13 +880,13 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
     if (null_arg(inst, fn, "FMUstate", FMUstate)) return fmi2Error;
     if (*FMUstate) {
         snap = as_snapshot(*FMUstate);
-        if (!snap) return fail(inst, fn, "*FMUstate is not an FMU state of this FMU");
+        if (!snap)
+            return refuse(inst, fn, "*FMUstate is not an FMU state of this FMU (%s)", MODEL_GUID);
     } else {
         snap = (snapshot_t *)inst->cb.allocateMemory(1, sizeof(snapshot_t));
         if (!snap) return fail(inst, fn, "out of memory");
     }
-    snap->magic = SNAPSHOT_MAGIC;
-    snap->type = inst->type;
+    snap->id = model_identity(SNAPSHOT_MAGIC, INST_TYPE(inst));
     memcpy(&snap->s, &inst->s, sizeof(core_t));
     *FMUstate = (fmi2FMUstate)snap;
     return fmi2OK;
@@ -735,13 +896,18 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
     const char *fn = "fmi2SetFMUstate";
     snapshot_t *snap;
+    char why[256];
+    const char *problem;
     BEGIN(fn, ST_ANY);
     snap = as_snapshot(FMUstate);
-    if (!snap) return fail(inst, fn, "FMUstate is NULL or not an FMU state of this FMU");
-    if (snap->type != inst->type)
-        return fail(inst, fn, "FMUstate belongs to a %s instance, this is a %s instance",
-                    snap->type == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation",
-                    inst->type == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation");
+    if (!snap)
+        return refuse(inst, fn, "FMUstate is NULL or not an FMU state of this FMU (%s)",
+                      MODEL_GUID);
+    if (snap->id.type != inst->id.type)
+        return refuse(inst, fn, "FMUstate belongs to a %s instance, this is a %s instance",
+                      TYPE_NAME(snap->id.type), TYPE_NAME(inst->id.type));
+    problem = core_problem(&snap->s, INST_TYPE(inst), why, sizeof(why));
+    if (problem) return refuse(inst, fn, "FMUstate refused: %s", problem);
     memcpy(&inst->s, &snap->s, sizeof(core_t));
     inst->dx_valid = 0;
     return fmi2OK;
@@ -755,8 +921,9 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
     if (null_arg(inst, fn, "FMUstate", FMUstate)) return fmi2Error;
     if (!*FMUstate) return fmi2OK;
     snap = as_snapshot(*FMUstate);
-    if (!snap) return fail(inst, fn, "*FMUstate is not an FMU state of this FMU");
-    snap->magic = 0;
+    if (!snap)
+        return refuse(inst, fn, "*FMUstate is not an FMU state of this FMU (%s)", MODEL_GUID);
+    snap->id.magic = 0;
     inst->cb.freeMemory(snap);
     *FMUstate = NULL;
     return fmi2OK;
@@ -864,7 +1031,7 @@ static void write_snapshot(writer_t *w, const snapshot_t *snap, uint32_t total)
     w_bytes(w, MODEL_GUID, guid_len);
     w_u32(w, (uint32_t)NX);
     w_u32(w, (uint32_t)NP);
-    w_u32(w, (uint32_t)snap->type);
+    w_u32(w, snap->id.type);
     w_i32(w, s->mstate);
     w_i32(w, s->tolerance_defined);
     w_i32(w, s->stop_time_defined);
@@ -910,7 +1077,9 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
     BEGIN(fn, ST_ANY);
     if (null_arg(inst, fn, "size", size)) return fmi2Error;
     snap = as_snapshot(FMUstate);
-    if (!snap) return fail(inst, fn, "FMUstate is NULL or not an FMU state of this FMU");
+    if (!snap)
+        return refuse(inst, fn, "FMUstate is NULL or not an FMU state of this FMU (%s)",
+                      MODEL_GUID);
     *size = serialized_size(snap);
     return fmi2OK;
 }
@@ -924,11 +1093,13 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
     writer_t w;
     BEGIN(fn, ST_ANY);
     snap = as_snapshot(FMUstate);
-    if (!snap) return fail(inst, fn, "FMUstate is NULL or not an FMU state of this FMU");
+    if (!snap)
+        return refuse(inst, fn, "FMUstate is NULL or not an FMU state of this FMU (%s)",
+                      MODEL_GUID);
     if (null_arg(inst, fn, "serializedState", serializedState)) return fmi2Error;
     need = serialized_size(snap);
     if (size < need)
-        return fail(inst, fn, "buffer of %lu bytes is too small, %lu bytes needed",
+        return refuse(inst, fn, "buffer of %lu bytes is too small, %lu bytes needed",
                     (unsigned long)size, (unsigned long)need);
     w.buf = (unsigned char *)serializedState;
     w.pos = 0;
@@ -951,7 +1122,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     if (null_arg(inst, fn, "FMUstate", FMUstate)) return fmi2Error;
     if (size > 0 && null_arg(inst, fn, "serializedState", serializedState)) return fmi2Error;
     if (*FMUstate && !as_snapshot(*FMUstate))
-        return fail(inst, fn, "*FMUstate is not an FMU state of this FMU");
+        return refuse(inst, fn, "*FMUstate is not an FMU state of this FMU (%s)", MODEL_GUID);
 
     r.buf = (const unsigned char *)serializedState;
     r.pos = 0;
@@ -959,24 +1130,24 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     r.overrun = 0;
     r_bytes(&r, magic, 8);
     if (r.overrun || memcmp(magic, SER_MAGIC, 8) != 0)
-        return fail(inst, fn, "not a serialized FMU state of a pysweep FMI 2.0 FMU (bad magic)");
+        return refuse(inst, fn, "not a serialized FMU state of a pysweep FMI 2.0 FMU (bad magic)");
     version = r_u32(&r);
     order = r_u32(&r);
     total = r_u32(&r);
-    if (r.overrun) return fail(inst, fn, "serialized FMU state truncated (%lu bytes)",
+    if (r.overrun) return refuse(inst, fn, "serialized FMU state truncated (%lu bytes)",
                                (unsigned long)size);
     if (order != SER_BYTE_ORDER)
-        return fail(inst, fn, "serialized FMU state has a different byte order");
+        return refuse(inst, fn, "serialized FMU state has a different byte order");
     if (version != SER_VERSION)
-        return fail(inst, fn, "serialized FMU state has format version %u, expected %u",
+        return refuse(inst, fn, "serialized FMU state has format version %u, expected %u",
                     (unsigned)version, (unsigned)SER_VERSION);
     if (total > size || total < r.pos + 4)
-        return fail(inst, fn, "serialized FMU state truncated: %lu bytes given, %lu expected",
+        return refuse(inst, fn, "serialized FMU state truncated: %lu bytes given, %lu expected",
                     (unsigned long)size, (unsigned long)total);
     r.size = total;
     memcpy(&checksum, r.buf + total - 4, 4);
     if (checksum != fnv1a(r.buf, total - 4))
-        return fail(inst, fn, "serialized FMU state is corrupted (checksum mismatch)");
+        return refuse(inst, fn, "serialized FMU state is corrupted (checksum mismatch)");
 
     glen = r_u32(&r);
     if (r.overrun || glen != guid_len || r.size - r.pos < glen ||
@@ -988,28 +1159,26 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
             memcpy(other, r.buf + r.pos, m);
         }
         other[m] = '\0';
-        return fail(inst, fn, "serialized FMU state belongs to GUID '%s', this FMU is '%s'",
+        return refuse(inst, fn, "serialized FMU state belongs to GUID '%s', this FMU is '%s'",
                     other, MODEL_GUID);
     }
     r.pos += glen;
     n = r_u32(&r);
     np = r_u32(&r);
     type = r_u32(&r);
-    if (r.overrun) return fail(inst, fn, "serialized FMU state truncated");
+    if (r.overrun) return refuse(inst, fn, "serialized FMU state truncated");
     if (n != (uint32_t)NX || np != (uint32_t)NP)
-        return fail(inst, fn,
+        return refuse(inst, fn,
                     "serialized FMU state has %u states and %u parameters, this FMU has %d "
                     "and %d",
                     (unsigned)n, (unsigned)np, NX, NP);
-    if (type != (uint32_t)inst->type)
-        return fail(inst, fn, "serialized FMU state belongs to a %s instance, this is a %s "
+    if (type != inst->id.type)
+        return refuse(inst, fn, "serialized FMU state belongs to a %s instance, this is a %s "
                               "instance",
-                    type == (uint32_t)fmi2ModelExchange ? "Model Exchange" : "Co-Simulation",
-                    inst->type == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation");
+                    TYPE_NAME(type), TYPE_NAME(inst->id.type));
 
     memset(&tmp, 0, sizeof(tmp));
-    tmp.magic = SNAPSHOT_MAGIC;
-    tmp.type = inst->type;
+    tmp.id = model_identity(SNAPSHOT_MAGIC, INST_TYPE(inst));
     s->mstate = r_i32(&r);
     s->tolerance_defined = r_i32(&r);
     s->stop_time_defined = r_i32(&r);
@@ -1040,15 +1209,11 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     s->ode.n_accept = r_i64(&r);
     s->ode.n_reject = r_i64(&r);
     if (r.overrun || r.pos + 4 != total)
-        return fail(inst, fn, "serialized FMU state has an unexpected length");
+        return refuse(inst, fn, "serialized FMU state has an unexpected length");
     {
-        const int me = ST_INSTANTIATED | ST_INIT | ST_EVENT | ST_CONT | ST_TERMINATED | ST_ERROR;
-        const int cs = ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED |
-                       ST_TERMINATED | ST_ERROR;
-        const int allowed = inst->type == fmi2ModelExchange ? me : cs;
-        if (!(s->mstate & allowed) || (s->mstate & (s->mstate - 1)) != 0 ||
-            s->last_step_status < (int)fmi2OK || s->last_step_status > (int)fmi2Pending)
-            return fail(inst, fn, "serialized FMU state contains an invalid machine state");
+        char why[256];
+        const char *problem = core_problem(s, INST_TYPE(inst), why, sizeof(why));
+        if (problem) return refuse(inst, fn, "serialized FMU state refused: %s", problem);
     }
 
     if (*FMUstate) {
@@ -1063,7 +1228,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
 }
 
 /* ------------------------------------------------------------------------------------ */
-/* directional derivatives: d(der(x))/d(x) * v by central differences                    */
+/* directional derivatives: d(der(x))/d(x, u) * v by central differences                 */
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
                                         size_t nUnknown, const fmi2ValueReference vKnown_ref[],
@@ -1071,11 +1236,14 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                                         fmi2Real dvUnknown[])
 {
     const char *fn = "fmi2GetDirectionalDerivative";
-    double v[MODEL_STATES_ALLOC], xp[MODEL_STATES_ALLOC], xm[MODEL_STATES_ALLOC];
+    /* seed: v (states) and w (all parameters; only inputs may be non-zero) */
+    double v[MODEL_STATES_ALLOC], w[MODEL_PARAMS_ALLOC];
+    double xp[MODEL_STATES_ALLOC], xm[MODEL_STATES_ALLOC];
+    double pp[MODEL_PARAMS_ALLOC], pm[MODEL_PARAMS_ALLOC];
     double fp[MODEL_STATES_ALLOC], fm[MODEL_STATES_ALLOC];
     double h = INFINITY;
     size_t k;
-    int i, idx, nonzero = 0;
+    int i, idx, nonzero = 0, any_input = 0;
     BEGIN(fn, ST_GETTERS);
     if (nUnknown == 0) return fmi2OK;
     if (null_arg(inst, fn, "vUnknown_ref[]", vUnknown_ref) ||
@@ -1086,22 +1254,41 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
         return fmi2Error;
     for (k = 0; k < nUnknown; k++)
         if (vr_kind(vUnknown_ref[k], &idx) != VR_DERIVATIVE)
-            return fail(inst, fn,
-                        "unknown value reference %u is not a state derivative (only "
-                        "d(derivatives)/d(states) is supported)",
-                        vUnknown_ref[k]);
+            return refuse(inst, fn,
+                          "unknown %s (value reference %u) is not supported: only state "
+                          "derivatives are",
+                          model_variable_name((int)vUnknown_ref[k]), vUnknown_ref[k]);
     for (i = 0; i < NX; i++) v[i] = 0.0;
+    for (i = 0; i < NP; i++) w[i] = 0.0;
     for (k = 0; k < nKnown; k++) {
-        if (vr_kind(vKnown_ref[k], &idx) != VR_STATE)
-            return fail(inst, fn,
-                        "known value reference %u is not a state (only "
-                        "d(derivatives)/d(states) is supported)",
-                        vKnown_ref[k]);
-        v[idx] += dvKnown[k];
+        int kind = vr_kind(vKnown_ref[k], &idx);
+        if (kind != VR_STATE && !(kind == VR_PARAMETER && idx >= FIRST_INPUT))
+            return refuse(inst, fn,
+                          "derivative with respect to %s (value reference %u) is not supported: "
+                          "only states%s are knowns",
+                          model_variable_name((int)vKnown_ref[k]), vKnown_ref[k],
+                          NU > 0 ? " and inputs" : "");
+        if (!isfinite(dvKnown[k]))
+            return refuse(inst, fn, "seed dvKnown[%lu] = %g for %s is not finite",
+                          (unsigned long)k, dvKnown[k], model_variable_name((int)vKnown_ref[k]));
+        if (kind == VR_STATE)
+            v[idx] += dvKnown[k];
+        else {
+            w[idx] += dvKnown[k];
+            any_input = 1;
+        }
     }
+    /* step: cbrt(eps) relative to each perturbed value (optimal for central differences) */
     for (i = 0; i < NX; i++) {
         if (v[i] != 0.0) {
             double hi = cbrt(DBL_EPSILON) * fmax(fabs(inst->s.x[i]), 1.0) / fabs(v[i]);
+            if (hi < h) h = hi;
+            nonzero = 1;
+        }
+    }
+    for (i = 0; i < NP; i++) {
+        if (w[i] != 0.0) {
+            double hi = cbrt(DBL_EPSILON) * fmax(fabs(inst->s.p[i]), 1.0) / fabs(w[i]);
             if (hi < h) h = hi;
             nonzero = 1;
         }
@@ -1114,8 +1301,16 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
         xp[i] = inst->s.x[i] + h * v[i];
         xm[i] = inst->s.x[i] - h * v[i];
     }
-    if (model_derivatives(inst->s.time, xp, inst->s.p, fp) != 0 ||
-        model_derivatives(inst->s.time, xm, inst->s.p, fm) != 0)
+    for (i = 0; i < NP; i++) {
+        pp[i] = inst->s.p[i] + h * w[i];
+        pm[i] = inst->s.p[i] - h * w[i];
+    }
+    if (any_input) { /* keep calculated parameters consistent with the perturbed inputs */
+        model_update_calculated(pp);
+        model_update_calculated(pm);
+    }
+    if (model_derivatives(inst->s.time, xp, pp, fp) != 0 ||
+        model_derivatives(inst->s.time, xm, pm, fm) != 0)
         return discard(inst, fn, "the model derivatives could not be evaluated near t = %.17g",
                        inst->s.time);
     for (k = 0; k < nUnknown; k++) {
@@ -1176,7 +1371,7 @@ fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
 {
     const char *fn = "fmi2SetTime";
     BEGIN_ME(fn, ST_EVENT | ST_CONT);
-    if (!isfinite(time)) return fail(inst, fn, "time %g is not finite", time);
+    if (!isfinite(time)) return refuse(inst, fn, "time %g is not finite", time);
     if (time != inst->s.time) {
         inst->s.time = time;
         continuous_state_changed(inst);
@@ -1187,11 +1382,16 @@ fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
 {
     const char *fn = "fmi2SetContinuousStates";
+    int i;
     BEGIN_ME(fn, ST_CONT);
     if (nx != (size_t)NX)
         return fail(inst, fn, "nx = %lu, but the model has %d states", (unsigned long)nx, NX);
     if (nx == 0) return fmi2OK;
     if (null_arg(inst, fn, "x[]", x)) return fmi2Error;
+    for (i = 0; i < NX; i++)
+        if (!isfinite(x[i]))
+            return refuse(inst, fn, "state %s = %g refused: values must be finite",
+                          model_variable_name(i), x[i]);
     memcpy(inst->s.x, x, sizeof(double) * (size_t)NX);
     continuous_state_changed(inst);
     return fmi2OK;
@@ -1407,21 +1607,4 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
     if (null_arg(inst, fn, "value", value)) return fmi2Error;
     return discard(inst, fn, "status kind %s is not provided (no asynchronous steps)",
                    status_kind_name(s));
-}
-
-/* ------------------------------------------------------------------------------------ */
-/* extra export                                                                           */
-
-fmi2Status pysweepGetIntegratorStatistics(fmi2Component c, fmi2Real stats[], size_t n)
-{
-    instance_t *inst = as_instance(c);
-    double v[4];
-    size_t i;
-    if (!inst || (n > 0 && !stats)) return fmi2Error;
-    v[0] = (double)inst->s.ode.n_rhs;
-    v[1] = (double)inst->s.ode.n_accept;
-    v[2] = (double)inst->s.ode.n_reject;
-    v[3] = inst->s.ode.h;
-    for (i = 0; i < n; i++) stats[i] = i < 4 ? v[i] : 0.0;
-    return fmi2OK;
 }

@@ -13,7 +13,26 @@
 #ifndef PYSWEEP_MODEL_H
 #define PYSWEEP_MODEL_H
 
-#include "model_config.h" /* MODEL_IDENTIFIER, MODEL_GUID, MODEL_N_STATES, MODEL_N_PARAMS */
+#include "model_config.h" /* MODEL_IDENTIFIER, MODEL_GUID, MODEL_N_STATES, MODEL_N_PARAMS,
+                             MODEL_DEFAULT_TOLERANCE */
+
+/* Internal names carry the model identifier (unique per model), so that the sources of several
+ * pysweep FMUs can be compiled and linked into one program (with different
+ * FMI2_FUNCTION_PREFIX) without duplicate symbols; in a shared object they are also hidden. */
+#define PYSWEEP_CAT2_(a, b) a##_##b
+#define PYSWEEP_CAT_(a, b) PYSWEEP_CAT2_(a, b)
+#define PYSWEEP_INTERNAL(name) PYSWEEP_CAT_(MODEL_IDENTIFIER, name)
+#define model_default_parameters PYSWEEP_INTERNAL(model_default_parameters)
+#define model_parameter_is_settable PYSWEEP_INTERNAL(model_parameter_is_settable)
+#define model_update_calculated PYSWEEP_INTERNAL(model_update_calculated)
+#define model_default_start PYSWEEP_INTERNAL(model_default_start)
+#define model_derivatives PYSWEEP_INTERNAL(model_derivatives)
+#define model_variable_name PYSWEEP_INTERNAL(model_variable_name)
+
+/* Inputs are the last MODEL_N_INPUTS entries of the parameter vector (0 if not declared). */
+#ifndef MODEL_N_INPUTS
+#define MODEL_N_INPUTS 0
+#endif
 
 #define MODEL_VR_STATES 0
 #define MODEL_VR_DERIVATIVES (MODEL_N_STATES)

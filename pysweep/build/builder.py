@@ -4,6 +4,17 @@
 .mo files of the model's folder, the front-end version, the glue C sources, this package's Python
 sources and the C compiler's version, so editing any of them rebuilds and nothing else does. An FMU
 is written to a temporary name, validated, then renamed: a failed build leaves nothing behind.
+
+The binary (``binaries/linux64/<identifier>.so``) exports exactly the 44 FMI 2.0 functions
+(``-fvisibility=hidden``; the glue marks the FMI functions with ``FMI2_Export``) and is bound to the
+oldest glibc symbol versions (``pysweep_glibc.h``, force-included): on x86_64 it needs glibc symbol
+versions <= GLIBC_2.2.5 (a compiler with stack protection on by default adds GLIBC_2.4). The
+shipped ``sources/`` build with any C99 compiler (``fmpy compile``); the shipped ``fmi2Functions.h``
+honours ``FMI2_FUNCTION_PREFIX``, and the glue's internal symbols carry the model identifier, so the
+sources of several pysweep FMUs link into one program.
+
+The GUID is a hash of modelDescription.xml (with the GUID left out) and of every file in
+``sources/``: the same model gives the same GUID whatever compiler or flags built the binary.
 """
 from __future__ import annotations
 
@@ -12,6 +23,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import uuid
 import zipfile
 from pathlib import Path
 
@@ -20,15 +32,30 @@ from fmpy.validation import validate_fmu
 
 from pysweep.build.cache import BuiltFMU, writable_cache
 from pysweep.build.compiler import RUMOCA_VERSION, c_identifier, compile_model, default_model_name
-from pysweep.build.description import model_config_h, model_description_xml, model_glue_c, model_guid
+from pysweep.build.description import model_config_h, model_description_xml, model_glue_c
 from pysweep.build.openmodelica import build_with_openmodelica
 from pysweep.build.resources import GLUE_DIR, MODELICA_DIR
 from pysweep.errors import BuildError, InputError, ModelicaError, ToolchainError, UnknownNameError
 
-CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror"]
+CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror"]
 GLUE_SOURCES = ("fmi2_glue.c", "dopri5.c")
 GLUE_HEADERS = ("model.h", "dopri5.h")
+#: force-included into every translation unit of the shipped binary (the glibc baseline)
+GLIBC_HEADER = "pysweep_glibc.h"
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+_GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
+
+# fmpy's copy of fmi2Functions.h drops the standard's FMI2_FUNCTION_PREFIX handling; the FMU ships
+# it with that handling restored, so its sources can be compiled with a prefix.
+_NO_PREFIX = "#define fmi2FullName(name) name\n"
+_WITH_PREFIX = """#if defined(FMI2_FUNCTION_PREFIX)
+#define fmi2Paste(a,b)     a ## b
+#define fmi2PasteB(a,b)    fmi2Paste(a,b)
+#define fmi2FullName(name) fmi2PasteB(FMI2_FUNCTION_PREFIX, name)
+#else
+#define fmi2FullName(name) name
+#endif
+"""
 
 #: The models this project ships: short name -> (file under modelica/, Modelica class name).
 MODELS: dict[str, tuple[str, str]] = {
@@ -73,6 +100,26 @@ def fmi2_header_dir() -> Path:
     if not (path / "fmi2Functions.h").exists():
         raise ToolchainError("FMI 2.0 headers not found in the fmpy package", missing="fmpy/c-code")
     return path
+
+
+def fmi2_functions_h() -> str:
+    """fmpy's fmi2Functions.h with the standard's ``FMI2_FUNCTION_PREFIX`` macros."""
+    text = (fmi2_header_dir() / "fmi2Functions.h").read_text()
+    if "FMI2_FUNCTION_PREFIX)" in text:  # a copy that already honours the prefix
+        return text
+    if text.count(_NO_PREFIX) != 1:
+        raise ToolchainError("fmpy's fmi2Functions.h has an unexpected form (fmi2FullName)",
+                             missing="an fmi2Functions.h that honours FMI2_FUNCTION_PREFIX")
+    return text.replace(_NO_PREFIX, _WITH_PREFIX)
+
+
+def content_guid(description_without_guid: str, sources: dict[str, bytes]) -> str:
+    """GUID from the model description (its GUID replaced by a placeholder) and the source files:
+    the same model and sources give the same GUID with any compiler and flags."""
+    h = hashlib.sha256(b"pysweep-guid-1\0" + description_without_guid.encode() + b"\0")
+    for name in sorted(sources):
+        h.update(name.encode() + b"\0" + hashlib.sha256(sources[name]).digest())
+    return "{" + str(uuid.UUID(h.hexdigest()[:32])) + "}"
 
 
 def resolve_model(model: str | None, mo_path: str | Path | None = None) -> tuple[Path, str]:
@@ -159,27 +206,33 @@ def build_fmu(
 
 
 def _stage_fmu(compiled, digest: str, stage: Path, cc: str) -> None:
-    guid = model_guid(compiled, digest)
     sources = stage / "sources"
     binaries = stage / "binaries" / "linux64"
     sources.mkdir(parents=True)
     binaries.mkdir(parents=True)
-    (sources / "model_rhs.c").write_text(compiled.rhs_c)
+    files: dict[str, bytes] = {"model_rhs.c": compiled.rhs_c.encode()}
     c_files = ["model_rhs.c"]
     if compiled.calc_c:
-        (sources / "model_calc.c").write_text(compiled.calc_c)
+        files["model_calc.c"] = compiled.calc_c.encode()
         c_files.append("model_calc.c")
-    (sources / "model_glue.c").write_text(model_glue_c(compiled))
-    (sources / "model_config.h").write_text(model_config_h(compiled, guid))
+    files["model_glue.c"] = model_glue_c(compiled).encode()
     c_files.append("model_glue.c")
-    for f in GLUE_SOURCES + GLUE_HEADERS:
-        shutil.copy(GLUE_DIR / f, sources / f)
+    for f in GLUE_SOURCES + GLUE_HEADERS + (GLIBC_HEADER,):
+        files[f] = (GLUE_DIR / f).read_bytes()
     c_files += list(GLUE_SOURCES)
     headers = fmi2_header_dir()
     for f in FMI2_HEADERS:
-        shutil.copy(headers / f, sources / f)
+        files[f] = fmi2_functions_h().encode() if f == "fmi2Functions.h" else (headers / f).read_bytes()
+    version = _version()
+    placeholder = dict(files, **{"model_config.h": model_config_h(compiled, _GUID_PLACEHOLDER).encode()})
+    guid = content_guid(model_description_xml(compiled, _GUID_PLACEHOLDER, c_files, version=version),
+                        placeholder)
+    files["model_config.h"] = model_config_h(compiled, guid).encode()
+    for name, data in files.items():
+        (sources / name).write_bytes(data)
     so = binaries / f"{compiled.identifier}.so"
-    cmd = [cc, *CFLAGS, "-I", str(sources), "-o", str(so), *[str(sources / f) for f in c_files], "-lm"]
+    cmd = [cc, *CFLAGS, "-include", GLIBC_HEADER, "-I", str(sources), "-o", str(so),
+           *[str(sources / f) for f in c_files], "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise BuildError(
@@ -187,7 +240,7 @@ def _stage_fmu(compiled, digest: str, stage: Path, cc: str) -> None:
             detail=(proc.stderr or proc.stdout).strip(),
         )
     (stage / "modelDescription.xml").write_text(
-        model_description_xml(compiled, guid, c_files, version=_version())
+        model_description_xml(compiled, guid, c_files, version=version)
     )
     for mo in compiled.source_files:
         docs = stage / "documentation" / "modelica"

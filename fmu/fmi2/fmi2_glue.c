@@ -380,6 +380,7 @@ static const char *core_problem(const core_t *s, fmi2Type type, char *buf, size_
             return buf;
         }
     }
+    if (s->ode.hmax != 0.0) return "integrator step limit set (this FMU never sets one)";
     field = dopri5_check(&s->ode);
     if (field) {
         snprintf(buf, n, "integrator field %s is out of range", field);
@@ -1193,7 +1194,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     for (i = 0; i < NX; i++) {
         unsigned char b;
         r_bytes(&r, &b, 1);
-        s->x_set[i] = b ? 1 : 0;
+        s->x_set[i] = b; /* 0 or 1, checked below */
     }
     for (i = 0; i < NP; i++) s->p[i] = r_f64(&r);
     s->ode.rtol = r_f64(&r);

@@ -1,5 +1,7 @@
 """The FMU build: validation by two checkers, exported symbols, caching, and failure paths."""
 import os
+import platform
+import re
 import shutil
 import subprocess
 import zipfile
@@ -43,15 +45,79 @@ def test_fmutool_check_reports_compliant(fmus, name):
     assert not [line for line in out.splitlines() if line.split("|")[0].strip() in ("ERROR", "WARNING")], out
 
 
-@pytest.mark.parametrize("name", list(MODELS))
-def test_binary_exports_every_fmi2_function(fmus, name, tmp_path):
-    with zipfile.ZipFile(fmus[name]) as zf:
+def _binary(fmu, tmp_path) -> Path:
+    with zipfile.ZipFile(fmu) as zf:
         so = [n for n in zf.namelist() if n.startswith("binaries/linux64/") and n.endswith(".so")]
         assert len(so) == 1
         zf.extract(so[0], tmp_path)
-    nm = subprocess.run(["nm", "-D", "--defined-only", str(tmp_path / so[0])], capture_output=True, text=True, check=True)
-    exported = {line.split()[-1] for line in nm.stdout.splitlines() if " T " in line}
-    assert set(FMI2_FUNCTIONS) <= exported, sorted(set(FMI2_FUNCTIONS) - exported)
+    return tmp_path / so[0]
+
+
+@pytest.mark.parametrize("name", list(MODELS))
+def test_binary_exports_exactly_the_fmi2_functions(fmus, name, tmp_path):
+    """Internal symbols (dopri5_*, model_*, the generated right-hand side) are hidden."""
+    nm = subprocess.run(["nm", "-D", "--defined-only", str(_binary(fmus[name], tmp_path))],
+                        capture_output=True, text=True, check=True)
+    exported = {line.split()[-1] for line in nm.stdout.splitlines() if line.strip()}
+    assert exported == set(FMI2_FUNCTIONS), sorted(exported ^ set(FMI2_FUNCTIONS))
+
+
+def _glibc_versions(so: Path) -> dict[str, tuple[int, ...]]:
+    """symbol -> the GLIBC version it needs (objdump -T)."""
+    out = subprocess.run(["objdump", "-T", str(so)], capture_output=True, text=True, check=True).stdout
+    needed = {}
+    for line in out.splitlines():
+        m = re.search(r"\(?GLIBC_([0-9.]+)\)?\s+(\S+)$", line)
+        if m and " *UND*" in line:
+            needed[m.group(2)] = tuple(int(v) for v in m.group(1).split("."))
+    return needed
+
+
+@pytest.mark.skipif(platform.machine() != "x86_64", reason="the glibc baseline is documented for x86_64")
+@pytest.mark.parametrize("name", ["nondimensional", "duffing"])
+def test_binary_needs_only_the_documented_glibc_baseline(fmus, name, tmp_path):
+    """Documented in pysweep/build/builder.py and fmu/fmi2/pysweep_glibc.h: glibc symbol versions
+    <= GLIBC_2.2.5 (plus __stack_chk_fail@GLIBC_2.4 with a stack-protecting compiler); in particular
+    not the GLIBC_2.29 versions of exp, log and pow."""
+    needed = _glibc_versions(_binary(fmus[name], tmp_path))
+    assert {"exp", "log", "pow"} & set(needed)  # the check sees the math symbols at all
+    too_new = {s: v for s, v in needed.items() if v > ((2, 4) if s == "__stack_chk_fail" else (2, 2, 5))}
+    print("highest glibc version needed:", ".".join(map(str, max(needed.values()))))
+    assert not too_new, too_new
+
+
+def _cc_wrapper(tmp_path, name, extra_flags):
+    """A C compiler that is gcc with other flags (and says so in --version, so the cache key differs)."""
+    gcc = shutil.which("gcc")
+    w = tmp_path / name
+    w.write_text(f'#!/bin/sh\nif [ "$1" = --version ]; then {gcc} --version; echo "{name} {extra_flags}"; exit 0; fi\n'
+                 f'exec {gcc} "$@" {extra_flags}\n')
+    w.chmod(0o755)
+    return str(w)
+
+
+def test_guid_depends_on_the_description_and_sources_only(tmp_path):
+    """Two flag sets (-O2 and -O0 -g) and, where installed, clang: different binaries, one GUID."""
+    from fmpy import read_model_description
+
+    mo = _copy_model(tmp_path)
+    compilers = ["gcc", _cc_wrapper(tmp_path, "gcc-O0", "-O0 -g")] + (["clang"] if shutil.which("clang") else [])
+    built = [build_fmu("Oracles.LinearOscillator", mo_path=mo, cache_dir=tmp_path / f"c{i}", cc=cc)
+             for i, cc in enumerate(compilers)]
+    guids = {read_model_description(str(b.path)).guid for b in built}
+    binaries = {_binary(b.path, tmp_path / f"x{i}").read_bytes() for i, b in enumerate(built)}
+    assert len(binaries) == len(compilers)  # the flags did change the binary
+    assert len(guids) == 1, guids
+    # and a change of the sources changes it
+    mo.write_text(mo.read_text().replace("= 4 \"stiffness\"", "= 5 \"stiffness\""))
+    other = build_fmu("Oracles.LinearOscillator", mo_path=mo, cache_dir=tmp_path / "c9")
+    assert read_model_description(str(other.path)).guid not in guids
+
+
+def test_shipped_header_honours_the_function_prefix(fmus):
+    with zipfile.ZipFile(fmus["lorenz"]) as zf:
+        header = zf.read("sources/fmi2Functions.h").decode()
+    assert "fmi2PasteB(FMI2_FUNCTION_PREFIX, name)" in header
 
 
 def test_fmpy_compile_rebuilds_the_binary_from_the_sources(fmus, tmp_path):

@@ -206,6 +206,11 @@ static uint64_t fnv1a64(const char *text)
     return h;
 }
 
+/* computed once by the generator (model_config.h); checked against MODEL_GUID at instantiation */
+#ifndef MODEL_GUID_HASH
+#define MODEL_GUID_HASH fnv1a64(MODEL_GUID)
+#endif
+
 static identity_t model_identity(uint32_t magic, fmi2Type type)
 {
     identity_t id;
@@ -214,7 +219,7 @@ static identity_t model_identity(uint32_t magic, fmi2Type type)
     id.n_states = (uint32_t)NX;
     id.n_params = (uint32_t)NP;
     id.type = (uint32_t)type;
-    id.guid_hash = fnv1a64(MODEL_GUID);
+    id.guid_hash = MODEL_GUID_HASH;
     id.core_size = (uint64_t)sizeof(core_t);
     return id;
 }
@@ -224,7 +229,7 @@ static identity_t model_identity(uint32_t magic, fmi2Type type)
 static int identity_ok(const identity_t *id, uint32_t magic)
 {
     return id->magic == magic && id->n_states == (uint32_t)NX && id->n_params == (uint32_t)NP &&
-           id->core_size == (uint64_t)sizeof(core_t) && id->guid_hash == fnv1a64(MODEL_GUID);
+           id->core_size == (uint64_t)sizeof(core_t) && id->guid_hash == MODEL_GUID_HASH;
 }
 
 /* ------------------------------------------------------------------------------------ */
@@ -542,6 +547,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (!instanceName) INSTANTIATE_ERROR("fmi2Instantiate: instanceName is NULL");
     if (fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation)
         INSTANTIATE_ERROR("fmi2Instantiate: invalid fmuType %d", (int)fmuType);
+    if (MODEL_GUID_HASH != fnv1a64(MODEL_GUID))
+        INSTANTIATE_ERROR("fmi2Instantiate: MODEL_GUID_HASH in model_config.h does not match "
+                          "MODEL_GUID (regenerate the sources)");
     if (!fmuGUID || strcmp(fmuGUID, MODEL_GUID) != 0)
         INSTANTIATE_ERROR("fmi2Instantiate: wrong GUID %s, expected %s",
                           fmuGUID ? fmuGUID : "(null)", MODEL_GUID);

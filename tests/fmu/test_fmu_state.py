@@ -1,6 +1,7 @@
 """FMU state save/restore and serialisation: continuing a run and restarting from a saved state
 give bit-identical results."""
 import numpy as np
+import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
@@ -80,3 +81,26 @@ def test_split_run_equals_single_run(fmus, tmp_path):
     c.setFMUstate(c.deSerializeFMUstate(blob))
     _, rest = _run(c, t_half, 50, 0.1, [0, 1])
     assert np.array_equal(np.vstack([half, rest]), single)
+
+
+def test_another_models_state_is_refused_and_changes_nothing(fmus, tmp_path):
+    """Issue 9: the Duffing FMU's state given to the NVAI FMU (in memory and serialized) is an
+    fmi2Error, not a heap overflow; the NVAI instance then continues exactly as without it."""
+    from fmpy.fmi1 import FMICallException
+
+    _, duff = _slave(fmus["duffing"], tmp_path, "d")
+    _, nvai = _slave(fmus["nondimensional"], tmp_path, "n")
+    _, ref = _slave(fmus["nondimensional"], tmp_path, "r")
+    vrs = list(range(6))
+    _run(duff, 0.0, 5, 0.1, [0, 1])
+    foreign = duff.getFMUstate()
+    blob = duff.serializeFMUstate(foreign)
+    for call in (lambda: nvai.setFMUstate(foreign), lambda: nvai.serializeFMUstate(foreign),
+                 lambda: nvai.deSerializeFMUstate(blob), lambda: nvai.freeFMUstate(foreign)):
+        with pytest.raises(FMICallException) as info:
+            call()
+        assert info.value.status == 3
+    _, after = _run(nvai, 0.0, 20, 0.37, vrs)
+    _, expected = _run(ref, 0.0, 20, 0.37, vrs)
+    assert np.array_equal(after, expected)
+    duff.freeFMUstate(foreign)  # still the Duffing FMU's own state

@@ -355,6 +355,8 @@ static void foreign_states(const char *tag, api_t *a, fmi2Component c, fmi2FMUst
 {
     fmi2Byte bytes[4096];
     fmi2FMUstate st = NULL, keep = sb;
+    fmi2ValueReference vr0[1] = {0};
+    fmi2Real r0[1];
     size_t n = 0;
     char name[128];
 #define F(fn, expr)                                                                          \
@@ -371,6 +373,15 @@ static void foreign_states(const char *tag, api_t *a, fmi2Component c, fmi2FMUst
     F("DeSerializeFMUstate(into foreign)", a->DeSerializeFMUstate(c, blob_b, size_b, &sb));
     F("DeSerializeFMUstate(foreign bytes)", a->DeSerializeFMUstate(c, blob_b, size_b, &st));
     EXPECT(st == NULL, "%s: DeSerializeFMUstate made a state from foreign bytes", tag);
+    /* type confusion within A: an instance where a state is expected and vice versa */
+    a->GetFMUstate(c, &st);
+    F("SetFMUstate(instance as state)", a->SetFMUstate(c, (fmi2FMUstate)c));
+    F("SerializedFMUstateSize(instance as state)", a->SerializedFMUstateSize(c, (fmi2FMUstate)c, &n));
+    F("GetReal(state as instance)", a->GetReal((fmi2Component)st, vr0, 1, r0));
+    F("DoStep(state as instance)", a->DoStep((fmi2Component)st, 0.0, 0.01, fmi2True));
+    a->FreeInstance((fmi2Component)st); /* void: must ignore it */
+    a->FreeFMUstate(c, &st);
+    EXPECT(st == NULL, "%s: own state not freed", tag);
 #undef F
     /* nothing changed: the instance still steps */
     snprintf(name, sizeof(name), "%s:foreign-state:instance-still-steps", tag);

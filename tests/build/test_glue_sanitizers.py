@@ -30,6 +30,8 @@ GetContinuousStates GetNominalsOfContinuousStates SetRealInputDerivatives GetRea
 DoStep CancelStep GetStatus GetRealStatus GetIntegerStatus GetBooleanStatus GetStringStatus""".split()
 TAKES_STATE = ["SetFMUstate", "GetFMUstate(into foreign)", "FreeFMUstate", "SerializedFMUstateSize",
                "SerializeFMUstate", "DeSerializeFMUstate(into foreign)", "DeSerializeFMUstate(foreign bytes)"]
+CONFUSED = ["SetFMUstate(instance as state)", "SerializedFMUstateSize(instance as state)",
+            "GetReal(state as instance)", "DoStep(state as instance)"]
 
 
 def _cc():
@@ -108,6 +110,8 @@ def test_the_other_models_state_is_refused_by_every_function(misuse_run, directi
         status, _, log = cases[f"{direction}:foreign-state:{fn}"]
         assert status == 3, fn
         assert "not an FMU state of this FMU" in log or "belongs to GUID" in log, (fn, log)
+    for fn in CONFUSED:  # an instance of the same model passed as a state and vice versa
+        assert cases[f"{direction}:foreign-state:{fn}"][0] == 3, fn
     assert cases[f"{direction}:foreign-state:instance-still-steps"][0] == 0  # refusals changed nothing
     assert cases[f"{direction}:own-state-still-valid"][0] == 0
 

@@ -53,13 +53,16 @@
 static const struct {
     void (*default_parameters)(double *);
     int (*parameter_is_settable)(int);
+    int (*parameter_is_input)(int);
+    int (*outputs)(double, const double *, const double *, const double *, double *);
     void (*update_calculated)(double *);
     void (*default_start)(const double *, double *);
     int (*derivatives)(double, const double *, const double *, double *);
     const char *(*variable_name)(int);
 } model_function_refs __attribute__((used)) = {
-    model_default_parameters, model_parameter_is_settable, model_update_calculated,
-    model_default_start,      model_derivatives,           model_variable_name};
+    model_default_parameters, model_parameter_is_settable, model_parameter_is_input,
+    model_outputs,            model_update_calculated,     model_default_start,
+    model_derivatives,        model_variable_name};
 #endif
 
 /* extra (non-FMI) export, prefixed like the fmi2 functions if FMI2_FUNCTION_PREFIX is used */
@@ -129,7 +132,11 @@ static const char *const log_category_names[LOG_N_CATEGORIES] = {
 
 #define INSTANCE_MAGIC 0x50534931u /* "PSI1" */
 #define SNAPSHOT_MAGIC 0x50535331u /* "PSS1" */
+#ifdef MODEL_DEFAULT_TOLERANCE /* the DefaultExperiment tolerance of modelDescription.xml */
+#define DEFAULT_TOLERANCE MODEL_DEFAULT_TOLERANCE
+#else
 #define DEFAULT_TOLERANCE 1e-6
+#endif
 #define MIN_TOLERANCE 1e-14
 
 /* Everything that determines future results; copied verbatim into FMU states. */
@@ -285,7 +292,7 @@ static int null_arg(instance_t *inst, const char *fn, const char *arg, const voi
 #define BEGIN_CS(fn, mask) BEGIN_(fn, mask, bad_type(inst, fn, fmi2CoSimulation))
 
 /* value references */
-enum { VR_STATE, VR_DERIVATIVE, VR_PARAMETER, VR_INVALID };
+enum { VR_STATE, VR_DERIVATIVE, VR_PARAMETER, VR_OUTPUT, VR_INVALID };
 
 static int vr_kind(fmi2ValueReference vr, int *index)
 {
@@ -301,6 +308,10 @@ static int vr_kind(fmi2ValueReference vr, int *index)
     if (v < 2 * NX + NP) {
         *index = (int)(v - 2 * NX);
         return VR_PARAMETER;
+    }
+    if (v < 2 * NX + NP + MODEL_N_OUTPUTS) {
+        *index = (int)(v - 2 * NX - NP);
+        return VR_OUTPUT;
     }
     *index = -1;
     return VR_INVALID;
@@ -544,8 +555,9 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                        fmi2Real value[])
 {
     const char *fn = "fmi2GetReal";
+    double y[MODEL_OUTPUTS_ALLOC];
     size_t k;
-    int idx, need_dx = 0;
+    int idx, need_dx = 0, need_y = 0;
     BEGIN(fn, ST_GETTERS);
     if (nvr == 0) return fmi2OK;
     if (null_arg(inst, fn, "vr[]", vr) || null_arg(inst, fn, "value[]", value))
@@ -553,7 +565,8 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     for (k = 0; k < nvr; k++) {
         int kind = vr_kind(vr[k], &idx);
         if (kind == VR_INVALID) return fail(inst, fn, "invalid value reference %u", vr[k]);
-        if (kind == VR_DERIVATIVE) need_dx = 1;
+        if (kind == VR_DERIVATIVE || kind == VR_OUTPUT) need_dx = 1;
+        if (kind == VR_OUTPUT) need_y = 1;
     }
     if (need_dx && update_derivatives(inst) != 0) {
         for (k = 0; k < nvr; k++) {
@@ -566,10 +579,14 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         return discard(inst, fn, "the model derivatives could not be evaluated at t = %.17g",
                        inst->s.time);
     }
+    if (need_y && model_outputs(inst->s.time, inst->s.x, inst->s.p, inst->dx, y) != 0)
+        return discard(inst, fn, "the model outputs could not be evaluated at t = %.17g",
+                       inst->s.time);
     for (k = 0; k < nvr; k++) {
         switch (vr_kind(vr[k], &idx)) {
         case VR_STATE: value[k] = inst->s.x[idx]; break;
         case VR_DERIVATIVE: value[k] = inst->dx[idx]; break;
+        case VR_OUTPUT: value[k] = y[idx]; break;
         case VR_PARAMETER: value[k] = inst->s.p[idx]; break;
         default: value[k] = NAN; break; /* not reached: validated above */
         }
@@ -584,7 +601,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     const int before_init_end = ST_INSTANTIATED | ST_INIT;
     const int tunable = ST_INSTANTIATED | ST_INIT | ST_EVENT | ST_STEP_COMPLETE;
     size_t k;
-    int idx, any_state = 0, any_param = 0, i;
+    int idx, any_state = 0, any_param = 0, any_input = 0, i;
     BEGIN(fn, ST_INSTANTIATED | ST_INIT | ST_EVENT | ST_CONT | ST_STEP_COMPLETE);
     if (nvr == 0) return fmi2OK;
     if (null_arg(inst, fn, "vr[]", vr) || null_arg(inst, fn, "value[]", value))
@@ -594,6 +611,9 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     for (k = 0; k < nvr; k++) {
         switch (vr_kind(vr[k], &idx)) {
         case VR_INVALID: return fail(inst, fn, "invalid value reference %u", vr[k]);
+        case VR_OUTPUT:
+            return fail(inst, fn, "%s (value reference %u) is an output and cannot be set",
+                        model_variable_name((int)vr[k]), vr[k]);
         case VR_DERIVATIVE:
             return fail(inst, fn, "%s (value reference %u) is a derivative and cannot be set",
                         model_variable_name((int)vr[k]), vr[k]);
@@ -611,7 +631,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                             "%s (value reference %u) is a calculated parameter and cannot be "
                             "set",
                             model_variable_name((int)vr[k]), vr[k]);
-            if (!(inst->s.mstate & tunable))
+            if (!(inst->s.mstate & tunable) && !model_parameter_is_input(idx))
                 return fail(inst, fn,
                             "parameter %s (value reference %u) cannot be set in state %s",
                             model_variable_name((int)vr[k]), vr[k],
@@ -627,11 +647,23 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             any_state = 1;
             break;
         case VR_PARAMETER:
+            if (model_parameter_is_input(idx)) {
+                /* an input: a master may set it every step; only a new value invalidates
+                 * the derivatives (the step size is kept: the input is a forcing, not a jump
+                 * of the state) */
+                if (inst->s.p[idx] != value[k]) any_input = 1;
+                inst->s.p[idx] = value[k];
+                break;
+            }
             inst->s.p[idx] = value[k];
             any_param = 1;
             break;
         default: break; /* not reached: validated above */
         }
+    }
+    if (any_input && !(any_state || any_param)) {
+        inst->dx_valid = 0;
+        dopri5_invalidate_cache(&inst->s.ode);
     }
     if (any_param) {
         model_update_calculated(inst->s.p);

@@ -25,13 +25,20 @@ model HIMHASNVAI
   parameter Real Fref(unit = "N") = 300 "reference excitation amplitude";
   parameter Real omegaRef(unit = "rad/s") = 164.0 "reference excitation frequency (26.1 Hz)";
   parameter Real omega(unit = "rad/s") = 700.05 "excitation frequency (1.6903 omega_1)";
-  // States, named by body
-  Real xH(unit = "m", start = 0, fixed = true) "displacement of the machine";
-  Real vH(unit = "m/s", start = 0, fixed = true) "velocity of the machine";
-  Real xa(unit = "m", start = 0, fixed = true) "displacement of the hand-arm system";
-  Real va(unit = "m/s", start = 0, fixed = true) "velocity of the hand-arm system";
-  Real xN(unit = "m", start = 0, fixed = true) "displacement of the absorber";
-  Real vN(unit = "m/s", start = 0, fixed = true) "velocity of the absorber";
+  // Port: an external force on the machine, for coupling in a co-simulation
+  input Real Fext(unit = "N", start = 0) "external force on the machine (input, default 0)";
+  // States, named by body; they are outputs too
+  output Real xH(unit = "m", displayUnit = "mm", start = 0, fixed = true) "displacement of the machine";
+  output Real vH(unit = "m/s", start = 0, fixed = true) "velocity of the machine";
+  output Real xa(unit = "m", displayUnit = "mm", start = 0, fixed = true) "displacement of the hand-arm system";
+  output Real va(unit = "m/s", start = 0, fixed = true) "velocity of the hand-arm system";
+  output Real xN(unit = "m", displayUnit = "mm", start = 0, fixed = true) "displacement of the absorber";
+  output Real vN(unit = "m/s", start = 0, fixed = true) "velocity of the absorber";
+  // Outputs computed from the states and their derivatives
+  output Real aH(unit = "m/s2") "acceleration of the machine";
+  output Real aa(unit = "m/s2") "acceleration of the hand-arm system";
+  output Real aN(unit = "m/s2") "acceleration of the absorber";
+  output Real Fha(unit = "N") "force transmitted from the machine through the skin into the hand-arm system";
 equation
   der(xH) = vH;
   der(xa) = va;
@@ -39,9 +46,35 @@ equation
   // machine (with skin): m1 = mH + ms
   der(vH) = (-cH*vH - kHL*xH - kH*xH^3 - cs*(vH - va) - ks*(xH - xa)
              - cN*(vH - vN) - kNL*(xH - xN) - kN*(xH - xN)^3
-             + Fref*(omega/omegaRef)^2*sin(omega*time))/(mH + ms);
+             + Fref*(omega/omegaRef)^2*sin(omega*time) + Fext)/(mH + ms);
   // hand-arm system
   der(va) = (-ca*va - ka*xa - cs*(va - vH) - ks*(xa - xH))/ma;
   // absorber with the grounded inerter: m2 = mN + b
   der(vN) = (-cN*(vN - vH) - kNL*(xN - xH) - kN*(xN - xH)^3)/(mN + b);
+  aH = der(vH);
+  aa = der(va);
+  aN = der(vN);
+  Fha = cs*(vH - va) + ks*(xH - xa);
+  annotation (
+    experiment(StartTime = 0, StopTime = 0.25, Tolerance = 1e-8, Interval = 2.5e-5),
+    Documentation(info = "<html>
+<p>Three bodies on one axis: the hand-held impact machine <b>H</b> (mass mH, with the skin mass ms
+moving with it, m1 = mH + ms), the hand-arm system <b>a</b> (ma) and the absorber <b>N</b> (mN)
+with a grounded inerter b, so that its effective mass is m2 = mN + b. The machine is held to the
+ground by a linear spring kHL, a cubic spring kH and a damper cH, to the hand by the skin (ks, cs);
+the hand-arm system is held to the trunk by ka, ca; the absorber is attached to the machine by a
+linear spring kNL, a cubic spring kN and a damper cN.</p>
+<pre>
+m1 xH'' = -cH xH' - kHL xH - kH xH^3 - cs (xH' - xa') - ks (xH - xa)
+          - cN (xH' - xN') - kNL (xH - xN) - kN (xH - xN)^3 + Fref (omega/omegaRef)^2 sin(omega t) + Fext
+ma xa'' = -ca xa' - ka xa - cs (xa' - xH') - ks (xa - xH)
+m2 xN'' = -cN (xN' - xH') - kNL (xN - xH) - kN (xN - xH)^3
+</pre>
+<p>Ports: the input <code>Fext</code> (N, default 0) is an external force on the machine; the
+outputs are the displacements and velocities (the states), the accelerations aH, aa, aN and the
+force Fha = cs (xH' - xa') + ks (xH - xa) transmitted through the skin into the hand-arm system.
+Parameter values: Table 1 of Alabi, Gupta and Barry, J. Comput. Nonlinear Dynam. 18 (2023).
+The reading of the printed equations implemented here is explained in the project's
+<code>modelica/NVAI/MODEL.md</code>.</p>
+</html>"));
 end HIMHASNVAI;

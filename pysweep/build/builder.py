@@ -20,7 +20,9 @@ from fmpy.validation import validate_fmu
 
 from pysweep.build.cache import BuiltFMU, writable_cache
 from pysweep.build.compiler import RUMOCA_VERSION, c_identifier, compile_model, default_model_name
+from pysweep.build.annotations import read_experiment
 from pysweep.build.description import model_config_h, model_description_xml, model_glue_c, model_guid
+from pysweep.build.fmi3 import FMI3_DIR, stage_documentation, stage_fmu3
 from pysweep.build.openmodelica import build_with_openmodelica
 from pysweep.build.resources import GLUE_DIR, MODELICA_DIR
 from pysweep.errors import BuildError, InputError, ModelicaError, ToolchainError, UnknownNameError
@@ -91,11 +93,11 @@ def resolve_model(model: str | None, mo_path: str | Path | None = None) -> tuple
     raise UnknownNameError(model, "model", list(MODELS) + [n for _, n in MODELS.values()])
 
 
-def build_hash(mo_path: Path, cc: str, model: str) -> str:
-    h = hashlib.sha256(model.encode() + b"\0")
+def build_hash(mo_path: Path, cc: str, model: str, fmi_version: int = 2) -> str:
+    h = hashlib.sha256(model.encode() + b"\0" + (b"" if fmi_version == 2 else b"fmi3\0"))
     for f in sorted(mo_path.parent.glob("*.mo")):
         h.update(f.name.encode() + b"\0" + f.read_bytes())
-    for f in sorted(GLUE_DIR.glob("*.[ch]")):
+    for f in sorted(GLUE_DIR.glob("*.[ch]")) + (sorted(FMI3_DIR.glob("*.[ch]")) if fmi_version == 3 else []):
         h.update(f.name.encode() + b"\0" + f.read_bytes())
     for f in sorted(Path(__file__).resolve().parent.glob("*.py")):
         h.update(f.name.encode() + b"\0" + f.read_bytes())
@@ -113,8 +115,9 @@ def build_fmu(
     backend: str = "rumoca",
     force: bool = False,
     cc: str | None = None,
+    fmi_version: int = 2,
 ) -> BuiltFMU:
-    """Build (or reuse) the FMI 2.0 FMU (Model Exchange + Co-Simulation) of a Modelica model.
+    """Build (or reuse) the FMI 2.0 or 3.0 FMU (Model Exchange + Co-Simulation) of a Modelica model.
 
     Args:
         model: a short name from ``MODELS`` (default ``"nondimensional"``), a shipped class name, or
@@ -125,11 +128,19 @@ def build_fmu(
             ``buildModelFMU``; needs ``omc`` on PATH).
         force: rebuild even if a cached FMU with the same hash exists.
         cc: the C compiler (default ``$CC`` or ``gcc``).
+        fmi_version: 2 (default) or 3 (the glue in ``fmu/fmi3``: same integrator, same value
+            references, plus ``time``).
 
     Returns:
         BuiltFMU with the FMU's path and whether it was reused.
     """
+    if fmi_version not in (2, 3):
+        raise InputError(f"unknown FMI version {fmi_version!r}", value=fmi_version,
+                         rule="fmi_version is 2 or 3", fix="use --fmi-version 2 or --fmi-version 3")
     path, name = resolve_model(model, mo_path)
+    if backend == "openmodelica" and fmi_version == 3:
+        raise InputError("the OpenModelica backend builds FMI 2.0 only here", value=fmi_version,
+                         rule="fmi_version 3 needs backend 'rumoca'", fix="use --backend rumoca")
     if backend == "openmodelica":
         return build_with_openmodelica(path, name, writable_cache(cache_dir))
     if backend != "rumoca":
@@ -139,15 +150,19 @@ def build_fmu(
     cache = writable_cache(cache_dir)
     if not path.is_file():
         raise ModelicaError(f"no Modelica file at {path}", file=str(path))
-    digest = build_hash(path, cc_path, name)
-    target = cache / f"{c_identifier(name)}-{digest[:16]}.fmu"
+    digest = build_hash(path, cc_path, name, fmi_version)
+    suffix = "" if fmi_version == 2 else "-fmi3"
+    target = cache / f"{c_identifier(name)}{suffix}-{digest[:16]}.fmu"
     if target.exists() and not force:
         return BuiltFMU(target, name, True, digest)
 
     compiled = compile_model(path, name)
     with tempfile.TemporaryDirectory(prefix="pysweep-fmu-") as tmp:
         stage = Path(tmp) / "fmu"
-        _stage_fmu(compiled, digest, stage, cc_path)
+        if fmi_version == 3:
+            stage_fmu3(compiled, model_guid(compiled, digest), stage, cc_path, CFLAGS, version=_version())
+        else:
+            _stage_fmu(compiled, digest, stage, cc_path)
         partial = cache / f".{target.name}.{os.getpid()}.partial"
         try:
             _zip_dir(stage, partial)
@@ -160,6 +175,7 @@ def build_fmu(
 
 def _stage_fmu(compiled, digest: str, stage: Path, cc: str) -> None:
     guid = model_guid(compiled, digest)
+    experiment = read_experiment(compiled.mo_path)
     sources = stage / "sources"
     binaries = stage / "binaries" / "linux64"
     sources.mkdir(parents=True)
@@ -169,8 +185,11 @@ def _stage_fmu(compiled, digest: str, stage: Path, cc: str) -> None:
     if compiled.calc_c:
         (sources / "model_calc.c").write_text(compiled.calc_c)
         c_files.append("model_calc.c")
+    if compiled.out_c:
+        (sources / "model_out.c").write_text(compiled.out_c)
+        c_files.append("model_out.c")
     (sources / "model_glue.c").write_text(model_glue_c(compiled))
-    (sources / "model_config.h").write_text(model_config_h(compiled, guid))
+    (sources / "model_config.h").write_text(model_config_h(compiled, guid, experiment))
     c_files.append("model_glue.c")
     for f in GLUE_SOURCES + GLUE_HEADERS:
         shutil.copy(GLUE_DIR / f, sources / f)
@@ -187,12 +206,9 @@ def _stage_fmu(compiled, digest: str, stage: Path, cc: str) -> None:
             detail=(proc.stderr or proc.stdout).strip(),
         )
     (stage / "modelDescription.xml").write_text(
-        model_description_xml(compiled, guid, c_files, version=_version())
+        model_description_xml(compiled, guid, c_files, version=_version(), experiment=experiment)
     )
-    for mo in compiled.source_files:
-        docs = stage / "documentation" / "modelica"
-        docs.mkdir(parents=True, exist_ok=True)
-        shutil.copy(mo, docs / mo.name)
+    stage_documentation(compiled, stage, experiment)
 
 
 def _zip_dir(stage: Path, dest: Path) -> None:

@@ -26,13 +26,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pysweep.build.calculated import evaluate_calculated
+from pysweep.build.ports import Output, output_helper_source, split_ports
 from pysweep.errors import ModelicaError, ToolchainError
 
 RUMOCA_VERSION = "0.10.2"
 
 _NUMBER = re.compile(r"^\(*\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*\)*$")
 _DECLARATION = re.compile(
-    r"^(?P<indent>\s*)(?P<prefix>(?:final\s+)?parameter\s+Real|Real)\s+(?P<name>[A-Za-z_]\w*)"
+    r"^(?P<indent>\s*)(?P<prefix>(?:final\s+)?parameter\s+Real|(?:input\s+|output\s+)?Real)\s+(?P<name>[A-Za-z_]\w*)"
     r"(?:\((?P<attrs>.*?)\))?(?:\s*=\s*(?P<binding>.+?))?(?:\s+\"(?P<desc>(?:[^\"\\]|\\.)*)\")?;\s*$"
 )
 _IDENT = re.compile(r"\b[A-Za-z_]\w*\b")
@@ -47,12 +48,13 @@ class Variable:
     """
 
     name: str
-    kind: str  # "state" | "parameter"
+    kind: str  # "state" | "parameter" | "input" (an input is the trailing entry of p, see ports.py)
     unit: str | None
     description: str
     value: float | None
     expression: str | None = None
     settable: bool = True
+    display_unit: str | None = None
 
 
 @dataclass(frozen=True)
@@ -74,6 +76,12 @@ class CompiledModel:
         casadi_calc_source: likewise for the bindings (``None`` if there are none).
         source_hash: sha256 of the .mo sources, the front-end version and this module.
         source_files: the .mo files read.
+        outputs: the computed outputs (states declared ``output`` are not listed here).
+        out_c: C source of ``<identifier>__out_derivative_rhs(t, z, q, y)``, q = [p, x, dx]
+            (``None`` if there are no computed outputs); see ``pysweep.build.ports``.
+        casadi_out_source: likewise, rumoca's ``casadi-ode`` module.
+        output_states: names of the states declared ``output``.
+        mo_path: the .mo file the model was compiled from.
     """
 
     name: str
@@ -89,6 +97,15 @@ class CompiledModel:
     casadi_calc_source: str | None
     source_hash: str
     source_files: tuple[Path, ...] = field(default=())
+    outputs: tuple[Output, ...] = ()
+    out_c: str | None = None
+    casadi_out_source: str | None = None
+    output_states: tuple[str, ...] = ()
+    mo_path: Path | None = None
+
+    @property
+    def inputs(self) -> tuple[Variable, ...]:
+        return tuple(v for v in self.parameters if v.kind == "input")
 
     @property
     def state_names(self) -> list[str]:
@@ -377,8 +394,12 @@ def compile_model(mo_path: str | Path, model: str | None = None) -> CompiledMode
     info_states = list(loaded.states)
     param_names = {p.name for p in info_params}
     by_name = {d["name"]: d for d in decls}
+    state_set = {s.name for s in info_states}
+    port_flat, input_decls, outputs = split_ports(flat, decls, state_set, _attr)
+    input_names = [d["name"] for d in input_decls]
+    _, _, port_decls = _parse_flat(port_flat)
 
-    freed_flat, removed = free_calculated_parameters(flat, decls, param_names)
+    freed_flat, removed = free_calculated_parameters(port_flat, port_decls, param_names)
     removed_names = {(k, n): e for k, n, e in removed}
     files = sorted(path.parent.glob("*.mo"))
 
@@ -388,14 +409,14 @@ def compile_model(mo_path: str | Path, model: str | None = None) -> CompiledMode
         freed = _load(rumoca, freed_path, flat_class)
         if [s.name for s in freed.states] != [s.name for s in info_states] or [
             p.name for p in freed.parameters
-        ] != [p.name for p in info_params]:
+        ] != [p.name for p in info_params] + input_names:
             raise ModelicaError("internal: the freed flat model changed the variable order")
         rhs_files = _codegen(freed, "c-ode")
         casadi_rhs = next(iter(_codegen(freed, "casadi-ode").values()))
         calc_c = casadi_calc = None
         if removed:
             aux_lines = [f"class {flat_class}__calc"]
-            aux_lines += [f"  parameter Real {p.name} = 0;" for p in info_params]
+            aux_lines += [f"  parameter Real {n} = 0;" for n in [p.name for p in info_params] + input_names]
             aux_lines += [f"  Real __calc_{j}(start = 0);" for j in range(len(removed))]
             aux_lines.append("equation")
             aux_lines += [f"  der(__calc_{j}) = {expr};" for j, (_, _, expr) in enumerate(removed)]
@@ -408,15 +429,28 @@ def compile_model(mo_path: str | Path, model: str | None = None) -> CompiledMode
             calc_files = _codegen(aux, "c-ode")
             calc_c = _inline_header(calc_files, f"{flat_class}__calc_ode")
             casadi_calc = next(iter(_codegen(aux, "casadi-ode").values()))
+        out_c = casadi_out = None
+        if outputs:
+            out_dir = Path(tmp) / "out"
+            out_dir.mkdir()
+            out_path = out_dir / f"{flat_class}__out.mo"
+            out_path.write_text(output_helper_source(
+                f"{flat_class}__out", [p.name for p in info_params] + input_names,
+                [s.name for s in info_states], outputs))
+            helper = _load(rumoca, out_path, f"{flat_class}__out")
+            out_c = _inline_header(_codegen(helper, "c-ode"), f"{flat_class}__out_ode")
+            casadi_out = next(iter(_codegen(helper, "casadi-ode").values()))
 
     rhs_c = _inline_header(rhs_files, f"{flat_class}_ode")
     identifier = c_identifier(model)
     rhs_c = rhs_c.replace(f"{flat_class}_derivative_rhs", f"{identifier}_derivative_rhs")
     if calc_c:
         calc_c = calc_c.replace(f"{flat_class}__calc_derivative_rhs", f"{identifier}__calc_derivative_rhs")
+    if out_c:
+        out_c = out_c.replace(f"{flat_class}__out_derivative_rhs", f"{identifier}__out_derivative_rhs")
 
     state_index = {s.name: i for i, s in enumerate(info_states)}
-    param_index = {p.name: i for i, p in enumerate(info_params)}
+    param_index = {n: i for i, n in enumerate([p.name for p in info_params] + input_names)}
     calc_targets = tuple(
         (kind, param_index[name] if kind == "parameter" else state_index[name]) for kind, name, _ in removed
     )
@@ -435,6 +469,7 @@ def compile_model(mo_path: str | Path, model: str | None = None) -> CompiledMode
         return Variable(
             name=info.name, kind=kind, unit=getattr(info, "unit", None) or _unit_of(d),
             description=desc, value=value, expression=expr, settable=not (kind == "parameter" and expr),
+            display_unit=_display_unit_of(d),
         )
 
     return CompiledModel(
@@ -442,7 +477,8 @@ def compile_model(mo_path: str | Path, model: str | None = None) -> CompiledMode
         identifier=identifier,
         description=description,
         states=tuple(variable(s, "state") for s in info_states),
-        parameters=tuple(variable(p, "parameter") for p in info_params),
+        parameters=tuple(variable(p, "parameter") for p in info_params)
+        + tuple(_input_variable(d) for d in input_decls),
         rhs_c=rhs_c,
         calc_c=calc_c,
         calc_targets=calc_targets,
@@ -451,13 +487,29 @@ def compile_model(mo_path: str | Path, model: str | None = None) -> CompiledMode
         casadi_calc_source=casadi_calc,
         source_hash=_hash_sources(files),
         source_files=tuple(files),
+        outputs=tuple(outputs),
+        out_c=out_c,
+        casadi_out_source=casadi_out,
+        output_states=tuple(d["name"] for d in decls if d["prefix"].split()[0] == "output" and d["name"] in state_set),
+        mo_path=path,
     )
+
+
+def _input_variable(decl: dict) -> Variable:
+    start = _number(_attr(decl["attrs"], "start"))
+    return Variable(name=decl["name"], kind="input", unit=_unit_of(decl), description=decl["desc"] or "",
+                    value=0.0 if start is None else start)
 
 
 def _inline_header(files: dict[str, str], stem: str) -> str:
     """One self-contained C file: the generated header pasted over its #include, blocks scoped."""
     body = scope_equation_blocks(files[f"{stem}.c"])
     return body.replace(f'#include "{stem}.h"', files[f"{stem}.h"])
+
+
+def _display_unit_of(decl: dict) -> str | None:
+    unit = _attr(decl.get("attrs"), "displayUnit")
+    return unit.strip('"') if unit else None
 
 
 def _unit_of(decl: dict) -> str | None:

@@ -1,0 +1,82 @@
+"""Staging of the FMI 3.0 FMU (``fmu/fmi3``: the FMI 3.0 ME + CS glue around the same model.h and
+Dormand–Prince integrator as FMI 2.0) and of the documentation both versions carry.
+
+The FMI 3.0 FMU has the FMI 2.0 value references plus ``time``; its binary is in
+``binaries/x86_64-linux`` and its sources are described by ``sources/buildDescription.xml``.
+"""
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import fmpy
+
+from pysweep.build.annotations import Experiment, model_sources, read_documentation, read_experiment
+from pysweep.build.description import (
+    build_description_xml,
+    documentation_html,
+    model_config_h,
+    model_description_xml3,
+    model_glue_c,
+)
+from pysweep.build.resources import C_SOURCE_DIR, GLUE_DIR
+from pysweep.errors import BuildError, ToolchainError
+
+FMI3_DIR = C_SOURCE_DIR / "fmi3"
+FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+
+
+def fmi3_header_dir() -> Path:
+    path = Path(fmpy.__file__).parent / "c-code"
+    if not (path / "fmi3Functions.h").exists():
+        raise ToolchainError("FMI 3.0 headers not found in the fmpy package", missing="fmpy/c-code")
+    return path
+
+
+def stage_documentation(compiled, stage: Path, experiment: Experiment) -> None:
+    """``documentation/index.html`` from the model's Documentation annotation, and the model's own
+    .mo sources (its file, the files of the classes it extends, the package.mo) beside it."""
+    docs = stage / "documentation"
+    docs.mkdir(parents=True, exist_ok=True)
+    info = read_documentation(compiled.mo_path) if compiled.mo_path else None
+    (docs / "index.html").write_text(documentation_html(compiled, info, experiment))
+    if compiled.mo_path:
+        (docs / "modelica").mkdir(exist_ok=True)
+        for mo in model_sources(compiled.mo_path):
+            shutil.copy(mo, docs / "modelica" / mo.name)
+
+
+def stage_fmu3(compiled, token: str, stage: Path, cc: str, cflags: list[str], *, version: str) -> None:
+    """Write sources, compile the binary and write the XML of the FMI 3.0 FMU into ``stage``."""
+    experiment = read_experiment(compiled.mo_path) if compiled.mo_path else Experiment()
+    sources = stage / "sources"
+    binaries = stage / "binaries" / "x86_64-linux"
+    sources.mkdir(parents=True)
+    binaries.mkdir(parents=True)
+    c_files = []
+    for name, text in (("model_rhs.c", compiled.rhs_c), ("model_calc.c", compiled.calc_c),
+                       ("model_out.c", compiled.out_c), ("model_glue.c", model_glue_c(compiled))):
+        if text:
+            (sources / name).write_text(text)
+            c_files.append(name)
+    (sources / "model_config.h").write_text(model_config_h(compiled, token, experiment))
+    for f in ("model.h", "dopri5.h", "dopri5.c"):
+        shutil.copy(GLUE_DIR / f, sources / f)
+    shutil.copy(FMI3_DIR / "fmi3_glue.c", sources / "fmi3_glue.c")
+    c_files += ["fmi3_glue.c", "dopri5.c"]
+    headers = fmi3_header_dir()
+    for f in FMI3_HEADERS:
+        shutil.copy(headers / f, sources / f)
+    so = binaries / f"{compiled.identifier}.so"
+    cmd = [cc, *cflags, "-I", str(sources), "-o", str(so), *[str(sources / f) for f in c_files], "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise BuildError(
+            f"compiling the FMI 3.0 binary of {compiled.name} failed ({Path(cc).name} exit {proc.returncode})",
+            detail=(proc.stderr or proc.stdout).strip(),
+        )
+    (sources / "buildDescription.xml").write_text(build_description_xml(compiled, c_files))
+    (stage / "modelDescription.xml").write_text(
+        model_description_xml3(compiled, token, version=version, experiment=experiment))
+    stage_documentation(compiled, stage, experiment)

@@ -1,0 +1,140 @@
+"""FMI 3.0 export: validates (fmpy, fmutool), and gives the FMI 2.0 FMU's numbers bit for bit
+(the same Dormand–Prince integrator and tolerance rule behind both glues)."""
+import shutil
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.fmi3 import FMU3Slave
+from fmpy.validation import validate_fmu
+
+from pysweep.build import MODELS, build_fmu
+from pysweep.errors import InputError
+
+
+@pytest.fixture(scope="module")
+def fmus3():
+    return {name: build_fmu(name, fmi_version=3).path for name in MODELS}
+
+
+def test_every_shipped_model_validates_with_fmpy_and_fmutool(fmus3):
+    fmutool = shutil.which("fmutool") or str(Path(sys.executable).parent / "fmutool")
+    for name, fmu in fmus3.items():
+        assert validate_fmu(str(fmu)) == [], name
+        md = read_model_description(str(fmu))
+        assert md.fmiVersion == "3.0" and md.modelExchange and md.coSimulation
+        if Path(fmutool).exists():
+            out = subprocess.run([fmutool, "-input", str(fmu), "-check"], capture_output=True, text=True)
+            assert "No semantic error against the FMI-3 standard" in out.stdout + out.stderr, name
+
+
+@pytest.mark.parametrize("fmi_type", ["CoSimulation", "ModelExchange"])
+def test_simulation_equals_fmi2(fmus, fmus3, fmi_type):
+    for name in ("nondimensional", "lorenz"):
+        kw = dict(stop_time=30.0, output_interval=0.05, relative_tolerance=1e-9, fmi_type=fmi_type)
+        r2 = fmpy.simulate_fmu(str(fmus[name]), **kw)
+        r3 = fmpy.simulate_fmu(str(fmus3[name]), **kw)
+        assert r2.dtype.names == r3.dtype.names
+        for n in r2.dtype.names:
+            assert np.max(np.abs(r2[n] - r3[n])) <= 1e-12 * max(1.0, np.max(np.abs(r2[n]))), (name, n)
+
+
+def _slave(fmu):
+    md = read_model_description(str(fmu))
+    s = FMU3Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(fmu)), modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName="t")
+    s.instantiate()
+    return s, {v.name: v.valueReference for v in md.modelVariables}
+
+
+def test_sweep_equals_fmi2(fmus, fmus3):
+    """A forward amplitude sweep in F (each point starts from the previous state), through both FMUs."""
+    out = {}
+    for version, fmu in (("2", fmus["nondimensional"]), ("3", fmus3["nondimensional"])):
+        r = []
+        md = read_model_description(str(fmu))
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        if version == "2":
+            from fmpy.fmi2 import FMU2Slave
+
+            s = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(fmu)),
+                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName="t")
+            s.instantiate()
+            s.setupExperiment(tolerance=1e-9)
+            s.enterInitializationMode()
+            s.exitInitializationMode()
+            step = lambda t, h: s.doStep(t, h)  # noqa: E731
+        else:
+            s = FMU3Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(fmu)),
+                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName="t")
+            s.instantiate()
+            s.enterInitializationMode(tolerance=1e-9)
+            s.exitInitializationMode()
+            step = lambda t, h: s.doStep(t, h)  # noqa: E731
+        get = s.getReal if version == "2" else s.getFloat64
+        put = s.setReal if version == "2" else s.setFloat64
+        t, period = 0.0, 2 * np.pi / 1.6903
+        for F in (0.0, 100.0, 200.0, 300.0):
+            put([vr["F"]], [F])
+            for _ in range(20):
+                step(t, period)
+                t += period
+            r.append(get([vr["xa"], vr["xH"], vr["aH"]]))
+        s.terminate()
+        s.freeInstance()
+        out[version] = np.array(r)
+    assert np.max(np.abs(out["2"] - out["3"])) <= 1e-12 * np.max(np.abs(out["2"]))
+
+
+def test_serialized_state_resumes_exactly_and_garbage_is_refused(fmus3):
+    s, vr = _slave(fmus3["nondimensional"])
+    s.enterInitializationMode(tolerance=1e-8)
+    s.exitInitializationMode()
+    s.doStep(0.0, 5.0)
+    xH = s.getFloat64([vr["xH"]])[0]
+    state = s.getFMUState()
+    blob = s.serializeFMUState(state)
+    s.doStep(5.0, 5.0)
+    a = s.getFloat64([vr["xa"], vr["aH"]])
+    restored = s.deserializeFMUState(blob)
+    s.setFMUState(restored)
+    s.doStep(5.0, 5.0)
+    assert s.getFloat64([vr["xa"], vr["aH"]]) == a
+    raw = struct.pack("d", xH)
+    assert bytes(blob).count(raw) >= 1
+    bad = bytes(blob).replace(raw, struct.pack("d", float("nan")), 1)  # NaN as the state xH
+    with pytest.raises(Exception):
+        s.deserializeFMUState(bad)
+    with pytest.raises(Exception):
+        s.deserializeFMUState(bytes(blob)[:-1])
+    s.doStep(10.0, 1.0)  # a refused call leaves the instance usable
+    s.freeFMUState(state)
+    s.freeFMUState(restored)
+    s.terminate()
+    s.freeInstance()
+
+
+def test_time_is_the_independent_variable_and_inputs_work(fmus3):
+    md = read_model_description(str(fmus3["dimensional"]))
+    by = {v.name: v for v in md.modelVariables}
+    assert by["time"].causality == "independent" and by["Fext"].causality == "input"
+    s, vr = _slave(fmus3["dimensional"])
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    a0 = s.getFloat64([vr["aH"]])[0]
+    s.setFloat64([vr["Fext"]], [1.749])
+    assert s.getFloat64([vr["aH"]])[0] - a0 == pytest.approx(1.0, rel=1e-12)
+    s.doStep(0.0, 1e-3)
+    assert s.getFloat64([vr["time"]])[0] == 1e-3
+    s.terminate()
+    s.freeInstance()
+
+
+def test_bad_fmi_version_is_one_clear_error():
+    with pytest.raises(InputError, match="fmi_version is 2 or 3"):
+        build_fmu("duffing", fmi_version=4)

@@ -9,4 +9,9 @@ model Duffing "Forced Duffing oscillator x'' + 2 zeta x' + x + gamma x^3 = F cos
 equation
   der(x) = v;
   der(v) = F*cos(Omega*time) - 2*zeta*v - x - gamma*x^3;
+  annotation (
+    experiment(StartTime = 0, StopTime = 100, Tolerance = 1e-8, Interval = 0.05),
+    Documentation(info = "<html>
+<p>x'' + 2 zeta x' + x + gamma x^3 = F cos(Omega t), nondimensional. Its one-harmonic balance has a classical closed form (the frequency-response curve of the backbone), the oracle of the harmonic-balance and continuation code.</p>
+</html>"));
 end Duffing;

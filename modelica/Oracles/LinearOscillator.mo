@@ -10,4 +10,9 @@ model LinearOscillator "Damped linear oscillator m x'' + c x' + k x = F cos(omeg
 equation
   der(x) = v;
   der(v) = (F*cos(omega*time) - c*v - k*x)/m;
+  annotation (
+    experiment(StartTime = 0, StopTime = 20, Tolerance = 1e-8, Interval = 0.01),
+    Documentation(info = "<html>
+<p>m x'' + c x' + k x = F cos(omega t) with x(0) = 1, v(0) = 0. Its solution is known in closed form (free decay plus the steady response to the forcing), which makes it the oracle of the integrator and of the FMU glue.</p>
+</html>"));
 end LinearOscillator;

@@ -10,4 +10,9 @@ equation
   der(x) = sigma*(y - x);
   der(y) = x*(rho - z) - y;
   der(z) = x*y - beta*z;
+  annotation (
+    experiment(StartTime = 0, StopTime = 50, Tolerance = 1e-8, Interval = 0.01),
+    Documentation(info = "<html>
+<p>x' = sigma (y - x), y' = x (rho - z) - y, z' = x y - beta z with the classic values sigma = 10, rho = 28, beta = 8/3; its Lyapunov exponents are about (0.906, 0, -14.57), the oracle of the Lyapunov-spectrum code.</p>
+</html>"));
 end Lorenz;

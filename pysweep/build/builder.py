@@ -79,9 +79,15 @@ def fmi2_header_dir() -> Path:
 
 def resolve_model(model: str | None, mo_path: str | Path | None = None) -> tuple[Path, str]:
     """(file, class name) from a short name of ``MODELS``, a full class name of a shipped model, or
-    an explicit ``.mo`` path (the class name then defaults to the file's)."""
+    an explicit ``mo_path``: a ``.mo`` file (the class name then defaults to the file's), or a
+    Modelica library root or package folder (or its ``package.mo``) with a class name
+    (``mo_path="modelica", model="NVAI.HIMHASNVAI"``: the file ``modelica/NVAI/HIMHASNVAI.mo``)."""
     if mo_path is not None:
         path = Path(mo_path).resolve()
+        if path.name == "package.mo":
+            path = path.parent
+        if path.is_dir():
+            return _class_file(path, model), model
         return path, model or default_model_name(path)
     model = model or "nondimensional"
     if model in MODELS:
@@ -91,6 +97,24 @@ def resolve_model(model: str | None, mo_path: str | Path | None = None) -> tuple
         if model == name:
             return MODELICA_DIR / rel, name
     raise UnknownNameError(model, "model", list(MODELS) + [n for _, n in MODELS.values()])
+
+
+def _class_file(root: Path, model: str | None) -> Path:
+    """The file of class ``A.B.C`` under a library root (``root/A/B/C.mo``) or package folder
+    (``root`` named ``A``: ``root/B/C.mo``), one class per file as the library is laid out."""
+    if not model or "." not in model:
+        raise InputError(f"{root} is a folder: give the full class name of the model in it",
+                         value=model, rule="--mo FOLDER needs --model Package.Class",
+                         fix=f"e.g. --mo {root} --model NVAI.HIMHASNVAI")
+    parts = model.split(".")
+    candidates = [root.joinpath(*parts[:-1], parts[-1] + ".mo")]
+    if root.name == parts[0]:
+        candidates.insert(0, root.joinpath(*parts[1:-1], parts[-1] + ".mo"))
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise ModelicaError(f"no file for class {model} under {root} (looked for {candidates[-1]})",
+                        file=str(candidates[-1]), fix="one class per file: Package/Class.mo, with 'within Package;'")
 
 
 def build_hash(mo_path: Path, cc: str, model: str, fmi_version: int = 2) -> str:

@@ -203,6 +203,18 @@ def _raise_front_end_error(rumoca, path: Path, model: str, exc: Exception) -> No
             raise ModelicaError(
                 _first_line(str(diag)), file=file, line=line, column=col, detail=str(diag)
             ) from exc
+    # a syntax error in a neighbouring file (the front end reads the whole folder): name that file
+    for other in files:
+        if other == path:
+            continue
+        for diag in rumoca.validate(str(other)):
+            if getattr(diag, "level", "error") == "error":
+                file, line, col = _diagnostic_position(diag)
+                raise ModelicaError(
+                    f"{_first_line(str(diag))} (in {Path(file).name}, a file of the same folder, which the "
+                    f"front end reads too)", file=file, line=line, column=col, detail=str(diag),
+                    fix="correct that file, or move it out of the model's folder",
+                ) from exc
     message = str(exc)
     unresolved = re.search(r"unresolved component reference: '([^']+)'", message)
     if unresolved:

@@ -130,3 +130,113 @@ def test_calculated_values_agree_with_the_fmu_tables():
         y, t = rng.normal(scale=50, size=6), rng.uniform(0, 100)
         got = np.asarray(rhs(t, y, np.zeros(0), np.array(list(p.values())))).ravel()
         assert np.allclose(got, nvai_rhs(t, y, NOMINAL), rtol=1e-13, atol=1e-10)
+
+
+# --- the Modelica library and what modelica/README.md says the front end accepts -------------
+
+def test_a_syntax_error_in_a_neighbouring_file_names_that_file(tmp_path):
+    folder = tmp_path / "Pk"
+    folder.mkdir()
+    (folder / "Good.mo").write_text("within Pk;\n" + SMALL.replace("Small", "Good"))
+    (folder / "Bad.mo").write_text("within Pk;\nmodel Bad\n  Real x(start = 1)\nequation\n  der(x) = -x;\nend Bad;\n")
+    with pytest.raises(ModelicaError) as info:
+        compile_model(folder / "Good.mo", "Pk.Good")
+    assert (Path(info.value.file).name, info.value.line, info.value.column) == ("Bad.mo", 4, 1)
+    assert "Bad.mo" in str(info.value)
+
+
+def test_implicit_mass_times_derivative_form_builds_and_simulates(tmp_path):
+    """modelica/README.md: the implicit form m*der(v) = ... is accepted (rumoca solves it)."""
+    import fmpy
+
+    from pysweep.build import build_fmu
+
+    path = _write(tmp_path, "Implicit", """model Implicit "m x'' + k x = 0, written implicitly"
+  parameter Real m(unit = "kg") = 2 "mass";
+  parameter Real k(unit = "N/m") = 8 "stiffness";
+  Real x(unit = "m", start = 1, fixed = true) "displacement";
+  Real v(unit = "m/s", start = 0, fixed = true) "velocity";
+equation
+  der(x) = v;
+  m*der(v) = -k*x;
+end Implicit;
+""")
+    built = build_fmu(mo_path=path, cache_dir=tmp_path / "cache")
+    r = fmpy.simulate_fmu(str(built.path), stop_time=5, output_interval=0.1, relative_tolerance=1e-10)
+    assert np.max(np.abs(r["x"] - np.cos(2 * r["time"]))) < 1e-8  # omega = sqrt(k/m) = 2
+
+
+def test_an_algebraic_local_variable_is_refused_with_the_fix(tmp_path):
+    """modelica/README.md: local algebraic variables are refused by the C targets (outputs are
+    compiled separately, see pysweep/build/ports.py)."""
+    path = _write(tmp_path, "Alg", SMALL.replace("Small", "Alg").replace(
+        "  Real v(start = 0, fixed = true);", "  Real v(start = 0, fixed = true);\n  Real f;").replace(
+        "  der(v) = -k*x - 0.1*v;", "  f = k*x;\n  der(v) = -f - 0.1*v;"))
+    with pytest.raises(ModelicaError, match="explicit ODEs"):
+        compile_model(path)
+
+
+def test_raw_c_target_refuses_outputs_and_the_port_split_compiles_them():
+    """Why outputs go through a helper model: rumoca's c-ode refuses an algebraic output."""
+    session = rumoca.Session().load(str(MODELICA_DIR / "NVAI/HIMHASNVAI.mo"), model="NVAI.HIMHASNVAI")
+    with pytest.raises(Exception, match="residual_equations"):
+        session.codegen("c-ode")
+    model = compile_model(MODELICA_DIR / "NVAI/HIMHASNVAI.mo")
+    assert [o.name for o in model.outputs] == ["aH", "aa", "aN", "Fha"]
+    assert [v.name for v in model.inputs] == ["Fext"] and model.parameters[-1].name == "Fext"
+    assert model.output_states == ("xH", "vH", "xa", "va", "xN", "vN")
+
+
+@pytest.mark.parametrize("via", ["root", "package.mo", "package folder"])
+def test_build_accepts_the_library_root_and_a_class_name(via):
+    from pysweep.build.builder import resolve_model
+
+    mo = {"root": MODELICA_DIR, "package.mo": MODELICA_DIR / "NVAI/package.mo",
+          "package folder": MODELICA_DIR / "NVAI"}[via]
+    path, name = resolve_model("NVAI.HIMHASNVAINondimensional", mo)
+    assert path == (MODELICA_DIR / "NVAI/HIMHASNVAINondimensional.mo").resolve()
+    assert name == "NVAI.HIMHASNVAINondimensional"
+
+
+def test_a_missing_class_under_the_root_names_the_file_looked_for():
+    from pysweep.build.builder import resolve_model
+    from pysweep.errors import InputError
+
+    with pytest.raises(ModelicaError, match="Nope.mo"):
+        resolve_model("NVAI.Nope", MODELICA_DIR)
+    with pytest.raises(InputError, match="full class name"):
+        resolve_model(None, MODELICA_DIR)
+
+
+def test_rumoca_loads_the_library_from_its_package_files():
+    for package, cls in (("NVAI", "NVAI.HIMHASNVAINondimensional"), ("Oracles", "Oracles.Lorenz")):
+        loaded = rumoca.Session().load(str(MODELICA_DIR / package / "package.mo"), model=cls)
+        assert loaded.states
+
+
+@pytest.mark.skipif(shutil.which("omc") is None, reason="OpenModelica (omc) is not installed here")
+def test_openmodelica_loads_and_checks_the_library():  # pragma: no cover - no omc on the project machines
+    for package in ("NVAI", "Oracles"):
+        script = f'loadFile("{MODELICA_DIR / package / "package.mo"}"); getErrorString(); ' \
+                 f'checkModel({package}); getErrorString();'
+        out = subprocess.run(["omc", "--interactiveMode", "-e", script], capture_output=True, text=True)
+        assert "Error" not in out.stdout, out.stdout
+
+
+def test_library_layout_within_package_order_documentation_and_units():
+    import re
+
+    for package in ("NVAI", "Oracles"):
+        folder = MODELICA_DIR / package
+        order = (folder / "package.order").read_text().split()
+        files = sorted(p.stem for p in folder.glob("*.mo") if p.name != "package.mo")
+        assert sorted(order) == files, package
+        assert re.search(rf"^package {package}\b", (folder / "package.mo").read_text(), re.M)
+        for name in order:
+            text = (folder / f"{name}.mo").read_text()
+            assert text.startswith(f"within {package};"), name
+            assert "Documentation(info" in text and "experiment(" in text, name
+        for name in order:
+            model = compile_model(folder / f"{name}.mo")
+            missing = [v.name for v in (*model.states, *model.parameters, *model.outputs) if not v.unit]
+            assert not missing, (name, missing)

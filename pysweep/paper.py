@@ -345,7 +345,7 @@ def _increasing(values, strict: bool = False) -> bool:
 
 
 DIFFERENCES = """\
-- **Equations.** We implement the model specification (`model-spec.md`): positive damping (the paper's Eq. 4b
+- **Equations.** We implement the model as documented in `modelica/NVAI/MODEL.md`: positive damping (the paper's Eq. 4b
   prints negative damping), rows 4d/4f swapped back (read literally the system is linearly unstable), and the
   hand-arm displacement `xa` as the plotted "HAS" coordinate. Figures computed from the printed equations
   would differ.

@@ -240,3 +240,22 @@ def test_library_layout_within_package_order_documentation_and_units():
             model = compile_model(folder / f"{name}.mo")
             missing = [v.name for v in (*model.states, *model.parameters, *model.outputs) if not v.unit]
             assert not missing, (name, missing)
+
+
+def test_unit_and_value_modifications_of_an_inherited_parameter(tmp_path):
+    """modelica/README.md: `k = 2*z, k(unit = "1")` keeps both; `k(unit = "1") = 2*z` loses the
+    binding in the pinned front end (if rumoca fixes it, this test says so)."""
+    folder = tmp_path / "Pm"
+    folder.mkdir()
+    (folder / "Base.mo").write_text('within Pm;\nmodel Base\n  parameter Real k(unit = "N/m") = 2;\n'
+                                    '  Real x(start = 1, fixed = true);\nequation\n  der(x) = -k*x;\nend Base;\n')
+    (folder / "Good.mo").write_text('within Pm;\nmodel Good\n  extends Base(k = 2*z, k(unit = "1"));\n'
+                                    '  parameter Real z(unit = "1") = 3;\nend Good;\n')
+    (folder / "Lost.mo").write_text('within Pm;\nmodel Lost\n  extends Base(k(unit = "1") = 2*z);\n'
+                                    '  parameter Real z(unit = "1") = 3;\nend Lost;\n')
+    good = compile_model(folder / "Good.mo")
+    k = next(v for v in good.parameters if v.name == "k")
+    assert (k.unit, k.expression, good.default_parameters()["k"]) == ("1", "(2 * z)", 6.0)
+    lost = compile_model(folder / "Lost.mo")
+    k = next(v for v in lost.parameters if v.name == "k")
+    assert k.expression is None and lost.default_parameters()["k"] == 2.0

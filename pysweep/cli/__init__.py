@@ -19,6 +19,7 @@ COMMAND_MODULES = (
     "pysweep.cli.hbm",
     "pysweep.cli.charts",
     "pysweep.cli.paper",
+    "pysweep.cli.export",
 )
 
 

@@ -14,6 +14,7 @@ def add_parser(sub) -> None:
     p.add_argument("--backend", default="rumoca", choices=["rumoca", "openmodelica"])
     p.add_argument("--force", action="store_true", help="rebuild even if cached")
     p.add_argument("--cache-dir", default=None)
+    p.add_argument("--fmi-version", type=int, default=2, choices=[2, 3], help="FMI version of the FMU (default 2)")
     p.set_defaults(func=run)
 
 
@@ -23,6 +24,7 @@ def run(args) -> int:
     if "all" in names:
         names = list(MODELS)
     for name in names:
-        built = build_fmu(name, mo_path=args.mo, cache_dir=args.cache_dir, backend=args.backend, force=args.force)
+        built = build_fmu(name, mo_path=args.mo, cache_dir=args.cache_dir, backend=args.backend, force=args.force,
+                           fmi_version=args.fmi_version)
         print(f"{built.path}\t{'reused' if built.reused else 'built'}\t{built.model}")
     return 0

@@ -18,9 +18,9 @@ from pathlib import Path
 import fmpy
 from fmpy.validation import validate_fmu
 
+from pysweep.build.annotations import read_experiment
 from pysweep.build.cache import BuiltFMU, writable_cache
 from pysweep.build.compiler import RUMOCA_VERSION, c_identifier, compile_model, default_model_name
-from pysweep.build.annotations import read_experiment
 from pysweep.build.description import model_config_h, model_description_xml, model_glue_c, model_guid
 from pysweep.build.fmi3 import FMI3_DIR, stage_documentation, stage_fmu3
 from pysweep.build.openmodelica import build_with_openmodelica

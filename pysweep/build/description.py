@@ -129,18 +129,31 @@ def model_structure(model: CompiledModel) -> Structure:
             outputs[lay.state(i)] = (lay.state(i),)
     for k in range(len(model.outputs)):
         outputs[lay.output(k)] = deps(y[k], known_rt, rt_vrs)
-    any_start_expr = any(s.expression for s in model.states)
+    # an approx state is an initial unknown, not a known: then the derivatives' and outputs'
+    # initial dependencies are declared as "all knowns" (no dependencies attribute)
+    any_start_expr = any(_approx_state(model, s) for s in model.states)
     initial: dict[int, tuple[int, ...] | None] = {}
     for i in range(n):
         initial[lay.derivative(i)] = None if any_start_expr else deps(f[i], known_init, init_vrs)
         if model.states[i].expression:
             initial[lay.state(i)] = None
+        elif _approx_state(model, model.states[i]):
+            initial[lay.state(i)] = ()  # its start value, as given
     for k in range(len(model.outputs)):
         initial[lay.output(k)] = None if any_start_expr else deps(y[k], known_init, init_vrs)
     for j, v in enumerate(model.parameters):
         if not v.settable:
             initial[lay.parameter(j)] = deps(entries[j], known_init, init_vrs)
     return Structure(derivatives, outputs, dict(sorted(initial.items())))
+
+
+def _approx_state(model: CompiledModel, s) -> bool:
+    """``initial="approx"`` for a state whose start is an expression (computed at initialization)
+    and for a state that is an output. The latter keeps its start value as given (it may be set
+    before initialization); it is declared approx, not exact, because an output with
+    initial="exact" is re-exported unchanged by co-simulation containers in which it is no longer
+    a state (fmu-manipulation-toolbox 2.0 then writes an invalid ModelStructure)."""
+    return bool(s.expression) or s.name in model.output_states
 
 
 # ------------------------------------------------------------------------------------------------
@@ -259,7 +272,7 @@ def model_description_xml(
     out.append("  <ModelVariables>")
     for i, s in enumerate(model.states):
         start = 0.0 if s.value is None else s.value
-        initial = "approx" if s.expression else "exact"
+        initial = "approx" if _approx_state(model, s) else "exact"
         causality = "output" if s.name in model.output_states else "local"
         out.append(
             f"    <ScalarVariable name={quoteattr(s.name)} valueReference=\"{lay.state(i)}\" "
@@ -369,7 +382,7 @@ def model_description_xml3(
     out.append("  <ModelVariables>")
     for i, s in enumerate(model.states):
         start = 0.0 if s.value is None else s.value
-        initial = "approx" if s.expression else "exact"
+        initial = "approx" if _approx_state(model, s) else "exact"
         causality = "output" if s.name in model.output_states else "local"
         out.append(
             f'    <Float64 name={quoteattr(s.name)} valueReference="{lay.state(i)}" causality="{causality}" '

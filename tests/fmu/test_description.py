@@ -6,8 +6,8 @@ own outputs for the dependency lists, and the numbers declared in the .mo files.
 """
 import ctypes
 import math
-import zipfile
 import xml.etree.ElementTree as ET
+import zipfile
 
 import fmpy
 import numpy as np

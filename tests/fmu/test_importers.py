@@ -48,3 +48,29 @@ def test_libcosim_equals_fmpy_at_the_declared_default_tolerance(fmus):
     for j, n in enumerate(names):
         assert np.max(np.abs(got[:, j] - ref[n][1:N_STEPS + 1])) <= 1e-12 * max(1.0, np.max(np.abs(ref[n]))), n
     assert np.max(np.abs(got[:, 1] - other["xa"][1:N_STEPS + 1])) > 1e-9  # the comparison can fail
+
+
+def test_fmu_manipulation_toolbox_container_validates_and_equals_fmpy(fmus, tmp_path):
+    """A container FMU (fmu-manipulation-toolbox: its own C code loads our FMU and exposes its
+    ports) validates, equals fmpy at the same tolerance, and without one equals the declared default."""
+    import shutil
+    from pathlib import Path
+
+    from fmpy.validation import validate_fmu
+
+    assembly = pytest.importorskip("fmu_manipulation_toolbox.assembly")
+    shutil.copy(fmus["nondimensional"], tmp_path / "nvai.fmu")
+    (tmp_path / "box.csv").write_text("rule;from_fmu;from_port;to_fmu;to_port\nFMU;nvai.fmu;;;\n")
+    assembly.Assembly("box.csv", fmu_directory=Path(tmp_path), default_step_size=DT,
+                      default_auto_parameter=True).make_fmu()
+    box, nvai = str(tmp_path / "box.fmu"), str(tmp_path / "nvai.fmu")
+    assert validate_fmu(box) == []
+    outputs = [v.name for v in read_model_description(nvai).modelVariables if v.causality == "output"]
+    assert [v.name for v in read_model_description(box).modelVariables if v.causality == "output"] == outputs
+    kw = dict(stop_time=N_STEPS * DT, output_interval=DT)
+    declared = float(read_model_description(nvai).defaultExperiment.tolerance)
+    for tol in (None, 1e-6, 1e-10):
+        got = simulate_fmu(box, start_values={"nvai.F": 300.0}, **kw, **({"relative_tolerance": tol} if tol else {}))
+        ref = simulate_fmu(nvai, start_values={"F": 300.0}, relative_tolerance=tol or declared, **kw)
+        for n in outputs:
+            assert np.max(np.abs(got[n] - ref[n])) <= 1e-12 * max(1.0, np.max(np.abs(ref[n]))), (tol, n)

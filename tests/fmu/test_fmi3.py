@@ -16,6 +16,7 @@ from fmpy.validation import validate_fmu
 
 from pysweep.build import MODELS, build_fmu
 from pysweep.errors import InputError
+from pysweep.system import FMUSystem
 
 
 @pytest.fixture(scope="module")
@@ -142,8 +143,6 @@ def test_bad_fmi_version_is_one_clear_error():
 
 
 def _fmu_system_or_skip(fmu, **kw):
-    from pysweep.system import FMUSystem
-
     try:
         return FMUSystem(fmu, **kw)
     except TypeError as exc:  # fmpy 0.3.32's FMU3Slave takes guid=, not instantiationToken=
@@ -160,7 +159,7 @@ def test_pysweep_sweep_and_lyapunov_spectrum_equal_fmi2(fmus, fmus3):
 
     res = {}
     for v, fmu in (("2", fmus["nondimensional"]), ("3", fmus3["nondimensional"])):
-        s = _fmu_system_or_skip(fmu) if v == "3" else __import__("pysweep.system").system.FMUSystem(fmu)
+        s = _fmu_system_or_skip(fmu) if v == "3" else FMUSystem(fmu)
         sw = sweep(s, np.linspace(0.0, 300.0, 4), "F", n_transient=30, n_periods=10)
         ly = lyapunov_spectrum(type(s)(fmu, parameters={"F": 300.0}), n_transient=20, n_periods=60, n_blocks=3)
         res[v] = (sw, ly)

@@ -212,3 +212,18 @@ def test_input_is_settable_in_continuous_time_mode_but_outputs_are_not_settable(
     assert m.getReal([vr["aH"]])[0] - a0 == pytest.approx(1.0, rel=1e-12)
     with pytest.raises(FMICallException):
         m.setReal([vr["aH"]], [0.0])
+
+
+def test_fmutool_check_is_clean_for_every_shipped_model(fmus):
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    fmutool = shutil.which("fmutool") or str(Path(sys.executable).parent / "fmutool")
+    if not Path(fmutool).exists():
+        pytest.skip("fmutool (fmu-manipulation-toolbox, a test extra) is not installed")
+    for name, fmu in fmus.items():
+        out = subprocess.run([fmutool, "-input", str(fmu), "-check"], capture_output=True, text=True)
+        text = out.stdout + out.stderr
+        assert "No semantic error against the FMI-2 standard" in text and "ERROR" not in text, (name, text)

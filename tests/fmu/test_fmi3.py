@@ -167,3 +167,11 @@ def test_pysweep_sweep_and_lyapunov_spectrum_equal_fmi2(fmus, fmus3):
     for a, b in ((s2.final_state, s3.final_state), (s2.amplitude, s3.amplitude), (l2.exponents, l3.exponents)):
         a, b = np.asarray(a, float), np.asarray(b, float)
         assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(a)))
+
+
+def test_build_command_takes_the_fmi_version(capsys):
+    from pysweep.cli import main
+
+    assert main(["build", "--model", "duffing", "--fmi-version", "3"]) == 0
+    path = capsys.readouterr().out.split("\t")[0]
+    assert read_model_description(path).fmiVersion == "3.0"

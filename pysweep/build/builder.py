@@ -46,7 +46,7 @@ def _version() -> str:
     try:
         from importlib.metadata import version
 
-        return version("pysweep")
+        return version("pysweep-fmu")
     except Exception:
         return "0+unknown"
 

@@ -175,3 +175,15 @@ def test_build_command_takes_the_fmi_version(capsys):
     assert main(["build", "--model", "duffing", "--fmi-version", "3"]) == 0
     path = capsys.readouterr().out.split("\t")[0]
     assert read_model_description(path).fmiVersion == "3.0"
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="fmpy compile needs cmake")
+def test_fmpy_compile_rebuilds_the_binary_from_the_build_description(fmus3, tmp_path):
+    """sources/buildDescription.xml is complete: fmpy rebuilds the binary and it gives the same numbers."""
+    fmu = tmp_path / "duffing.fmu"
+    shutil.copy(fmus3["duffing"], fmu)
+    before = fmpy.simulate_fmu(str(fmu), stop_time=20.0, relative_tolerance=1e-9)
+    cli = shutil.which("fmpy") or str(Path(sys.executable).parent / "fmpy")
+    subprocess.run([cli, "compile", str(fmu)], check=True, capture_output=True)
+    after = fmpy.simulate_fmu(str(fmu), stop_time=20.0, relative_tolerance=1e-9)
+    assert np.max(np.abs(before["x"] - after["x"])) <= 1e-12

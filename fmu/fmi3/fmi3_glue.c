@@ -761,7 +761,7 @@ static int core_is_sane(const core_t *s)
     if (!finite_or_zero_ok(s->time) || !finite_or_zero_ok(s->start_time) || !finite_or_zero_ok(s->stop_time)) return 0;
     if (!(s->rtol >= MIN_TOLERANCE && s->rtol < 1.0)) return 0;
     for (i = 0; i < NX; i++) if (!isfinite(s->x[i]) || !isfinite(s->ode.k1[i])) return 0;
-    for (i = 0; i < NP; i++) if (isinf(s->p[i])) return 0;
+    for (i = 0; i < NP; i++) if (!isfinite(s->p[i])) return 0;
     if (!(s->ode.rtol > 0 && isfinite(s->ode.rtol) && s->ode.atol > 0 && isfinite(s->ode.atol))) return 0;
     if (!(s->ode.h >= 0 && isfinite(s->ode.h)) || !(s->ode.hmax >= 0 && isfinite(s->ode.hmax))) return 0;
     if (!isfinite(s->ode.log_errold) || !isfinite(s->ode.t_k1)) return 0;

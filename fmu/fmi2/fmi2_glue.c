@@ -72,13 +72,16 @@
 static const struct {
     void (*default_parameters)(double *);
     int (*parameter_is_settable)(int);
+    int (*parameter_is_input)(int);
+    int (*outputs)(double, const double *, const double *, const double *, double *);
     void (*update_calculated)(double *);
     void (*default_start)(const double *, double *);
     int (*derivatives)(double, const double *, const double *, double *);
     const char *(*variable_name)(int);
 } model_function_refs __attribute__((used)) = {
-    model_default_parameters, model_parameter_is_settable, model_update_calculated,
-    model_default_start,      model_derivatives,           model_variable_name};
+    model_default_parameters, model_parameter_is_settable, model_parameter_is_input,
+    model_outputs,            model_update_calculated,     model_default_start,
+    model_derivatives,        model_variable_name};
 #endif
 
 /* ------------------------------------------------------------------------------------ */
@@ -418,7 +421,7 @@ static const char *first_non_finite(const double *x, const double *p)
 #define BEGIN_CS(fn, mask) BEGIN_(fn, mask, bad_type(inst, fn, fmi2CoSimulation))
 
 /* value references */
-enum { VR_STATE, VR_DERIVATIVE, VR_PARAMETER, VR_INVALID };
+enum { VR_STATE, VR_DERIVATIVE, VR_PARAMETER, VR_OUTPUT, VR_INVALID };
 
 static int vr_kind(fmi2ValueReference vr, int *index)
 {
@@ -434,6 +437,10 @@ static int vr_kind(fmi2ValueReference vr, int *index)
     if (v < 2 * NX + NP) {
         *index = (int)(v - 2 * NX);
         return VR_PARAMETER;
+    }
+    if (v < 2 * NX + NP + MODEL_N_OUTPUTS) {
+        *index = (int)(v - 2 * NX - NP);
+        return VR_OUTPUT;
     }
     *index = -1;
     return VR_INVALID;
@@ -695,8 +702,9 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                        fmi2Real value[])
 {
     const char *fn = "fmi2GetReal";
+    double y[MODEL_OUTPUTS_ALLOC];
     size_t k;
-    int idx, need_dx = 0;
+    int idx, need_dx = 0, need_y = 0;
     BEGIN(fn, ST_GETTERS);
     if (nvr == 0) return fmi2OK;
     if (null_arg(inst, fn, "vr[]", vr) || null_arg(inst, fn, "value[]", value))
@@ -704,7 +712,8 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     for (k = 0; k < nvr; k++) {
         int kind = vr_kind(vr[k], &idx);
         if (kind == VR_INVALID) return fail(inst, fn, "invalid value reference %u", vr[k]);
-        if (kind == VR_DERIVATIVE) need_dx = 1;
+        if (kind == VR_DERIVATIVE || kind == VR_OUTPUT) need_dx = 1;
+        if (kind == VR_OUTPUT) need_y = 1;
     }
     if (need_dx && update_derivatives(inst) != 0) {
         for (k = 0; k < nvr; k++) {
@@ -717,10 +726,14 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         return discard(inst, fn, "the model derivatives could not be evaluated at t = %.17g",
                        inst->s.time);
     }
+    if (need_y && model_outputs(inst->s.time, inst->s.x, inst->s.p, inst->dx, y) != 0)
+        return discard(inst, fn, "the model outputs could not be evaluated at t = %.17g",
+                       inst->s.time);
     for (k = 0; k < nvr; k++) {
         switch (vr_kind(vr[k], &idx)) {
         case VR_STATE: value[k] = inst->s.x[idx]; break;
         case VR_DERIVATIVE: value[k] = inst->dx[idx]; break;
+        case VR_OUTPUT: value[k] = y[idx]; break;
         case VR_PARAMETER: value[k] = inst->s.p[idx]; break;
         default: value[k] = NAN; break; /* not reached: validated above */
         }
@@ -738,7 +751,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     int x_set_new[MODEL_STATES_ALLOC];
     const char *bad;
     size_t k;
-    int idx, any_state = 0, any_param = 0, i;
+    int idx, any_state = 0, any_param = 0, any_input = 0, i;
     BEGIN(fn, ST_INSTANTIATED | ST_INIT | ST_EVENT | ST_CONT | ST_STEP_COMPLETE);
     if (nvr == 0) return fmi2OK;
     if (null_arg(inst, fn, "vr[]", vr) || null_arg(inst, fn, "value[]", value))
@@ -751,6 +764,9 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                           model_variable_name((int)vr[k]), vr[k], value[k]);
         switch (vr_kind(vr[k], &idx)) {
         case VR_INVALID: return fail(inst, fn, "invalid value reference %u", vr[k]);
+        case VR_OUTPUT:
+            return fail(inst, fn, "%s (value reference %u) is an output and cannot be set",
+                        model_variable_name((int)vr[k]), vr[k]);
         case VR_DERIVATIVE:
             return fail(inst, fn, "%s (value reference %u) is a derivative and cannot be set",
                         model_variable_name((int)vr[k]), vr[k]);
@@ -768,7 +784,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                             "%s (value reference %u) is a calculated parameter and cannot be "
                             "set",
                             model_variable_name((int)vr[k]), vr[k]);
-            if (!(inst->s.mstate & tunable))
+            if (!(inst->s.mstate & tunable) && !model_parameter_is_input(idx))
                 return fail(inst, fn,
                             "parameter %s (value reference %u) cannot be set in state %s",
                             model_variable_name((int)vr[k]), vr[k],
@@ -789,6 +805,14 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             any_state = 1;
             break;
         case VR_PARAMETER:
+            if (model_parameter_is_input(idx)) {
+                /* an input: a master may set it every step; only a new value invalidates
+                 * the derivatives (the step size is kept: the input is a forcing, not a jump
+                 * of the state) */
+                if (inst->s.p[idx] != value[k]) any_input = 1;
+                p_new[idx] = value[k];
+                break;
+            }
             p_new[idx] = value[k];
             any_param = 1;
             break;
@@ -814,6 +838,10 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     memcpy(inst->s.p, p_new, sizeof(p_new));
     memcpy(inst->s.x_set, x_set_new, sizeof(x_set_new));
     if (any_state || any_param) continuous_state_changed(inst);
+    else if (any_input) {
+        inst->dx_valid = 0;
+        dopri5_invalidate_cache(&inst->s.ode);
+    }
     return fmi2OK;
 }
 

@@ -30,9 +30,11 @@ from pathlib import Path
 import fmpy
 from fmpy.validation import validate_fmu
 
+from pysweep.build.annotations import read_experiment
 from pysweep.build.cache import BuiltFMU, writable_cache
 from pysweep.build.compiler import RUMOCA_VERSION, c_identifier, compile_model, default_model_name
-from pysweep.build.description import model_config_h, model_description_xml, model_glue_c
+from pysweep.build.description import model_config_h, model_description_xml, model_glue_c, model_guid
+from pysweep.build.fmi3 import FMI3_DIR, stage_documentation, stage_fmu3
 from pysweep.build.openmodelica import build_with_openmodelica
 from pysweep.build.resources import GLUE_DIR, MODELICA_DIR
 from pysweep.errors import BuildError, InputError, ModelicaError, ToolchainError, UnknownNameError
@@ -71,7 +73,7 @@ def _version() -> str:
     try:
         from importlib.metadata import version
 
-        return version("pysweep")
+        return version("pysweep-fmu")
     except Exception:
         return "0+unknown"
 
@@ -124,9 +126,15 @@ def content_guid(description_without_guid: str, sources: dict[str, bytes]) -> st
 
 def resolve_model(model: str | None, mo_path: str | Path | None = None) -> tuple[Path, str]:
     """(file, class name) from a short name of ``MODELS``, a full class name of a shipped model, or
-    an explicit ``.mo`` path (the class name then defaults to the file's)."""
+    an explicit ``mo_path``: a ``.mo`` file (the class name then defaults to the file's), or a
+    Modelica library root or package folder (or its ``package.mo``) with a class name
+    (``mo_path="modelica", model="NVAI.HIMHASNVAI"``: the file ``modelica/NVAI/HIMHASNVAI.mo``)."""
     if mo_path is not None:
         path = Path(mo_path).resolve()
+        if path.name == "package.mo":
+            path = path.parent
+        if path.is_dir():
+            return _class_file(path, model), model
         return path, model or default_model_name(path)
     model = model or "nondimensional"
     if model in MODELS:
@@ -138,11 +146,29 @@ def resolve_model(model: str | None, mo_path: str | Path | None = None) -> tuple
     raise UnknownNameError(model, "model", list(MODELS) + [n for _, n in MODELS.values()])
 
 
-def build_hash(mo_path: Path, cc: str, model: str) -> str:
-    h = hashlib.sha256(model.encode() + b"\0")
+def _class_file(root: Path, model: str | None) -> Path:
+    """The file of class ``A.B.C`` under a library root (``root/A/B/C.mo``) or package folder
+    (``root`` named ``A``: ``root/B/C.mo``), one class per file as the library is laid out."""
+    if not model or "." not in model:
+        raise InputError(f"{root} is a folder: give the full class name of the model in it",
+                         value=model, rule="--mo FOLDER needs --model Package.Class",
+                         fix=f"e.g. --mo {root} --model NVAI.HIMHASNVAI")
+    parts = model.split(".")
+    candidates = [root.joinpath(*parts[:-1], parts[-1] + ".mo")]
+    if root.name == parts[0]:
+        candidates.insert(0, root.joinpath(*parts[1:-1], parts[-1] + ".mo"))
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise ModelicaError(f"no file for class {model} under {root} (looked for {candidates[-1]})",
+                        file=str(candidates[-1]), fix="one class per file: Package/Class.mo, with 'within Package;'")
+
+
+def build_hash(mo_path: Path, cc: str, model: str, fmi_version: int = 2) -> str:
+    h = hashlib.sha256(model.encode() + b"\0" + (b"" if fmi_version == 2 else b"fmi3\0"))
     for f in sorted(mo_path.parent.glob("*.mo")):
         h.update(f.name.encode() + b"\0" + f.read_bytes())
-    for f in sorted(GLUE_DIR.glob("*.[ch]")):
+    for f in sorted(GLUE_DIR.glob("*.[ch]")) + (sorted(FMI3_DIR.glob("*.[ch]")) if fmi_version == 3 else []):
         h.update(f.name.encode() + b"\0" + f.read_bytes())
     for f in sorted(Path(__file__).resolve().parent.glob("*.py")):
         h.update(f.name.encode() + b"\0" + f.read_bytes())
@@ -160,8 +186,9 @@ def build_fmu(
     backend: str = "rumoca",
     force: bool = False,
     cc: str | None = None,
+    fmi_version: int = 2,
 ) -> BuiltFMU:
-    """Build (or reuse) the FMI 2.0 FMU (Model Exchange + Co-Simulation) of a Modelica model.
+    """Build (or reuse) the FMI 2.0 or 3.0 FMU (Model Exchange + Co-Simulation) of a Modelica model.
 
     Args:
         model: a short name from ``MODELS`` (default ``"nondimensional"``), a shipped class name, or
@@ -172,11 +199,19 @@ def build_fmu(
             ``buildModelFMU``; needs ``omc`` on PATH).
         force: rebuild even if a cached FMU with the same hash exists.
         cc: the C compiler (default ``$CC`` or ``gcc``).
+        fmi_version: 2 (default) or 3 (the glue in ``fmu/fmi3``: same integrator, same value
+            references, plus ``time``).
 
     Returns:
         BuiltFMU with the FMU's path and whether it was reused.
     """
+    if fmi_version not in (2, 3):
+        raise InputError(f"unknown FMI version {fmi_version!r}", value=fmi_version,
+                         rule="fmi_version is 2 or 3", fix="use --fmi-version 2 or --fmi-version 3")
     path, name = resolve_model(model, mo_path)
+    if backend == "openmodelica" and fmi_version == 3:
+        raise InputError("the OpenModelica backend builds FMI 2.0 only here", value=fmi_version,
+                         rule="fmi_version 3 needs backend 'rumoca'", fix="use --backend rumoca")
     if backend == "openmodelica":
         return build_with_openmodelica(path, name, writable_cache(cache_dir))
     if backend != "rumoca":
@@ -186,15 +221,19 @@ def build_fmu(
     cache = writable_cache(cache_dir)
     if not path.is_file():
         raise ModelicaError(f"no Modelica file at {path}", file=str(path))
-    digest = build_hash(path, cc_path, name)
-    target = cache / f"{c_identifier(name)}-{digest[:16]}.fmu"
+    digest = build_hash(path, cc_path, name, fmi_version)
+    suffix = "" if fmi_version == 2 else "-fmi3"
+    target = cache / f"{c_identifier(name)}{suffix}-{digest[:16]}.fmu"
     if target.exists() and not force:
         return BuiltFMU(target, name, True, digest)
 
     compiled = compile_model(path, name)
     with tempfile.TemporaryDirectory(prefix="pysweep-fmu-") as tmp:
         stage = Path(tmp) / "fmu"
-        _stage_fmu(compiled, digest, stage, cc_path)
+        if fmi_version == 3:
+            stage_fmu3(compiled, model_guid(compiled, digest), stage, cc_path, CFLAGS, version=_version())
+        else:
+            _stage_fmu(compiled, digest, stage, cc_path)
         partial = cache / f".{target.name}.{os.getpid()}.partial"
         try:
             _zip_dir(stage, partial)
@@ -206,6 +245,7 @@ def build_fmu(
 
 
 def _stage_fmu(compiled, digest: str, stage: Path, cc: str) -> None:
+    experiment = read_experiment(compiled.mo_path)
     sources = stage / "sources"
     binaries = stage / "binaries" / "linux64"
     sources.mkdir(parents=True)
@@ -215,6 +255,9 @@ def _stage_fmu(compiled, digest: str, stage: Path, cc: str) -> None:
     if compiled.calc_c:
         files["model_calc.c"] = compiled.calc_c.encode()
         c_files.append("model_calc.c")
+    if compiled.out_c:
+        files["model_out.c"] = compiled.out_c.encode()
+        c_files.append("model_out.c")
     files["model_glue.c"] = model_glue_c(compiled).encode()
     c_files.append("model_glue.c")
     for f in GLUE_SOURCES + GLUE_HEADERS + (GLIBC_HEADER,):
@@ -224,10 +267,10 @@ def _stage_fmu(compiled, digest: str, stage: Path, cc: str) -> None:
     for f in FMI2_HEADERS:
         files[f] = fmi2_functions_h().encode() if f == "fmi2Functions.h" else (headers / f).read_bytes()
     version = _version()
-    placeholder = dict(files, **{"model_config.h": model_config_h(compiled, _GUID_PLACEHOLDER).encode()})
-    guid = content_guid(model_description_xml(compiled, _GUID_PLACEHOLDER, c_files, version=version),
-                        placeholder)
-    files["model_config.h"] = model_config_h(compiled, guid).encode()
+    placeholder = dict(files, **{"model_config.h": model_config_h(compiled, _GUID_PLACEHOLDER, experiment).encode()})
+    guid = content_guid(model_description_xml(compiled, _GUID_PLACEHOLDER, c_files, version=version,
+                                              experiment=experiment), placeholder)
+    files["model_config.h"] = model_config_h(compiled, guid, experiment).encode()
     for name, data in files.items():
         (sources / name).write_bytes(data)
     so = binaries / f"{compiled.identifier}.so"
@@ -240,12 +283,9 @@ def _stage_fmu(compiled, digest: str, stage: Path, cc: str) -> None:
             detail=(proc.stderr or proc.stdout).strip(),
         )
     (stage / "modelDescription.xml").write_text(
-        model_description_xml(compiled, guid, c_files, version=version)
+        model_description_xml(compiled, guid, c_files, version=version, experiment=experiment)
     )
-    for mo in compiled.source_files:
-        docs = stage / "documentation" / "modelica"
-        docs.mkdir(parents=True, exist_ok=True)
-        shutil.copy(mo, docs / mo.name)
+    stage_documentation(compiled, stage, experiment)
 
 
 def _zip_dir(stage: Path, dest: Path) -> None:

@@ -18,7 +18,6 @@ Everything downstream (FMU glue, modelDescription.xml, the HBM functions) reads 
 """
 from __future__ import annotations
 
-import ast
 import hashlib
 import re
 import tempfile
@@ -26,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pysweep.build.calculated import evaluate_calculated
+from pysweep.build.safe_codegen import ConstantError, constant_value, is_identifier
 from pysweep.errors import ModelicaError, ToolchainError
 
 RUMOCA_VERSION = "0.10.2"
@@ -270,25 +270,34 @@ def _attr(attrs: str | None, key: str) -> str | None:
     return None
 
 
-def _number(text: str | None) -> float | None:
-    """The value of a literal or a constant arithmetic expression (``8 / 3``), else None."""
-    if text is None:
-        return None
-    text = text.strip()
-    if _NUMBER.match(text):
-        return float(text.strip("() "))
+def _number(text: str | None, name: str | None = None, files=()) -> float | None:
+    """The value of a literal or a constant arithmetic expression (``8 / 3``), else None; evaluated
+    in floating point by ``safe_codegen.constant_value`` (nothing is ``eval``'d).
+
+    Raises:
+        ModelicaError: a constant with no finite value (``10^(10^10)``, ``1/0``) or too large.
+    """
     try:
-        tree = ast.parse(text.replace("^", "**"), mode="eval")
-    except SyntaxError:
-        return None
-    allowed = (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Constant, ast.Add, ast.Sub, ast.Mult,
-               ast.Div, ast.Pow, ast.USub, ast.UAdd)
-    if not all(isinstance(node, allowed) for node in ast.walk(tree)):
-        return None
-    try:
-        return float(eval(compile(tree, "<constant>", "eval"), {"__builtins__": {}}))
-    except (ArithmeticError, ValueError):
-        return None
+        return constant_value(text)
+    except ConstantError as exc:
+        who = f" of {name}" if name else ""
+        where = (_locate_name(list(files), name) if name and files else None) or (None, None, None)
+        raise ModelicaError(f"the constant expression{who} = {exc.text} has no usable value: {exc.reason}",
+                            file=where[0], line=where[1], column=where[2], fix="write a finite number (|x| < 1.8e308) or an expression of parameters") from None
+
+
+def _check_names(names: list[tuple[str, str]], files: list[Path]) -> None:
+    """Every state and parameter name a plain identifier (generated code embeds the names)."""
+    for kind, name in names:
+        if is_identifier(name):
+            continue
+        where = _locate_name(files, name) or (None, None, None)
+        raise ModelicaError(
+            f"the {kind} name {name!r} is not an identifier [A-Za-z_][A-Za-z0-9_]* (dotted and indexed "
+            "names allowed); generated code embeds the names, so quoted identifiers holding other "
+            "characters are refused", file=where[0], line=where[1], column=where[2],
+            fix=f"rename the {kind} to a plain identifier",
+        )
 
 
 def _hash_sources(files: list[Path]) -> str:
@@ -301,8 +310,10 @@ def _hash_sources(files: list[Path]) -> str:
     return h.hexdigest()
 
 
-def free_calculated_parameters(flat: str, decls: list[dict], param_names: set[str]) -> tuple[str, list[tuple[str, str, str]]]:
-    """Rewrite the flat model so that no parameter or start value is bound to an expression.
+def free_calculated_parameters(flat: str, decls: list[dict], param_names: set[str],
+                               files=()) -> tuple[str, list[tuple[str, str, str]]]:
+    """Rewrite the flat model so that no parameter or start value is bound to an expression
+    (``files``: the sources, to locate a constant that has no value).
 
     Returns the rewritten flat source and the list of (kind, name, expression) bindings removed,
     kind being "parameter" or "state".
@@ -312,10 +323,11 @@ def free_calculated_parameters(flat: str, decls: list[dict], param_names: set[st
     for d in decls:
         is_param = "parameter" in d["prefix"]
         binding = d["binding"] if is_param else _attr(d["attrs"], "start")
-        if binding is None or _number(binding) is not None:
+        value = _number(binding, d["name"], files)
+        if binding is None or value is not None:
             if is_param and binding is not None and not _NUMBER.match(binding.strip()):
                 # a constant expression: give the front end its value, keep it settable
-                lines[d["lineno"]] = lines[d["lineno"]].replace(f"= {binding}", f"= {_number(binding)!r}")
+                lines[d["lineno"]] = lines[d["lineno"]].replace(f"= {binding}", f"= {value!r}")
             continue
         names = set(_IDENT.findall(binding)) & param_names
         if not names and not is_param:
@@ -377,10 +389,12 @@ def compile_model(mo_path: str | Path, model: str | None = None) -> CompiledMode
     info_states = list(loaded.states)
     param_names = {p.name for p in info_params}
     by_name = {d["name"]: d for d in decls}
-
-    freed_flat, removed = free_calculated_parameters(flat, decls, param_names)
-    removed_names = {(k, n): e for k, n, e in removed}
     files = sorted(path.parent.glob("*.mo"))
+    search = [path] + [f for f in files if f != path]  # where to point at a bad name: this file first
+    _check_names([("state", s.name) for s in info_states] + [("parameter", p.name) for p in info_params], search)
+
+    freed_flat, removed = free_calculated_parameters(flat, decls, param_names, search)
+    removed_names = {(k, n): e for k, n, e in removed}
 
     with tempfile.TemporaryDirectory(prefix="pysweep-flat-") as tmp:
         freed_path = Path(tmp) / f"{flat_class}.mo"
@@ -425,12 +439,12 @@ def compile_model(mo_path: str | Path, model: str | None = None) -> CompiledMode
         d = by_name.get(info.name, {})
         expr = removed_names.get((kind, info.name))
         if kind == "parameter":
-            value = None if expr else _number(d.get("binding"))
+            value = None if expr else _number(d.get("binding"), info.name)
             if value is None and not expr:
-                value = _number(_attr(d.get("attrs"), "start"))
+                value = _number(_attr(d.get("attrs"), "start"), info.name)
         else:
             start = _attr(d.get("attrs"), "start")
-            value = None if expr else (_number(start) if start is not None else 0.0)
+            value = None if expr else (_number(start, info.name) if start is not None else 0.0)
         desc = d.get("desc") or getattr(info, "description", "") or ""
         return Variable(
             name=info.name, kind=kind, unit=getattr(info, "unit", None) or _unit_of(d),

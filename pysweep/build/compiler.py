@@ -283,7 +283,8 @@ def _number(text: str | None, name: str | None = None, files=()) -> float | None
         who = f" of {name}" if name else ""
         where = (_locate_name(list(files), name) if name and files else None) or (None, None, None)
         raise ModelicaError(f"the constant expression{who} = {exc.text} has no usable value: {exc.reason}",
-                            file=where[0], line=where[1], column=where[2], fix="write a finite number (|x| < 1.8e308) or an expression of parameters") from None
+                            file=where[0], line=where[1], column=where[2],
+                            fix="write a finite number (|x| < 1.8e308) or an expression of parameters") from None
 
 
 def _check_names(names: list[tuple[str, str]], files: list[Path]) -> None:

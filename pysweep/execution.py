@@ -3,21 +3,49 @@ distributed cluster, writing each column to a resumable Zarr store as it complet
 
 Columns are independent by construction (each starts from the FMU's start state), so every
 executor gives bit-for-bit the same arrays as the serial run. Only the calling process writes the
-store, so writes never race.
+store, so writes never race; a lock per store (``fcntl.flock`` on ``.NAME.lock`` next to it) keeps
+a second process out ("in use by PID ...").
+
+A store trusts nothing it reads back. Missing data are explicit: every variable declares its fill
+value (-1 for integer classes and counts, NaN for floats), so a lost chunk reads as "missing", never
+as "periodic". On resume the store is checked against the settings and the template (coordinates,
+variables, dimensions, shapes, dtypes, fill values, chunks, consolidated metadata), and each column
+marked done is read back and compared with the checksum written with it: a column that does not
+match is recomputed, a store whose structure does not match is refused.
+
+One Ctrl-C (SIGINT) stops every worker within a second: workers ignore SIGINT, the parent
+terminates them, keeps the columns already written and re-raises ``KeyboardInterrupt``.
 """
 from __future__ import annotations
 
+import errno
+import fcntl
+import hashlib
 import json
+import logging
 import os
+import shutil
+import signal
+import socket
+import weakref
 from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import numpy as np
 import xarray as xr
+import zarr
 
 from pysweep.errors import InputError, PysweepError
+
+log = logging.getLogger(__name__)
+
+STORE_KIND = "pysweep column store"
+STORE_VERSION = 2
+CHECKSUM = "column_checksum"
+DONE = "column_done"
 
 
 class StoreMismatchError(PysweepError):
@@ -34,83 +62,453 @@ class StoreMismatchError(PysweepError):
         )
 
 
+class StoreCorruptError(PysweepError):
+    """A store's structure (variables, coordinates, shapes, dtypes, fill values) is not the one this
+    chart writes: its data cannot be trusted column by column, so it is refused as a whole."""
+
+    def __init__(self, path: Path, problem: str):
+        self.path, self.problem = path, problem
+        super().__init__(f"the store {path} is damaged or not a store of this chart: {problem}", value=str(path),
+                         rule="a store is resumed only if its structure is exactly the one written",
+                         fix=f"pass --fresh to start over (deletes {path}), or choose another --store")
+
+
+class StoreInUseError(PysweepError):
+    """Another process holds the store's lock."""
+
+    def __init__(self, path: Path, pid: int | None):
+        self.path, self.pid = path, pid
+        who = f"PID {pid}" if pid else "another process"
+        super().__init__(f"the store {path} is in use by {who}", value=str(path),
+                         rule="one run writes a store at a time",
+                         fix="wait for that run to finish (or stop it), or choose another --store")
+
+
 def _settings_diff(stored: dict, current: dict) -> dict:
     keys = sorted(set(stored) | set(current))
     return {k: (stored.get(k), current.get(k)) for k in keys if stored.get(k) != current.get(k)}
 
 
-@dataclass
-class ColumnStore:
-    """A Zarr store of a chart: one chunk per column along ``column_dim``, a ``column_done`` flag
-    per column, and the settings (JSON) in the attributes.
+def missing_value(dtype) -> object:
+    """The declared "missing" fill value of a stored variable: NaN for floats, -1 for signed
+    integers (classes, periods, counts), False for flags, "" for strings, 0 for unsigned."""
+    dtype = np.dtype(dtype)
+    if dtype.kind == "f":
+        return np.nan
+    if dtype.kind == "i":
+        return -1
+    if dtype.kind == "b":
+        return False
+    if dtype.kind == "U":
+        return ""
+    return 0
 
-    ``open(path, template, settings)`` creates the store from ``template`` (an xarray Dataset of
-    the full chart filled with NaN/defaults) or reopens it, refusing other settings.
+
+def _same_fill(a, b) -> bool:
+    if a is None or b is None:
+        return a is b
+    try:
+        fa, fb = np.asarray(a), np.asarray(b)
+        if fa.dtype.kind in "fc" or fb.dtype.kind in "fc":
+            return bool(np.array_equal(fa.astype(float), fb.astype(float), equal_nan=True))
+        return bool(fa == fb)
+    except (TypeError, ValueError):
+        return False
+
+
+def column_checksum(arrays: dict[str, np.ndarray], coordinate: float) -> str:
+    """64-bit hex digest of one column: the variable names, dtypes, shapes and bytes, in name
+    order, and the column's coordinate (so swapped columns do not match)."""
+    h = hashlib.sha256(np.float64(coordinate).tobytes())
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()[:16]
+
+
+def is_column_store(path) -> bool:
+    """Whether ``path`` is a directory holding a Zarr group written by ``ColumnStore`` (read from
+    its JSON metadata only; a store of an older pysweep, with ``settings`` and ``column_done``,
+    counts too)."""
+    path = Path(path)
+    try:
+        if not (path.is_dir() and (path / ".zgroup").is_file()):
+            return False
+        attrs = json.loads((path / ".zattrs").read_text())
+    except (OSError, ValueError):
+        return False
+    if not isinstance(attrs, dict):
+        return False
+    return attrs.get("pysweep_store") == STORE_KIND or ("settings" in attrs and (path / DONE / ".zarray").is_file())
+
+
+def _lock_path(path: Path) -> Path:
+    return path.parent / f".{path.name}.lock"
+
+
+def _acquire_lock(path: Path) -> int:
+    """Take the store's lock (non-blocking) and write our PID into it; returns the descriptor.
+
+    The lock file is removed on release, so after locking we check that the path still names the
+    file we locked (a releaser may have unlinked it in between) and retry if not."""
+    lock = _lock_path(path)
+    for _ in range(100):
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            try:
+                text = os.read(fd, 32).decode(errors="replace").strip()
+            finally:
+                os.close(fd)
+            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise StoreInUseError(path, int(text) if text.isdigit() else None) from None
+            raise
+        try:
+            same = os.path.samestat(os.fstat(fd), os.stat(lock))
+        except FileNotFoundError:
+            same = False
+        if same:
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode())
+            return fd
+        os.close(fd)
+    raise StoreInUseError(path, None)
+
+
+def _release_lock(fd: int, lock: Path, pid: int) -> None:
+    if os.getpid() != pid:  # a forked child never owns the parent's lock
+        return
+    try:
+        os.unlink(lock)
+    except OSError:
+        pass
+    try:
+        os.close(fd)
+    except OSError:
+        pass
+
+
+def _remove_tree(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    elif path.exists() or path.is_symlink():
+        path.unlink(missing_ok=True)
+
+
+@dataclass(eq=False)
+class ColumnStore:
+    """A Zarr store (format 2, consolidated metadata) of a chart: one chunk per column along
+    ``column_dim``, a ``column_done`` flag and a ``column_checksum`` per column, the settings (JSON)
+    in the attributes. The object holds the store's lock until ``close()`` (or garbage collection,
+    or the end of the process).
+
+    ``open(path, template, settings, column_dim=..., fresh=False)`` creates the store from
+    ``template`` (an xarray Dataset of the full chart) or reopens and validates it.
+
+    Attributes:
+        recomputed: {column index: reason} of columns marked done whose data did not read back
+            equal to their checksum (they are computed again).
     """
 
     path: Path
     column_dim: str
     settings: dict
+    recomputed: dict = field(default_factory=dict)
+    _done: np.ndarray | None = None
+    _dtypes: dict = field(default_factory=dict)
+    _coords: np.ndarray | None = None
+    _finalizer: object = None
 
     @classmethod
     def open(cls, path, template, settings: dict, *, column_dim: str, fresh: bool = False) -> ColumnStore:
-        import shutil
+        """Create or resume the store at ``path``; see the class docstring.
 
-
+        Raises:
+            InputError: ``path`` exists and is not a pysweep store (nothing is deleted, with or
+                without ``fresh``), or it cannot be created.
+            StoreInUseError: another process holds the store.
+            StoreMismatchError: the store holds other settings.
+            StoreCorruptError: its structure is not the template's.
+        """
         path = Path(path)
         settings_json = json.loads(json.dumps(settings, sort_keys=True, default=str))
-        if path.exists() and fresh:
-            shutil.rmtree(path)
-        if path.exists():
-            try:
-                stored = xr.open_zarr(path, consolidated=False)
-            except Exception as exc:
-                raise InputError(f"{path} exists but is not a readable results store ({exc})", value=str(path),
-                                 rule="--store names a Zarr store written by pysweep, or a new path",
-                                 fix=f"delete {path} or choose another --store") from exc
-            previous = json.loads(stored.attrs.get("settings", "{}"))
-            diff = _settings_diff(previous, settings_json)
-            if diff:
-                raise StoreMismatchError(path, diff)
-            if "column_done" not in stored:
-                raise InputError(f"{path} is not a chart store (no column_done)", value=str(path),
-                                 fix=f"delete {path} or choose another --store")
-            return cls(path, column_dim, settings_json)
-        n = template.sizes[column_dim]
+        if column_dim not in template.dims:
+            raise InputError(f"column_dim {column_dim!r} is not a dimension of the template", value=column_dim)
+        if path.exists() or path.is_symlink():
+            if not is_column_store(path):
+                what = "a file" if not path.is_dir() else "a folder that is not a pysweep chart store"
+                raise InputError(f"--store {path} exists and is {what}; nothing was changed or deleted",
+                                 value=str(path), rule="--store names a pysweep chart store or a new path",
+                                 fix="choose another --store (a new path ending in .zarr)")
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd = _acquire_lock(path)
+        except OSError as exc:
+            raise InputError(f"cannot create the store {path} ({exc.strerror or exc})", value=str(path),
+                             rule="the store's folder must be writable", fix="choose another --store") from exc
+        store = cls(path, column_dim, settings_json)
+        store._finalizer = weakref.finalize(store, _release_lock, fd, _lock_path(path), os.getpid())
+        try:
+            # we hold the lock: any half-created store next to ours is a leftover of a killed run
+            for stale in path.parent.glob(f".{path.name}.creating-*"):
+                _remove_tree(stale)
+            if path.exists() and fresh:
+                if not is_column_store(path):  # re-checked under the lock
+                    raise InputError(f"--store {path} is not a pysweep chart store; nothing was deleted",
+                                     value=str(path), fix="choose another --store")
+                _remove_tree(path)
+            if path.exists():
+                store._validate(template)
+            else:
+                store._create(template)
+        except BaseException:
+            store.close()
+            raise
+        return store
+
+    # -- creation and validation -------------------------------------------------------------
+
+    def _expected(self, template) -> xr.Dataset:
+        n = template.sizes[self.column_dim]
         ds = template.copy()
-        ds["column_done"] = ((column_dim,), np.zeros(n, dtype=bool))
-        ds.attrs["settings"] = json.dumps(settings_json, sort_keys=True)
+        ds[DONE] = ((self.column_dim,), np.zeros(n, dtype=bool))
+        ds[CHECKSUM] = ((self.column_dim,), np.full(n, "", dtype="<U16"))
+        return ds
+
+    def _encoding(self, ds) -> dict:
         encoding = {}
         for name, var in ds.data_vars.items():
-            if column_dim in var.dims:
-                encoding[name] = {"chunks": tuple(1 if d == column_dim else ds.sizes[d] for d in var.dims)}
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + f".creating-{os.getpid()}")
-        # Zarr format 2: its string coordinates (direction names) are specified, unlike format 3's
-        ds.to_zarr(tmp, mode="w", encoding=encoding, consolidated=False, zarr_format=2)
-        os.replace(tmp, path)
-        return cls(path, column_dim, settings_json)
+            enc = {}
+            if self.column_dim in var.dims:
+                enc["chunks"] = tuple(1 if d == self.column_dim else ds.sizes[d] for d in var.dims)
+            if var.dtype.kind in "fi":
+                enc["_FillValue"] = missing_value(var.dtype)
+            encoding[name] = enc
+        return encoding
+
+    def _create(self, template) -> None:
+        ds = self._expected(template)
+        ds.attrs["settings"] = json.dumps(self.settings, sort_keys=True)
+        ds.attrs["pysweep_store"] = STORE_KIND
+        ds.attrs["pysweep_store_version"] = STORE_VERSION
+        tmp = self.path.with_name(f".{self.path.name}.creating-{os.getpid()}")
+        _remove_tree(tmp)
+        try:
+            # Zarr format 2: its string coordinates (direction names) are specified, unlike format 3's;
+            # consolidated metadata so that xarray opens it without a warning
+            ds.to_zarr(tmp, mode="w", encoding=self._encoding(ds), consolidated=True, zarr_format=2)
+            os.replace(tmp, self.path)
+        finally:
+            _remove_tree(tmp)
+        self._remember(ds)
+        self._done = np.zeros(ds.sizes[self.column_dim], bool)
+
+    def _remember(self, ds) -> None:
+        self._dtypes = {n: ds[n].dtype for n in ds.data_vars if self.column_dim in ds[n].dims and n not in (DONE, CHECKSUM)}
+        self._coords = np.asarray(ds[self.column_dim].values, float)
+
+    def _group(self):
+        return zarr.open_group(str(self.path), mode="r", zarr_format=2, use_consolidated=False)
+
+    def _validate(self, template) -> None:
+        path = self.path
+        try:
+            attrs = json.loads((path / ".zattrs").read_text())
+            previous = json.loads(attrs.get("settings", "{}"))
+        except (OSError, ValueError) as exc:
+            raise StoreCorruptError(path, f"its attributes do not read as JSON ({exc})") from exc
+        diff = _settings_diff(previous, self.settings)
+        if diff:
+            raise StoreMismatchError(path, diff)
+        if attrs.get("pysweep_store") != STORE_KIND or attrs.get("pysweep_store_version") != STORE_VERSION:
+            raise StoreCorruptError(path, f"written by another version of pysweep (no {STORE_KIND} "
+                                          f"version {STORE_VERSION} marker)")
+        expected = self._expected(template)
+        try:
+            group = self._group()
+            arrays = {name: group[name] for name in group.array_keys()}
+        except Exception as exc:  # zarr raises many types for damaged metadata
+            raise StoreCorruptError(path, f"its Zarr metadata do not read ({type(exc).__name__}: {exc})") from exc
+        self._check_consolidated()
+        wanted = set(expected.variables)
+        if set(arrays) != wanted:
+            missing, extra = sorted(wanted - set(arrays)), sorted(set(arrays) - wanted)
+            raise StoreCorruptError(path, (f"variables missing: {missing}" if missing else "")
+                                    + ("; " if missing and extra else "") + (f"unexpected variables: {extra}" if extra else ""))
+        for name, var in expected.variables.items():
+            arr = arrays[name]
+            dims = tuple(arr.attrs.get("_ARRAY_DIMENSIONS", ()))
+            if dims != var.dims or tuple(arr.shape) != var.shape:
+                raise StoreCorruptError(path, f"{name} has dims {dims} and shape {tuple(arr.shape)}, expected {var.dims} "
+                                              f"and {var.shape}")
+            if np.dtype(arr.dtype) != var.dtype:
+                raise StoreCorruptError(path, f"{name} has dtype {arr.dtype}, expected {var.dtype}")
+            if name in expected.data_vars and var.dtype.kind in "fi" and not _same_fill(arr.fill_value, missing_value(var.dtype)):
+                raise StoreCorruptError(path, f"{name} has fill value {arr.fill_value!r}, expected "
+                                              f"{missing_value(var.dtype)!r} (missing data must read as missing)")
+            if name in expected.data_vars and self.column_dim in var.dims:
+                want = tuple(1 if d == self.column_dim else expected.sizes[d] for d in var.dims)
+                if tuple(arr.chunks) != want:
+                    raise StoreCorruptError(path, f"{name} has chunks {tuple(arr.chunks)}, expected {want}")
+        for name, coord in expected.coords.items():
+            try:
+                stored = arrays[name][...]
+            except Exception as exc:
+                raise StoreCorruptError(path, f"the coordinate {name} does not read ({type(exc).__name__})") from exc
+            if not np.array_equal(np.asarray(stored), np.asarray(coord.values)):
+                raise StoreCorruptError(path, f"the coordinate {name} is {np.asarray(stored).tolist()[:8]}, the settings "
+                                              f"give {np.asarray(coord.values).tolist()[:8]}")
+        self._remember(expected)
+        self._done = self._verified_columns(arrays)
+
+    def _check_consolidated(self) -> None:
+        """The consolidated metadata (what xarray reads by default) must equal each array's own."""
+        try:
+            meta = json.loads((self.path / ".zmetadata").read_text())["metadata"]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise StoreCorruptError(self.path, f"its consolidated metadata do not read ({exc})") from exc
+        for key, value in meta.items():
+            try:
+                own = json.loads((self.path / key).read_text())
+            except (OSError, ValueError) as exc:
+                raise StoreCorruptError(self.path, f"{key} does not read ({exc})") from exc
+            if own != value:
+                raise StoreCorruptError(self.path, f"{key} differs from the consolidated metadata")
+
+    def _column(self, arrays, name: str, index: int) -> np.ndarray:
+        arr = arrays[name]
+        dims = tuple(arr.attrs["_ARRAY_DIMENSIONS"])
+        sel = tuple(slice(index, index + 1) if d == self.column_dim else slice(None) for d in dims)
+        return np.asarray(arr[sel])
+
+    def _verified_columns(self, arrays) -> np.ndarray:
+        n = len(self._coords)
+        done = np.zeros(n, bool)
+        bad: dict[int, str] = {}
+        for i in range(n):
+            try:
+                flag = bool(self._column(arrays, DONE, i)[0])
+                stored = str(self._column(arrays, CHECKSUM, i)[0])
+            except Exception as exc:
+                bad[i] = f"its done flag does not read ({type(exc).__name__})"
+                continue
+            if not flag:
+                continue
+            try:
+                data = {name: self._column(arrays, name, i) for name in self._dtypes}
+            except Exception as exc:
+                bad[i] = f"its data do not read ({type(exc).__name__}: {str(exc)[:80]})"
+                continue
+            if column_checksum(data, self._coords[i]) != stored:
+                bad[i] = "its data do not match the checksum written with them"
+                continue
+            done[i] = True
+        if bad:
+            self.recomputed = bad
+            for i, why in bad.items():
+                log.warning("store %s: column %d (%s = %g) is recomputed: %s", self.path, i, self.column_dim,
+                            self._coords[i], why)
+            flags = xr.Dataset({DONE: ((self.column_dim,), np.zeros(1, bool))})
+            for i in bad:
+                flags.to_zarr(self.path, region={self.column_dim: slice(i, i + 1)}, consolidated=False)
+        return done
+
+    # -- use ---------------------------------------------------------------------------------
 
     def done(self) -> np.ndarray:
-
-        with xr.open_zarr(self.path, consolidated=False) as ds:
-            return ds["column_done"].values.copy()
+        """(n,) bool: the columns computed and verified."""
+        return self._done.copy()
 
     def write_column(self, index: int, column) -> None:
-        """Write one column (a Dataset whose variables have ``column_dim`` of length 1), then mark
-        it done: a column interrupted mid-write is not marked and is recomputed on resume."""
-
+        """Write one column (a Dataset whose variables have ``column_dim`` of length 1), then its
+        checksum and done flag: a column interrupted mid-write is not marked and is recomputed."""
         region = {self.column_dim: slice(index, index + 1)}
         data = column.drop_vars([v for v in column.coords if self.column_dim not in column[v].dims])
         data = data.drop_vars([v for v in data.data_vars if self.column_dim not in data[v].dims])
+        missing = sorted(set(self._dtypes) - set(data.data_vars))
+        if missing:
+            raise InputError(f"column {index} lacks the variables {missing}", value=missing,
+                             rule="a column holds every variable of the store")
+        data = data[list(self._dtypes)]
+        for name, dtype in self._dtypes.items():
+            if data[name].dtype != dtype:
+                data[name] = data[name].astype(dtype)
+        data = data.assign_coords({self.column_dim: [self._coords[index]]})
+        digest = column_checksum({n: data[n].values for n in self._dtypes}, self._coords[index])
         data.to_zarr(self.path, region=region, consolidated=False)
-        flag = xr.Dataset({"column_done": ((self.column_dim,), np.array([True]))})
+        flag = xr.Dataset({DONE: ((self.column_dim,), np.array([True])),
+                           CHECKSUM: ((self.column_dim,), np.array([digest], dtype="<U16"))})
         flag.to_zarr(self.path, region=region, consolidated=False)
+        self._done[index] = True
 
     def load(self):
+        """The whole chart as an in-memory Dataset (dtypes as stored: classes stay integers, -1 =
+        missing or failed; ``column_done`` as verified at open plus the columns written since)."""
+        with xr.open_zarr(self.path, consolidated=False, mask_and_scale=False) as ds:
+            out = ds.drop_vars(CHECKSUM).load()
+        for var in out.variables.values():
+            if "_FillValue" in var.attrs:
+                var.encoding["_FillValue"] = var.attrs.pop("_FillValue")
+        out[DONE] = ((self.column_dim,), self._done.copy())
+        for key in ("pysweep_store", "pysweep_store_version"):
+            out.attrs.pop(key, None)
+        return out
 
-        with xr.open_zarr(self.path, consolidated=False) as ds:
-            return ds.load()
+    def close(self) -> None:
+        """Release the lock (idempotent)."""
+        if self._finalizer is not None:
+            self._finalizer()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+# -- where the columns run ---------------------------------------------------------------------
+
+_SCHEMES = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
+
+
+def check_execution(*, workers=1, scheduler=None, reach: bool = True, timeout: float = 5.0) -> None:
+    """Validate ``workers`` and ``scheduler`` before anything is created or deleted (the hook a
+    chart calls before opening its store).
+
+    Keywords:
+        workers: None (one per CPU) or a whole number >= 1.
+        scheduler: None, a dask Client/cluster object, or an address ``[scheme://]host:port``.
+        reach: for a TCP address, check that something listens there (within ``timeout`` s).
+
+    Raises:
+        InputError: naming the value, the rule and the fix.
+    """
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1):
+        raise InputError(f"workers = {workers!r} is not a positive whole number", value=workers,
+                         rule="workers >= 1 (or None: one per CPU)", fix="--workers 2")
+    if scheduler is None or not isinstance(scheduler, str):
+        return
+    text = scheduler.strip()
+    parts = urlsplit(text if "://" in text else f"tcp://{text}")
+    try:
+        port = parts.port
+    except ValueError:
+        port = None
+    if parts.scheme not in _SCHEMES or (parts.scheme != "inproc" and (not parts.hostname or port is None)):
+        raise InputError(f"--scheduler {scheduler!r} is not a Dask scheduler address", value=scheduler,
+                         rule="[tcp://]host:port (port 1-65535)", fix="e.g. --scheduler tcp://127.0.0.1:8786")
+    if reach and parts.scheme in ("tcp", "tls", "ws", "wss"):
+        try:
+            socket.create_connection((parts.hostname, port), timeout=timeout).close()
+        except OSError as exc:
+            raise InputError(
+                f"the Dask scheduler at {scheduler} could not be reached within {timeout:g} s ({exc.strerror or exc})",
+                value=scheduler, rule="--scheduler is the address of a running dask scheduler",
+                fix="start one (dask scheduler; dask worker ADDRESS) and pass its address, "
+                "or omit --scheduler to use local processes",
+            ) from exc
 
 
 def connect_dask(scheduler: str, timeout: float = 10.0):
@@ -131,6 +529,25 @@ def connect_dask(scheduler: str, timeout: float = 10.0):
         ) from exc
 
 
+def _ignore_sigint() -> None:
+    # the parent decides what a Ctrl-C means: workers must not die half-way through a pickle
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Terminate the pool's workers now (running columns are lost; written ones are kept)."""
+    processes = list(getattr(pool, "_processes", {}).values())
+    for p in processes:
+        if p.is_alive():
+            p.terminate()
+    for p in processes:
+        p.join(timeout=2)
+        if p.is_alive():
+            p.kill()
+            p.join(timeout=2)
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
 def run_columns(task: Callable, items: Iterable, *, workers: int | None = 1, scheduler=None,
                 on_result: Callable[[int, object], None], progress: bool = False,
                 description: str = "columns") -> None:
@@ -145,7 +562,10 @@ def run_columns(task: Callable, items: Iterable, *, workers: int | None = 1, sch
 
     ``task`` must be a module-level function (it is pickled to the workers); workers keep their
     FMU instances between columns (see ``pysweep.charts``), so an FMU is loaded once per worker.
+    A ``KeyboardInterrupt`` in the caller terminates the workers (or cancels the cluster's
+    futures) before it propagates; results already passed to ``on_result`` are kept.
     """
+    check_execution(workers=workers, scheduler=scheduler, reach=False)
     items = list(items)
     bar = None
     if progress:
@@ -164,27 +584,35 @@ def run_columns(task: Callable, items: Iterable, *, workers: int | None = 1, sch
 
             client = connect_dask(scheduler)
             owned = isinstance(scheduler, str)
+            futures = {}
             try:
                 futures = {client.submit(task, item, pure=False): index for index, item in items}
                 for future in dask_completed(futures):
                     finish(futures[future], future.result())
+            except BaseException:
+                client.cancel(list(futures))
+                raise
             finally:
                 if owned:
                     client.close()
-        elif workers == 1:
+        elif workers == 1 or len(items) <= 1:
             for index, item in items:
                 finish(index, task(item))
-        else:
-            if workers is not None and workers < 1:
-                raise InputError(f"workers = {workers} is not a positive count", value=workers,
-                                 rule="workers >= 1", fix="--workers 2")
+        elif items:
             import multiprocessing
 
             ctx = multiprocessing.get_context("spawn")  # FMU binaries and fork do not mix well
-            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-                futures = {pool.submit(task, item): index for index, item in items}
-                for future in as_completed(futures):
-                    finish(futures[future], future.result())
+            pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)
+            try:
+                pending = {pool.submit(task, item): index for index, item in items}
+                while pending:
+                    finished, _ = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+                    for future in finished:
+                        finish(pending.pop(future), future.result())
+            except BaseException:
+                _stop_pool(pool)
+                raise
+            pool.shutdown(wait=True)
     finally:
         if bar is not None:
             bar.close()

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -243,42 +245,120 @@ class PhaseResult:
         return xr.Dataset(dv, coords={"time": self.t, "variable": names, "state": names[:n]}, attrs=attrs)
 
 
-def write_dataset(ds, path: str | os.PathLike) -> Path:
-    """write_dataset(ds, path): write atomically (temporary name, then rename) as NetCDF (``.nc``)
-    or Zarr (``.zarr``), so a reader never sees a half-written file. Returns the path."""
-    import shutil
+def _is_zarr_store(path: Path) -> bool:
+    return path.is_dir() and ((path / ".zgroup").is_file() or (path / "zarr.json").is_file())
 
+
+def _fsync(path: Path) -> None:
+    """Flush a written file (or a folder's files) to disk before it is renamed into place."""
+    files = [path] if path.is_file() else [p for p in path.rglob("*") if p.is_file()] + [path]
+    for f in files:
+        fd = os.open(f, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def _check_target(path: Path, kind: str) -> None:
+    if kind == "zarr" and (path.exists() or path.is_symlink()) and not _is_zarr_store(path):
+        raise InputError(f"{path} exists and is not a Zarr store; it is not replaced", value=str(path),
+                         rule="an output .zarr replaces only a Zarr store", fix="choose another output path")
+    if kind == "file" and path.is_dir():
+        raise InputError(f"{path} is a folder; it is not replaced by a file", value=str(path),
+                         rule="an output file replaces only a file", fix="choose another output path")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the folder of {path} ({exc.strerror or exc})", value=str(path),
+                         rule="the output folder must be writable", fix="choose another output path") from exc
+    if not os.access(path.parent, os.W_OK):
+        raise InputError(f"the folder of {path} is not writable", value=str(path),
+                         rule="the output folder must be writable", fix="choose another output path")
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        path.unlink(missing_ok=True)
+
+
+def _temporary(path: Path) -> Path:
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+@contextmanager
+def atomic_output(path: str | os.PathLike):
+    """``with atomic_output(path) as tmp:`` write the file ``tmp``; on success it is flushed and
+    renamed to ``path`` (a reader sees the old file or the new one, never a half-written one); on
+    an error or a Ctrl-C it is removed and ``path`` is untouched.
+
+    Raises:
+        InputError: ``path`` is a folder, or its folder cannot be created or written.
+    """
     path = Path(path)
-    suffix = path.suffix.lower()
+    _check_target(path, "file")
+    tmp = _temporary(path)
+    _remove(tmp)
+    try:
+        yield tmp
+        _fsync(tmp)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            _remove(tmp)
+
+
+def output_suffix(path: str | os.PathLike) -> str:
+    """The results format of ``path`` ("nc" or "zarr"), or an ``InputError`` naming the rule."""
+    suffix = Path(path).suffix.lower()
     if suffix not in (".nc", ".zarr"):
         raise InputError(f"results file {str(path)!r} has an unknown suffix", value=str(path),
                          rule="results are written as NetCDF (.nc) or Zarr (.zarr)", fix="use out.nc or out.zarr")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    return suffix[1:]
+
+
+def write_dataset(ds, path: str | os.PathLike) -> Path:
+    """write_dataset(ds, path): write atomically (temporary name, then rename) as NetCDF (``.nc``)
+    or Zarr (``.zarr``, format 2 with consolidated metadata), so a reader never sees a half-written
+    file and a kill keeps the previous one. Returns the path.
+
+    Raises:
+        InputError: an unknown suffix, a ``.zarr`` path that exists and is not a Zarr store (it is
+            never replaced), a ``.nc`` path that is a folder, or an unwritable folder.
+    """
+    path = Path(path)
+    kind = output_suffix(path)
     ds = ds.copy()
     for name, var in ds.variables.items():  # NetCDF cannot store bool
         if var.dtype == bool:
             ds[name] = var.astype(np.int8)
-    if suffix == ".nc":
-        try:
-            import h5py  # noqa: F401  (h5netcdf needs it for writing)
+    if kind == "nc":
+        with atomic_output(path) as tmp:
+            try:
+                import h5py  # noqa: F401  (h5netcdf needs it for writing)
 
-            ds.to_netcdf(tmp, engine="h5netcdf")
-        except ImportError:  # NetCDF-3 via SciPy: no int64, no bool
-            for name, var in ds.variables.items():
-                if var.dtype == np.int64:
-                    ds[name] = var.astype(np.int32)
-            ds.to_netcdf(tmp, engine="scipy")
-        os.replace(tmp, path)
-    else:
-        if tmp.exists():
-            shutil.rmtree(tmp)
-        ds.to_zarr(tmp, mode="w")
+                ds.to_netcdf(tmp, engine="h5netcdf")
+            except ImportError:  # NetCDF-3 via SciPy: no int64, no bool
+                for name, var in ds.variables.items():
+                    if var.dtype == np.int64:
+                        ds[name] = var.astype(np.int32)
+                ds.to_netcdf(tmp, engine="scipy")
+        return path
+    _check_target(path, "zarr")
+    tmp = _temporary(path)
+    old = path.with_name(f".{path.name}.{os.getpid()}.old")
+    _remove(tmp)
+    try:
+        # format 2: its string coordinates are specified (format 3's warn); consolidated, so that
+        # xarray opens it without a warning
+        ds.to_zarr(tmp, mode="w", consolidated=True, zarr_format=2)
+        _fsync(tmp)
         if path.exists():
-            old = path.with_name(f".{path.name}.{os.getpid()}.old")
             os.replace(path, old)
-            os.replace(tmp, path)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, path)
+        os.replace(tmp, path)
+    finally:
+        _remove(tmp)
+        _remove(old)
     return path

@@ -13,6 +13,7 @@ from fmpy import read_model_description
 from pysweep.errors import InputError, UnknownNameError
 from pysweep.plotting import pyplot, save_figure
 from pysweep.provenance import provenance_attrs
+from pysweep.results import atomic_output, write_dataset
 
 
 @dataclass(frozen=True)
@@ -46,17 +47,16 @@ class SimulationResult:
         return ds
 
     def write(self, path: str | Path) -> Path:
-        """Write as CSV (``.csv``), NetCDF (``.nc``) or Zarr (``.zarr``)."""
+        """Write as CSV (``.csv``), NetCDF (``.nc``) or Zarr (``.zarr``), atomically (a kill
+        during the write keeps the previous file)."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         if path.suffix == ".csv":
             names = list(self.values)
             data = np.column_stack([self.time] + [self.values[n] for n in names])
-            np.savetxt(path, data, delimiter=",", header=",".join(["time"] + names), comments="")
-        elif path.suffix == ".nc":
-            self.to_dataset().to_netcdf(path, engine="h5netcdf")
-        elif path.suffix == ".zarr":
-            self.to_dataset().to_zarr(path, mode="w")
+            with atomic_output(path) as tmp:
+                np.savetxt(tmp, data, delimiter=",", header=",".join(["time"] + names), comments="")
+        elif path.suffix in (".nc", ".zarr"):
+            write_dataset(self.to_dataset(), path)
         else:
             raise InputError(f"unknown result format {path.suffix!r} for {path}", value=str(path),
                              rule="the file ends in .csv, .nc or .zarr", fix="e.g. --output result.nc")

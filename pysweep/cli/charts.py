@@ -8,6 +8,7 @@ from pysweep.build import build_fmu
 from pysweep.charts import lyapunov_chart
 from pysweep.cli.common import add_model_arguments, parse_assignments, parse_grid
 from pysweep.errors import InputError
+from pysweep.execution import check_execution
 from pysweep.plots_charts import plot_lyapunov_chart
 from pysweep.studies import parametric_study
 
@@ -51,7 +52,7 @@ def add_parser(sub) -> None:
 
 
 def _common(args) -> dict:
-
+    check_execution(workers=args.workers, scheduler=args.scheduler)  # before any store is touched
     fmu = args.fmu or build_fmu(args.model, mo_path=args.mo).path
     return dict(fmu=fmu, omegas=parse_grid(args.omega, "--omega"), F_values=parse_grid(args.F, "--F"),
                 n_transient=args.n_transient, n_periods=args.n_periods, n_lyapunov=args.n_lyapunov,

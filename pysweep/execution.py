@@ -444,17 +444,45 @@ class ColumnStore:
         self._done[index] = True
 
     def load(self):
-        """The whole chart as an in-memory Dataset (dtypes as stored: classes stay integers, -1 =
-        missing or failed; ``column_done`` as verified at open plus the columns written since)."""
-        with xr.open_zarr(self.path, consolidated=False, mask_and_scale=False) as ds:
-            out = ds.drop_vars(CHECKSUM).load()
-        for var in out.variables.values():
-            if "_FillValue" in var.attrs:
-                var.encoding["_FillValue"] = var.attrs.pop("_FillValue")
+        """The whole chart as an in-memory Dataset, dtypes as stored (classes stay integers).
+
+        Only columns known to be done (verified at open, or written since) are read; every other
+        column holds the declared missing values (-1, NaN), whatever is on disk, so partial or
+        damaged data never read back as values. ``column_done`` says which columns are real."""
+        with xr.open_zarr(self.path, consolidated=False, mask_and_scale=False) as lazy:
+            skeleton = lazy.drop_vars(CHECKSUM)
+            arrays = {name: self._group()[name] for name in self._dtypes}
+            data = {}
+            for name in self._dtypes:
+                var = skeleton[name]
+                fill = missing_value(var.dtype)
+                values = np.full(var.shape, fill, dtype=var.dtype)
+                axis = var.dims.index(self.column_dim)
+                for i in np.flatnonzero(self._done):
+                    sel = tuple(slice(i, i + 1) if a == axis else slice(None) for a in range(var.ndim))
+                    try:
+                        values[sel] = self._column(arrays, name, int(i))
+                    except Exception as exc:  # damaged since it was verified: missing, and said so
+                        log.warning("store %s: column %d of %s does not read (%s); marked not done",
+                                    self.path, i, name, type(exc).__name__)
+                        self._done[i] = False
+                data[name] = values
+            out = skeleton.drop_vars(list(self._dtypes)).load()
+            for name, values in data.items():
+                var = skeleton[name]
+                attrs = {k: v for k, v in var.attrs.items() if k != "_FillValue"}
+                out[name] = xr.Variable(var.dims, values, attrs)
+                out[name].encoding["_FillValue"] = missing_value(var.dtype)
+        for name in self._dtypes:  # columns found damaged above hold no values either
+            var = out[name]
+            axis = var.dims.index(self.column_dim)
+            for i in np.flatnonzero(~self._done):
+                sel = tuple(slice(i, i + 1) if a == axis else slice(None) for a in range(var.ndim))
+                var.values[sel] = missing_value(var.dtype)
         out[DONE] = ((self.column_dim,), self._done.copy())
         for key in ("pysweep_store", "pysweep_store_version"):
             out.attrs.pop(key, None)
-        return out
+        return out[list(skeleton.data_vars)]
 
     def close(self) -> None:
         """Release the lock (idempotent)."""

@@ -284,7 +284,25 @@ def _remove(path: Path) -> None:
         path.unlink(missing_ok=True)
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def _temporary(path: Path) -> Path:
+    """This process's temporary name for ``path``; leftovers of killed writers are removed."""
+    for stale in path.parent.glob(f".{path.name}.*.*"):
+        pid, _, ext = stale.name[len(path.name) + 2:].partition(".")
+        if ext in ("tmp", "old") and pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
+            if ext == "old" and not (path.exists() or path.is_symlink()):
+                os.replace(stale, path)  # killed between its two renames: the previous store comes back
+            else:
+                _remove(stale)
     return path.with_name(f".{path.name}.{os.getpid()}.tmp")
 
 

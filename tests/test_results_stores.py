@@ -220,8 +220,11 @@ WRITER = textwrap.dedent("""
     sys.path.insert(0, {root!r})
     from tests.test_results_stores import template, column
     from pysweep.execution import ColumnStore, StoreInUseError
-    run = int(sys.argv[1])
-    while time.time() < float(sys.argv[2]):
+    from pathlib import Path
+    run, barrier = int(sys.argv[1]), Path(sys.argv[2])
+    (barrier / f"ready-{{run}}").touch()
+    deadline = time.time() + 60
+    while len(list(barrier.iterdir())) < 3 and time.time() < deadline:  # all imported: race now
         pass
     try:
         store = ColumnStore.open({path!r}, template(), {{"run": run}}, column_dim="Omega", fresh=True)
@@ -242,10 +245,9 @@ def test_concurrent_fresh_starts_give_one_writer_and_no_leftovers(tmp_path):
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     script = tmp_path / "writer.py"
     script.write_text(WRITER.format(root=root, path=str(path)))
-    import time
-
-    start = time.time() + 4.0  # every process imports first, then they race for the store
-    procs = [subprocess.Popen([sys.executable, str(script), str(run), str(start)], stdout=subprocess.PIPE,
+    barrier = tmp_path / "barrier"
+    barrier.mkdir()
+    procs = [subprocess.Popen([sys.executable, str(script), str(run), str(barrier)], stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True) for run in range(3)]
     outs = [p.communicate(timeout=120) for p in procs]
     assert all(p.returncode == 0 for p in procs), [o[1][-2000:] for o in outs]
@@ -253,7 +255,7 @@ def test_concurrent_fresh_starts_give_one_writer_and_no_leftovers(tmp_path):
     winners = [int(line.split()[1]) for line in lines if line.startswith("wrote")]
     refused = [line for line in lines if line.startswith("refused")]
     assert len(winners) == 1 and len(refused) == 2, lines
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.zarr", "writer.py"]  # no .creating-PID, no lock
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["barrier", "c.zarr", "writer.py"]  # no .creating-PID, no lock
     with ColumnStore.open(path, template(), {"run": winners[0]}, column_dim="Omega") as store:  # not mixed
         assert store.done().all() and not store.recomputed
         ds = store.load()
@@ -304,20 +306,23 @@ def test_fresh_on_a_store_starts_over(finished):
         assert not store.done().any()
 
 
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "pysweep.cli", *args], capture_output=True, text=True, timeout=120)
+def _cli(capsys, *args):
+    from pysweep.cli import main
+
+    code = main(list(args))
+    return code, capsys.readouterr().err
 
 
 @pytest.mark.parametrize("bad", [["--workers", "0"], ["--workers", "-3"], ["--scheduler", "tcp://127.0.0.1:1"],
                                  ["--scheduler", "not a scheduler:x"]])
-def test_cli_fresh_with_a_bad_argument_deletes_nothing(finished, tmp_path, bad):
+def test_cli_fresh_with_a_bad_argument_deletes_nothing(finished, tmp_path, bad, capsys):
     path, _ = finished
     folder = _user_folder(tmp_path)
     for store in (path, folder):
         before = sorted(str(p.relative_to(store)) for p in store.rglob("*"))
-        out = _cli("chart", "--store", str(store), "--fresh", "--out", str(tmp_path / "out"), *bad)
-        assert out.returncode == 2, out.stderr
-        assert "Traceback" not in out.stderr and "error:" in out.stderr
+        code, err = _cli(capsys, "chart", "--store", str(store), "--fresh", "--out", str(tmp_path / "out"), *bad)
+        assert code == 2, err
+        assert "Traceback" not in err and "pysweep chart: error:" in err
         assert sorted(str(p.relative_to(store)) for p in store.rglob("*")) == before
     assert not (tmp_path / "out").exists()
 

@@ -13,13 +13,16 @@ variables, dimensions, shapes, dtypes, fill values, chunks, consolidated metadat
 marked done is read back and compared with the checksum written with it: a column that does not
 match is recomputed, a store whose structure does not match is refused.
 
-One Ctrl-C (SIGINT) stops every worker within a second: workers ignore SIGINT, the parent
-terminates them, keeps the columns already written and re-raises ``KeyboardInterrupt``.
+One Ctrl-C (SIGINT) stops every worker within a few seconds: workers ignore SIGINT; the parent's
+handler sets a flag that the scheduling loop checks every 0.2 s; then the workers are terminated,
+the columns already written are kept (a column being written is finished first) and
+``KeyboardInterrupt`` is raised.
 """
 from __future__ import annotations
 
 import errno
 import fcntl
+import gc
 import hashlib
 import json
 import logging
@@ -27,10 +30,12 @@ import os
 import shutil
 import signal
 import socket
+import threading
 import weakref
 from collections.abc import Callable, Iterable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
+from multiprocessing import resource_tracker
 from pathlib import Path
 from urllib.parse import urlsplit
 
@@ -576,6 +581,19 @@ def _stop_pool(pool: ProcessPoolExecutor) -> None:
     pool.shutdown(wait=True, cancel_futures=True)
 
 
+def _stop_resource_tracker() -> None:
+    """After a Ctrl-C, stop multiprocessing's resource tracker too, so that no child process
+    outlives the command (it would exit only when it notices that its parent is gone)."""
+    gc.collect()  # the pool's queues unregister their semaphores first
+    tracker = getattr(resource_tracker, "_resource_tracker", None)
+    stop = getattr(tracker, "_stop", None)  # CPython >= 3.8; restarted on demand if needed again
+    if stop is not None:
+        try:
+            stop()
+        except Exception:  # best effort: it exits with its parent anyway
+            pass
+
+
 def run_columns(task: Callable, items: Iterable, *, workers: int | None = 1, scheduler=None,
                 on_result: Callable[[int, object], None], progress: bool = False,
                 description: str = "columns") -> None:
@@ -631,15 +649,33 @@ def run_columns(task: Callable, items: Iterable, *, workers: int | None = 1, sch
 
             ctx = multiprocessing.get_context("spawn")  # FMU binaries and fork do not mix well
             pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)
+            # A Ctrl-C only sets a flag, checked here between waits: a KeyboardInterrupt raised at an
+            # arbitrary bytecode can land in a finalizer run by the garbage collector and be lost
+            # ("Exception ignored in ..."), which is how the first SIGINTs used to be ignored.
+            interrupted = threading.Event()
+            try:
+                previous = signal.signal(signal.SIGINT, lambda signum, frame: interrupted.set())
+            except ValueError:  # not the main thread: the default handling stays
+                previous = None
             try:
                 pending = {pool.submit(task, item): index for index, item in items}
                 while pending:
-                    finished, _ = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+                    if interrupted.is_set():
+                        raise KeyboardInterrupt
+                    finished, _ = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
                     for future in finished:
+                        if interrupted.is_set():
+                            raise KeyboardInterrupt
                         finish(pending.pop(future), future.result())
-            except BaseException:
+            except BaseException as exc:
                 _stop_pool(pool)
+                if isinstance(exc, KeyboardInterrupt):
+                    del pool
+                    _stop_resource_tracker()
                 raise
+            finally:
+                if previous is not None:
+                    signal.signal(signal.SIGINT, previous)
             pool.shutdown(wait=True)
     finally:
         if bar is not None:

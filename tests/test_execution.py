@@ -1,6 +1,7 @@
 """Charts run serially, on local processes and on a Dask LocalCluster give identical arrays; a
 killed run resumes; a store of other settings is refused; an unreachable scheduler is named."""
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -116,3 +117,55 @@ def test_store_of_another_grid_is_refused(fmus, tmp_path):
     with pytest.raises(StoreMismatchError, match="F_values"):
         lyapunov_chart(fmus["nondimensional"], **{**SMALL, "F_values": np.linspace(150, 400, 5)}, store=store)
     np.testing.assert_array_equal(xr.open_zarr(store, consolidated=False)["classification"].values, before)
+
+
+def _children(pid: int) -> set[int]:
+    out = set()
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                stat = open(f"/proc/{d}/stat").read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(stat[1]) == pid:
+                out.add(int(d))
+    return out
+
+
+def test_one_sigint_stops_every_worker_keeps_finished_columns_and_exits_130(fmus, tmp_path):
+    """Issue 9 item 5: one Ctrl-C to `pysweep chart --workers 2` used to be ignored twice, then left
+    a worker and the resource tracker running. Now: exit 130 within 10 s, no child left, the
+    columns finished before the signal are in the store."""
+    store = tmp_path / "i.zarr"
+    cmd = [sys.executable, "-m", "pysweep.cli", "chart", "--fmu", str(fmus["nondimensional"]),
+           "--omega", "1.6:1.8:4", "--F", "150:400:4", "--n-transient", "60", "--n-periods", "10",
+           "--n-lyapunov", "200", "--workers", "2", "--store", str(store), "--out", str(tmp_path / "fig"),
+           "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    seen: set[int] = set()
+    deadline = time.time() + 240
+    while time.time() < deadline and proc.poll() is None:
+        time.sleep(0.1)
+        seen |= _children(proc.pid)
+        if (store / "column_done").exists():
+            try:
+                if xr.open_zarr(store)["column_done"].values.sum() >= 1:
+                    break
+            except Exception:
+                continue
+    assert proc.poll() is None, proc.communicate()[1][-2000:]
+    assert len(seen) >= 2, seen  # the workers (and the resource tracker) were there
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=10)
+    assert proc.returncode == 130, err[-2000:]
+    assert "Traceback" not in err and "interrupted" in err
+    for _ in range(50):  # reaped by the parent before it exited; allow the kernel a moment
+        alive = [pid for pid in seen if os.path.exists(f"/proc/{pid}")]
+        if not alive:
+            break
+        time.sleep(0.1)
+    assert not alive, alive
+    done = xr.open_zarr(store)["column_done"].values
+    assert 1 <= done.sum() < 4, done  # interrupted half-way, finished columns kept
+    classes = xr.open_zarr(store, mask_and_scale=False)["classification"].values
+    assert (classes[:, done] >= 0).all()

@@ -223,6 +223,7 @@ class ColumnStore:
     recomputed: dict = field(default_factory=dict)
     _done: np.ndarray | None = None
     _dtypes: dict = field(default_factory=dict)
+    _dims: dict = field(default_factory=dict)
     _coords: np.ndarray | None = None
     _finalizer: object = None
 
@@ -312,6 +313,7 @@ class ColumnStore:
 
     def _remember(self, ds) -> None:
         self._dtypes = {n: ds[n].dtype for n in ds.data_vars if self.column_dim in ds[n].dims and n not in (DONE, CHECKSUM)}
+        self._dims = {n: ds[n].dims for n in self._dtypes}
         self._coords = np.asarray(ds[self.column_dim].values, float)
 
     def _group(self):
@@ -437,9 +439,9 @@ class ColumnStore:
             raise InputError(f"column {index} lacks the variables {missing}", value=missing,
                              rule="a column holds every variable of the store")
         data = data[list(self._dtypes)]
-        for name, dtype in self._dtypes.items():
-            if data[name].dtype != dtype:
-                data[name] = data[name].astype(dtype)
+        for name, dtype in self._dtypes.items():  # the store's dimension order and dtype
+            var = data[name].transpose(*self._dims[name])
+            data[name] = var.astype(dtype) if var.dtype != dtype else var
         data = data.assign_coords({self.column_dim: [self._coords[index]]})
         digest = column_checksum({n: data[n].values for n in self._dtypes}, self._coords[index])
         data.to_zarr(self.path, region=region, consolidated=False)
@@ -456,7 +458,8 @@ class ColumnStore:
         damaged data never read back as values. ``column_done`` says which columns are real."""
         with xr.open_zarr(self.path, consolidated=False, mask_and_scale=False) as lazy:
             skeleton = lazy.drop_vars(CHECKSUM)
-            arrays = {name: self._group()[name] for name in self._dtypes}
+            group = self._group()
+            arrays = {name: group[name] for name in self._dtypes}
             data = {}
             for name in self._dtypes:
                 var = skeleton[name]

@@ -19,6 +19,7 @@ Everything downstream (FMU glue, modelDescription.xml, the HBM functions) reads 
 from __future__ import annotations
 
 import hashlib
+import logging
 import re
 import tempfile
 from dataclasses import dataclass, field
@@ -29,6 +30,7 @@ from pysweep.build.safe_codegen import ConstantError, constant_value, is_identif
 from pysweep.errors import ModelicaError, ToolchainError
 
 RUMOCA_VERSION = "0.10.2"
+log = logging.getLogger(__name__)
 
 _NUMBER = re.compile(r"^\(*\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*\)*$")
 _DECLARATION = re.compile(
@@ -169,7 +171,7 @@ def _first_line(text: str) -> str:
 def _locate_name(files: list[Path], name: str) -> tuple[str, int, int] | None:
     pattern = re.compile(rf"(?<![\w.]){re.escape(name)}(?!\w)")
     for path in files:
-        for lineno, line in enumerate(path.read_text().splitlines(), start=1):
+        for lineno, line in enumerate(path.read_text(errors="replace").splitlines(), start=1):
             code = line.split("//")[0]
             m = pattern.search(code)
             if m:
@@ -203,6 +205,51 @@ def _raise_front_end_error(rumoca, path: Path, model: str, exc: Exception) -> No
             fix="give the full class name, e.g. NVAI.HIMHASNVAI, as declared with 'within'",
         ) from exc
     raise ModelicaError(_first_line(message), file=str(path), detail=message) from exc
+
+
+def _read_utf8(path: Path) -> str:
+    """The text of a .mo file, or a ModelicaError naming the file and the line of the first byte
+    that is not UTF-8 (Modelica source is UTF-8)."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ModelicaError(f"cannot read {path} ({exc.strerror or exc})", file=str(path),
+                            fix="give the path of a readable .mo file") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise ModelicaError(f"the file is not UTF-8 text (byte 0x{data[exc.start]:02x} at line {line})",
+                            file=str(path), line=line, fix="save the file as UTF-8") from None
+
+
+def _load_skipping_unreadable(rumoca, path: Path, model: str, tmp: Path):
+    """``_load``, but a neighbour .mo that is not UTF-8 (the front end reads the whole folder and
+    refuses it) does not break this file's build: the folder's readable files are loaded from a
+    copy in ``tmp`` (same folder name), and paths in errors are mapped back."""
+    unreadable = []
+    for f in sorted(path.parent.glob("*.mo")):
+        if f != path:
+            try:
+                f.read_bytes().decode("utf-8")
+            except (OSError, UnicodeDecodeError):
+                unreadable.append(f)
+    if not unreadable:
+        return _load(rumoca, path, model)
+    log.warning("skipping %s: not UTF-8 text (the folder of %s)", ", ".join(f.name for f in unreadable), path.name)
+    copy = tmp / path.parent.name
+    copy.mkdir()
+    for f in path.parent.glob("*.mo"):
+        if f not in unreadable:
+            (copy / f.name).write_bytes(f.read_bytes())
+    try:
+        return _load(rumoca, copy / path.name, model)
+    except ModelicaError as exc:
+        def back(text):
+            return text.replace(str(copy), str(path.parent)) if isinstance(text, str) else text
+        exc.message, exc.file, exc.detail = back(exc.message), back(exc.file), back(exc.detail)
+        exc.args = (exc._render(),)
+        raise
 
 
 def _load(rumoca, path: Path, model: str):
@@ -381,10 +428,12 @@ def compile_model(mo_path: str | Path, model: str | None = None) -> CompiledMode
     path = Path(mo_path).resolve()
     if not path.is_file():
         raise ModelicaError(f"no Modelica file at {path}", file=str(path), fix="give the path of a .mo file")
+    _read_utf8(path)
     if model is None:
         model = default_model_name(path)
-    loaded = _load(rumoca, path, model)
-    flat = next(iter(_codegen(loaded, "flat-modelica").values()))
+    with tempfile.TemporaryDirectory(prefix="pysweep-mo-") as tmp:
+        loaded = _load_skipping_unreadable(rumoca, path, model, Path(tmp))
+        flat = next(iter(_codegen(loaded, "flat-modelica").values()))
     flat_class, description, decls = _parse_flat(flat)
     info_params = list(loaded.parameters)
     info_states = list(loaded.states)

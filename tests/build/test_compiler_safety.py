@@ -129,3 +129,27 @@ def test_interpreted_bindings_equal_the_spec(nvai):
     assert p["cH"] == 2 * defaults["zeta1"] and p["cN"] == 2 * defaults["zeta3"]
     rhs = casadi_module(nvai.casadi_rhs_source, "nvai").rhs
     assert rhs.size1_out(0) == len(nvai.states)
+
+
+GOOD = """model Good
+  parameter Real k = 2;
+  Real x(start = 1);
+equation
+  der(x) = -k*x;
+end Good;
+"""
+NOT_UTF8 = b"model Bad\n  parameter Real k = 2; // caf\xe9 \xff\n  Real x(start = 1);\nequation\n  der(x) = -k*x;\nend Bad;\n"
+
+
+def test_a_non_utf8_file_is_a_clear_error_and_does_not_break_its_neighbours(tmp_path):
+    folder = tmp_path / "lib"
+    good = _write(folder, "Good", GOOD)
+    (folder / "Bad.mo").write_bytes(NOT_UTF8)
+    with pytest.raises(ModelicaError, match="not UTF-8 text") as info:
+        compile_model(folder / "Bad.mo")
+    assert info.value.file == str(folder / "Bad.mo") and info.value.line == 2
+    assert compile_model(good).default_parameters() == {"k": 2.0}  # the front end reads the folder
+    typo = _write(folder, "Typo", GOOD.replace("Good", "Typo").replace("-k*x", "-k*y"))
+    with pytest.raises(ModelicaError, match="unknown name 'y'") as info:
+        compile_model(typo)
+    assert info.value.file == str(typo) and info.value.line == 5  # located in the user's file, not a copy

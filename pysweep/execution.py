@@ -645,8 +645,26 @@ def run_columns(task: Callable, items: Iterable, *, workers: int | None = 1, sch
                 if owned:
                     client.close()
         elif workers == 1 or len(items) <= 1:
-            for index, item in items:
-                finish(index, task(item))
+            # the handler raises at once (a column can run for minutes) and also leaves a flag,
+            # checked between columns, in case the exception landed in a finalizer and was lost
+            interrupted = threading.Event()
+
+            def on_sigint(signum, frame):
+                interrupted.set()
+                raise KeyboardInterrupt
+
+            try:
+                previous = signal.signal(signal.SIGINT, on_sigint)
+            except ValueError:  # not the main thread
+                previous = None
+            try:
+                for index, item in items:
+                    finish(index, task(item))
+                    if interrupted.is_set():
+                        raise KeyboardInterrupt
+            finally:
+                if previous is not None:
+                    signal.signal(signal.SIGINT, previous)
         elif items:
             import multiprocessing
 

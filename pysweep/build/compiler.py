@@ -18,8 +18,8 @@ Everything downstream (FMU glue, modelDescription.xml, the HBM functions) reads 
 """
 from __future__ import annotations
 
-import ast
 import hashlib
+import logging
 import re
 import tempfile
 from dataclasses import dataclass, field
@@ -27,9 +27,11 @@ from pathlib import Path
 
 from pysweep.build.calculated import evaluate_calculated
 from pysweep.build.ports import Output, output_helper_source, split_ports
+from pysweep.build.safe_codegen import ConstantError, constant_value, is_identifier
 from pysweep.errors import ModelicaError, ToolchainError
 
 RUMOCA_VERSION = "0.10.2"
+log = logging.getLogger(__name__)
 
 _NUMBER = re.compile(r"^\(*\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*\)*$")
 _DECLARATION = re.compile(
@@ -186,7 +188,7 @@ def _first_line(text: str) -> str:
 def _locate_name(files: list[Path], name: str) -> tuple[str, int, int] | None:
     pattern = re.compile(rf"(?<![\w.]){re.escape(name)}(?!\w)")
     for path in files:
-        for lineno, line in enumerate(path.read_text().splitlines(), start=1):
+        for lineno, line in enumerate(path.read_text(errors="replace").splitlines(), start=1):
             code = line.split("//")[0]
             m = pattern.search(code)
             if m:
@@ -232,6 +234,51 @@ def _raise_front_end_error(rumoca, path: Path, model: str, exc: Exception) -> No
             fix="give the full class name, e.g. NVAI.HIMHASNVAI, as declared with 'within'",
         ) from exc
     raise ModelicaError(_first_line(message), file=str(path), detail=message) from exc
+
+
+def _read_utf8(path: Path) -> str:
+    """The text of a .mo file, or a ModelicaError naming the file and the line of the first byte
+    that is not UTF-8 (Modelica source is UTF-8)."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ModelicaError(f"cannot read {path} ({exc.strerror or exc})", file=str(path),
+                            fix="give the path of a readable .mo file") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise ModelicaError(f"the file is not UTF-8 text (byte 0x{data[exc.start]:02x} at line {line})",
+                            file=str(path), line=line, fix="save the file as UTF-8") from None
+
+
+def _load_skipping_unreadable(rumoca, path: Path, model: str, tmp: Path):
+    """``_load``, but a neighbour .mo that is not UTF-8 (the front end reads the whole folder and
+    refuses it) does not break this file's build: the folder's readable files are loaded from a
+    copy in ``tmp`` (same folder name), and paths in errors are mapped back."""
+    unreadable = []
+    for f in sorted(path.parent.glob("*.mo")):
+        if f != path:
+            try:
+                f.read_bytes().decode("utf-8")
+            except (OSError, UnicodeDecodeError):
+                unreadable.append(f)
+    if not unreadable:
+        return _load(rumoca, path, model)
+    log.warning("skipping %s: not UTF-8 text (the folder of %s)", ", ".join(f.name for f in unreadable), path.name)
+    copy = tmp / path.parent.name
+    copy.mkdir()
+    for f in path.parent.glob("*.mo"):
+        if f not in unreadable:
+            (copy / f.name).write_bytes(f.read_bytes())
+    try:
+        return _load(rumoca, copy / path.name, model)
+    except ModelicaError as exc:
+        def back(text):
+            return text.replace(str(copy), str(path.parent)) if isinstance(text, str) else text
+        exc.message, exc.file, exc.detail = back(exc.message), back(exc.file), back(exc.detail)
+        exc.args = (exc._render(),)
+        raise
 
 
 def _load(rumoca, path: Path, model: str):
@@ -299,25 +346,35 @@ def _attr(attrs: str | None, key: str) -> str | None:
     return None
 
 
-def _number(text: str | None) -> float | None:
-    """The value of a literal or a constant arithmetic expression (``8 / 3``), else None."""
-    if text is None:
-        return None
-    text = text.strip()
-    if _NUMBER.match(text):
-        return float(text.strip("() "))
+def _number(text: str | None, name: str | None = None, files=()) -> float | None:
+    """The value of a literal or a constant arithmetic expression (``8 / 3``), else None; evaluated
+    in floating point by ``safe_codegen.constant_value`` (nothing is ``eval``'d).
+
+    Raises:
+        ModelicaError: a constant with no finite value (``10^(10^10)``, ``1/0``) or too large.
+    """
     try:
-        tree = ast.parse(text.replace("^", "**"), mode="eval")
-    except SyntaxError:
-        return None
-    allowed = (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Constant, ast.Add, ast.Sub, ast.Mult,
-               ast.Div, ast.Pow, ast.USub, ast.UAdd)
-    if not all(isinstance(node, allowed) for node in ast.walk(tree)):
-        return None
-    try:
-        return float(eval(compile(tree, "<constant>", "eval"), {"__builtins__": {}}))
-    except (ArithmeticError, ValueError):
-        return None
+        return constant_value(text)
+    except ConstantError as exc:
+        who = f" of {name}" if name else ""
+        where = (_locate_name(list(files), name) if name and files else None) or (None, None, None)
+        raise ModelicaError(f"the constant expression{who} = {exc.text} has no usable value: {exc.reason}",
+                            file=where[0], line=where[1], column=where[2],
+                            fix="write a finite number (|x| < 1.8e308) or an expression of parameters") from None
+
+
+def _check_names(names: list[tuple[str, str]], files: list[Path]) -> None:
+    """Every state and parameter name a plain identifier (generated code embeds the names)."""
+    for kind, name in names:
+        if is_identifier(name):
+            continue
+        where = _locate_name(files, name) or (None, None, None)
+        raise ModelicaError(
+            f"the {kind} name {name!r} is not an identifier [A-Za-z_][A-Za-z0-9_]* (dotted and indexed "
+            "names allowed); generated code embeds the names, so quoted identifiers holding other "
+            "characters are refused", file=where[0], line=where[1], column=where[2],
+            fix=f"rename the {kind} to a plain identifier",
+        )
 
 
 def _hash_sources(files: list[Path]) -> str:
@@ -330,8 +387,10 @@ def _hash_sources(files: list[Path]) -> str:
     return h.hexdigest()
 
 
-def free_calculated_parameters(flat: str, decls: list[dict], param_names: set[str]) -> tuple[str, list[tuple[str, str, str]]]:
-    """Rewrite the flat model so that no parameter or start value is bound to an expression.
+def free_calculated_parameters(flat: str, decls: list[dict], param_names: set[str],
+                               files=()) -> tuple[str, list[tuple[str, str, str]]]:
+    """Rewrite the flat model so that no parameter or start value is bound to an expression
+    (``files``: the sources, to locate a constant that has no value).
 
     Returns the rewritten flat source and the list of (kind, name, expression) bindings removed,
     kind being "parameter" or "state".
@@ -341,10 +400,11 @@ def free_calculated_parameters(flat: str, decls: list[dict], param_names: set[st
     for d in decls:
         is_param = "parameter" in d["prefix"]
         binding = d["binding"] if is_param else _attr(d["attrs"], "start")
-        if binding is None or _number(binding) is not None:
+        value = _number(binding, d["name"], files)
+        if binding is None or value is not None:
             if is_param and binding is not None and not _NUMBER.match(binding.strip()):
                 # a constant expression: give the front end its value, keep it settable
-                lines[d["lineno"]] = lines[d["lineno"]].replace(f"= {binding}", f"= {_number(binding)!r}")
+                lines[d["lineno"]] = lines[d["lineno"]].replace(f"= {binding}", f"= {value!r}")
             continue
         names = set(_IDENT.findall(binding)) & param_names
         if not names and not is_param:
@@ -397,10 +457,12 @@ def compile_model(mo_path: str | Path, model: str | None = None) -> CompiledMode
     path = Path(mo_path).resolve()
     if not path.is_file():
         raise ModelicaError(f"no Modelica file at {path}", file=str(path), fix="give the path of a .mo file")
+    _read_utf8(path)
     if model is None:
         model = default_model_name(path)
-    loaded = _load(rumoca, path, model)
-    flat = next(iter(_codegen(loaded, "flat-modelica").values()))
+    with tempfile.TemporaryDirectory(prefix="pysweep-mo-") as tmp:
+        loaded = _load_skipping_unreadable(rumoca, path, model, Path(tmp))
+        flat = next(iter(_codegen(loaded, "flat-modelica").values()))
     flat_class, description, decls = _parse_flat(flat)
     info_params = list(loaded.parameters)
     info_states = list(loaded.states)
@@ -410,10 +472,13 @@ def compile_model(mo_path: str | Path, model: str | None = None) -> CompiledMode
     port_flat, input_decls, outputs = split_ports(flat, decls, state_set, _attr)
     input_names = [d["name"] for d in input_decls]
     _, _, port_decls = _parse_flat(port_flat)
-
-    freed_flat, removed = free_calculated_parameters(port_flat, port_decls, param_names)
-    removed_names = {(k, n): e for k, n, e in removed}
     files = sorted(path.parent.glob("*.mo"))
+    search = [path] + [f for f in files if f != path]  # where to point at a bad name: this file first
+    _check_names([("state", s.name) for s in info_states] + [("parameter", p.name) for p in info_params]
+                 + [("output", o.name) for o in outputs], search)
+
+    freed_flat, removed = free_calculated_parameters(port_flat, port_decls, param_names, search)
+    removed_names = {(k, n): e for k, n, e in removed}
 
     with tempfile.TemporaryDirectory(prefix="pysweep-flat-") as tmp:
         freed_path = Path(tmp) / f"{flat_class}.mo"
@@ -471,12 +536,12 @@ def compile_model(mo_path: str | Path, model: str | None = None) -> CompiledMode
         d = by_name.get(info.name, {})
         expr = removed_names.get((kind, info.name))
         if kind == "parameter":
-            value = None if expr else _number(d.get("binding"))
+            value = None if expr else _number(d.get("binding"), info.name)
             if value is None and not expr:
-                value = _number(_attr(d.get("attrs"), "start"))
+                value = _number(_attr(d.get("attrs"), "start"), info.name)
         else:
             start = _attr(d.get("attrs"), "start")
-            value = None if expr else (_number(start) if start is not None else 0.0)
+            value = None if expr else (_number(start, info.name) if start is not None else 0.0)
         desc = d.get("desc") or getattr(info, "description", "") or ""
         return Variable(
             name=info.name, kind=kind, unit=getattr(info, "unit", None) or _unit_of(d),

@@ -83,7 +83,7 @@ def main(argv=None):
     ap.add_argument("--n-steps", type=int, default=48)
     ap.add_argument("--json", default=None)
     a = ap.parse_args(argv)
-    from pysweep.hbm.charts import stability_chart
+    from pysweep.hbm.stability_chart import stability_chart
     from pysweep.modelfunctions import ModelFunctions
 
     mf = ModelFunctions.from_name("nondimensional")

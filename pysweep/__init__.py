@@ -35,7 +35,7 @@ _EXPORTS = {
     "ModelFunctions": "pysweep.modelfunctions", "FMUModelFunctions": "pysweep.modelfunctions",
     "HBMProblem": "pysweep.hbm.residual", "frequency_response": "pysweep.hbm.frf",
     "force_response": "pysweep.hbm.frf", "select_harmonics": "pysweep.hbm.frf", "frf_analysis": "pysweep.hbm.frf",
-    "stability_chart": "pysweep.hbm.charts",
+    "stability_chart": "pysweep.hbm.stability_chart",
     "lyapunov_chart": "pysweep.charts", "parametric_study": "pysweep.studies", "reproduce_paper": "pysweep.paper",
 }
 __all__ = sorted(_EXPORTS) + ["__version__"]

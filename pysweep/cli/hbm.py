@@ -9,8 +9,8 @@ import numpy as np
 
 from pysweep.cli.common import add_model_arguments, parse_assignments, parse_grid
 from pysweep.errors import InputError
-from pysweep.hbm.charts import stability_chart
 from pysweep.hbm.frf import frf_analysis
+from pysweep.hbm.stability_chart import stability_chart
 from pysweep.modelfunctions import ModelFunctions
 from pysweep.plots_hbm import plot_frf, plot_stability_chart
 from pysweep.results import write_dataset

@@ -114,6 +114,14 @@ class Branch:
         return [s for s in self.special if s.kind == "fold"]
 
 
+def adapt_step(h, its, *, h_max: float, grow: float = 1.5, quick_iter: int = 3, slow_iter: int = 4,
+               shrink: float = 0.7):
+    """The step control after an accepted corrector (scalars or arrays): ``h``·``grow`` (at most
+    ``h_max``) after a quick convergence (``its`` ≤ ``quick_iter``), ``h``·``shrink`` after a slow
+    one (``its`` > ``slow_iter``), else unchanged. A rejected corrector halves h (the callers)."""
+    return np.where(its <= quick_iter, np.minimum(h_max, h * grow), np.where(its > slow_iter, h * shrink, h))
+
+
 def _tangent(Ry, Rl, prev):
     n = Ry.shape[0]
     A = np.zeros((n + 1, n + 1))
@@ -232,8 +240,8 @@ def continuation(fun, y0, lam0, lam_bounds, *, direction: float = 1.0, h0: float
         if lam < lo or lam > hi:
             status, message = 0, f"lam left the bounds [{lo}, {hi}]"
             break
-        h = min(h_max, h * grow) if its <= target_iter - 1 else (h * 0.7 if its > target_iter else h)
-        h = max(h, h_min)
+        h = max(float(adapt_step(h, its, h_max=h_max, grow=grow, quick_iter=target_iter - 1,
+                                        slow_iter=target_iter)), h_min)
     U = np.array(us)
     return Branch(U[:, :n] * ys, U[:, n] * lam_scale, np.array(taus), np.array(arc), tuple(special),
                   status == 0, status, message, float(last_rn), len(us) - 1, n_eval, n_rej)

@@ -102,12 +102,25 @@ def monodromy_matrix(problem, X, p, *, n_steps: int = 200, method: str = "rk4") 
                          fix="use n_steps=200 (default)")
     h = T / n_steps  # (*b,)
     # Jacobian at the RK4 nodes: t_k and t_k + h/2, k = 0..n_steps (phases 2π k / n_steps).
-    theta = np.pi * np.arange(2 * n_steps + 1) / n_steps
+    theta = rk4_node_phases(n_steps)
     xs = evaluate(Xc, theta)  # (*b, 2M+1, n)
     ts = theta / Om[..., None]
     J = fns.jac_x(ts, xs, p[..., None, :])  # (*b, 2M+1, n, n)
-    Phi = np.broadcast_to(np.eye(n), batch + (n, n)).copy()
-    hh = h[..., None, None]
+    return rk4_variational(J, h, n_steps)
+
+
+def rk4_node_phases(n_steps: int) -> np.ndarray:
+    """``(2·n_steps+1,)`` phases Ωt of the RK4 nodes t_k and t_k + h/2 over one period."""
+    return np.pi * np.arange(2 * n_steps + 1) / n_steps
+
+
+def rk4_variational(J, h, n_steps: int) -> np.ndarray:
+    """``rk4_variational(J (*b, 2·n_steps+1, n, n), h (*b,), n_steps) -> Φ (*b, n, n)``: classical
+    RK4 for Φ' = J(t) Φ, Φ(0) = I, with J given at the nodes t_k, t_k + h/2 (the stepper every
+    monodromy here shares)."""
+    n = J.shape[-1]
+    Phi = np.broadcast_to(np.eye(n), J.shape[:-3] + (n, n)).copy()
+    hh = np.asarray(h, float)[..., None, None]
     for k in range(n_steps):
         J0, J1, J2 = J[..., 2 * k, :, :], J[..., 2 * k + 1, :, :], J[..., 2 * k + 2, :, :]
         k1 = J0 @ Phi
@@ -116,6 +129,47 @@ def monodromy_matrix(problem, X, p, *, n_steps: int = 200, method: str = "rk4") 
         k4 = J2 @ (Phi + hh * k3)
         Phi = Phi + hh / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
     return Phi
+
+
+def check_n_steps(n_steps) -> None:
+    """Refuse an RK4 step count that is not a whole number ≥ 1."""
+    if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
+        raise InputError(f"n_steps = {n_steps!r} is not a whole number >= 1", value=n_steps,
+                         rule="RK4 steps per period of the monodromy: n_steps >= 1", fix="e.g. --n-steps 48")
+
+
+def batched_monodromy(problem, X, p, *, n_steps: int = 48) -> np.ndarray:
+    """``batched_monodromy(problem, X (B, size), p (B, n_parameters), n_steps=48) -> (B, n, n)``:
+    the RK4 monodromy of :func:`rk4_variational` with the Jacobian along the orbit synthesised from
+    its Fourier coefficients: for a degree-d polynomial nonlinearity ∂f/∂x(t) holds harmonics up to
+    (d−1)H, so it is sampled at 2(d−1)H+1 phases (the model functions called once per sample) and
+    evaluated at the RK4 nodes by one matrix product (exact for polynomial models; the reference
+    path of the stability chart)."""
+    check_n_steps(n_steps)
+    fns = problem.functions
+    H, n, d = problem.n_harmonics, problem.n_states, problem.degree
+    Hj = max(1, (d - 1) * H)
+    Nj = 2 * Hj + 1
+    Xc = problem.unflatten(X)
+    Om = p[:, problem.frequency_index]
+    th = 2 * np.pi * np.arange(Nj) / Nj
+
+    xs = evaluate(Xc, th)  # (B, Nj, n)
+    J = fns.jac_x(th[None, :] / Om[:, None], xs, p[:, None, :])  # (B, Nj, n, n)
+    # Fourier coefficients of J (exact for harmonics <= Hj), then values at the RK4 nodes
+    A = np.full((2 * Hj + 1, Nj), 1.0 / Nj)
+    for m in range(1, Hj + 1):
+        A[2 * m - 1] = 2.0 / Nj * np.cos(m * th)
+        A[2 * m] = 2.0 / Nj * np.sin(m * th)
+    nodes = rk4_node_phases(n_steps)
+    G = np.ones((len(nodes), 2 * Hj + 1))
+    for m in range(1, Hj + 1):
+        G[:, 2 * m - 1] = np.cos(m * nodes)
+        G[:, 2 * m] = np.sin(m * nodes)
+    S = G @ A  # (2M+1, Nj): node values from samples
+    B = X.shape[0]
+    Jn = (S @ J.reshape(B, Nj, n * n)).reshape(B, len(nodes), n, n)
+    return rk4_variational(Jn, 2 * np.pi / Om / n_steps, n_steps)
 
 
 def floquet_monodromy(problem, X, p, *, n_steps: int = 200, method: str = "rk4") -> FloquetResult:

@@ -5,7 +5,7 @@ At each Ω a forward sweep in F on the Co-Simulation FMU (``pysweep.sweep.sweep`
 periodic when its stroboscopic (one per forcing period) points repeat with period 1
 (``sampling.period_of``, rtol 1e-3). Its first non-period-1 point is compared with the chart.
 
-What the chart predicts, and why two boundaries (``pysweep.hbm.charts.analyse_column``):
+What the chart predicts, and why two boundaries (``pysweep.hbm.column_analysis.analyse_column``):
 
 * ``boundary`` — the first loss of stability of the branch followed from rest. At Ω = 1.6 this is
   a **fold** (F ≈ 191.6): the sweep jumps up to the upper piece of the S-shaped response, which is
@@ -31,11 +31,11 @@ motion at once (hard onset).
 import numpy as np
 import pytest
 
-from pysweep.hbm.charts import stability_chart
 from pysweep.hbm.floquet import BIFURCATION_CODES
 from pysweep.hbm.fourier import amplitude
 from pysweep.hbm.frf import select_harmonics, start_from_rest
 from pysweep.hbm.residual import HBMProblem
+from pysweep.hbm.stability_chart import stability_chart
 
 OMEGAS = np.array([1.45, 1.6, 1.7, 1.95])
 DF = 2.5

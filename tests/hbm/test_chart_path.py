@@ -7,7 +7,7 @@ pair of modulus 1 + 0.2 (A − A_ns) (Neimark–Sacker where A = A_ns)."""
 import numpy as np
 import pytest
 
-from pysweep.hbm.charts import analyse_column
+from pysweep.hbm.column_analysis import analyse_column
 from pysweep.hbm.floquet import BIFURCATION_CODES
 
 F_FOLD_HI = 6 + 2 / (3 * np.sqrt(3))  # 6.3849: the lower piece's fold

@@ -728,3 +728,49 @@ class FMUModelFunctions(_ParameterLayout):
             self._fmu.freeInstance()
         except Exception:  # pragma: no cover
             pass
+
+
+def fmu_functions(fmu_path, parameter_names=None, settable_names=None) -> FMUModelFunctions:
+    """``fmu_functions(path) -> FMUModelFunctions``: the right-hand side of the FMU at ``path``
+    through its Model Exchange interface, after checking (one clear :class:`InputError` each) that
+    the path is an existing file, an FMU archive with a readable model description, and that the
+    FMU has Model Exchange."""
+    from pathlib import Path
+    from zipfile import is_zipfile
+
+    path = Path(str(fmu_path))
+    if not path.is_file():
+        raise InputError(f"no FMU file at {str(path)!r}", value=str(path),
+                         rule="--fmu names an existing FMI 2.0 .fmu file with Model Exchange",
+                         fix="fix the path, or build one with `pysweep build`")
+    if not is_zipfile(path):
+        raise InputError(f"{str(path)!r} is not an FMU (not a zip archive)", value=str(path),
+                         rule="an FMU is a zip archive holding modelDescription.xml",
+                         fix="give the path of a .fmu file")
+    try:
+        md = read_model_description(str(path))
+    except Exception as exc:  # fmpy raises several types for a broken description
+        raise InputError(f"{str(path)!r}: the model description cannot be read ({exc})", value=str(path),
+                         rule="an FMU holds a valid modelDescription.xml",
+                         fix="rebuild or re-export the FMU") from None
+    if md.fmiVersion != "2.0" or md.modelExchange is None:
+        raise InputError(f"{str(path)!r} has no FMI 2.0 Model Exchange interface (FMI {md.fmiVersion}, "
+                         f"{'co-simulation only' if md.modelExchange is None else 'ME'})", value=str(path),
+                         rule="the harmonic balance evaluates the FMU's derivatives, so it needs FMI 2.0 "
+                              "Model Exchange",
+                         fix="export the FMU with Model Exchange (pysweep build does), or use --model/--mo")
+    return FMUModelFunctions(str(path), parameter_names=parameter_names, settable_names=settable_names)
+
+
+def describe_equations(functions) -> str:
+    """One line saying which equations an HBM result was computed from (stored in its settings)."""
+    if isinstance(functions, ModelFunctions):
+        return (f"model {functions.name}: generated from the Modelica source (rumoca casadi-ode, "
+                "interpreted; exact derivatives by CasADi AD)")
+    path = getattr(functions, "fmu_path", None)
+    if path is not None:
+        jac = ("fmi2GetDirectionalDerivative" if getattr(functions, "provides_directional", False)
+               else "central differences")
+        return (f"FMU {path} (model {functions.name}): Model Exchange fmi2GetDerivatives; Jacobian by "
+                f"{jac}; time and parameter derivatives by central differences")
+    return f"model functions {type(functions).__name__} ({getattr(functions, 'name', '?')})"

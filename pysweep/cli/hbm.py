@@ -3,6 +3,7 @@ F–Ω stability chart (Fig. 3). Argument parsing only; the work is in ``pysweep
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,7 @@ from pysweep.cli.common import add_model_arguments, parse_assignments, parse_gri
 from pysweep.errors import InputError
 from pysweep.hbm.frf import frf_analysis
 from pysweep.hbm.stability_chart import stability_chart
-from pysweep.modelfunctions import ModelFunctions
+from pysweep.modelfunctions import ModelFunctions, fmu_functions
 from pysweep.plots_hbm import plot_frf, plot_stability_chart
 from pysweep.results import write_dataset
 from pysweep.sweep import sweeps_to_dataset
@@ -58,7 +59,9 @@ def add_parser(sub) -> None:
 
 
 def _functions(args):
-
+    # --fmu: the harmonic balance runs on that FMU's Model Exchange interface (checked: exit 2)
+    if args.fmu is not None:
+        return fmu_functions(args.fmu)
     return ModelFunctions.from_name(args.model, args.mo)
 
 
@@ -91,13 +94,16 @@ def run_frf(args) -> int:
         info["sweeps_output"] = str(write_dataset(sweeps_to_dataset(sweeps), sw_path))
         info["sweep_points"] = int(len(grid))
         info["sweeps_not_period1"] = {d: int(np.sum(r.period != 1)) for d, r in sweeps.items()}
+        info["sweeps_status"] = {d: r.status for d, r in sweeps.items()}
     fig = plot_frf(branches, args.plot or Path(args.output).with_suffix(".png"), sweeps=sweeps)
     if args.json:
-        print(json.dumps(dict(branches[0].summary(), F=args.F, output=str(out), figure=str(fig), **info),
-                         indent=1))
+        print(json.dumps(dict(branches[0].summary(), F=args.F, output=str(out), figure=str(fig), **info,
+                              analysis_status=res.status, analysis_message=res.message), indent=1))
     else:
         print(f"{out}\n{fig}")
-    return 0 if branches[0].success else 1
+        if not res.success:
+            print(f"pysweep frf: {res.message}", file=sys.stderr)
+    return 0 if res.success else 1
 
 
 def run_stability(args) -> int:

@@ -21,7 +21,7 @@ from pysweep.hbm.continuation import Branch, continuation, newton
 from pysweep.hbm.floquet import classify_crossing, floquet_hill, floquet_monodromy
 from pysweep.hbm.fourier import amplitude as _amplitude
 from pysweep.hbm.residual import HBMProblem
-from pysweep.modelfunctions import ModelFunctions
+from pysweep.modelfunctions import ModelFunctions, describe_equations
 from pysweep.provenance import provenance_attrs
 from pysweep.sweep import bifurcation
 from pysweep.system import open_system
@@ -161,7 +161,8 @@ class HBMBranch:
                "bifurcations": [{"index": b[0], "kind": b[1], "value": b[2]} for b in self.bifurcations],
                "success": self.success, "status": self.status, "message": self.message,
                "residual_norm": self.residual_norm, "n_steps": self.n_steps,
-               "n_evaluations": self.n_evaluations, "wall_time": self.wall_time}
+               "n_evaluations": self.n_evaluations, "wall_time": self.wall_time,
+               "equations": self.settings.get("equations")}
         if self.stable is not None:
             out["n_unstable_points"] = int(np.sum(~self.stable))
         return out
@@ -252,7 +253,7 @@ def hbm_branch(problem: HBMProblem, parameter: str, bounds, p, *, X0=None, direc
     st.update(parameter=parameter, bounds=[lo, hi], n_harmonics=problem.n_harmonics,
               n_samples=problem.n_samples, frequency=problem.frequency, stability=stability,
               n_steps=n_steps, h0=h0, h_max=h_max, h_min=h_min, tol=tol, lam_scale=lam_scale,
-              direction=direction, state=state, model=fns.name)
+              direction=direction, state=state, model=fns.name, equations=describe_equations(fns))
     params = {n: float(v) for n, v in zip(fns.parameter_names, p) if n in fns.settable_names and n != parameter}
     return HBMBranch(parameter, state, tuple(fns.state_names), br.lam, X, amp, mult, dom, stable, hill,
                      problem.n_harmonics, problem.n_samples, folds, tuple(bif), br.success, br.status,
@@ -425,7 +426,8 @@ def select_harmonics(model="nondimensional", points=None, *, candidates=(1, 3, 5
 class FRFAnalysis:
     """Result of ``frf_analysis``: ``branches`` (the HBM frequency response at the chosen H, then
     H = 1 if compared), ``sweeps`` ({"forward", "backward"}: SweepResult in Ω on the FMU, or None),
-    ``harmonics_check`` (HarmonicsCheck when H was chosen automatically, else None), ``F``."""
+    ``harmonics_check`` (HarmonicsCheck when H was chosen automatically, else None), ``F``;
+    ``success``/``status``/``message`` cover both the HBM branch and the sweeps."""
 
     branches: tuple
     sweeps: dict | None
@@ -435,6 +437,28 @@ class FRFAnalysis:
     @property
     def n_harmonics(self) -> int:
         return self.branches[0].n_harmonics
+
+    @property
+    def failed_sweeps(self) -> dict:
+        """{direction: message} of the time-domain sweeps that did not complete."""
+        return {d: r.message for d, r in (self.sweeps or {}).items() if not r.success}
+
+    @property
+    def status(self) -> int:
+        """0 ok; 1 the HBM branch failed; 2 a time-domain sweep failed (``failed_sweeps``)."""
+        return 1 if not self.branches[0].success else (2 if self.failed_sweeps else 0)
+
+    @property
+    def success(self) -> bool:
+        return self.status == 0
+
+    @property
+    def message(self) -> str:
+        if self.status == 1:
+            return "HBM branch: " + self.branches[0].message
+        if self.status == 2:
+            return "; ".join(f"{d} sweep failed: {m}" for d, m in self.failed_sweeps.items())
+        return "ok"
 
 
 def frf_analysis(functions, *, F: float, omega_grid, parameters: dict | None = None, n_harmonics="auto",

@@ -49,6 +49,7 @@ from pysweep.hbm.column_analysis import analyse_column
 from pysweep.hbm.floquet import BIFURCATION_CODES, check_n_steps
 from pysweep.hbm.frf import _functions
 from pysweep.hbm.residual import HBMProblem
+from pysweep.modelfunctions import describe_equations
 from pysweep.provenance import provenance_attrs
 
 
@@ -142,7 +143,8 @@ class StabilityChart:
                 "columns_with_jump_to_stable_branch": int(np.sum(np.isfinite(self.first_jump)
                                                                  & (self.sweep_boundary != self.boundary))),
                 "success": self.success, "status": self.status, "message": self.message,
-                "wall_time": self.wall_time, "timings": self.timings}
+                "wall_time": self.wall_time, "timings": self.timings,
+                "equations": self.settings.get("equations")}
 
 
 def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: int = 1,
@@ -214,7 +216,8 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
               ("Hill's method on the HBM Jacobian" if stability == "hill" else "batched RK4 monodromy"))
     settings = dict(n_harmonics=n_harmonics, n_samples=problem.n_samples, n_steps=n_steps, h_max=h_max,
                     F=[float(F.min()), float(F.max()), nF], Omega=[float(Om.min()), float(Om.max()), nO],
-                    model=fns.name, stability=stability, overshoot=overshoot, method=method)
+                    model=fns.name, stability=stability, overshoot=overshoot, method=method,
+                    equations=describe_equations(fns))
     return StabilityChart(F, Om, dom, nsol, nst, boundary, bif, sweep_b, sweep_code, first_jump,
                           br.status, problem.n_harmonics,
                           problem.n_samples, n_steps, ok, 0 if ok else 1, msg, time.perf_counter() - t_start,

@@ -53,7 +53,8 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
     ``kernels``: None (the NumPy reference path: :meth:`HBMProblem.full_derivatives` and
     :func:`pysweep.hbm.floquet.batched_monodromy`) or an object with the same two batch
     evaluations, ``full_derivatives(X, P) -> (R, dR/dX, dR/dparameter)`` and
-    ``monodromy(X, P) -> Φ`` (e.g. :class:`pysweep.hbm.kernels.CompiledHBM`, generated C)."""
+    ``monodromy(X, P) -> Φ`` (e.g. :class:`pysweep.hbm.kernels.CompiledHBM`, generated C; with its
+    ``newton_step`` and ``tangent`` the corrector's linear algebra runs in C too)."""
     if stability not in ("monodromy", "hill"):
         raise InputError(f"stability = {stability!r}", value=stability,
                          rule="the chart's stability method is 'monodromy' or 'hill'",
@@ -69,6 +70,9 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
             return batched_monodromy(problem, X, Q, n_steps=n_steps)
     else:
         full_derivatives, monodromy = kernels.full_derivatives, kernels.monodromy
+    # kernels that also do the Newton correction and the tangent in compiled code (one call per
+    # iteration for all columns instead of the NumPy assembly and batched solve)
+    fused = kernels is not None and hasattr(kernels, "newton_step")
     P = np.array(P, float)
     lam_scale = lam_scale or max(1.0, abs(lam_max))
     if x_scale is None:
@@ -143,18 +147,21 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
         conv = np.zeros(idx.size, bool)
         its = np.zeros(idx.size, int)
         for it in range(max_iter):
-            R, Ju, Q = F(V, idx)
             n_newton += 1
-            g = np.sum(t0 * (V - u0), axis=1) - hk
-            A = np.concatenate([Ju, t0[:, None, :]], axis=1)
-            b = -np.concatenate([R, g[:, None]], axis=1)
-            ok = np.all(np.isfinite(A), axis=(1, 2)) & np.all(np.isfinite(b), axis=1)
-            dv = np.zeros_like(V)
-            if ok.any():
-                try:
-                    dv[ok] = np.linalg.solve(A[ok], b[ok][..., None])[..., 0]
-                except np.linalg.LinAlgError:
-                    dv[ok] = np.linalg.lstsq(A[ok][0], b[ok][0], rcond=None)[0]  # pragma: no cover
+            if fused:
+                dv, ok = kernels.newton_step(V, u0, t0, hk, xs[idx], P[idx], lam_scale)
+            else:
+                R, Ju, Q = F(V, idx)
+                g = np.sum(t0 * (V - u0), axis=1) - hk
+                A = np.concatenate([Ju, t0[:, None, :]], axis=1)
+                b = -np.concatenate([R, g[:, None]], axis=1)
+                ok = np.all(np.isfinite(A), axis=(1, 2)) & np.all(np.isfinite(b), axis=1)
+                dv = np.zeros_like(V)
+                if ok.any():
+                    try:
+                        dv[ok] = np.linalg.solve(A[ok], b[ok][..., None])[..., 0]
+                    except np.linalg.LinAlgError:
+                        dv[ok] = np.linalg.lstsq(A[ok][0], b[ok][0], rcond=None)[0]  # pragma: no cover
             dv[conv] = 0.0
             V = V + dv
             small = np.max(np.abs(dv), axis=1) <= tol * np.maximum(1.0, np.max(np.abs(V), axis=1))
@@ -173,8 +180,13 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
         gi = idx[good]
         if gi.size:
             Vg = V[good]
-            _, Jug, Qg = F(Vg, gi)
-            tau[gi] = tangent(Jug, t0[good])
+            if fused and stability != "hill":
+                tau[gi] = kernels.tangent(Vg, t0[good], xs[gi], P[gi], lam_scale)
+                Qg, Jug = P[gi].copy(), None
+                Qg[:, c] = Vg[:, N] * lam_scale
+            else:
+                _, Jug, Qg = F(Vg, gi)
+                tau[gi] = tangent(Jug, t0[good])
             arc_now[gi] += np.linalg.norm(Vg - u0[good], axis=1)
             U[gi] = Vg
             record(gi, Vg, Qg, Jug)

@@ -48,9 +48,26 @@ from pysweep.hbm.batch_continuation import batch_continuation
 from pysweep.hbm.column_analysis import analyse_column
 from pysweep.hbm.floquet import BIFURCATION_CODES, check_n_steps
 from pysweep.hbm.frf import _functions
+from pysweep.hbm.kernels import compiled_hbm
 from pysweep.hbm.residual import HBMProblem
 from pysweep.modelfunctions import describe_equations
 from pysweep.provenance import provenance_attrs
+
+
+def select_kernels(problem, parameter: str, n_steps: int, kernel: str = "auto"):
+    """``-> (kernels or None, note)``: the batch kernels for ``kernel`` = "auto", "compiled" or
+    "numpy" (see :func:`stability_chart`); ``note`` says which path runs and why."""
+    if kernel not in ("auto", "compiled", "numpy"):
+        raise InputError(f"kernel = {kernel!r}", value=kernel, rule="'auto', 'compiled' or 'numpy'",
+                         fix="use kernel='auto' (default) or 'numpy' (the reference path)")
+    if kernel == "numpy":
+        return None, "NumPy reference path (requested)"
+    kern, note = compiled_hbm(problem, parameter, n_steps)
+    if kern is None and kernel == "compiled":
+        raise InputError(f"compiled kernels are not available: {note}", value=kernel,
+                         rule="kernel='compiled' needs a model with a CasADi graph and a C compiler",
+                         fix="use kernel='auto' or 'numpy', or install gcc")
+    return kern, note
 
 
 def _check_grid(values, name):
@@ -151,7 +168,7 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
                     parameters: dict | None = None, n_steps: int = 48, n_samples: int | None = None,
                     frequency: str = "Omega", amplitude_name: str = "F", h_max: float = 0.05,
                     stability: str = "monodromy", overshoot: float = 1.25,
-                    progress: bool = False) -> StabilityChart:
+                    progress: bool = False, kernel: str = "auto") -> StabilityChart:
     """``stability_chart(model="nondimensional", F=np.linspace(0, 500, 1000), Omega=np.linspace(1.4, 2,
     500), n_harmonics=1, parameters=None, n_steps=48, h_max=0.05, stability="monodromy",
     overshoot=1.25, progress=False) -> StabilityChart``.
@@ -163,6 +180,10 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
     stable; no monodromy matrices, so |μ_dom| is not refined across multiplier collisions).
     ``overshoot``: the branches are continued to ``overshoot``·max(F), so that pieces which come
     back into the chart after a fold above max(F) are counted.
+    ``kernel``: "auto" (default: compiled C kernels generated from the model,
+    :mod:`pysweep.hbm.kernels`, when the model has a CasADi graph and a C compiler is present,
+    else the NumPy path), "compiled" (the same, but an error when not possible) or "numpy" (the
+    reference path). ``settings["kernel"]`` says which ran.
     """
 
     t_start = time.perf_counter()
@@ -187,8 +208,10 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
         raise InputError(f"overshoot = {overshoot!r}", value=overshoot, rule="overshoot ≥ 1",
                          fix="use overshoot=1.25 (default) or 1 (stop at max F)")
     F_end = float(F.max()) * float(overshoot) * (1 + 1e-9) + 1e-9
+    kernels, kernel_note = select_kernels(problem, amplitude_name, n_steps, kernel)
+    t_kernel = time.perf_counter() - t0
     br = batch_continuation(problem, P, amplitude_name, F_end, n_steps=n_steps, h_max=h_max,
-                            stability=stability, progress=progress)
+                            stability=stability, progress=progress, kernels=kernels)
     t1 = time.perf_counter()
     nF, nO = len(F), len(Om)
     dom = np.full((nF, nO), np.nan)
@@ -217,11 +240,12 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
     settings = dict(n_harmonics=n_harmonics, n_samples=problem.n_samples, n_steps=n_steps, h_max=h_max,
                     F=[float(F.min()), float(F.max()), nF], Omega=[float(Om.min()), float(Om.max()), nO],
                     model=fns.name, stability=stability, overshoot=overshoot, method=method,
-                    equations=describe_equations(fns))
+                    equations=describe_equations(fns), kernel=kernel_note)
     return StabilityChart(F, Om, dom, nsol, nst, boundary, bif, sweep_b, sweep_code, first_jump,
                           br.status, problem.n_harmonics,
                           problem.n_samples, n_steps, ok, 0 if ok else 1, msg, time.perf_counter() - t_start,
-                          {"continuation_and_floquet": t1 - t0, "gridding": t2 - t1,
+                          {"kernel_setup": t_kernel, "continuation_and_floquet": t1 - t0 - t_kernel,
+                           "gridding": t2 - t1,
                            "newton_iterations": br.n_newton, "rejected_steps": br.n_rejected,
                            "branch_points_per_column": float(np.mean(br.n_points))},
                           settings, {k: float(v) for k, v in (parameters or {}).items()})

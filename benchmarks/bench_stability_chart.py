@@ -1,6 +1,14 @@
-"""Benchmark: the full 1000 (F) × 500 (Ω) HBM stability chart, F ∈ [0, 500], Ω ∈ [1.4, 2], H = 1
-(target < 60 s on 2 cores), against a straightforward per-point SciPy approach timed on sample
-points in the same run and extrapolated to the whole grid.
+"""Benchmark: the full 1000 (F) × 500 (Ω) HBM stability chart, F ∈ [0, 500], Ω ∈ [1.4, 2]
+(issue 14 goals: ≤ 10 s at H = 1, ≤ 20 s at H = 3, all branches), in one run on three paths:
+
+* fast path: ``stability_chart(kernel="compiled")`` — C kernels generated from the model
+  (:mod:`pysweep.hbm.kernels`), compiled once and cached (the compile time is reported apart);
+* reference path: ``stability_chart(kernel="numpy")`` — the NumPy implementation;
+* per-point SciPy baseline: timed on sample points and extrapolated to the whole grid.
+
+Printed: the three times, the ratios reference/fast and baseline/fast, the phase timings of
+each path, and the agreement of fast and reference (points whose classes differ, max |Δ|μ_dom||,
+max |Δ boundary|).
 
 The per-point baseline solves the same problem as the chart: at each grid F of an Ω column, from
 F = 0 upwards, ``scipy.optimize.fsolve`` on the same HBM residual (analytic Jacobian) started from
@@ -9,19 +17,17 @@ do; the chart's branch from rest), then ``solve_ivp`` (RK45, rtol 1e-8) on the v
 equation for the monodromy at the sample points. Sample points are restricted to F below the first
 point where the chart finds more than one periodic solution on the column, so the solution is
 unique and both sides compute it; each fsolve's convergence flag and residual are checked and
-reported (an earlier version warm-started fsolve 5 apart in F without the Jacobian: it stalled at
-Ω = 1.4, F ≈ 160 and returned the previous point's solution; and the chart interpolated |μ_dom|
-linearly across an eigenvalue collision at Ω = 1.4, F ≈ 133 — those two caused the 1.1e-2
-disagreement).
+reported.
 
 Extrapolated per-point cost = nF·nΩ·(mean fsolve time + mean monodromy time).
 
-    .venv/bin/python benchmarks/bench_stability_chart.py [--nF 1000 --nO 500 --sample 40 --json out.json]
+    .venv/bin/python benchmarks/bench_stability_chart.py [--nF 1000 --nO 500 --H 1 --sample 40 --json out.json]
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -79,19 +85,34 @@ def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--nF", type=int, default=1000)
     ap.add_argument("--nO", type=int, default=500)
+    ap.add_argument("--H", type=int, default=1, help="harmonics (1: the paper's; 3: converged)")
     ap.add_argument("--sample", type=int, default=40, help="points timed with the per-point approach")
     ap.add_argument("--n-steps", type=int, default=48)
+    ap.add_argument("--skip-reference", action="store_true", help="fast path and baseline only")
     ap.add_argument("--json", default=None)
     a = ap.parse_args(argv)
+    from pysweep.hbm.kernels import compiled_hbm
+    from pysweep.hbm.residual import HBMProblem
     from pysweep.hbm.stability_chart import stability_chart
     from pysweep.modelfunctions import ModelFunctions
 
     mf = ModelFunctions.from_name("nondimensional")
     F = np.linspace(0, 500, a.nF)
     Om = np.linspace(1.4, 2.0, a.nO)
+    kw = dict(F=F, Omega=Om, n_harmonics=a.H, n_steps=a.n_steps)
     t0 = time.perf_counter()
-    chart = stability_chart(mf, F=F, Omega=Om, n_harmonics=1, n_steps=a.n_steps)
-    t_vec = time.perf_counter() - t0
+    kern, note = compiled_hbm(HBMProblem(mf, a.H), "F", a.n_steps)  # build or reuse: not timed below
+    t_build = time.perf_counter() - t0
+    if kern is None:
+        raise SystemExit(f"no fast path here: {note}")
+    t0 = time.perf_counter()
+    chart = stability_chart(mf, kernel="compiled", **kw)
+    t_fast = time.perf_counter() - t0
+    ref = None
+    if not a.skip_reference:
+        t0 = time.perf_counter()
+        ref = stability_chart(mf, kernel="numpy", **kw)
+        t_ref = time.perf_counter() - t0
     # per-point baseline on a sample: 4 Ω columns, points spread over the unique-solution range
     cols = np.linspace(0, a.nO - 1, 4).astype(int)
     per_col = max(1, a.sample // len(cols))
@@ -103,7 +124,7 @@ def main(argv=None):
         multi = np.nonzero(chart.n_solutions[:, j] != 1)[0]
         i_max = (multi[0] if multi.size else a.nF) - 1
         idx = np.unique(np.linspace(0, i_max, per_col).astype(int))
-        r = per_point_scipy(mf, F, Om[j], idx)
+        r = per_point_scipy(mf, F, Om[j], idx, n_harmonics=a.H)
         t_solve += r["t_solve"]
         n_solve += r["n_solve"]
         t_mono += r["t_mono"]
@@ -116,14 +137,31 @@ def main(argv=None):
                       "max_difference": float(d.max()), "at_F": float(F[idx[np.argmax(d)]])})
     t_pp = t_solve / n_solve + t_mono / n_mono
     t_pp_total = t_pp * a.nF * a.nO
-    out = {"grid": [a.nF, a.nO], "n_harmonics": 1, "n_steps": a.n_steps, "chart_seconds": t_vec,
-           "timings": chart.timings, "per_point_seconds": t_pp,
-           "per_point_fsolve_seconds": t_solve / n_solve, "per_point_monodromy_seconds": t_mono / n_mono,
-           "per_point_extrapolated_seconds": t_pp_total, "speedup": t_pp_total / t_vec,
-           "baseline_fsolve_calls": n_solve, "baseline_monodromies": n_mono,
-           "baseline_not_converged": n_bad, "baseline_max_residual": max_res,
-           "max_dominant_difference_on_sample": float(max(diffs)), "sample_columns": where,
-           "summary": chart.summary()}
+    out = {"grid": [a.nF, a.nO], "n_harmonics": a.H, "n_steps": a.n_steps,
+           "kernel": note, "kernel_build_or_load_seconds": t_build,
+           "fast_seconds": t_fast, "fast_timings": chart.timings}
+    if ref is not None:
+        classes = ("n_solutions", "n_stable", "bifurcation", "sweep_bifurcation", "column_status")
+        out.update(reference_seconds=t_ref, reference_timings=ref.timings,
+                   ratio_reference_over_fast=t_ref / t_fast,
+                   fast_vs_reference={
+                       "class_points_differing": {c: int(np.sum(getattr(chart, c) != getattr(ref, c)))
+                                                  for c in classes},
+                       "max_dominant_difference": float(np.nanmax(np.abs(chart.dominant - ref.dominant))),
+                       "dominant_nan_pattern_equal": bool(np.array_equal(np.isnan(chart.dominant),
+                                                                         np.isnan(ref.dominant))),
+                       "max_boundary_difference": float(np.nanmax(np.abs(chart.boundary - ref.boundary),
+                                                                  initial=0.0)),
+                       "max_sweep_boundary_difference": float(np.nanmax(np.abs(chart.sweep_boundary
+                                                                               - ref.sweep_boundary),
+                                                                        initial=0.0))})
+    out.update(per_point_seconds=t_pp, per_point_fsolve_seconds=t_solve / n_solve,
+               per_point_monodromy_seconds=t_mono / n_mono, per_point_extrapolated_seconds=t_pp_total,
+               ratio_per_point_over_fast=t_pp_total / t_fast,
+               baseline_fsolve_calls=n_solve, baseline_monodromies=n_mono,
+               baseline_not_converged=n_bad, baseline_max_residual=max_res,
+               max_dominant_difference_on_sample=float(max(diffs)), sample_columns=where,
+               load_average=list(os.getloadavg()), summary=chart.summary())
     print(json.dumps(out, indent=1, default=float))
     if a.json:
         Path(a.json).write_text(json.dumps(out, indent=1, default=float))

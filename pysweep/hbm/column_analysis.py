@@ -202,16 +202,32 @@ def analyse_column(lam, multipliers, arclength, F, monodromy=None) -> ColumnAnal
     # counts: every branch crossing of each grid F
     a, b = lam[:-1], lam[1:]
     lo_, hi_ = np.minimum(a, b), np.maximum(a, b)
-    last_seg = np.arange(L - 1) == L - 2
-    inside = ((F[:, None] >= lo_[None, :]) & (F[:, None] < hi_[None, :])) | \
-             ((F[:, None] == hi_[None, :]) & (b == hi_)[None, :] & last_seg[None, :])
-    nsol[:] = inside.sum(axis=1)
-    ii, qq = np.nonzero(inside)
-    cache = np.full(inside.shape, np.nan)  # |μ_dom| at (grid F, segment) pairs on the branch
+    # (grid F, segment) pairs with lo ≤ F < hi, and F = hi on the last segment when it ends
+    # there going up: per segment a range of the sorted grid (searchsorted, not an nF × L mask)
+    order = np.argsort(F, kind="stable")
+    Fs = F[order]
+    start = np.searchsorted(Fs, lo_, side="left")
+    end = np.searchsorted(Fs, hi_, side="left")
+    if L >= 2 and b[-1] == hi_[-1]:
+        end[-1] = np.searchsorted(Fs, hi_[-1], side="right")
+    counts = np.maximum(end - start, 0)
+    qq = np.repeat(np.arange(L - 1), counts)
+    ii = order[np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) + np.repeat(start, counts)]
+    srt = np.lexsort((qq, ii))  # the order of np.nonzero on the mask
+    ii, qq = ii[srt], qq[srt]
+    nsol[:] = np.bincount(ii, minlength=nF)
+    keys = ii * (L - 1) + qq  # sorted: |μ_dom| at these pairs is looked up below (cached)
+    m_in = np.zeros(0)
     if ii.size:
         m_in, _ = values(qq, seg_t(qq, F[ii]))
         np.add.at(nst, ii, (m_in < 1).astype(int))
-        cache[ii, qq] = m_in
+
+    def cached(i_grid, q_seg):
+        """|μ_dom| at (grid F, segment) pairs computed above; NaN where the pair is not one."""
+        key = np.asarray(i_grid) * (L - 1) + np.asarray(q_seg)
+        pos = np.clip(np.searchsorted(keys, key), 0, max(len(keys) - 1, 0))
+        hit = (pos < len(keys)) & (keys[pos] == key) if len(keys) else np.zeros(key.shape, bool)
+        return np.where(hit, m_in[pos] if len(keys) else np.nan, np.nan)
 
     turn = np.nonzero(b < a)[0]  # segment q goes backward: point q is the last before a fold
     fold_pts = [int(q) for q in turn if q == 0 or lam[q] >= lam[q - 1]]
@@ -251,7 +267,7 @@ def analyse_column(lam, multipliers, arclength, F, monodromy=None) -> ColumnAnal
         if sel.size:
             if k > s:
                 q = s + np.clip(np.searchsorted(lam[s:k + 1], F[sel], side="right") - 1, 0, k - s - 1)
-                dom[sel] = cache[sel, q]
+                dom[sel] = cached(sel, q)
                 hit = np.isfinite(dom[sel])
                 if (~hit).any():
                     dom[sel[~hit]] = values(q[~hit], seg_t(q[~hit], F[sel[~hit]]))[0]

@@ -19,12 +19,18 @@ What is generated (CasADi's C code generation of SX functions built from
 
 A small model-independent C driver loops over the batch (and, for the monodromy, over the RK4
 steps) and does the pseudo-arclength Newton correction and the tangent (partial-pivoting LU) for
-every column in one call. So the fast path does the reference path's arithmetic in another order: results agree to
-rounding (tests/hbm/test_kernels.py). Compiled with the FMU build's flags
-(:data:`pysweep.build.builder.CFLAGS`: -O2 -Wall -Wextra -Werror) plus ``-Wno-unused-parameter``
-(CasADi's functions share one signature). The shared library is cached in ``<FMU cache>/kernels/`` under the sha256 of its
-source, compiler and flags, written atomically; without a C compiler (or if compiling fails)
-:func:`compiled_hbm` returns ``None`` with the reason and the caller uses the NumPy reference path.
+every column in one call. So the fast path does the reference path's arithmetic in another
+order: results agree to rounding (tests/hbm/test_kernels.py; on the full 1000 × 500 H = 1 chart
+no class differs and |μ_dom| differs by ≤ 6e-13). The batch loops are OpenMP loops, one thread
+unless :meth:`CompiledHBM.set_threads` asks for more (elements are independent, so the result
+does not depend on the thread count; on a shared, loaded machine more threads were slower).
+
+Compiled with the FMU build's flags (:data:`pysweep.build.builder.CFLAGS`: -O2 -Wall -Wextra
+-Werror) plus ``-Wno-unused-parameter`` (CasADi's functions share one signature) and ``-fopenmp``
+(retried without it). The shared library is cached in ``<FMU cache>/kernels/`` under the sha256
+of its source, compiler and flags, written atomically; without a C compiler (or if compiling
+fails) :func:`compiled_hbm` returns ``None`` with the reason and the caller uses the NumPy
+reference path.
 """
 from __future__ import annotations
 

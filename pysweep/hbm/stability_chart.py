@@ -26,6 +26,10 @@ points in arclength, with the monodromy matrix interpolated across multiplier co
   Neimark–Sacker (or period-doubling) point, otherwise it equals ``boundary``. This is what a
   time-domain forward sweep from rest measures as its first loss of periodicity.
 
+The continuation and the monodromies run on compiled C kernels generated from the model
+(:mod:`pysweep.hbm.kernels`, ``kernel="auto"``) or on the NumPy reference path
+(``kernel="numpy"``); the two agree to rounding.
+
 Only the branch connected to rest is continued: solutions on isolas are not counted, nor pieces
 that return below max F only after a fold above ``overshoot``·max F.
 

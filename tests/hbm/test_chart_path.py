@@ -124,3 +124,18 @@ def test_eigenvalue_collision_needs_the_monodromy_interpolation():
     # do not reach across the kink): the square-root shape is resolved only so far
     assert np.max(np.abs(with_phi - exact)[~seg]) < 1e-2  # measured 3.1e-3
     assert np.max(np.abs(with_phi - exact)) < np.max(np.abs(without - exact))
+
+
+@WITH_PHI
+def test_grid_order_and_grid_points_on_branch_points(use_phi):
+    """The per-column result is the same for a permuted F grid (permuted back), and a grid F that
+    equals the last branch point (the branch ends there going up) is counted once."""
+    lam, mu, arc, Phi = branch(2.5)
+    perm = np.random.default_rng(4).permutation(len(F_GRID))
+    a = analyse_column(lam, mu, arc, F_GRID, Phi if use_phi else None)
+    b = analyse_column(lam, mu, arc, F_GRID[perm], Phi if use_phi else None)
+    for name in ("dominant", "n_solutions", "n_stable"):
+        assert np.array_equal(getattr(a, name)[perm], getattr(b, name), equal_nan=True), name
+    assert (a.boundary, a.sweep_boundary, a.folds) == (b.boundary, b.sweep_boundary, b.folds)
+    end = analyse_column(lam, mu, arc, np.array([lam[-1]]), Phi if use_phi else None)
+    assert end.n_solutions[0] == 1 and np.isfinite(end.dominant[0])

@@ -8,9 +8,9 @@ import pytest
 import rumoca
 
 from pysweep.build import MODELICA_DIR
+from pysweep.build.calculated import evaluate_calculated
 from pysweep.build.compiler import compile_model, scope_equation_blocks
 from pysweep.errors import ModelicaError
-from pysweep.modelfunctions import evaluate_calculated
 from tests.oracles import NOMINAL
 
 CC = shutil.which("gcc")
@@ -119,7 +119,7 @@ def test_missing_model_names_the_fix(tmp_path):
 
 def test_calculated_values_agree_with_the_fmu_tables():
     """The casadi-ode right-hand side (the HBM path) and the spec's equations agree."""
-    from pysweep.modelfunctions import _exec_casadi_module
+    from pysweep.build.safe_codegen import casadi_module as _exec_casadi_module
     from tests.oracles import nvai_rhs
 
     model = compile_model(MODELICA_DIR / "NVAI/HIMHASNVAINondimensional.mo")

@@ -1,5 +1,5 @@
 """Nothing derived from a model file is executed: rumoca's casadi-ode text is interpreted with a
-whitelist (pysweep.modelfunctions.casadi_ode_function) and the model's names are checked first."""
+whitelist (pysweep.build.safe_codegen.casadi_ode_function) and the model's names are checked first."""
 import subprocess
 import sys
 import time
@@ -10,8 +10,9 @@ import pytest
 
 from pysweep.build import resolve_model
 from pysweep.build.compiler import compile_model
+from pysweep.build.safe_codegen import casadi_ode_function, check_identifier
 from pysweep.errors import InputError
-from pysweep.modelfunctions import ModelFunctions, casadi_ode_function, check_identifier
+from pysweep.modelfunctions import ModelFunctions
 
 INJECTION = "',__import__(\"os\").system(\"touch SENTINEL\"),'"
 INJECTED_MO = f"""model Inj "a parameter name that would run a shell command if exec'd"

@@ -53,7 +53,8 @@ _AD_LIMIT = 20000  # size² · samples up to which the residual's Jacobian is ge
 KERNEL_VERSION = 1  # bump when the generated code or the driver changes meaning
 # CasADi's generated functions share one signature and leave some parameters unused; everything
 # else of the FMU build's -Wall -Wextra -Werror stays on
-_RELAXED = ["-Wno-unused-parameter"]
+# the FMU build hides every symbol but the FMI API; the kernels' entry points must stay visible
+_RELAXED = ["-Wno-unused-parameter", "-fvisibility=default"]
 _OPENMP = ["-fopenmp"]  # tried first; without it the pragmas are ignored (-Wno-unknown-pragmas)
 
 _RES_ASSEMBLY = r"""

@@ -51,7 +51,7 @@ def test_interpreted_function_equals_executed_module(model):
         for _ in range(10):
             args = (rng.normal(), rng.normal(size=a.size1_in(1)), np.zeros(a.size1_in(2)),
                     rng.normal(size=a.size1_in(3)))
-            assert np.array_equal(np.array(a(*args)), np.array(b(*args)))
+            assert np.array_equal(np.array(a(*args)), np.array(b(*args)), equal_nan=True)  # random p may give sqrt(<0)
 
 
 def test_injected_name_refused_through_api(injected):

@@ -1,9 +1,12 @@
 """Reproduce every analysis of Alabi, Gupta & Barry (2023), Figs. 2–10, into a folder of figures,
-datasets and a Markdown report with the key numbers, and check the paper's qualitative statements
-against what we compute.
+datasets and a report (``report.md`` and the self-contained ``report.html``) with the key numbers,
+and check the paper's qualitative statements against what we compute.
 
 Two modes: ``quick`` (coarse grids, a few minutes on two cores; the README's main job) and
-``full`` (the paper's resolution). Every setting of both is in ``MODES``.
+``full`` (the paper's resolution). Every setting of both is in ``MODES``. Each statement gets a
+verdict by the rules of ``pysweep.report.verdict`` (yes / no / tie / missing, stated in the
+report); every verdict other than "yes" is explained, with the other mode's value when a
+``reference`` run is given.
 """
 from __future__ import annotations
 
@@ -22,9 +25,12 @@ from pysweep.hbm.charts import stability_chart
 from pysweep.hbm.frf import frf_analysis
 from pysweep.jumps import sweep_jumps
 from pysweep.modelfunctions import ModelFunctions
-from pysweep.plots_charts import plot_lyapunov_chart
-from pysweep.plots_hbm import plot_frf, plot_stability_chart
-from pysweep.plots_timedomain import plot_bifurcation, plot_phase
+from pysweep.plots.charts import plot_lyapunov_chart
+from pysweep.plots.hbm import plot_frf, plot_stability_chart
+from pysweep.plots.style import UNSAFE_DEFINITION
+from pysweep.plots.timedomain import plot_bifurcation, plot_phase
+from pysweep.report import document as doc
+from pysweep.report.verdict import RULES, Value, boolean, verdict
 from pysweep.results import write_dataset
 from pysweep.studies import parametric_study
 from pysweep.sweep import bifurcation, phase_portrait, sweeps_to_dataset
@@ -37,17 +43,17 @@ MODES = {
         frf_sweep=31, frf_transient=200, frf_periods=10,
         stability_F=200, stability_Omega=100,
         fig4_F=51, fig4_lyap=200, fig5_F=41, fig5_lyap=150,
-        fig6_lyap=1000, transient=300, periods=50,
+        fig6_lyap=1000, fig6_periods=1000, transient=300, periods=50,
         chart_Omega=13, chart_F=11, chart_transient=100, chart_periods=20, chart_lyap=300,
-        study_Omega=7, study_F=11, study_bif_F=51,
+        study_Omega=7, study_F=11, study_bif_F=51, study_bif_lyap=100,
     ),
     "full": dict(
         frf_sweep=121, frf_transient=300, frf_periods=20,
         stability_F=1000, stability_Omega=500,
         fig4_F=251, fig4_lyap=1000, fig5_F=401, fig5_lyap=1000,
-        fig6_lyap=1000, transient=300, periods=100,
+        fig6_lyap=1000, fig6_periods=3000, transient=300, periods=100,
         chart_Omega=60, chart_F=50, chart_transient=300, chart_periods=50, chart_lyap=1000,
-        study_Omega=60, study_F=50, study_bif_F=251,
+        study_Omega=60, study_F=50, study_bif_F=251, study_bif_lyap=500,
     ),
 }
 
@@ -60,12 +66,29 @@ STUDIES = (  # Figs. 8-10: parameter, values, Ω of the bifurcation diagrams, th
 
 @dataclass(frozen=True)
 class Check:
-    """One statement of the paper and whether our results reproduce it."""
+    """One statement of the paper and our verdict on it (``pysweep.report.verdict``): ``outcome``
+    yes / no / tie / missing, ``evidence`` the values that decided it, ``explanation`` why a
+    verdict other than "yes" is what it is (grid resolution or a real difference)."""
 
     figure: str
     statement: str
-    holds: bool
+    outcome: str
     evidence: str
+    explanation: str = ""
+
+    @property
+    def holds(self) -> bool:
+        return self.outcome == "yes"
+
+    def as_dict(self) -> dict:
+        return {"figure": self.figure, "statement": self.statement, "outcome": self.outcome, "holds": self.holds,
+                "evidence": self.evidence, "explanation": self.explanation}
+
+
+def _check(figure, statement, v, evidence="", explanation="") -> Check:
+    """A Check from a Verdict; the verdict's reason leads the evidence."""
+    ev = v.reason + (f"; {evidence}" if evidence else "")
+    return Check(figure, statement, v.outcome, ev, explanation)
 
 
 @dataclass(frozen=True)
@@ -74,6 +97,7 @@ class PaperResult:
 
     out_dir: Path
     report: Path
+    html: Path
     figures: tuple
     numbers: dict
     checks: tuple
@@ -82,11 +106,14 @@ class PaperResult:
     success: bool = True
     message: str = "done"
     timings: dict = field(default_factory=dict)
+    sources: dict = field(default_factory=dict)
 
     def summary(self) -> dict:
         return {"mode": self.mode, "report": str(self.report), "figures": [str(f) for f in self.figures],
-                "numbers": self.numbers, "checks": [c.__dict__ for c in self.checks],
-                "wall_time_s": round(self.wall_time, 1), "timings_s": self.timings, "success": self.success}
+                "html": str(self.html),
+                "numbers": self.numbers, "checks": [c.as_dict() for c in self.checks],
+                "wall_time_s": round(self.wall_time, 1), "timings_s": self.timings, "sources": self.sources,
+                "success": self.success}
 
 
 def _fmt(x, digits=4):
@@ -97,61 +124,129 @@ def _fmt(x, digits=4):
     return str(x)
 
 
+PARTS = ("frf", "stability", "bifurcation", "phase", "chart", "studies")
+
+SETTING_MEANINGS = {
+    "frf_sweep": "Fig. 2: points of the time-domain sweeps in Ω", "frf_transient": "Fig. 2: transient periods per point",
+    "frf_periods": "Fig. 2: recorded periods per point", "stability_F": "Fig. 3: F grid points",
+    "stability_Omega": "Fig. 3: Ω grid points", "fig4_F": "Fig. 4: F grid points in [0, 500]",
+    "fig4_lyap": "Fig. 4: Lyapunov periods per point", "fig5_F": "Fig. 5: F grid points in [0, 8000]",
+    "fig5_lyap": "Fig. 5: Lyapunov periods per point", "fig6_lyap": "Fig. 6: Lyapunov periods",
+    "fig6_periods": "Fig. 6: recorded periods (Poincaré points)", "transient": "Figs. 4–6: transient periods per point",
+    "periods": "Figs. 4–5: recorded periods per point", "chart_Omega": "Fig. 7: Ω grid points in [1.4, 2]",
+    "chart_F": "Figs. 7: F grid points in [0, 500]", "chart_transient": "Figs. 7–10: transient periods per point",
+    "chart_periods": "Figs. 7–10: recorded periods per point", "chart_lyap": "Figs. 7–10: Lyapunov periods per point",
+    "study_Omega": "Figs. 8–10: Ω grid points of each chart", "study_F": "Figs. 8–10: F grid points of each chart",
+    "study_bif_F": "Figs. 8–10: F points of each bifurcation diagram",
+    "study_bif_lyap": "Figs. 8–10: Lyapunov periods per bifurcation point",
+}
+
+
+@dataclass
+class _Run:
+    """What the parts of one ``reproduce_paper`` call collect."""
+
+    out: Path
+    s: dict
+    fmt: str
+    mode: str
+    workers: int | None = 2
+    progress: bool = True
+    fresh: bool = False
+    figures: list = field(default_factory=list)
+    captions: dict = field(default_factory=dict)  # figure path -> (section key, caption)
+    numbers: dict = field(default_factory=dict)
+    checks: list = field(default_factory=list)
+    sources: dict = field(default_factory=dict)  # section key -> "computed" / "loaded from store ..."
+
+    def figure(self, key, path, caption):
+        self.figures.append(path)
+        self.captions[path] = (key, caption)
+
+
 def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: int | None = 2,
                     fmt: str = "png", progress: bool = True, only: tuple | None = None,
-                    fresh: bool = False) -> PaperResult:
+                    fresh: bool = False, reference=None) -> PaperResult:
     """reproduce_paper(out_dir="results/paper", *, mode="quick", workers=2, fmt="png",
-    progress=True, only=None, fresh=False) -> PaperResult
+    progress=True, only=None, fresh=False, reference=None) -> PaperResult
 
     Runs Figs. 2–10 of Alabi et al. (2023) on the nondimensional model (settings: ``MODES[mode]``)
-    and writes ``out_dir/report.md`` with the figures. ``only``: a subset of
-    ("frf", "stability", "bifurcation", "phase", "chart", "studies"). The Lyapunov charts are
-    stored in ``out_dir/data`` and resumed on a re-run with the same settings; ``fresh`` starts over.
+    and writes ``out_dir/report.md`` and ``out_dir/report.html`` (self-contained) with the figures.
+    ``only``: a subset of ("frf", "stability", "bifurcation", "phase", "chart", "studies"). The
+    Lyapunov charts are stored in ``out_dir/data`` and resumed on a re-run with the same settings
+    (the report says which were loaded); ``fresh`` starts over. ``reference``: the
+    ``summary.json`` of another run (e.g. the full mode) whose verdicts the explanations quote.
     """
 
     if mode not in MODES:
         raise InputError(f"mode {mode!r} is not quick or full", value=mode, rule="quick | full", fix="--quick")
-    s = MODES[mode]
-    parts = set(only or ("frf", "stability", "bifurcation", "phase", "chart", "studies"))
-    out = Path(out_dir)
-    (out / "data").mkdir(parents=True, exist_ok=True)
+    parts = set(only or PARTS)
+    bad = parts - set(PARTS)
+    if bad:
+        raise InputError(f"unknown part(s) {sorted(bad)}", value=sorted(bad), rule=" | ".join(PARTS),
+                         fix="--only frf phase")
+    ref = _load_reference(reference)
+    run = _Run(Path(out_dir), MODES[mode], fmt, mode, workers, progress, fresh)
+    (run.out / "data").mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()
-
     fmu = build_fmu("nondimensional").path
-    figures, numbers, checks, timings = [], {}, [], {}
+    timings = {}
 
     def timed(name, fn):
         t0 = time.perf_counter()
-        value = fn()
+        fn()
         timings[name] = round(time.perf_counter() - t0, 1)
         if progress:
             print(f"[paper] {name}: {timings[name]} s", flush=True)
-        return value
 
     if "frf" in parts:
-        timed("fig2_frf", lambda: _fig2(fmu, out, s, fmt, figures, numbers, checks))
+        timed("fig2_frf", lambda: _fig2(fmu, run))
     if "stability" in parts:
-        timed("fig3_stability", lambda: _fig3(out, s, fmt, figures, numbers, checks))
+        timed("fig3_stability", lambda: _fig3(run))
     if "bifurcation" in parts:
-        timed("fig4_5_bifurcation", lambda: _fig45(fmu, out, s, fmt, figures, numbers, checks))
-    _fig3_vs_fig4(numbers, checks)
+        timed("fig4_5_bifurcation", lambda: _fig45(fmu, run))
+    _fig3_vs_fig4(run)
     if "phase" in parts:
-        timed("fig6_phase", lambda: _fig6(fmu, out, s, fmt, figures, numbers, checks))
+        timed("fig6_phase", lambda: _fig6(fmu, run))
     if "chart" in parts:
-        timed("fig7_chart", lambda: _fig7(fmu, out, s, fmt, figures, numbers, checks, workers, progress, fresh))
+        timed("fig7_chart", lambda: _fig7(fmu, run))
     if "studies" in parts:
-        timed("fig8_10_studies", lambda: _figs8_10(fmu, out, s, fmt, figures, numbers, checks, workers, progress,
-                                                           fresh))
+        timed("fig8_10_studies", lambda: _figs8_10(fmu, run))
+    checks = [_explained(c, run, ref) for c in run.checks]
     wall = time.perf_counter() - t_all
-    report = _write_report(out, mode, s, figures, numbers, checks, timings, wall)
-    (out / "summary.json").write_text(json.dumps(
-        {"numbers": numbers, "checks": [c.__dict__ for c in checks], "timings_s": timings}, indent=1, default=float))
-    return PaperResult(out, report, tuple(figures), numbers, tuple(checks), wall, mode, timings=timings)
+    report, page = _write_report(run, checks, timings, wall, ref)
+    summary = {"mode": mode, "numbers": run.numbers, "checks": [c.as_dict() for c in checks], "timings_s": timings,
+               "sources": run.sources, "settings": run.s}
+    doc.write_atomic(run.out / "summary.json", json.dumps(summary, indent=1, default=float))
+    return PaperResult(run.out, report, page, tuple(run.figures), run.numbers, tuple(checks), wall, mode,
+                       timings=timings, sources=dict(run.sources))
+
+
+def _load_reference(reference) -> dict | None:
+    """The summary of a reference run, or None; bad input is one clear error."""
+    if reference is None:
+        return None
+    p = Path(reference)
+    if p.is_dir():
+        p = p / "summary.json"
+    try:
+        data = json.loads(p.read_text())
+    except (OSError, ValueError) as exc:
+        raise InputError(f"reference {str(p)!r} is not a readable summary.json ({exc.__class__.__name__})",
+                         value=str(p), rule="the summary.json written by a `pysweep paper` run",
+                         fix="--reference results/paper-full/summary.json") from None
+    if not isinstance(data, dict) or not isinstance(data.get("checks"), list):
+        raise InputError(f"reference {str(p)!r} has no list of checks", value=str(p),
+                         rule="the summary.json written by a `pysweep paper` run",
+                         fix="--reference results/paper-full/summary.json")
+    data["path"] = str(p)
+    return data
 
 
 # -- Fig. 2: HBM frequency response at F = 100 against time-domain sweeps ---------------------------
-def _fig2(fmu, out, s, fmt, figures, numbers, checks):
+def _fig2(fmu, run):
 
+    s, out = run.s, run.out
     mf = ModelFunctions.from_name("nondimensional")
     F, lo, hi = 100.0, 0.5, 2.5  # wide enough to show the resonances, not only the studied band
     grid = np.linspace(lo, hi, s["frf_sweep"])
@@ -159,63 +254,91 @@ def _fig2(fmu, out, s, fmt, figures, numbers, checks):
                        n_periods=s["frf_periods"])
     branch, sweeps, check, H = res.branches[0], res.sweeps, res.harmonics_check, res.n_harmonics
     write_dataset(branch.to_dataset(), out / "data" / "fig2_frf.nc")
-    figures.append(plot_frf(list(res.branches), out / f"fig2_frf.{fmt}", sweeps=sweeps,
-                            title=f"Fig. 2: F = {F:g}, HBM H = {H}" + (" and H = 1" if H != 1 else "")
-                            + " vs FMU time-domain sweeps"))
+    path = plot_frf(list(res.branches), out / f"fig2_frf.{run.fmt}", sweeps=sweeps,
+                    title=f"Fig. 2: F = {F:g}, HBM H = {H}" + (" and H = 1" if H != 1 else "")
+                    + " vs FMU time-domain sweeps")
+    run.figure("fig2", path, f"Fig. 2: amplitude of the hand-arm displacement y_a against Ω at F = {F:g}: HBM "
+               f"branches (solid stable, dashed unstable, circles folds) and the FMU sweeps up and down (markers); "
+               "below, their relative difference.")
+    run.sources["fig2"] = "computed in this run"
     # agreement HBM vs time domain on the stable branch: interpolate the HBM amplitude at the sweep Ω
     up = sweeps["forward"]
     amp_td = up.amplitude[:, 0]
     order = np.argsort(branch.values)
     amp_hbm = np.interp(up.values, branch.values[order], branch.amplitude[order])
     rel = np.abs(amp_td - amp_hbm) / np.abs(amp_hbm)
-    numbers["fig2"] = {"n_harmonics": H, "harmonics_check": check.message,
-                       "max_rel_difference_hbm_vs_time_domain_up": float(np.nanmax(rel)),
-                       "median_rel_difference": float(np.nanmedian(rel)),
-                       "peak_amplitude_xa": float(np.nanmax(branch.amplitude))}
-    checks.append(Check("Fig. 2", "the HBM frequency response at F = 100 matches the numerical simulation",
-                        bool(np.nanmax(rel) < 0.02),
-                        f"max relative difference {np.nanmax(rel):.2e} (H = {H}) over {len(grid)} sweep points"))
+    run.numbers["fig2"] = {"n_harmonics": H, "harmonics_check": check.message,
+                           "max_rel_difference_hbm_vs_time_domain_up": float(np.nanmax(rel)),
+                           "median_rel_difference": float(np.nanmedian(rel)),
+                           "peak_amplitude_xa": float(np.nanmax(branch.amplitude))}
+    run.checks.append(_check("Fig. 2", "the HBM frequency response at F = 100 matches the numerical simulation",
+                             boolean(bool(np.nanmax(rel) < 0.02),
+                                     f"max relative difference {np.nanmax(rel):.2e} (threshold 0.02, H = {H}) "
+                                     f"over {len(grid)} sweep points")))
 
 
 # -- Fig. 3: F–Ω stability chart (the paper's H = 1 and the converged H = 3) ------------------------
-def _fig3(out, s, fmt, figures, numbers, checks):
+def _fig3(run):
 
+    s, out = run.s, run.out
     mf = ModelFunctions.from_name("nondimensional")
     F = np.linspace(0, 500, s["stability_F"])
     Om = np.linspace(1.4, 2.0, s["stability_Omega"])
-    numbers["fig3"] = {}
+    run.numbers["fig3"] = {}
     for H in (1, 3):
         t0 = time.perf_counter()
         chart = stability_chart(mf, F=F, Omega=Om, n_harmonics=H)
         dt = time.perf_counter() - t0
         write_dataset(chart.to_dataset(), out / "data" / f"fig3_stability_H{H}.nc")
-        figures.append(plot_stability_chart(chart, out / f"fig3_stability_H{H}.{fmt}",
-                                            title=f"Fig. 3: dominant Floquet multiplier, H = {H}, {len(F)} x {len(Om)}"))
+        path = plot_stability_chart(chart, out / f"fig3_stability_H{H}.{run.fmt}",
+                                    title=f"Fig. 3: dominant Floquet multiplier, H = {H}, {len(F)} x {len(Om)}")
+        run.figure("fig3", path, f"Fig. 3, H = {H}: left, |μ_dom| of the solution a forward sweep from rest is on, "
+                   "with the first fold (jump) and the predicted loss of periodicity; right, how many coexisting "
+                   "periodic solutions are stable.")
         summ = chart.summary()
         j = int(np.argmin(np.abs(Om - OMEGA_BIF)))
-        numbers["fig3"][f"H{H}"] = {
-            "grid": [len(F), len(Om)], "wall_time_s": round(dt, 2),
+        run.numbers["fig3"][f"H{H}"] = {
+            "grid": [len(F), len(Om)], "F_step": float(F[1] - F[0]), "wall_time_s": round(dt, 2),
             "sweep_boundary_at_Omega": [float(Om[j]), float(chart.sweep_boundary[j])],
-            **{k: v for k, v in summ.items() if isinstance(v, (int, float, str, bool))}}
+            **{k: v for k, v in summ.items() if isinstance(v, (int, float, str, bool)) and k != "wall_time"},
+            "bifurcations": summ.get("bifurcations", {})}
+    run.sources["fig3"] = "computed in this run"
 
 
-def _fig3_vs_fig4(numbers, checks):
+def _fig3_vs_fig4(run):
     """The Floquet chart's predicted loss of periodicity on a forward sweep vs the time-domain sweep."""
-    if "fig3" not in numbers or "fig4" not in numbers:
+    n = run.numbers
+    if "fig3" not in n or "fig4" not in n:
         return
-    td = numbers["fig4"]["forward"]["first_unsafe_F"]
-    for H, entry in numbers["fig3"].items():
+    td = n["fig4"]["forward"]["first_unsafe_F"]
+    dF = n["fig4"]["dF"]
+    for H, entry in n["fig3"].items():
         om, pred = entry["sweep_boundary_at_Omega"]
-        checks.append(Check("Figs. 3-4", f"the {H[1:]}-harmonic Floquet chart predicts where the forward sweep at "
-                            f"Ω ≈ {om:.4g} first leaves periodic motion",
-                            td is not None and abs(pred - td) <= numbers["fig4"]["dF"] + 1e-9,
-                            f"chart (H = {H[1:]}) {pred:.4g}, time-domain sweep {_fmt(td)} "
-                            f"(F step {numbers['fig4']['dF']:g})"))
+        v = verdict([Value.of(pred, entry["F_step"], kind="centred"), Value.of(td, dF, kind="upper")],
+                    relation="equal", labels=[f"chart (H = {H[1:]})", "time-domain sweep"])
+        run.checks.append(_check("Figs. 3-4", f"the {H[1:]}-harmonic Floquet chart predicts where the forward sweep "
+                                 f"at Ω ≈ {om:.4g} first leaves periodic motion", v,
+                                 f"F steps: chart {entry['F_step']:.3g}, sweep {dF:g}"))
 
 
 # -- Figs. 4-5: bifurcation diagrams with Lyapunov spectra ------------------------------------------
-def _fig45(fmu, out, s, fmt, figures, numbers, checks):
+def _jump_entry(r, j, F_max):
+    cls = np.asarray(r.lyapunov_class) if r.lyapunov_class is not None else np.array([], str)
+    unsafe = np.flatnonzero(np.isin(cls, ("quasi-periodic", "chaotic")) & r.done) if cls.size else np.array([], int)
+    kinds = {k: [float(x.location) for x in j.jumps if x.kind == k]
+             for k in ("up", "down", "periodicity-lost", "periodicity-regained")}
+    chaotic = [float(x) for x in r.values[cls == "chaotic"]] if cls.size else []
+    return {"first_jump": j.first, "second_jump": j.second, "jumps_up": kinds["up"], "jumps_down": kinds["down"],
+            "first_jump_down": kinds["down"][0] if kinds["down"] else None,
+            "periodicity_lost": kinds["periodicity-lost"], "periodicity_regained": kinds["periodicity-regained"],
+            "first_unsafe_F": float(r.values[unsafe].min()) if unsafe.size else None,
+            "chaotic_F": chaotic[:50], "chaotic_range": [min(chaotic), max(chaotic)] if chaotic else None,
+            "status": r.status}
 
+
+def _fig45(fmu, run):
+
+    s, out = run.s, run.out
     with FMUSystem(fmu) as system:
         for fig, F_max, n, n_lyap in (("fig4", 500.0, s["fig4_F"], s["fig4_lyap"]),
                                       ("fig5", 8000.0, s["fig5_F"], s["fig5_lyap"])):
@@ -224,187 +347,338 @@ def _fig45(fmu, out, s, fmt, figures, numbers, checks):
                               n_transient=s["transient"], n_periods=s["periods"], lyapunov={"n_periods": n_lyap})
             jumps = {d: sweep_jumps(r) for d, r in res.items()}
             write_dataset(sweeps_to_dataset(res), out / "data" / f"{fig}_bifurcation.nc")
-            figures.append(plot_bifurcation(res, out / f"{fig}_bifurcation.{fmt}", jumps=jumps,
-                                            title=f"{fig[:3].title()}. {fig[3:]}: Ω = {OMEGA_BIF}, F ∈ [0, {F_max:g}]"))
-            entry = {}
-            for d, r in res.items():
-                cls = np.asarray(r.lyapunov_class)
-                unsafe = np.flatnonzero(np.isin(cls, ("quasi-periodic", "chaotic")) & r.done)
-                entry[d] = {"first_jump": jumps[d].first, "second_jump": jumps[d].second,
-                            "first_unsafe_F": float(r.values[unsafe].min()) if unsafe.size else None,
-                            "chaotic_F": [float(x) for x in r.values[cls == "chaotic"]][:50],
-                            "status": r.status}
+            path = plot_bifurcation(res, out / f"{fig}_bifurcation.{run.fmt}", jumps=jumps,
+                                    title=f"{fig[:3].title()}. {fig[3:]}: Ω = {OMEGA_BIF}, F ∈ [0, {F_max:g}], "
+                                    f"{n} points")
+            run.figure(fig, path, f"{fig[:3].title()}. {fig[3:]}: extrema of y_a along the forward and backward sweeps "
+                       "in F with the Lyapunov spectrum below; shading: quasi-periodic / chaotic; dashed: jumps up, "
+                       "dotted: jumps down.")
+            entry = {d: _jump_entry(r, jumps[d], F_max) for d, r in res.items()}
             entry["dF"] = float(F_max / (n - 1))
-            numbers[fig] = entry
-    f4 = numbers["fig4"]
-    checks.append(Check("Fig. 4", "the periodic solution loses stability through quasi-periodic motion (two zero "
-                        "exponents) within F ∈ [0, 500] at Ω = 1.6903",
-                        f4["forward"]["first_unsafe_F"] is not None,
-                        f"forward: first quasi-periodic/chaotic point at F = {_fmt(f4['forward']['first_unsafe_F'])}; "
-                        f"backward: {_fmt(f4['backward']['first_unsafe_F'])}"))
-    f5 = numbers["fig5"]
-    checks.append(Check("Fig. 5", "chaotic attractors appear at larger F (F up to 8000)",
-                        bool(f5["forward"]["chaotic_F"] or f5["backward"]["chaotic_F"]),
-                        f"chaotic points (forward) at F = {f5['forward']['chaotic_F'][:6]}"))
+            run.numbers[fig] = entry
+            run.sources[fig] = "computed in this run"
+    f4 = run.numbers["fig4"]
+    run.checks.append(_check("Fig. 4", "the periodic solution loses stability through quasi-periodic motion (two zero "
+                             "exponents) within F ∈ [0, 500] at Ω = 1.6903",
+                             boolean(f4["forward"]["first_unsafe_F"] is not None,
+                                     f"forward: first quasi-periodic/chaotic point at F = "
+                                     f"{_fmt(f4['forward']['first_unsafe_F'])}; backward: "
+                                     f"{_fmt(f4['backward']['first_unsafe_F'])}")))
+    f5 = run.numbers["fig5"]
+    run.checks.append(_check("Fig. 5", "chaotic attractors appear at larger F (F up to 8000)",
+                             boolean(bool(f5["forward"]["chaotic_F"] or f5["backward"]["chaotic_F"]),
+                                     f"chaotic points (forward) at F = {f5['forward']['chaotic_F'][:6]}"
+                                     + (" …" if len(f5["forward"]["chaotic_F"]) > 6 else ""))))
 
 
 # -- Fig. 6: phase portraits and Poincaré maps -------------------------------------------------------
-def _fig6(fmu, out, s, fmt, figures, numbers, checks):
+def _fig6(fmu, run):
 
+    s, out = run.s, run.out
     expected = {100.0: "periodic", 300.0: "quasi-periodic", 7900.0: "chaotic"}
     entry = {}
     with FMUSystem(fmu) as system:
         for F, want in expected.items():
             system.set_parameters(Omega=OMEGA_BIF, F=F)
             r = phase_portrait(system, F, OMEGA_BIF, approach="forward", n_transient=s["transient"],
-                               lyapunov={"n_periods": s["fig6_lyap"]})
+                               n_periods=s["fig6_periods"], lyapunov={"n_periods": s["fig6_lyap"]})
             write_dataset(r.to_dataset(), out / "data" / f"fig6_phase_F{F:g}.nc")
-            figures.append(plot_phase(r, out / f"fig6_phase_F{F:g}.{fmt}"))
+            path = plot_phase(r, out / f"fig6_phase_F{F:g}.{run.fmt}")
+            run.figure("fig6", path, f"Fig. 6, F = {F:g}: phase portrait and Poincaré map of y_a after a forward sweep "
+                       f"({len(r.poincare)} stroboscopic points).")
             exps = None if r.lyapunov is None else [float(x) for x in r.lyapunov.exponents]
             entry[f"{F:g}"] = {"classification": r.classification, "exponents": exps,
                                "spread_lambda1": None if r.lyapunov is None else float(r.lyapunov.spread.max()),
-                               "stroboscopic_period": r.period}
-            checks.append(Check("Fig. 6", f"F = {F:g}, Ω = {OMEGA_BIF} (forward sweep) is {want}",
-                                r.classification == want,
-                                f"{r.classification}; exponents {np.round(exps, 4).tolist() if exps else None}"))
-    numbers["fig6"] = entry
+                               "stroboscopic_period": r.period, "poincare_points": int(len(r.poincare))}
+            run.checks.append(_check("Fig. 6", f"F = {F:g}, Ω = {OMEGA_BIF} (forward sweep) is {want}",
+                                     boolean(r.classification == want,
+                                             f"{r.classification}; exponents "
+                                             f"{np.round(exps, 4).tolist() if exps else None}")))
+    run.numbers["fig6"] = entry
+    run.sources["fig6"] = "computed in this run"
 
 
 # -- Fig. 7: Lyapunov charts -------------------------------------------------------------------------
-def _fig7(fmu, out, s, fmt, figures, numbers, checks, workers, progress, fresh):
+def _source_of(chart) -> str:
+    total = chart.n_computed + chart.n_resumed
+    if chart.n_resumed and not chart.n_computed:
+        return f"loaded from the store {chart.store.name} (all {total} columns; nothing recomputed)"
+    if chart.n_resumed:
+        return f"resumed from the store {chart.store.name}: {chart.n_resumed} of {total} columns loaded, " \
+               f"{chart.n_computed} computed"
+    return f"computed in this run ({total} columns)" + (f", stored in {chart.store.name}" if chart.store else "")
 
-    chart = lyapunov_chart(fmu, omegas=np.linspace(1.4, 2.0, s["chart_Omega"]),
-                           F_values=np.linspace(0, 500, s["chart_F"]), n_transient=s["chart_transient"],
-                           n_periods=s["chart_periods"], n_lyapunov=s["chart_lyap"], workers=workers,
-                           store=out / "data" / "fig7_chart.zarr", fresh=fresh, progress=progress)
-    figures.append(plot_lyapunov_chart(chart, out / f"fig7_lyapunov_chart.{fmt}",
-                                       title=f"Fig. 7: Lyapunov charts ({s['chart_Omega']} Ω x {s['chart_F']} F)"))
+
+def _fig7(fmu, run):
+
+    s, out = run.s, run.out
+    F_values = np.linspace(0, 500, s["chart_F"])
+    chart = lyapunov_chart(fmu, omegas=np.linspace(1.4, 2.0, s["chart_Omega"]), F_values=F_values,
+                           n_transient=s["chart_transient"], n_periods=s["chart_periods"], n_lyapunov=s["chart_lyap"],
+                           workers=run.workers, store=out / "data" / "fig7_chart.zarr", fresh=run.fresh,
+                           progress=run.progress)
+    path = plot_lyapunov_chart(chart, out / f"fig7_lyapunov_chart.{run.fmt}",
+                               title=f"Fig. 7: Lyapunov charts ({s['chart_Omega']} Ω x {s['chart_F']} F)")
+    run.figure("fig7", path, "Fig. 7: class of every (Ω, F) cell after the forward (left) and backward (right) sweeps "
+               "in F; black line: the onset (lowest unsafe F of each Ω).")
+    run.sources["fig7"] = _source_of(chart)
     summ = chart.summary()
-    numbers["fig7"] = {d: {k: summ[d][k] for k in ("unsafe_area", "unsafe_cells", "min_onset_F")} for d in ("forward", "backward")}
+    run.numbers["fig7"] = {d: {k: summ[d][k] for k in ("unsafe_area", "unsafe_cells", "min_onset_F")}
+                           for d in ("forward", "backward")}
+    run.numbers["fig7"]["cell_area"] = float((0.6 / max(s["chart_Omega"] - 1, 1)) * (500 / max(s["chart_F"] - 1, 1)))
     on_b, on_f = chart.onset("backward"), chart.onset("forward")
-    both = ~np.isnan(on_b) & ~np.isnan(on_f)
-    only_forward = np.isnan(on_b) & ~np.isnan(on_f)
-    earlier = bool(np.all(on_b[both] <= on_f[both]) and not only_forward.any())
+    dF = float(F_values[1] - F_values[0])
     om = chart.dataset["Omega"].values
-    checks.append(Check("Fig. 7", "the backward sweep detects the unsafe onset at lower or equal F than the forward one",
-                        earlier, f"columns unsafe in both directions: {int(both.sum())}, backward ≤ forward in "
-                        f"{int(np.sum(on_b[both] <= on_f[both]))}; unsafe only in the forward sweep at Ω = "
-                        f"{[round(float(o), 4) for o in om[only_forward]]}; unsafe area backward "
-                        f"{chart.unsafe_area('backward'):.4g}, forward {chart.unsafe_area('forward'):.4g}"))
+    vals, labels = [], []
+    for o, f, b in zip(om, on_f, on_b):
+        if np.isnan(f) and np.isnan(b):
+            continue  # safe in both directions: nothing to compare
+        vals += [Value.of(None if np.isnan(f) else f, dF, kind="upper", beyond=float(F_values[-1])),
+                 Value.of(None if np.isnan(b) else b, dF, kind="upper", beyond=float(F_values[-1]))]
+        labels += [f"forward Ω = {o:.4g}", f"backward Ω = {o:.4g}"]
+    v = verdict(vals, relation="at most", strict=False, labels=labels)
+    run.checks.append(_check("Fig. 7", "the backward sweep detects the unsafe onset at lower or equal F than the "
+                             "forward one (per Ω column)", v,
+                             f"unsafe area backward {chart.unsafe_area('backward'):.4g}, forward "
+                             f"{chart.unsafe_area('forward'):.4g} (Ω·F)"))
 
 
 # -- Figs. 8-10: parametric studies ------------------------------------------------------------------
-def _figs8_10(fmu, out, s, fmt, figures, numbers, checks, workers, progress, fresh):
+def _figs8_10(fmu, run):
 
+    s, out = run.s, run.out
+    F_bif = np.linspace(0, 500, s["study_bif_F"])
+    F_chart = np.linspace(0, 500, s["study_F"])
+    dJ, dC, F_max = float(F_bif[1] - F_bif[0]), float(F_chart[1] - F_chart[0]), float(F_bif[-1])
     for fig, (name, values, om, critical) in zip(("fig8", "fig9", "fig10"), STUDIES):
         study = parametric_study(name, values, fmu=fmu, omegas=np.linspace(1.4, 2.0, s["study_Omega"]),
-                                 F_values=np.linspace(0, 500, s["study_F"]), bifurcation_omega=om,
-                                 bifurcation_F=np.linspace(0, 500, s["study_bif_F"]),
+                                 F_values=F_chart, bifurcation_omega=om, bifurcation_F=F_bif,
                                  n_transient=s["chart_transient"], n_periods=s["chart_periods"],
-                                 n_lyapunov=s["chart_lyap"], workers=workers, store_dir=out / "data" / "stores",
-                                 out_dir=out, figure_format=fmt, progress=progress, fresh=fresh)
-        figures.extend(study.figures)
-        numbers[fig] = {"parameter": name, "bifurcation_omega": om, "table": study.table()}
-        largest = study.largest_unsafe_value()
-        checks.append(Check(f"Fig. {fig[3:]}", f"the unsafe area is largest at {name} = {critical:g} among {values}",
-                            math.isclose(largest, critical), "unsafe areas (backward): " + ", ".join(
-                                f"{v:g}: {study.charts[v].unsafe_area('backward'):.4g}" for v in values)))
+                                 n_lyapunov=s["chart_lyap"], workers=run.workers, store_dir=out / "data" / "stores",
+                                 out_dir=out, figure_format=run.fmt, progress=run.progress, fresh=run.fresh,
+                                 bifurcation_lyapunov={"n_periods": s["study_bif_lyap"], "n_exponents": 2})
+        for k, f in enumerate(study.figures):
+            run.figure(fig, f, f"Fig. {fig[3:]} (i): unsafe cells of each {name} value (backward sweeps)" if k == 0 else
+                       f"Fig. {fig[3:]}: bifurcation diagram at Ω = {om} for {name} = {values[k - 1]:g}, λ1 and λ2 below")
+        run.sources[fig] = "; ".join(f"{name} = {v:g}: {_source_of(study.charts[v])}" for v in values) \
+            + "; bifurcation diagrams computed in this run"
         rows = {r[name]: r for r in study.table()}
-        first = [rows[v].get("first_jump_forward") for v in values]
-        second = [rows[v].get("second_jump_forward") for v in values]
-        onset = [rows[v]["min_onset_F"] for v in values]
-        gaps = [None if a is None or b is None else b - a for a, b in zip(first, second)]
-        evidence = f"forward sweeps at Ω = {om}: first jumps {first}, second jumps {second}, onset F {onset}"
+        for v in values:
+            for d in ("forward", "backward"):
+                j = study.jumps[v][d]
+                rows[v][f"first_jump_down_{d}"] = next((x.location for x in j.jumps if x.kind == "down"), None)
+        run.numbers[fig] = {"parameter": name, "bifurcation_omega": om, "table": [rows[v] for v in values],
+                            "dF_jumps": dJ, "dF_chart": dC}
+        labels = [f"{name} = {v:g}" for v in values]
+        areas = {v: study.charts[v].unsafe_area("backward") for v in values}
+        others = [v for v in values if v != critical]
+        run.checks.append(_check(f"Fig. {fig[3:]}", f"the unsafe area is largest at {name} = {critical:g} among "
+                                 f"{values}", verdict([areas[critical]] + [areas[v] for v in others],
+                                                      relation="largest",
+                                                      labels=[f"{name} = {critical:g}"] + [f"{name} = {v:g}"
+                                                                                            for v in others]),
+                                 "unsafe areas (backward, Ω·F)"))
+        first = [Value.of(rows[v].get("first_jump_forward"), dJ, beyond=F_max) for v in values]
+        second = [Value.of(rows[v].get("second_jump_forward"), dJ, beyond=F_max) for v in values]
+        onset = [Value.of(rows[v]["min_onset_F"], dC, kind="upper", beyond=F_max) for v in values]
+        gaps = [b.minus(a) for a, b in zip(first, second)]
+        where = f"forward sweeps at Ω = {om}, jump F step {dJ:g}, chart F step {dC:g}"
         if name == "krnl2":
-            checks.append(Check("Fig. 8", "the first jump's F increases with krnl2", _increasing(first, strict=True), evidence))
-            checks.append(Check("Fig. 8", "the second jump's F decreases with krnl2", _increasing(second[::-1], strict=True),
-                                evidence))
+            run.checks.append(_check("Fig. 8", "the first jump's F increases with krnl2",
+                                     verdict(first, relation="increasing", labels=labels), where))
+            run.checks.append(_check("Fig. 8", "the second jump's F decreases with krnl2",
+                                     verdict(second, relation="decreasing", labels=labels), where))
         if name == "zeta3":
-            checks.append(Check("Fig. 9", "a larger zeta3 delays the onset of the unsafe region", _increasing(onset),
-                                evidence))
-            checks.append(Check("Fig. 9", "a larger zeta3 widens the gap between the first and second jump",
-                                _increasing(gaps, strict=True), evidence + f", gaps {gaps}"))
+            run.checks.append(_check("Fig. 9", "a larger zeta3 delays the onset of the unsafe region",
+                                     verdict(onset, relation="increasing", labels=labels), where + " (onset: backward)"))
+            run.checks.append(_check("Fig. 9", "a larger zeta3 widens the gap between the first and second jump",
+                                     verdict(gaps, relation="increasing", labels=labels), where))
         if name == "alpha":
-            checks.append(Check("Fig. 10", "from alpha = 13.3 up, the gap between the first and second jump narrows",
-                                gaps[0] is not None and gaps[1] is not None and gaps[1] < gaps[0],
-                                evidence + f", gaps {gaps}"))
-            j = study.jumps.get(22.2, {})
-            fwd = j.get("forward")
+            run.checks.append(_check("Fig. 10", "from alpha = 13.3 to 17.5, the gap between the first and second "
+                                     "jump narrows", verdict(gaps[:2], relation="decreasing", labels=labels[:2]),
+                                     where))
+            fwd = study.jumps.get(22.2, {}).get("forward")
             single = fwd is not None and fwd.first is not None and fwd.second is None
-            checks.append(Check("Fig. 10", "α = 22.2 shows a single jump to high amplitude at Ω = 1.6", single,
-                                f"forward sweep: first jump {_fmt(fwd.first if fwd else None)}, "
-                                f"second {_fmt(fwd.second if fwd else None)}"))
+            run.checks.append(_check("Fig. 10", "α = 22.2 shows a single jump to high amplitude at Ω = 1.6",
+                                     boolean(single, f"forward sweep: first jump {_fmt(fwd.first if fwd else None)}, "
+                                             f"second {_fmt(fwd.second if fwd else None)} in F ≤ {F_max:g}")))
 
 
-def _increasing(values, strict: bool = False) -> bool:
-    """True if every value is known and the sequence increases (non-strictly unless ``strict``)."""
-    if any(v is None or (isinstance(v, float) and math.isnan(v)) for v in values):
-        return False
-    pairs = list(zip(values, values[1:]))
-    return all(b > a for a, b in pairs) if strict else all(b >= a for a, b in pairs)
+def _explained(c: Check, run, ref) -> Check:
+    """The check with its explanation: for every verdict other than "yes", whether it is the grid
+    (a tie), a real difference (no) or a missing value, with the reference run's verdict if known."""
+    if c.outcome == "yes":
+        return c
+    grid = {"tie": "grid resolution: the values lie within one grid step, so this grid cannot order them; "
+                   "a finer grid decides",
+            "no": "a real difference: the values are ordered against the statement by more than the grid step, "
+                  "so a finer grid would not reverse it unless the computed quantity itself moves",
+            "missing": "a value the statement needs could not be computed (see the evidence)"}[c.outcome]
+    if run.mode == "quick":
+        grid += "; this is the quick grid (`pysweep paper --full` uses the paper's resolution)"
+    if ref is not None:
+        match = [r for r in ref["checks"] if r.get("figure") == c.figure and r.get("statement") == c.statement]
+        if match:
+            r = match[0]
+            grid += f"; {ref.get('mode', 'reference')} mode ({ref['path']}): **{r.get('outcome')}** — {r.get('evidence')}"
+        else:
+            grid += f"; the reference run ({ref['path']}) has no such statement"
+    else:
+        grid += "; the other mode's value is not known to this run (pass `--reference` with its summary.json)"
+    return Check(c.figure, c.statement, c.outcome, c.evidence, grid)
 
 
 DIFFERENCES = """\
-- **Equations.** We implement the model specification (`model-spec.md`): positive damping (the paper's Eq. 4b
-  prints negative damping), rows 4d/4f swapped back (read literally the system is linearly unstable), and the
-  hand-arm displacement `xa` as the plotted "HAS" coordinate. Figures computed from the printed equations
-  would differ.
+- **Equations.** We implement the model specification: positive damping (the paper's Eq. 4b prints negative
+  damping), rows 4d/4f swapped back (read literally the system is linearly unstable), and the hand-arm
+  displacement `xa` as the plotted "HAS" coordinate. Figures computed from the printed equations would differ.
 - **Table 1 values.** The analyses use the nondimensional values of Table 1 even where they do not follow from
   the dimensional ones (k_r2, ζ_3, k_rnl2); the dimensional model reproduces its own derived values exactly.
 - **Harmonic balance order.** The paper uses one harmonic. At larger amplitudes H = 1 misplaces the folds and
-  the stability boundary (see the FRF and the HBM notes); the report states the H of every HBM result, and the
-  stability chart (Fig. 3) is computed with H = 1 as in the paper for comparison.
-- **Grids.** Quick mode uses coarse grids; numbers such as unsafe areas and onsets move with the grid. The full
-  mode uses the paper's resolutions (1000 × 500 stability chart, 60 × 50 Lyapunov charts).
+  the stability boundary; the report states the H of every HBM result, and the stability chart (Fig. 3) is
+  computed with H = 1 as in the paper and with H = 3 for comparison.
+- **Grids.** Quick mode uses coarse grids; numbers such as unsafe areas, onsets and jump locations move with the
+  grid (see the verdict rules). The full mode uses the paper's resolutions (1000 × 500 stability chart,
+  60 × 50 Lyapunov charts, 251-point bifurcation diagrams).
 - **Classification.** Periodic / quasi-periodic / chaotic from the largest exponent of the 6-D part with a
   tolerance (`pysweep.lyapunov.DEFAULT_TOL`); the paper gives no threshold.
 """
 
+SECTIONS = (  # key, heading
+    ("fig2", "Fig. 2 — frequency response at F = 100 (HBM vs FMU time domain)"),
+    ("fig3", "Fig. 3 — Floquet stability chart, H = 1 (the paper's) and H = 3"),
+    ("fig4", f"Fig. 4 — bifurcation diagram, Ω = {OMEGA_BIF}, F ∈ [0, 500]"),
+    ("fig5", f"Fig. 5 — bifurcation diagram, Ω = {OMEGA_BIF}, F ∈ [0, 8000]"),
+    ("fig6", f"Fig. 6 — phase portraits and Poincaré maps, Ω = {OMEGA_BIF}"),
+    ("fig7", "Fig. 7 — Lyapunov charts"),
+    ("fig8", "Fig. 8 — parametric study of krnl2"),
+    ("fig9", "Fig. 9 — parametric study of zeta3"),
+    ("fig10", "Fig. 10 — parametric study of alpha"),
+)
 
-def _write_report(out, mode, s, figures, numbers, checks, timings, wall) -> Path:
-    lines = [f"# Alabi, Gupta & Barry (2023) reproduced with pysweep ({mode} mode)", "",
-             f"Total time {wall:.0f} s; per part: " + ", ".join(f"{k} {v} s" for k, v in timings.items()), "",
-             "## The paper's statements, checked", "", "| figure | statement | reproduced | evidence |", "|---|---|---|---|"]
-    lines += [f"| {c.figure} | {c.statement} | {'yes' if c.holds else '**no**'} | {c.evidence} |" for c in checks]
-    if "fig2" in numbers:
-        n = numbers["fig2"]
-        lines += ["", "## Fig. 2 — frequency response at F = 100", "",
-                  f"H = {n['n_harmonics']} (convergence check: {n['harmonics_check']}); HBM vs FMU time-domain "
-                  f"amplitude of xa: max relative difference {_fmt(n['max_rel_difference_hbm_vs_time_domain_up'])}, "
-                  f"median {_fmt(n['median_rel_difference'])}; peak amplitude {_fmt(n['peak_amplitude_xa'])}."]
-    if "fig3" in numbers:
-        lines += ["", "## Fig. 3 — Floquet stability chart, H = 1 (the paper's) and H = 3 (converged)", "",
-                  "```", json.dumps(numbers["fig3"], indent=1, default=float), "```"]
-    for fig in ("fig4", "fig5"):
-        if fig in numbers:
-            lines += ["", f"## Fig. {fig[3:]} — bifurcation diagram, Ω = {OMEGA_BIF}", "",
-                      "| direction | first jump F | second jump F | first unsafe F |", "|---|---|---|---|"]
-            for d, e in numbers[fig].items():
-                if d == "dF":
-                    continue
-                lines.append(f"| {d} | {_fmt(e['first_jump'])} | {_fmt(e['second_jump'])} | {_fmt(e['first_unsafe_F'])} |")
-    if "fig6" in numbers:
-        lines += ["", "## Fig. 6 — Lyapunov exponents after a forward sweep, Ω = 1.6903", "",
-                  "| F | class | exponents (autonomous form) |", "|---|---|---|"]
-        for F, e in numbers["fig6"].items():
-            ex = ", ".join(f"{x:.4g}" for x in (e["exponents"] or []))
-            lines.append(f"| {F} | {e['classification']} | {ex} |")
-    if "fig7" in numbers:
-        lines += ["", "## Fig. 7 — Lyapunov charts", "", "| direction | unsafe area (Ω·F) | unsafe cells | first onset F |",
-                  "|---|---|---|---|"]
-        for d, e in numbers["fig7"].items():
-            lines.append(f"| {d} | {_fmt(e['unsafe_area'])} | {e['unsafe_cells']} | {_fmt(e['min_onset_F'])} |")
-    for fig in ("fig8", "fig9", "fig10"):
-        if fig in numbers:
-            n = numbers[fig]
-            rows = n["table"]
-            keys = list(rows[0])
-            lines += ["", f"## Fig. {fig[3:]} — parametric study of {n['parameter']} (jumps at Ω = {n['bifurcation_omega']})", "",
-                      "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
-            lines += ["| " + " | ".join(_fmt(r[k]) for k in keys) + " |" for r in rows]
-    lines += ["", "## Where our results differ from the paper, and why", "", DIFFERENCES, "## Figures", ""]
-    lines += [f"![{Path(f).stem}]({Path(f).relative_to(out) if Path(f).is_relative_to(out) else f})" for f in figures]
-    lines += ["", "## Settings", "", "```", json.dumps(s, indent=1), "```", ""]
-    path = out / "report.md"
-    path.write_text("\n".join(lines))
-    return path
+
+def _section_of(check: Check) -> list[str]:
+    fig = check.figure.replace("Figs. ", "Fig. ").split("-")[0].replace("Fig. ", "fig").strip()
+    keys = [fig]
+    if check.figure.startswith("Figs. 3-4"):
+        keys = ["fig3", "fig4"]
+    return keys
+
+
+def _list(xs) -> str:
+    return ", ".join(_fmt(x) for x in xs) if xs else "none"
+
+
+def _numbers_table(key, n) -> doc.Table | None:
+    if key == "fig2":
+        return doc.Table(("quantity", "value"), (
+            ("harmonics H (convergence check)", f"{n['n_harmonics']} ({n['harmonics_check']})"),
+            ("max relative difference HBM vs FMU sweep up", _fmt(n["max_rel_difference_hbm_vs_time_domain_up"])),
+            ("median relative difference", _fmt(n["median_rel_difference"])),
+            ("peak amplitude of y_a (nondimensional)", _fmt(n["peak_amplitude_xa"]))))
+    if key == "fig3":
+        hs = list(n)
+        rows = [("grid F × Ω", *[f"{n[h]['grid'][0]} × {n[h]['grid'][1]}" for h in hs]),
+                ("F step", *[_fmt(n[h]["F_step"]) for h in hs]),
+                ("predicted loss of periodicity on a forward sweep at Ω ≈ "
+                 f"{n[hs[0]]['sweep_boundary_at_Omega'][0]:.4g}", *[_fmt(n[h]["sweep_boundary_at_Omega"][1]) for h in hs]),
+                ("lowest F of that boundary over Ω", *[_fmt(n[h].get("sweep_boundary_min_F")) for h in hs]),
+                ("lowest F of the first fold/bifurcation of the branch from rest",
+                 *[_fmt(n[h].get("boundary_min_F")) for h in hs]),
+                ("largest number of coexisting periodic solutions", *[_fmt(n[h].get("max_coexisting")) for h in hs]),
+                ("fraction of the chart where the forward-sweep solution is not the only stable one",
+                 *[f"{n[h].get('unstable_fraction', float('nan')):.1%}" for h in hs]),
+                ("first bifurcations by kind (columns)",
+                 *[", ".join(f"{k} {v}" for k, v in n[h].get("bifurcations", {}).items() if v) or "none" for h in hs]),
+                ("wall time (s)", *[_fmt(n[h]["wall_time_s"]) for h in hs])]
+        return doc.Table(("quantity", *[f"H = {h[1:]}" for h in hs]), tuple(rows))
+    if key in ("fig4", "fig5"):
+        rows = []
+        for d in ("forward", "backward"):
+            e = n[d]
+            rows.append((d, _fmt(e["first_jump"]), _fmt(e["second_jump"]), _list(e["jumps_down"]),
+                         _list(e["periodicity_lost"]), _list(e["periodicity_regained"]), _fmt(e["first_unsafe_F"]),
+                         "none" if not e["chaotic_range"] else f"{_fmt(e['chaotic_range'][0])}–{_fmt(e['chaotic_range'][1])}"))
+        return doc.Table(("sweep", "1st jump up F", "2nd jump up F", "jumps down F", "periodicity lost F",
+                          "periodicity regained F", "first unsafe F", "chaotic F range"), tuple(rows),
+                         caption=f"Jump locations are midpoints of a grid step (ΔF = {n['dF']:g}); \"none\": not found "
+                                 "in the swept range.")
+    if key == "fig6":
+        return doc.Table(("F", "class", "stroboscopic period", "Poincaré points", "exponents (autonomous form)"),
+                         tuple((F, e["classification"], e["stroboscopic_period"] or "none", e["poincare_points"],
+                                ", ".join(f"{x:.4g}" for x in (e["exponents"] or []))) for F, e in n.items()))
+    if key == "fig7":
+        return doc.Table(("sweep", "unsafe area (Ω·F, nondimensional)", "unsafe cells", "lowest onset F"),
+                         tuple((d, _fmt(n[d]["unsafe_area"]), n[d]["unsafe_cells"], _fmt(n[d]["min_onset_F"]))
+                               for d in ("forward", "backward")),
+                         caption=f"One cell is {_fmt(n['cell_area'])} (Ω·F); unsafe area = unsafe cells × cell area.")
+    if key in ("fig8", "fig9", "fig10"):
+        name = n["parameter"]
+        rows = tuple((_fmt(r[name]), _fmt(r["unsafe_area"]), _fmt(r["unsafe_area_forward"]), _fmt(r["min_onset_F"]),
+                      _fmt(r.get("first_jump_forward")), _fmt(r.get("second_jump_forward")),
+                      _fmt(r.get("first_jump_down_forward")), _fmt(r.get("first_jump_backward")),
+                      _fmt(r.get("first_jump_down_backward"))) for r in n["table"])
+        return doc.Table((name, "unsafe area backward (Ω·F)", "unsafe area forward (Ω·F)", "lowest onset F (backward)",
+                          "1st jump up F (forward)", "2nd jump up F (forward)", "1st jump down F (forward)",
+                          "1st jump up F (backward)", "1st jump down F (backward)"), rows,
+                         caption=f"Jumps at Ω = {n['bifurcation_omega']} (ΔF = {n['dF_jumps']:g}); charts ΔF = "
+                                 f"{n['dF_chart']:g}; \"–\": not found in F ≤ 500.")
+    return None
+
+
+def _verdict_cell(outcome: str) -> str:
+    return outcome if outcome == "yes" else f"**{outcome}**"
+
+
+def _write_report(run, checks, timings, wall, ref) -> tuple[Path, Path]:
+    s, out, n = run.s, run.out, run.numbers
+    other = "full" if run.mode == "quick" else "quick"
+    d = doc.Document(f"Alabi, Gupta & Barry (2023) reproduced with pysweep — {run.mode} mode")
+    d.add(doc.Para(f"**Mode: {run.mode}.** " + (
+        "Coarse grids (a couple of minutes on two cores); numbers that depend on the grid (jump locations, onsets, "
+        "unsafe areas) are located only to the grid step. `pysweep paper --full` runs the paper's resolutions."
+        if run.mode == "quick" else "The paper's resolutions (1000 × 500 stability charts, 60 × 50 Lyapunov charts, "
+        "251-point bifurcation diagrams).")),
+        doc.Para(f"Total time {wall:.0f} s; per part: " + ", ".join(f"{k} {v} s" for k, v in timings.items())
+                 + (f". Reference run for the explanations: `{ref['path']}` ({ref.get('mode', '?')} mode)." if ref else ".")),
+        doc.Heading("The paper's statements and our verdicts"),
+        doc.Table(("figure", "statement", "reproduced", "evidence"),
+                  tuple((c.figure, c.statement, _verdict_cell(c.outcome), c.evidence) for c in checks)),
+        doc.Heading("How a verdict is decided"), doc.Para("One function (`pysweep.report.verdict.verdict`) applies "
+                                                          "these rules to every comparison:"),
+        doc.Bullets(tuple(" ".join(x.split()) for x in RULES.strip().split("\n- "))),
+        doc.Para(f"**Definitions.** {UNSAFE_DEFINITION[0].upper()}{UNSAFE_DEFINITION[1:]}. The unsafe area is the "
+                 "number of unsafe cells of a chart times the cell area ΔΩ·ΔF, in units of Ω·F (both "
+                 "nondimensional). A jump up/down is an amplitude step of at least 20 % that stands out from the "
+                 "local trend (`pysweep.jumps`); its location is the midpoint of the grid step. All quantities are "
+                 f"those of the nondimensional model; the figures' opposite axes give the physical scale "
+                 f"(ω = Ω·ω₁, ω₁ = 414.16 rad/s; x = y·x₀, x₀ = 5.72e-5 m)."))
+    for key, heading in SECTIONS:
+        if key not in n:
+            continue
+        d.add(doc.Heading(heading, anchor=key))
+        d.add(doc.Para(f"**Source:** {run.sources.get(key, 'computed in this run')}."))
+        mine = [c for c in checks if key in _section_of(c)]
+        if mine:
+            d.add(doc.Table(("paper's statement", "verdict", "evidence"),
+                            tuple((c.statement, _verdict_cell(c.outcome), c.evidence) for c in mine)))
+        t = _numbers_table(key, n[key])
+        if t is not None:
+            d.add(t)
+        for f in run.figures:
+            k, cap = run.captions[f]
+            if k == key:
+                d.add(doc.Figure(Path(f), cap))
+    d.add(doc.Heading("Where our results differ from the paper, and why"))
+    not_yes = [c for c in checks if c.outcome != "yes"]
+    if not_yes:
+        d.add(doc.Para("Every verdict other than **yes**:"),
+              doc.Bullets(tuple(f"**{c.figure}: {c.statement}** — {c.outcome}: {c.explanation}. Evidence: {c.evidence}"
+                                for c in not_yes)))
+    else:
+        d.add(doc.Para(f"Every checked statement is reproduced in {run.mode} mode."))
+    d.add(doc.Para("In general:"), doc.Bullets(tuple(" ".join(x.split()) for x in DIFFERENCES.strip()[2:].split("\n- "))))
+    d.add(doc.Heading("Settings"),
+          doc.Table(("setting", f"{run.mode} (this run)", other, "meaning"),
+                    tuple((k, v, MODES[other].get(k, "–"), SETTING_MEANINGS.get(k, "")) for k, v in s.items())))
+    return doc.write(d, out)

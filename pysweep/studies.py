@@ -79,7 +79,8 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
                      tolerance: float = 1e-8, n_exponents: int | None = 2, lyapunov_method: str = "floquet",
                      workers: int | None = 1, scheduler=None, fresh: bool = False,
                      store_dir=None, out_dir=None, figure_format: str = "png", progress: bool = False,
-                     direction: str = "backward", jump_settings: dict | None = None) -> StudyResult:
+                     direction: str = "backward", jump_settings: dict | None = None,
+                     bifurcation_lyapunov: dict | None = None) -> StudyResult:
     """parametric_study(parameter, values, *, fmu=None, model="nondimensional", omegas, F_values,
     parameters=None, bifurcation_omega=None, bifurcation_F=None, n_transient=300, n_periods=50,
     n_lyapunov=1000, tolerance=1e-8, workers=1, scheduler=None, fresh=False, store_dir=None,
@@ -87,7 +88,8 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
 
     The Lyapunov chart for each value of ``parameter`` (any parameter by name), compared on one
     figure, with the bifurcation diagram at ``bifurcation_omega`` and its jumps
-    (``pysweep.jumps.detect_jumps`` rule, ``jump_settings``) for each value; a table of unsafe
+    (``pysweep.jumps.detect_jumps`` rule, ``jump_settings``) for each value, with the Lyapunov
+    spectrum along it when ``bifurcation_lyapunov`` (keywords of ``lyapunov_spectrum``); a table of unsafe
     area and onset F (``direction`` sweeps, the paper's choice: backward).
     """
 
@@ -118,7 +120,8 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
             for v in values:
                 system.set_parameters(**parameters, **{parameter: v, "Omega": bifurcation_omega})
                 bifs[v] = bifurcation(system, grid, "F", direction="both", omega=bifurcation_omega,
-                                      n_transient=n_transient, n_periods=n_periods, progress=progress)
+                                      n_transient=n_transient, n_periods=n_periods, progress=progress,
+                                      lyapunov=bifurcation_lyapunov)
                 jumps[v] = {d: sweep_jumps(r, **(jump_settings or {})) for d, r in bifs[v].items()}
     if out_dir is not None:
 

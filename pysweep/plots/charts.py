@@ -1,0 +1,131 @@
+"""Figures of Lyapunov charts and parametric studies (Alabi et al. 2023 Figs. 7 and 8–10 (i)).
+
+``lyapunov_chart_figure`` / ``study_charts_figure`` build the Figure; ``plot_*`` save it.
+Class colours, labels and the physical ω axis come from ``pysweep.plots.style``."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from pysweep.plots import style
+from pysweep.plots.style import pyplot as _plt
+from pysweep.plots.style import save_figure
+
+CLASS_COLOURS = tuple(style.CLASS_COLOURS[k] for k in ("periodic", "quasi-periodic", "chaotic"))
+FAILED_COLOUR = style.CLASS_COLOURS["failed"]
+
+
+def _cells(values):
+    """Cell edges of a grid (half a step either side of each value)."""
+    _, lo, hi = style.class_edges(values)
+    return np.concatenate([lo[:1], hi])
+
+
+def _class_mesh(ax, chart, direction):
+    from matplotlib.colors import ListedColormap
+
+    ds = chart.dataset
+    om, F = ds["Omega"].values, ds["F"].values
+    c = ds["classification"].sel(direction=direction).values.T.astype(float)  # (F, Omega)
+    cmap = ListedColormap([FAILED_COLOUR, *CLASS_COLOURS])
+    mesh = ax.pcolormesh(_cells(om), _cells(F), c, cmap=cmap, vmin=-1.5, vmax=2.5, shading="flat")
+    mesh.set_gid("class-mesh")  # explained by the class patches of the legend
+    ax.plot(om, chart.onset(direction), **style.ONSET_STYLE)
+    ax.set_xlabel(style.label("Omega"))
+    ax.set_ylabel(style.label("F"))
+    ax.set_title(f"{direction} sweep: unsafe area {chart.unsafe_area(direction):.4g} (Ω·F, nondimensional)",
+                 fontsize=9)
+    style.physical_axis(ax, "x", "frequency")
+
+
+def lyapunov_chart_figure(chart, title: str | None = None):
+    """Fig. 7: the class of every (Ω, F) cell for each sweep direction (forward left, backward
+    right), in the class colours, with the onset line (the lowest unsafe F of each Ω column); one
+    legend explains the colours and the line."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.6), sharey=True)
+    for ax, d in zip(axes, style.DIRECTIONS):
+        _class_mesh(ax, chart, d)
+    axes[1].tick_params(labelleft=True)
+    handles = style.class_patches() + style.handles_of(axes[0])
+    if title:
+        fig.suptitle(title, fontsize=10)
+    leg = style.legend_below(fig, handles, ncol=5)
+    fig.text(0.5, 0.005, style.UNSAFE_DEFINITION, ha="center", va="bottom", fontsize=7)
+    style.fit_legend_below(fig, leg, pad=0.04)
+    leg.set_bbox_to_anchor((0.5, 0.03), transform=fig.transFigure)
+    return fig
+
+
+def plot_lyapunov_chart(chart, path, title: str | None = None) -> Path:
+    """``lyapunov_chart_figure`` saved (PNG/SVG by the suffix); returns the path."""
+    return save_figure(lyapunov_chart_figure(chart, title=title), path, dpi=130)
+
+
+def _outline(ax, om_edges, F_edges, mask, colour, text):
+    """The boundary of the True cells of ``mask`` (nΩ, nF) as cell edges (a single cell is a
+    rectangle, never a diamond as a contour of cell centres would draw it)."""
+    from matplotlib.collections import LineCollection
+
+    segs = []
+    m = np.pad(mask, 1, constant_values=False)
+    for i in range(mask.shape[0]):
+        for j in range(mask.shape[1]):
+            if not mask[i, j]:
+                continue
+            x0, x1, y0, y1 = om_edges[i], om_edges[i + 1], F_edges[j], F_edges[j + 1]
+            if not m[i, j + 1]:
+                segs.append([(x0, y0), (x0, y1)])
+            if not m[i + 2, j + 1]:
+                segs.append([(x1, y0), (x1, y1)])
+            if not m[i + 1, j]:
+                segs.append([(x0, y0), (x1, y0)])
+            if not m[i + 1, j + 2]:
+                segs.append([(x0, y1), (x1, y1)])
+    if segs:
+        ax.add_collection(LineCollection(segs, colors=[colour], linewidths=1.4, label=text))
+
+
+def study_charts_figure(parameter: str, charts: dict, direction: str = "backward"):
+    """Figs. 8–10 (i): the unsafe cells of each studied value on one chart (filled translucent in
+    the value's colour, outlined along cell edges), the legend giving each value's unsafe area."""
+    from matplotlib.patches import Patch
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.8, 5.0))
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    handles = []
+    for colour, (value, chart) in zip(colours, charts.items()):
+        ds = chart.dataset
+        om, F = ds["Omega"].values, ds["F"].values
+        oe, fe = _cells(om), _cells(F)
+        unsafe = chart.unsafe(direction)
+        text = f"{parameter} = {value:g}: unsafe area {chart.unsafe_area(direction):.4g}"
+        if unsafe.any():
+            ax.pcolormesh(oe, fe, np.where(unsafe.T, 1.0, np.nan), cmap=_single(colour), vmin=0, vmax=1,
+                          alpha=0.25, shading="flat", label=text)
+            _outline(ax, oe, fe, unsafe, colour, text)
+        handles.append(Patch(facecolor=colour, alpha=0.5, edgecolor=colour, label=text))
+        ax.set_xlim(oe[0], oe[-1])
+        ax.set_ylim(fe[0], fe[-1])
+    ax.set_xlabel(style.label("Omega"))
+    ax.set_ylabel(style.label("F"))
+    style.physical_axis(ax, "x", "frequency")
+    ax.set_title(f"unsafe cells ({direction} sweeps); area in Ω·F (nondimensional)", fontsize=9)
+    leg = style.legend_below(fig, handles, ncol=1)
+    fig.text(0.5, 0.005, style.UNSAFE_DEFINITION, ha="center", va="bottom", fontsize=6.5, wrap=True)
+    style.fit_legend_below(fig, leg, pad=0.04)
+    leg.set_bbox_to_anchor((0.5, 0.03), transform=fig.transFigure)
+    return fig
+
+
+def _single(colour):
+    from matplotlib.colors import ListedColormap
+
+    return ListedColormap([colour])
+
+
+def plot_study_charts(parameter: str, charts: dict, path, direction: str = "backward") -> Path:
+    """``study_charts_figure`` saved (PNG/SVG by the suffix); returns the path."""
+    return save_figure(study_charts_figure(parameter, charts, direction=direction), path, dpi=130)

@@ -1,0 +1,143 @@
+"""Verdicts on the paper's statements: the rules, stated once (``RULES``), applied by one function
+(``verdict``) to every comparison the report makes.
+
+A computed quantity is located only to its grid, so it is an *interval* (``Value``): a jump found
+between grid points F_i and F_i+1 lies in [F_i, F_i+1]; an onset first seen at grid point F_k lies
+in [F_k − ΔF, F_k]; a second jump not found on a sweep that ends at F_max lies in (F_max, ∞)
+("beyond the range", a one-sided value); a quantity that could not be computed is *missing*.
+Two intervals are *ordered* when they do not overlap (touching counts as ordered: the true values
+cannot be in the wrong order), else *tied* (this grid cannot order them).
+
+Outcomes: "yes" (reproduced), "no" (a real difference: some pair is ordered against the
+statement), "tie" (not resolved: no pair against, but a strict statement needs an order the grid
+cannot give; a finer grid decides), "missing" (a value the statement needs is missing).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+RULES = """\
+- Every computed quantity is an interval set by its grid: a jump found between grid points F_i and
+  F_i+1 lies in [F_i, F_i+1]; an onset first seen at grid point F_k lies in [F_k − ΔF, F_k]; a jump not
+  found on a sweep that ends at F_max lies in (F_max, ∞) ("beyond the range"); a quantity that
+  could not be computed is missing.
+- Two values are ordered when their intervals do not overlap, otherwise tied (the grid cannot tell
+  them apart).
+- A strict statement ("increases", "delays", "widens", "narrows", "is largest at") needs every pair
+  ordered the stated way; a non-strict one ("lower or equal", "within") accepts ties.
+- **yes**: the statement holds under these rules. **no**: some pair is ordered against the statement
+  (a real difference, not a grid effect). **tie**: nothing is against the statement, but a strict
+  statement needs an order this grid cannot resolve (a finer grid decides). **missing**: a value the
+  statement needs could not be computed.
+"""
+
+OUTCOMES = ("yes", "no", "tie", "missing")
+
+
+@dataclass(frozen=True)
+class Value:
+    """A computed quantity as an interval [lo, hi] (lo == hi: exact; hi = inf: beyond the range);
+    ``missing`` if it could not be computed. ``text`` is how the report prints it."""
+
+    lo: float = math.nan
+    hi: float = math.nan
+    text: str = "–"
+
+    @property
+    def missing(self) -> bool:
+        return math.isnan(self.lo) or math.isnan(self.hi)
+
+    @classmethod
+    def of(cls, x, resolution: float = 0.0, *, kind: str = "centred", beyond: float | None = None) -> Value:
+        """A value located to a grid of step ``resolution``: ``kind`` "centred" (a jump at the
+        midpoint x of a grid step: [x − Δ/2, x + Δ/2]), "upper" (an onset at the first unsafe grid
+        point x: [x − Δ, x]) or "exact". ``x`` None/NaN: missing, or with ``beyond`` the end of the
+        swept range, the one-sided value (beyond, ∞)."""
+        if x is None or (isinstance(x, float) and math.isnan(x)):
+            if beyond is not None:
+                return cls(float(beyond), math.inf, f"> {beyond:g} (not in the range)")
+            return cls()
+        x, r = float(x), float(resolution)
+        lo, hi = {"centred": (x - r / 2, x + r / 2), "upper": (x - r, x), "exact": (x, x)}[kind]
+        return cls(lo, hi, f"{x:.4g}")
+
+    def minus(self, other: Value) -> Value:
+        """The interval of self − other (a gap between two jumps)."""
+        if self.missing or other.missing:
+            return Value()
+        lo, hi = self.lo - other.hi, self.hi - other.lo
+        text = f"> {lo:.4g}" if math.isinf(hi) else f"{(self.lo + self.hi - other.lo - other.hi) / 2:.4g}"
+        return Value(lo, hi, text)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The outcome of one statement: ``outcome`` in OUTCOMES, ``reason`` one sentence naming
+    the values that decided it. ``holds`` is True only for "yes"."""
+
+    outcome: str
+    reason: str
+
+    @property
+    def holds(self) -> bool:
+        return self.outcome == "yes"
+
+
+def _as_value(v) -> Value:
+    return v if isinstance(v, Value) else Value.of(v, kind="exact")
+
+
+def _order(a: Value, b: Value) -> int:
+    """+1 if b is certainly above a, −1 certainly below, 0 tied (intervals overlap or both exact and equal)."""
+    if b.lo >= a.hi and (b.lo + b.hi) > (a.lo + a.hi):
+        return 1
+    if b.hi <= a.lo and (b.lo + b.hi) < (a.lo + a.hi):
+        return -1
+    return 0
+
+
+def verdict(values, *, relation: str, strict: bool = True, labels=None) -> Verdict:
+    """verdict(values, *, relation, strict=True, labels=None) -> Verdict
+
+    The one function that applies ``RULES``. ``values``: Values (or plain numbers: exact) in the
+    statement's order; ``labels``: what each is (e.g. "krnl2 = 1.3e-08"). ``relation``:
+    "increasing" / "decreasing" (consecutive pairs), "at most" / "equal" (pairs (a, b): b ≤ a, b
+    and a tied), "largest" (the first value is the largest of all; the others are the rest)."""
+    vals = [_as_value(v) for v in values]
+    labels = list(labels) if labels is not None else [f"#{i + 1}" for i in range(len(vals))]
+    shown = ", ".join(f"{lab}: {v.text}" for lab, v in zip(labels, vals))
+    missing = [lab for lab, v in zip(labels, vals) if v.missing]
+    if missing:
+        return Verdict("missing", f"no value for {', '.join(missing)} ({shown})")
+    if relation in ("increasing", "decreasing"):
+        want = 1 if relation == "increasing" else -1
+        pairs = [(labels[i], labels[i + 1], _order(vals[i], vals[i + 1])) for i in range(len(vals) - 1)]
+    elif relation in ("at most", "equal"):
+        want = -1 if relation == "at most" else 0
+        pairs = [(labels[i], labels[i + 1], _order(vals[i], vals[i + 1])) for i in range(0, len(vals) - 1, 2)]
+    elif relation == "largest":
+        want = -1  # every other value certainly below the first
+        pairs = [(labels[0], labels[i], _order(vals[0], vals[i])) for i in range(1, len(vals))]
+    else:
+        raise ValueError(f"relation {relation!r} is not increasing, decreasing, at most, equal or largest")
+    if want == 0:  # agreement: tied (overlapping) is the statement
+        against = [(a, b) for a, b, o in pairs if o != 0]
+        if against:
+            return Verdict("no", "differ by more than their grid resolution: "
+                           + "; ".join(f"{a} vs {b}" for a, b in against) + f" ({shown})")
+        return Verdict("yes", f"agree within the grid resolution ({shown})")
+    against = [(a, b) for a, b, o in pairs if o == -want]
+    ties = [(a, b) for a, b, o in pairs if o == 0]
+    if against:
+        return Verdict("no", "ordered against the statement beyond the grid resolution: "
+                       + "; ".join(f"{a} → {b}" for a, b in against) + f" ({shown})")
+    if ties and strict:
+        return Verdict("tie", "not resolved on this grid: "
+                       + "; ".join(f"{a} and {b} are within one grid step" for a, b in ties) + f" ({shown})")
+    return Verdict("yes", f"{relation} as stated" + (" (ties accepted: non-strict)" if ties else "") + f" ({shown})")
+
+
+def boolean(condition: bool, reason: str) -> Verdict:
+    """A yes/no statement that is not a comparison of grid values (a class, an existence)."""
+    return Verdict("yes" if condition else "no", reason)

@@ -45,7 +45,7 @@ MODES = {
         fig4_F=51, fig4_lyap=200, fig5_F=41, fig5_lyap=150,
         fig6_lyap=1000, fig6_periods=1000, transient=300, periods=50,
         chart_Omega=13, chart_F=11, chart_transient=100, chart_periods=20, chart_lyap=300,
-        study_Omega=7, study_F=11, study_bif_F=51, study_bif_lyap=100,
+        study_Omega=7, study_F=11, study_bif_F=51, study_bif_lyap=50,
     ),
     "full": dict(
         frf_sweep=121, frf_transient=300, frf_periods=20,
@@ -132,7 +132,8 @@ SETTING_MEANINGS = {
     "stability_Omega": "Fig. 3: Ω grid points", "fig4_F": "Fig. 4: F grid points in [0, 500]",
     "fig4_lyap": "Fig. 4: Lyapunov periods per point", "fig5_F": "Fig. 5: F grid points in [0, 8000]",
     "fig5_lyap": "Fig. 5: Lyapunov periods per point", "fig6_lyap": "Fig. 6: Lyapunov periods",
-    "fig6_periods": "Fig. 6: recorded periods (Poincaré points)", "transient": "Figs. 4–6: transient periods per point",
+    "fig6_periods": "Fig. 6: recorded periods (Poincaré points) of the chaotic case (the others: 200)",
+    "transient": "Figs. 4–6: transient periods per point",
     "periods": "Figs. 4–5: recorded periods per point", "chart_Omega": "Fig. 7: Ω grid points in [1.4, 2]",
     "chart_F": "Figs. 7: F grid points in [0, 500]", "chart_transient": "Figs. 7–10: transient periods per point",
     "chart_periods": "Figs. 7–10: recorded periods per point", "chart_lyap": "Figs. 7–10: Lyapunov periods per point",
@@ -381,7 +382,8 @@ def _fig6(fmu, run):
         for F, want in expected.items():
             system.set_parameters(Omega=OMEGA_BIF, F=F)
             r = phase_portrait(system, F, OMEGA_BIF, approach="forward", n_transient=s["transient"],
-                               n_periods=s["fig6_periods"], lyapunov={"n_periods": s["fig6_lyap"]})
+                               n_periods=s["fig6_periods"] if want == "chaotic" else 200,  # a cloud needs many points
+                               lyapunov={"n_periods": s["fig6_lyap"]})
             write_dataset(r.to_dataset(), out / "data" / f"fig6_phase_F{F:g}.nc")
             path = plot_phase(r, out / f"fig6_phase_F{F:g}.{run.fmt}")
             run.figure("fig6", path, f"Fig. 6, F = {F:g}: phase portrait and Poincaré map of y_a after a forward sweep "
@@ -646,7 +648,7 @@ def _write_report(run, checks, timings, wall, ref) -> tuple[Path, Path]:
                   tuple((c.figure, c.statement, _verdict_cell(c.outcome), c.evidence) for c in checks)),
         doc.Heading("How a verdict is decided"), doc.Para("One function (`pysweep.report.verdict.verdict`) applies "
                                                           "these rules to every comparison:"),
-        doc.Bullets(tuple(" ".join(x.split()) for x in RULES.strip().split("\n- "))),
+        doc.Bullets(tuple(" ".join(x.split()) for x in RULES.strip().removeprefix("- ").split("\n- "))),
         doc.Para(f"**Definitions.** {UNSAFE_DEFINITION[0].upper()}{UNSAFE_DEFINITION[1:]}. The unsafe area is the "
                  "number of unsafe cells of a chart times the cell area ΔΩ·ΔF, in units of Ω·F (both "
                  "nondimensional). A jump up/down is an amplitude step of at least 20 % that stands out from the "

@@ -23,7 +23,7 @@ from pysweep.paper import reproduce_paper
 
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--disable-default-apps", "--remote-debugging-port=0", "--remote-allow-origins=*"]
+         "--disable-default-apps", "--window-size=1280,1600", "--remote-debugging-port=0", "--remote-allow-origins=*"]
 
 
 def _install_chromium() -> str | None:

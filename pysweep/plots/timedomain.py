@@ -111,7 +111,9 @@ def bifurcation_figure(results: dict, *, coordinate: int = 0, jumps: dict | None
             order = np.argsort(r.values)
             v = r.values[order]
             E = r.exponents[order]
-            forced = E.shape[1] == len(r.state_names) + 1
+            rows_ok = np.isfinite(E).all(axis=1)
+            # the autonomous form's phase exponent is an exact 0.0 in every row (full or truncated spectrum)
+            forced = E.shape[1] == len(r.state_names) + 1 or bool(rows_ok.any() and (E[rows_ok] == 0.0).any(axis=1).all())
             S = _state_part(E) if forced else E
             for k in range(S.shape[1]):
                 ax2.plot(v, S[:, k], ".-", ms=2.5, lw=0.5, color=f"C{k % 10}", label=f"λ{k + 1}")

@@ -76,7 +76,7 @@ def to_markdown(doc: Document, base: Path) -> str:
         elif isinstance(b, Figure):
             p = Path(b.path)
             rel = p.relative_to(base) if p.is_relative_to(base) else p
-            out += [f"![{b.caption or p.stem}]({rel.as_posix()})", ""]
+            out += [f"![{p.stem}]({rel.as_posix()})", ""]
             if b.caption:
                 out += [f"*{b.caption}*", ""]
     return "\n".join(out)

@@ -106,7 +106,9 @@ def verdict(values, *, relation: str, strict: bool = True, labels=None) -> Verdi
     and a tied), "largest" (the first value is the largest of all; the others are the rest)."""
     vals = [_as_value(v) for v in values]
     labels = list(labels) if labels is not None else [f"#{i + 1}" for i in range(len(vals))]
-    shown = ", ".join(f"{lab}: {v.text}" for lab, v in zip(labels, vals))
+    shown = ", ".join(f"{lab}: {v.text}" for lab, v in zip(labels[:6], vals[:6]))
+    if len(vals) > 6:  # long lists (one value per chart column): the deciding pairs are named below
+        shown += f", … ({len(vals)} values)"
     missing = [lab for lab, v in zip(labels, vals) if v.missing]
     if missing:
         return Verdict("missing", f"no value for {', '.join(missing)} ({shown})")

@@ -231,7 +231,9 @@ def phase_figure(results, *, coordinate: str | None = None, title: str | None = 
         kind = style.model_kind(r)
         lab = (f"({roman[2 * k]}) ", f"({roman[2 * k + 1]}) ") if len(rs) > 1 and 2 * k + 1 < len(roman) else ("", "")
         _phase_axes(r, axes[k, 0], axes[k, 1], co, kind)
-        axes[k, 0].set_title(_phase_title(r) + "\n" + lab[0] + axes[k, 0].get_title(), fontsize=9, loc="left", pad=24)
+        what = axes[k, 0].get_title()
+        axes[k, 0].set_title("")  # the row header goes on the left title instead of the centred one
+        axes[k, 0].set_title(_phase_title(r) + "\n" + lab[0] + what, fontsize=9, loc="left", pad=24)
         axes[k, 1].set_title("\n" + lab[1] + axes[k, 1].get_title(), fontsize=9, pad=24)
     if title:
         fig.suptitle(title, fontsize=11)

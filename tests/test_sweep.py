@@ -318,7 +318,7 @@ def test_cli_bifurcation_lyapunov_figure_shows_the_spectrum(fmus, tmp_path, caps
     print(fw)
     assert fw["classes"]["periodic"] >= 10 and fw["classes"]["quasi-periodic"] >= 2
     img = mpimg.imread(fig_path)
-    assert img.shape[:2] == (1110, 1800)  # (3.4 * 2 rows + 0.6) x (6 * 2 columns) inches at 150 dpi
+    assert img.shape[:2] == (1170, 1800)  # (3.3 * 2 rows + 1.2 legend) x (6 * 2 columns) inches at 150 dpi
     assert img[..., :3].std() > 0.05  # not blank
     # rebuild the figure from the stored dataset's sweep and inspect what it draws
     ds = xr.open_dataset(out)
@@ -331,7 +331,7 @@ def test_cli_bifurcation_lyapunov_figure_shows_the_spectrum(fmus, tmp_path, caps
     fig = bifurcation_figure(res, show_poincare=True)
     top, low = fig.axes[0], fig.axes[2]
     assert len(fig.axes) == 4 and "forward" in top.get_title() and "Ω = 1.6903" in top.get_title()
-    assert "backward" in fig.axes[1].get_title() and low.get_xlabel() == "F"
+    assert "backward" in fig.axes[1].get_title() and low.get_xlabel() == "forcing amplitude F (nondimensional)"
     lines = [ln for ln in low.get_lines() if ln.get_label().startswith("λ")]
     assert [ln.get_label() for ln in lines] == [f"λ{k}" for k in range(1, 7)]
     state = np.array([np.delete(row, np.flatnonzero(row == 0.0)[0]) for row in E])
@@ -359,5 +359,6 @@ def test_phase_grid_figure_of_fig6_layout(nvai, tmp_path):
     for ax, r in zip(fig.axes[1::2], rs):
         (pts,) = ax.get_lines()
         np.testing.assert_array_equal(pts.get_xdata(), r.poincare[:, 2])  # xa at t = kT
-    assert "F = 300" in fig.axes[2].texts[0].get_text() and "after a forward sweep" in fig.axes[2].texts[0].get_text()
+    header = fig.axes[2].get_title(loc="left")  # the row header (pysweep.plots.timedomain.phase_figure)
+    assert "F = 300" in header and "after a forward sweep" in header
     assert plot_phase_grid(rs, tmp_path / "g.png").stat().st_size > 10000

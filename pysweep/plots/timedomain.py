@@ -234,7 +234,7 @@ def phase_figure(results, *, coordinate: str | None = None, title: str | None = 
         what = axes[k, 0].get_title()
         axes[k, 0].set_title("")  # the row header goes on the left title instead of the centred one
         axes[k, 0].set_title(_phase_title(r) + "\n" + lab[0] + what, fontsize=9, loc="left", pad=24)
-        axes[k, 1].set_title("\n" + lab[1] + axes[k, 1].get_title(), fontsize=9, pad=24)
+        axes[k, 1].set_title(lab[1] + axes[k, 1].get_title(), fontsize=9, pad=24)
     if title:
         fig.suptitle(title, fontsize=11)
     leg = style.legend_below(fig, style.handles_of(*axes.ravel()), ncol=3)

@@ -43,7 +43,7 @@ def test_frf_summary_and_files(frf_run, nvai):
     assert summary["sweep_points"] == 5 and summary["sweeps_not_period1"] == {"forward": 0, "backward": 0}
     fig, sw = out.with_suffix(".png"), out.with_name("frf.sweeps.nc")
     assert summary["output"] == str(out) and summary["figure"] == str(fig) and summary["sweeps_output"] == str(sw)
-    assert png_size(fig) == (1500, 930)  # 10 x 6.2 in at 150 dpi: two panels (FRF + difference)
+    assert png_size(fig) == (1350, 990)  # 9 x 6.6 in at 150 dpi: two panels (FRF + difference), legend below
     ds = xr.open_dataset(out)
     assert ds.attrs["n_harmonics"] == 1 and json.loads(ds.attrs["settings"])["F"] == 100.0
     assert float(ds["amplitude"].max()) == pytest.approx(summary["max_amplitude"], rel=1e-15)
@@ -86,7 +86,7 @@ def test_stability_summary_and_files(tmp_path, capsys, nvai):
     summary = json.loads(capsys.readouterr().out)
     assert rc == 0 and summary["success"]
     assert summary["shape"] == [31, 3] and summary["n_harmonics"] == 1 and summary["stability"] == "monodromy"
-    assert png_size(out.with_suffix(".png")) == (1950, 780)
+    assert png_size(out.with_suffix(".png")) == (1875, 840)  # 12.5 x 5.6 in at 150 dpi (pysweep.plots.hbm)
     ds = xr.open_dataset(out)
     assert ds.sizes == {"F": 31, "Omega": 3}
     assert json.loads(ds.attrs["settings"])["F"] == [0.0, 300.0, 31]

@@ -192,8 +192,13 @@ def legend_below(fig, handles, *, ncol: int = 4, fontsize: float = 8, y: float =
         if lab and not lab.startswith("_") and lab not in seen:
             seen.add(lab)
             uniq.append(h)
-    return fig.legend(handles=uniq, loc="lower center", bbox_to_anchor=(0.5, y), ncol=ncol, fontsize=fontsize,
-                      frameon=False, markerscale=markerscale)
+    leg = fig.legend(handles=uniq, loc="lower center", bbox_to_anchor=(0.5, y), ncol=ncol, fontsize=fontsize,
+                     frameon=False, markerscale=markerscale)
+    for h in leg.legend_handles:  # dots faded for density still read clearly in the key
+        if h is not None and h.__class__.__name__ == "Line2D" and h.get_linestyle() in ("None", "none", ""):
+            h.set_alpha(1.0)
+            h.set_markersize(max(h.get_markersize(), 4.0))
+    return leg
 
 
 def handles_of(*axes):

@@ -137,7 +137,9 @@ def verdict(values, *, relation: str, strict: bool = True, labels=None) -> Verdi
     if ties and strict:
         return Verdict("tie", "not resolved on this grid: "
                        + "; ".join(f"{a} and {b} are within one grid step" for a, b in ties) + f" ({shown})")
-    return Verdict("yes", f"{relation} as stated" + (" (ties accepted: non-strict)" if ties else "") + f" ({shown})")
+    phrase = {"increasing": "increasing as stated", "decreasing": "decreasing as stated",
+              "at most": "each second value at most its first, as stated", "largest": "the first value is the largest, as stated"}
+    return Verdict("yes", phrase[relation] + (" (ties accepted: non-strict)" if ties else "") + f" ({shown})")
 
 
 def boolean(condition: bool, reason: str) -> Verdict:

@@ -513,8 +513,9 @@ def _explained(c: Check, run, ref) -> Check:
         return c
     grid = {"tie": "grid resolution: the values lie within one grid step, so this grid cannot order them; "
                    "a finer grid decides",
-            "no": "a real difference: the values are ordered against the statement by more than the grid step, "
-                  "so a finer grid would not reverse it unless the computed quantity itself moves",
+            "no": "a real difference at this grid and these settings: the values are ordered against the statement "
+                  "by more than the grid step; a sweep hands its state from point to point, so a finer step or a "
+                  "longer transient can still move a jump (compare the full mode)",
             "missing": "a value the statement needs could not be computed (see the evidence)"}[c.outcome]
     if run.mode == "quick":
         grid += "; this is the quick grid (`pysweep paper --full` uses the paper's resolution)"

@@ -3,10 +3,10 @@
 The public API, re-exported here and imported on first use (so that ``import pysweep`` stays fast):
 
 - build: ``build_fmu``, ``compile_model``, ``simulate``
-- time domain (any FMI 2.0 co-simulation FMU): ``FMUSystem``, ``open_system``, ``StroboscopicMap``,
-  ``periodic_orbit``, ``bifurcation``, ``run_column``, ``phase_portrait``, ``find_extrema``,
-  ``detect_jumps``, ``sweep_jumps``, ``lyapunov_spectrum``, ``floquet_spectrum``,
-  ``lyapunov_along_sweep``, ``classify``, ``TwinRuns``
+- time domain (any FMI 2.0/3.0 FMU, co-simulation or model exchange): ``FMUSystem``, ``open_system``,
+  ``StroboscopicMap``, ``periodic_orbit``, ``stroboscopic_period``, ``bifurcation``, ``run_column``,
+  ``phase_portrait``, ``find_extrema``, ``detect_jumps``, ``sweep_jumps``, ``lyapunov_spectrum``,
+  ``floquet_spectrum``, ``classify``, ``TwinRuns``
 - harmonic balance: ``ModelFunctions``, ``FMUModelFunctions``, ``HBMProblem``,
   ``frequency_response``, ``force_response``, ``select_harmonics``, ``stability_chart``
 - charts and studies: ``lyapunov_chart``, ``parametric_study``, ``reproduce_paper``
@@ -26,17 +26,17 @@ _EXPORTS = {
     "BuildError": "pysweep.errors", "FMICallError": "pysweep.errors", "InputError": "pysweep.errors",
     "ModelicaError": "pysweep.errors", "PysweepError": "pysweep.errors",
     "ToolchainError": "pysweep.errors", "UnknownNameError": "pysweep.errors",
-    "FMUSystem": "pysweep.system", "open_system": "pysweep.system", "StroboscopicMap": "pysweep.system",
-    "periodic_orbit": "pysweep.system",
+    "FMUSystem": "pysweep.system", "open_system": "pysweep.system", "StroboscopicMap": "pysweep.periodic",
+    "periodic_orbit": "pysweep.periodic", "stroboscopic_period": "pysweep.periodic",
     "bifurcation": "pysweep.sweep", "run_column": "pysweep.sweep", "phase_portrait": "pysweep.sweep",
     "find_extrema": "pysweep.sampling", "detect_jumps": "pysweep.jumps", "sweep_jumps": "pysweep.jumps",
     "lyapunov_spectrum": "pysweep.lyapunov", "floquet_spectrum": "pysweep.lyapunov",
-    "lyapunov_along_sweep": "pysweep.lyapunov", "classify": "pysweep.lyapunov", "TwinRuns": "pysweep.lyapunov",
+    "classify": "pysweep.lyapunov", "TwinRuns": "pysweep.lyapunov",
     "ModelFunctions": "pysweep.modelfunctions", "FMUModelFunctions": "pysweep.modelfunctions",
     "HBMProblem": "pysweep.hbm.residual", "frequency_response": "pysweep.hbm.frf",
     "force_response": "pysweep.hbm.frf", "select_harmonics": "pysweep.hbm.frf", "frf_analysis": "pysweep.hbm.frf",
     "stability_chart": "pysweep.hbm.charts",
-    "lyapunov_chart": "pysweep.charts", "parametric_study": "pysweep.studies", "reproduce_paper": "pysweep.paper",
+    "lyapunov_chart": "pysweep.lyapunov_chart", "parametric_study": "pysweep.studies", "reproduce_paper": "pysweep.paper",
 }
 __all__ = sorted(_EXPORTS) + ["__version__"]
 

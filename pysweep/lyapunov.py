@@ -18,9 +18,17 @@ with θ' = Ω. Its Jacobian is block-triangular, [[∂f/∂x, ∂f/∂θ], [0, 0
 form", Alabi et al. 2023 Sec. 4.3). For an autonomous FMU (no forcing frequency) the N exponents
 are the whole spectrum (the flow direction gives the numerically ~0 one).
 
-Classification (model spec, "Analysis conventions"), with λ₁ the largest exponent of the
-N-dimensional part and ``tol`` the tolerance: chaotic if λ₁ > tol; periodic if λ₁ < −tol;
-quasi-periodic if |λ₁| ≤ tol (the rest negative; two zero exponents in the autonomous form).
+Classification (the one rule, ``classify``), with ``tol`` the tolerance and the spectrum of the
+N-dimensional part (the forcing-phase exponent of a forced system is not part of it):
+
+1. autonomous system only: if every exponent is < −tol the motion is an **equilibrium**;
+   otherwise the exponent nearest 0 belongs to the flow direction and is removed (it is 0
+   exactly, and its estimate is not evidence of a torus).
+2. of the remaining exponents count n₊ (> tol) and n₀ (|λ| ≤ tol): **hyperchaotic** if n₊ ≥ 2,
+   **chaotic** if n₊ = 1, **quasi-periodic** if n₀ ≥ 1, else **periodic**.
+
+For a forced system this is the model spec's rule on λ₁ (chaotic if λ₁ > tol, periodic if
+λ₁ < −tol, else quasi-periodic) with hyperchaos told apart; charts count hyperchaotic as chaotic.
 If the estimate's spread (max − min of the running estimate over the last half of the blocks)
 of λ₁ exceeds tol the class is still given but ``status`` says "unconverged".
 """
@@ -41,7 +49,8 @@ DEFAULT_TOL = 2e-3
 class TwinRuns:
     """TwinRuns(system, n_twins=None): the base ``system`` plus ``n_twins`` (default N) clones of
     it, created once and reused (sweeps call ``lyapunov_spectrum`` per point with the same twins).
-    Parameters are copied from the base at every ``sync_parameters``."""
+    The twins are separate instances: the caller's system is only read (its parameters, copied
+with ``configure`` at every ``sync_parameters``, and its state when no start state is given)."""
 
     def __init__(self, system: FMUSystem, n_twins: int | None = None):
         self.system = system
@@ -50,7 +59,7 @@ class TwinRuns:
 
     def sync_parameters(self):
         for s in (self.base, *self.twins):
-            s.parameters = dict(self.system.parameters)
+            s.configure(self.system.parameters)
 
     @property
     def n_steps(self):
@@ -65,18 +74,33 @@ class TwinRuns:
             s.close()
 
 
-def classify(state_exponents, tol: float = DEFAULT_TOL) -> str:
-    """classify(state_exponents, tol=2e-3) -> "periodic" | "quasi-periodic" | "chaotic"
+CLASSES = ("equilibrium", "periodic", "quasi-periodic", "chaotic", "hyperchaotic")
 
-    From the exponents of the N-dimensional part (the phase exponent excluded), λ₁ = the largest:
-    chaotic if λ₁ > tol, periodic if λ₁ < −tol, else quasi-periodic.
+
+def classify(state_exponents, tol: float = DEFAULT_TOL, *, autonomous: bool = False) -> str:
+    """classify(state_exponents, tol=2e-3, *, autonomous=False) -> one of ``CLASSES``
+
+    The rule of the module docstring: for an autonomous system an all-negative spectrum is an
+    equilibrium, else the exponent nearest 0 (the flow direction) is removed; then n₊ ≥ 2
+    hyperchaotic, n₊ = 1 chaotic, n₀ ≥ 1 quasi-periodic, else periodic (n₊: exponents > tol,
+    n₀: |λ| ≤ tol). ``state_exponents`` excludes the forcing-phase exponent of a forced system.
     """
-    lam = float(np.max(state_exponents))
-    if lam > tol:
+    lam = np.asarray(state_exponents, dtype=float).reshape(-1)
+    if lam.size == 0 or not np.all(np.isfinite(lam)):
+        raise InputError("the exponents are empty or not finite", value=lam.tolist(),
+                         rule="at least one finite exponent", fix="classify a successful spectrum")
+    if not tol > 0:
+        raise InputError(f"tol = {tol!r} is not positive", value=tol, rule="tol > 0", fix="tol=2e-3")
+    if autonomous:
+        if np.all(lam < -tol):
+            return "equilibrium"
+        lam = np.delete(lam, int(np.argmin(np.abs(lam))))
+    n_pos = int(np.sum(lam > tol))
+    if n_pos >= 2:
+        return "hyperchaotic"
+    if n_pos == 1:
         return "chaotic"
-    if lam < -tol:
-        return "periodic"
-    return "quasi-periodic"
+    return "quasi-periodic" if np.any(np.abs(lam) <= tol) else "periodic"
 
 
 def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | None = None,
@@ -134,7 +158,7 @@ def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | Non
             omega = sysm.parameter_value(omega_name)
         elif omega_name is not None:
             for s in (twins.base, *twins.twins):
-                s.parameters[omega_name] = float(omega)
+                s.set_parameters(**{omega_name: float(omega)})
         if not (omega > 0):
             raise InputError(f"omega = {omega!r} is not positive", value=omega, rule="omega > 0",
                              fix="e.g. omega=1.6903")
@@ -165,7 +189,7 @@ def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | Non
     try:
         if n_tr:
             base.reinit(x, t)
-            base.advance_to(t + n_tr * T)
+            base.advance_to(t + n_tr * T, max_step=1000 * T)
             x, t = base.state, base.t
     except FMICallError as exc:
         return _failed(f"transient failed: {exc}", k_exp, forced, tol, x, twins, steps0, reinit0, t_wall)
@@ -232,14 +256,14 @@ def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | Non
         phase_index = pos
     else:
         exps, spread, phase_index = lam_sorted, spread_sorted, None
-    cls = classify(lam_sorted, tol)
+    cls = classify(lam_sorted, tol, autonomous=not forced) if np.all(np.isfinite(lam_sorted)) else "failed"
     if status == "ok" and spread_sorted[0] > tol:
         status = "unconverged"
         message = (f"spread of the largest exponent over the last blocks {spread_sorted[0]:.2g} > tol {tol:g}; "
                    "average longer (n_periods)")
     settings = dict(omega=omega, period=None if forced else T, t_transient=t_transient, n_transient=n_tr,
                     n_periods=n_periods, dt=dt, d0=d0, n_blocks=n_blocks, tol=tol, t0=t0, n_exponents=k_exp,
-                    tolerance=sysm.tolerance)
+                    tolerance=sysm.tolerance, **sysm.settings)
     return LyapunovResult(exponents=exps, state_exponents=lam_sorted, spread=spread, block_exponents=blocks,
                           history=history, phase_index=phase_index, classification=cls, tol=tol,
                           t_average=k_done * dt, n_intervals=k_done, final_state=x,
@@ -285,22 +309,3 @@ def _failed(message, N, forced, tol, x, twins, steps0, reinit0, t_wall):
                           final_state=np.asarray(x, float), n_steps=twins.n_steps - steps0,
                           n_reinits=twins.n_reinits - reinit0, wall_time=time.perf_counter() - t_wall,
                           success=False, status="failed", message=message)
-
-
-def lyapunov_along_sweep(sweep_result, system: FMUSystem, **kwargs) -> tuple[np.ndarray, np.ndarray]:
-    """lyapunov_along_sweep(sweep_result, system, **kwargs) -> (exponents (n, M), classes (n,))
-
-    Spectra at every computed point of a finished sweep, each started from that point's
-    post-transient state (``transient_state``) with n_transient=0, the point's parameter set on
-    ``system`` (``lyapunov_spectrum`` keywords). Twin instances are created once.
-    """
-    twins = TwinRuns(system, n_twins=kwargs.get("n_exponents"))
-    r = sweep_result
-    exps, classes = [], []
-    omega = r.settings.get("omega")
-    for i in np.flatnonzero(r.done):
-        system.set_parameters(**{r.parameter: r.values[i]})
-        res = lyapunov_spectrum(twins, state=r.transient_state[i], n_transient=0, omega=omega, **kwargs)
-        exps.append(res.exponents)
-        classes.append(res.classification)
-    return np.array(exps), np.array(classes)

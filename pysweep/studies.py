@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 
 from pysweep.build import build_fmu
-from pysweep.charts import lyapunov_chart
 from pysweep.errors import InputError
 from pysweep.jumps import sweep_jumps
+from pysweep.lyapunov_chart import lyapunov_chart
 from pysweep.plots_charts import plot_study_charts
 from pysweep.plots_timedomain import plot_bifurcation
 from pysweep.sweep import bifurcation
@@ -116,7 +116,7 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
         grid = np.linspace(0, 500, 251) if bifurcation_F is None else np.asarray(bifurcation_F, float)
         with FMUSystem(fmu, tolerance=tolerance) as system:
             for v in values:
-                system.set_parameters(**parameters, **{parameter: v, "Omega": bifurcation_omega})
+                system.configure({**parameters, parameter: v, "Omega": bifurcation_omega})
                 bifs[v] = bifurcation(system, grid, "F", direction="both", omega=bifurcation_omega,
                                       n_transient=n_transient, n_periods=n_periods, progress=progress)
                 jumps[v] = {d: sweep_jumps(r, **(jump_settings or {})) for d, r in bifs[v].items()}

@@ -14,6 +14,7 @@ previous run's ``end_state`` reproduces the single run bit for bit (every point 
 """
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -22,18 +23,16 @@ import xarray as xr
 
 from pysweep.errors import FMICallError, InputError, UnknownNameError
 from pysweep.lyapunov import TwinRuns, floquet_spectrum, lyapunov_spectrum
+from pysweep.periodic import DEFAULT_PERIOD_ATOL, DEFAULT_PERIOD_GATE, DEFAULT_PERIOD_RTOL, PERIOD_CHECKS, stroboscopic_period
 from pysweep.results import PhaseResult, SweepResult, write_dataset
-from pysweep.sampling import find_extrema, period_of, spread_of
-from pysweep.system import FMUSystem, periodic_orbit
+from pysweep.sampling import find_extrema
+from pysweep.system import FMUSystem
 
 FREQUENCY_NAMES = ("Omega", "omega")
 DEFAULT_N_TRANSIENT = 300
 DEFAULT_N_PERIODS = 100
 DEFAULT_SAMPLES_PER_PERIOD = 16
-DEFAULT_PERIOD_RTOL = 1e-3
-DEFAULT_PERIOD_ATOL = 1e-6
-DEFAULT_PERIOD_GATE = 0.1
-PERIOD_CHECKS = ("floquet", "direct")
+TRANSIENT_CHUNK = 1000  # periods per doStep of a transient (the FMU solver's step budget is per call)
 
 
 def default_coordinate(system: FMUSystem) -> str:
@@ -85,97 +84,7 @@ def _check_values(values):
     return v
 
 
-def stroboscopic_period(system: FMUSystem | None, points, x_start=None, period: float | None = None, *,
-                        max_period: int = 16, rtol: float = DEFAULT_PERIOD_RTOL,
-                        atol: float = DEFAULT_PERIOD_ATOL, check: str = "floquet",
-                        gate: float = DEFAULT_PERIOD_GATE, t0: float = 0.0, return_orbit: bool = False):
-    """stroboscopic_period(system, points, x_start=None, period=None, *, max_period=16, rtol=1e-3,
-    atol=1e-6, check="floquet", gate=0.1, t0=0.0, return_orbit=False) -> (k, multiplier[, orbit])
-
-    The period (in forcing periods) of the attractor a recording has reached; 0 = not periodic.
-    ``points`` (n, N): the recorded stroboscopic states (one per period, phase t0), ``x_start``: the
-    state the point started from (its hand-off state), ``period``: the forcing period T.
-
-    Rule (every threshold a keyword):
-
-    1. direct: k_d = ``period_of(points, rtol, atol=atol·S)`` with S = max(|x_start|, |points|):
-       the points repeat after k_d periods to rtol relative, or to the absolute floor atol·S (a
-       motion decayed to rest relative to where the point started is period 1).
-    2. check="floquet" (forced systems): take k = k_d, or if k_d = 0 the smallest k whose k-step
-       spread over the last half of the record is ≤ gate (relative) and still shrinking (its
-       maximum over the last quarter of the record below that over the first); find the fixed point x* of
-       P^k from the last point by shooting (``system.periodic_orbit``) and its Floquet
-       multipliers. It counts only if shooting converges within ‖x* − P_last‖∞ ≤ gate·max|P|
-       (Newton can land on a coexisting orbit far away, e.g. a stable period-7 orbit beside the
-       torus at F = 320, Ω = 1.6903). Then k is the period iff |μ|max < 1 (an unstable orbit is not the
-       attractor, however close the record still is to it) and, when k_d = 0, the record
-       approaches x* (max distance over its last quarter < over its first quarter: a slowly
-       decaying transient, e.g. near a Neimark–Sacker point where |μ| → 1). k is then reduced to
-       the orbit's minimal period (x* = P^d(x*) for a divisor d of k: a spiral converging to a
-       period-1 orbit that turns ≈ 1/6 per period repeats after 6 periods to rtol and passes step
-       1 as "period 6"). If shooting does not converge the direct result stands.
-
-    Why: near a bifurcation the transient decays like |μ|^n with |μ| → 1 (critical slowing
-    down), so any fixed transient length misplaces where periodicity is lost or regained; the
-    Floquet check places it where |μ|max crosses 1, independent of the transient length.
-
-    Returns k and max|μ| of the orbit found, as a fixed point of P^k (NaN if none was computed);
-    with ``return_orbit`` also the ``PeriodicOrbit`` when it is the attractor (k > 0), else None.
-    """
-    result = _stroboscopic_period(system, points, x_start, period, max_period=max_period, rtol=rtol, atol=atol,
-                                  check=check, gate=gate, t0=t0)
-    return result if return_orbit else result[:2]
-
-
-def _stroboscopic_period(system, points, x_start, period, *, max_period, rtol, atol, check, gate, t0):
-    if check not in PERIOD_CHECKS:
-        raise InputError(f"period check {check!r} is not one of {PERIOD_CHECKS}", value=check,
-                         rule="period_check = 'floquet' | 'direct'", fix="period_check='floquet'")
-    p = np.asarray(points, float)
-    x0 = p[0] if x_start is None else np.asarray(x_start, float)
-    top = max(float(np.max(np.abs(p))) if p.size else 0.0, float(np.max(np.abs(x0))))
-    k_d = period_of(p, max_period=max_period, rtol=rtol, atol=atol * top)
-    if check == "direct" or system is None or period is None or len(p) < 2:
-        return k_d, float("nan"), None
-    k = k_d
-    if k == 0:
-        half = p[len(p) // 2 :]
-
-        def settling(j):  # small and still shrinking: max over the last quarter < the first
-            if spread_of(half, j) > gate:
-                return False
-            e = np.max(np.abs(p[j:] - p[:-j]), axis=1)
-            q = len(e) // 4
-            return q < 2 or np.max(e[-q:]) < np.max(e[:q])
-
-        k = next((j for j in range(1, min(max_period, len(half) - 1) + 1) if settling(j)), 0)
-        if k == 0:
-            return 0, float("nan"), None
-    s = np.maximum(np.max(np.abs(p), axis=0), np.abs(x0))
-    s = np.maximum(s, 1e-6 * top) if top > 0 else np.ones_like(s)
-    orbit = periodic_orbit(system, p[-1], period, k, t0=t0, scale=s)
-    ptop = float(np.max(np.abs(p)))
-    if not orbit.converged or np.max(np.abs(orbit.state - p[-1])) > gate * ptop:
-        return k_d, float("nan"), None  # none found, or another (coexisting) orbit far from the record
-    mu = orbit.max_modulus
-    if not mu < 1.0:
-        return 0, mu, None
-    for d in (j for j in range(1, k) if k % j == 0):  # the minimal period: a spiral converging to a
-        system.reinit(orbit.state, t0)               # period-1 orbit with rotation ≈ 1/6 per period
-        system.advance_to(t0 + d * period)           # repeats after 6 periods to rtol
-        if np.max(np.abs(system.state - orbit.state) / s) <= 1e-5:
-            mu, k = mu ** (d / k), d
-            break
-    if k_d == 0:
-        sub = p[(len(p) - 1) % k :: k]
-        d = np.max(np.abs(sub - orbit.state) / s, axis=1)
-        q = len(d) // 4
-        if q >= 2 and not np.max(d[-q:]) < np.max(d[:q]):
-            return 0, mu, None
-    return k, mu, orbit
-
-
-def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "forward",
+def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "forward",
           omega: float | None = None, omega_name: str | None = None, period: float | None = None,
           t_transient: float | None = None, n_transient: int = DEFAULT_N_TRANSIENT,
           n_periods: int = DEFAULT_N_PERIODS, samples_per_period: int = DEFAULT_SAMPLES_PER_PERIOD,
@@ -261,7 +170,7 @@ def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "
                     n_periods=n_periods, samples_per_period=m, coordinates=list(coords),
                     initial_state=x.tolist(), tolerance=system.tolerance, max_period=max_period,
                     period_rtol=period_rtol, period_atol=period_atol, period_check=period_check,
-                    period_gate=period_gate, lyapunov=lyapunov)
+                    period_gate=period_gate, lyapunov=lyapunov, **system.settings)
 
     n = len(v)
     arrays = dict(
@@ -314,7 +223,7 @@ def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "
             try:
                 system.reinit(x, 0.0)
                 if ntr:
-                    system.advance_to(ntr * T)
+                    system.advance_to(ntr * T, max_step=TRANSIENT_CHUNK * T)
                 buf[0] = system.state_and_derivative()
                 times = T * (ntr + np.arange(1, n_periods * m + 1) / m)
                 system.record(times, buf[1:])
@@ -385,6 +294,24 @@ def sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "
     result = make_result(status, message)
     flush(status, message)
     return result
+
+
+def _leaves_parameters_as_found(function):
+    """The wrapped analysis restores the caller's parameter set when it returns or raises (it sets
+    the swept parameter point by point; every run re-initialises, so nothing else carries over)."""
+
+    @functools.wraps(function)
+    def wrapper(system, *args, **kwargs):
+        saved = dict(system.parameters)
+        try:
+            return function(system, *args, **kwargs)
+        finally:
+            system.configure(saved)
+
+    return wrapper
+
+
+sweep = _leaves_parameters_as_found(_sweep)
 
 
 def bifurcation(system: FMUSystem, values, parameter: str = "F", *, direction: str = "both",
@@ -499,11 +426,11 @@ def run_column(system: FMUSystem, F_values, omega: float, *, parameter: str = "F
                       spread=None if r.lyapunov_spread is None else r.lyapunov_spread[order],
                       classification=None if r.lyapunov_class is None else r.lyapunov_class[order],
                       multiplier=None if r.multiplier is None else r.multiplier[order],
-                      done=r.done[order], status=r.status)
+                      done=r.done[order], status=r.status, message=r.message)
     return out
 
 
-def phase_portrait(system: FMUSystem, F: float | None = None, omega: float | None = None, *,
+def _phase_portrait(system: FMUSystem, F: float | None = None, omega: float | None = None, *,
                    parameter: str = "F", approach: str = "forward", n_approach: int = 51,
                    state=None, n_transient: int = DEFAULT_N_TRANSIENT, n_periods: int = 200,
                    samples_per_period: int = 64, lyapunov: dict | None = None, max_period: int = 16,
@@ -547,7 +474,7 @@ def phase_portrait(system: FMUSystem, F: float | None = None, omega: float | Non
     system.set_parameters(**{parameter: F})
     system.reinit(state, 0.0)
     if ntr:
-        system.advance_to(ntr * T)
+        system.advance_to(ntr * T, max_step=TRANSIENT_CHUNK * T)
     x_start = system.state
     times = T * (ntr + np.arange(1, n_periods * m + 1) / m)
     buf = np.empty((len(times), 2 * system.n_states))
@@ -564,7 +491,11 @@ def phase_portrait(system: FMUSystem, F: float | None = None, omega: float | Non
         cls = "periodic" if per else "not periodic"
     settings = dict(F=F, parameter=parameter, omega=omega, approach=approach, n_approach=n_approach,
                     n_transient=n_transient, n_periods=n_periods, samples_per_period=m, lyapunov=lyapunov,
-                    period_rtol=period_rtol, period_atol=period_atol, period_check=period_check)
+                    period_rtol=period_rtol, period_atol=period_atol, period_check=period_check,
+                    **system.settings)
     return PhaseResult(times, buf, pts, tuple(system.state_names), per, cls, lres, True, "ok",
                        f"{cls}, stroboscopic period {per}", settings, str(system.fmu_path),
                        dict(system.parameters), multiplier=mult)
+
+
+phase_portrait = _leaves_parameters_as_found(_phase_portrait)

@@ -1,75 +1,70 @@
 """An FMU instance as a small steppable dynamical system: the one interface every time-domain
 algorithm of pysweep uses (sweeps, Poincaré maps, Lyapunov spectra).
 
-``FMUSystem(fmu)`` loads a Co-Simulation FMU once (FMI 2.0 through direct ctypes calls into the
-binary; FMI 3.0 through FMPy's ``FMU3Slave``) and offers, in the spirit of ChaosTools'
+``FMUSystem(fmu, interface=None, states=None)`` opens any FMI 2.0 or 3.0 FMU through the FMI
+access layer (``pysweep.fmi``) and offers, in the spirit of ChaosTools'
 ``step!/reinit!/set_state!/set_parameter!``:
 
-- ``reinit(state=None, t=0.0)``: ``fmiReset`` → set parameters → set the states as *start values*
-  → initialise at time ``t``. This is how a state is set on any FMU whose states accept start
-  values; it also restarts the FMU's integrator.
-- ``set_parameters(**values)``: by name; takes effect at the next ``reinit`` (``set_state`` and all
-  algorithms re-initialise per point, so tunable and fixed parameters behave alike).
-- ``state`` / ``set_state(x)``; ``advance(dt)`` (one ``doStep``); ``record(times, out)``: doSteps
-  to the given communication points, writing the recorded variables straight into a preallocated
-  numpy array (no Python objects per step); ``read(names)``.
-- ``snapshot()`` / ``restore(snapshot)``: ``fmiGetFMUstate``/``fmiSetFMUstate`` (bit-identical
-  continuation, integrator memory included).
-- ``clone()``: another instance of the same FMU (twin runs).
+- ``configure(parameters)``: the full parameter set (replaces; names the FMU lacks are refused);
+  ``set_parameters(**values)`` updates the named ones. Both take effect at the next ``reinit``.
+- ``reinit(state=None, t=0.0)``: reset the FMU (re-instantiate it if the reset fails), apply the
+  parameters, set the state and initialise at time ``t``. Every re-initialisation starts from a
+  reset, so a point never depends on what ran before it, failed calls included.
+- ``state`` / ``set_state(x)``; ``advance(dt)``; ``advance_to(t_end, max_step=None)``;
+  ``record(times, out)`` writes ``[x (N), dx/dt (N)]`` at the given times into a preallocated
+  array (no Python objects per step on the co-simulation path); ``read(names)``.
+- ``snapshot()`` / ``restore(snapshot)``: the FMU state (co-simulation: ``GetFMUstate``,
+  bit-identical continuation; model exchange: the continuous state, time and step-size memory).
+- ``clone()``: another instance of the same FMU, parameters and interface (twin runs).
 
-The recorded vector of ``record`` is ``[states (N), their derivatives (N)]`` in state order.
+Interfaces: ``interface="co-simulation"`` steps the FMU with its own solver (``doStep``);
+``"model-exchange"`` integrates the FMU's derivatives with pysweep's DOP853
+(``pysweep.fmi.integrate``). Default (``interface=None``): co-simulation when the FMU's solver is
+the project's own (the FMU's generationTool says pysweep) or the FMU has no Model Exchange
+interface; otherwise model exchange, so that an exporter's co-simulation step (maybe fixed-step
+Euler) does not decide the answer. ``interface_reason`` says which rule chose it; ``settings``
+carries both into every result.
 """
 from __future__ import annotations
 
-import atexit
-import ctypes
-import os
-import shutil
-import tempfile
-import threading
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
-from fmpy.fmi3 import FMU3Slave
 
 from pysweep.build import build_fmu
 from pysweep.errors import FMICallError, InputError, PysweepError, UnknownNameError
-from pysweep.results import PeriodicOrbit
+from pysweep.fmi import FMUFile, MEIntegrator, open_instance
 
-_c_double_p = ctypes.c_void_p  # we pass raw addresses
-
-_UNZIP_CACHE: dict[tuple[str, int, int], str] = {}
-_UNZIP_LOCK = threading.Lock()
+CS, ME = "co-simulation", "model-exchange"
 
 
-def _cleanup_unzipped() -> None:
-    for d in list(_UNZIP_CACHE.values()):
-        shutil.rmtree(d, ignore_errors=True)
-
-
-atexit.register(_cleanup_unzipped)
-
-
-def _unzip(fmu_path: Path) -> str:
-
-    st = fmu_path.stat()
-    key = (str(fmu_path.resolve()), st.st_mtime_ns, st.st_size)
-    with _UNZIP_LOCK:
-        d = _UNZIP_CACHE.get(key)
-        if d is None or not os.path.isdir(d):
-            d = extract(str(fmu_path), unzipdir=tempfile.mkdtemp(prefix="pysweep-fmu-"))
-            _UNZIP_CACHE[key] = d
-    return d
+def choose_interface(info, interface: str | None = None) -> tuple[str, str]:
+    """choose_interface(info, interface=None) -> (interface, reason): the rule of the module
+    docstring."""
+    if interface is not None:
+        if interface not in (CS, ME):
+            raise InputError(f"interface {interface!r} is not {CS} or {ME}", value=interface,
+                             rule=f"interface = '{CS}' | '{ME}'", fix=f"--interface {CS}")
+        if interface not in info.identifiers:
+            raise InputError(f"the FMU has no {interface} interface (it has: {', '.join(info.interfaces)})",
+                             value=interface, rule="an interface the FMU provides",
+                             fix=f"--interface {info.interfaces[0]}")
+        return interface, "requested"
+    if CS in info.identifiers and (info.is_pysweep or ME not in info.identifiers):
+        return CS, ("default: the FMU's co-simulation solver is pysweep's own" if info.is_pysweep
+                    else "default: the FMU has no model-exchange interface")
+    if ME in info.identifiers:
+        return ME, (f"default: pysweep's DOP853 on the model-exchange interface (the FMU comes from "
+                    f"{info.generation_tool or 'another exporter'}, whose co-simulation solver pysweep does not know)")
+    raise InputError("the FMU has neither a co-simulation nor a model-exchange interface", value=None,
+                     rule="an FMI 2.0/3.0 FMU with CS or ME", fix="re-export the FMU")
 
 
 @dataclass(frozen=True)
 class Snapshot:
-    """An FMU state (``fmiGetFMUstate``) with the system time and the owner's id; restore it only
-    into the instance that made it (``FMUSystem.restore``). ``serialized`` holds the bytes when
-    the FMU can serialise its state (they can be stored and deserialised later)."""
+    """An FMU state with the system time and the owner's id; restore it only into the instance
+    that made it (``FMUSystem.restore``). ``serialized`` holds the bytes when the FMU can serialise
+    its state (they can be restored into another instance of the same FMU)."""
 
     handle: object
     t: float
@@ -78,190 +73,162 @@ class Snapshot:
 
 
 class FMUSystem:
-    """FMUSystem(fmu, *, parameters=None, tolerance=1e-8, state_names=None, instance_name=None)
+    """FMUSystem(fmu, *, parameters=None, tolerance=1e-8, states=None, interface=None,
+    instance_name=None)
 
-    A Co-Simulation FMU as a steppable system (see the module docstring).
+    An FMU as a steppable system (see the module docstring).
 
     Keywords:
-        fmu: path of a ``.fmu`` file (FMI 2.0 or 3.0 with Co-Simulation).
-        parameters: ``{name: value}`` applied at every ``reinit`` (default: the FMU's start values).
-        tolerance: relative tolerance passed to ``fmiSetupExperiment`` /
-            ``fmi3EnterInitializationMode`` (default 1e-8).
-        state_names: the continuous states, in order (default: the states of the
-            ``ModelStructure/Derivatives`` list of the model description, in that order).
+        fmu: path of a ``.fmu`` file (FMI 2.0 or 3.0, co-simulation and/or model exchange), or an
+            ``FMUFile``.
+        parameters: ``{name: value}``, the full parameter set applied at every ``reinit`` (names
+            not given keep the FMU's start values; default none).
+        tolerance: relative tolerance (FMU's ``SetupExperiment`` / ``EnterInitializationMode``;
+            rtol = atol of pysweep's DOP853 for model exchange) (default 1e-8).
+        states: the continuous states, in order (default: the states whose derivatives the model
+            description lists, in its order). A co-simulation FMU that declares no derivatives can
+            name any variable with a settable start value; the derivatives are then estimated
+            from the samples. ``state_names`` is the same keyword under its older name.
+        interface: "co-simulation" | "model-exchange" | None (the default rule, module docstring).
         instance_name: FMI instance name (default: the model identifier plus a counter).
 
     Attributes:
-        state_names: tuple of N state names; derivative_names: tuple of N derivative names.
-        parameter_names: tuple of the names ``set_parameters`` accepts.
-        n_states: N. t: current time. parameters: dict of the parameters applied at ``reinit``.
-        n_steps, n_reinits: cost counters (doStep calls, re-initialisations).
+        file (``FMUFile``), info (``ModelInfo``), fmu_path, fmi_version, interface,
+        interface_reason, state_names, derivative_names, parameter_names, n_states, t,
+        parameters (dict of the values applied at ``reinit``), n_steps, n_reinits,
+        n_reinstantiations.
 
     Raises:
-        InputError: the file is missing, is not an FMU, has no Co-Simulation interface, lists no
-            state derivatives, or its states cannot be set as start values.
-        UnknownNameError: a parameter name the FMU does not have.
+        InputError: the file is missing or not an FMU, the interface is absent, the states cannot
+            be set, model exchange on an FMU with event indicators.
+        UnknownNameError: a parameter or state name the FMU does not have.
     """
 
     _counter = 0
 
     def __init__(self, fmu, *, parameters: dict | None = None, tolerance: float = 1e-8,
-                 state_names: list[str] | None = None, instance_name: str | None = None,
-                 _template: FMUSystem | None = None):
-        if _template is not None:
-            self.fmu_path = _template.fmu_path
-            self.model_description = _template.model_description
-            self._unzipdir = _template._unzipdir
-        else:
-            self.fmu_path = Path(fmu)
-            if not self.fmu_path.is_file():
-                raise InputError(f"no FMU file at {str(fmu)!r}", value=str(fmu),
-                                 rule="the path of an existing .fmu file",
-                                 fix="build one with pysweep build / pysweep.build.builder.build_fmu, or fix the path")
-
-            try:
-                self.model_description = read_model_description(str(self.fmu_path))
-            except Exception as exc:  # not a zip, no XML, XSD failure
-                raise InputError(f"{str(fmu)!r} is not a readable FMU: {exc}", value=str(fmu),
-                                 rule="an FMI 2.0/3.0 .fmu (zip with modelDescription.xml)",
-                                 fix="check the file; `fmpy validate` reports what is wrong") from exc
-            if self.model_description.coSimulation is None:
-                raise InputError(
-                    f"{self.fmu_path.name} has no Co-Simulation interface (FMI {self.model_description.fmiVersion},"
-                    " Model Exchange only)", value=str(self.fmu_path),
-                    rule="pysweep's time-domain analyses step the FMU with doStep (Co-Simulation)",
-                    fix="export the model as a Co-Simulation FMU (e.g. pysweep build) ")
-            self._unzipdir = _unzip(self.fmu_path)
-        md = self.model_description
-        self.fmi_version = md.fmiVersion
+                 states: list[str] | None = None, interface: str | None = None,
+                 instance_name: str | None = None, state_names: list[str] | None = None):
+        self.file = fmu if isinstance(fmu, FMUFile) else FMUFile(fmu)
+        self.info = info = self.file.info
+        self.fmu_path = self.file.path
+        self.fmi_version = info.fmi_version
         self.tolerance = float(tolerance)
         if not (self.tolerance > 0 and np.isfinite(self.tolerance)):
             raise InputError(f"tolerance {tolerance!r} is not a positive number", value=tolerance,
                              rule="0 < tolerance", fix="e.g. tolerance=1e-8")
-        self._vars = {v.name: v for v in md.modelVariables}
-        self._resolve_states(state_names)
-        settable = [v for v in md.modelVariables
-                    if v.causality in ("parameter", "input") and v.type in ("Real", "Float64")
-                    and v.variability in ("fixed", "tunable", "continuous")]
-        self._param_vr = {v.name: v.valueReference for v in settable}
-        self.parameter_names = tuple(self._param_vr)
+        self.interface, self.interface_reason = choose_interface(info, interface)
+        self._me = self.interface == ME
+        if self._me and info.n_event_indicators:
+            raise InputError(f"{self.fmu_path.name} has {info.n_event_indicators} event indicators; pysweep's "
+                             "model-exchange driver handles no state events", value=info.n_event_indicators,
+                             rule="model exchange only for FMUs without event indicators",
+                             fix="use interface='co-simulation'")
+        self._resolve_states(states if states is not None else state_names)
+        self.parameter_names = info.settable
+        self._param_vr = {n: info.variables[n].vr for n in self.parameter_names}
         self.parameters: dict[str, float] = {}
-        if _template is not None:
-            self.parameters = dict(_template.parameters)
-        if parameters:
-            self.set_parameters(**parameters)
+        self.configure(parameters or {})
         FMUSystem._counter += 1
-        self.instance_name = instance_name or f"{md.coSimulation.modelIdentifier}_{FMUSystem._counter}"
-        self._instantiate()
+        self.instance_name = instance_name or f"{info.identifiers[self.interface]}_{FMUSystem._counter}"
         self.t = 0.0
-        self.n_steps = 0
-        self.n_reinits = 0
-        self._initialised = False
+        self.n_steps = self.n_reinits = self.n_reinstantiations = 0
+        self._pkey = None
+        self._inst = None
+        self._instantiate()
         self.reinit()
 
     # ------------------------------------------------------------------ set-up
-    def _resolve_states(self, state_names):
-        md = self.model_description
-        ders = [u.variable for u in md.derivatives]
-        by_state = {d.derivative.name: d for d in ders if d.derivative is not None}
-        if state_names is None:
+    def _resolve_states(self, names):
+        info = self.info
+        by_state = dict(zip(info.states, info.derivatives))
+        if names is None:
             if not by_state:
                 raise InputError(
                     f"{self.fmu_path.name} lists no state derivatives (ModelStructure/Derivatives)",
                     value=str(self.fmu_path),
-                    rule="pysweep needs the continuous states and their derivatives to set and sample the state",
-                    fix="pass state_names=[...] of states whose derivatives the FMU lists")
-            state_names = list(by_state)
-        # a co-simulation FMU need not list derivatives: any variable with a settable start value
-        # may be named as a state; its time derivative is then estimated from the samples
-        startable = [n for n, v in self._vars.items() if v.causality not in ("parameter", "calculatedParameter",
-                     "independent") and v.start is not None and v.initial in (None, "exact", "approx")]
-        missing = [s for s in state_names if s not in by_state and s not in startable]
-        if missing:
-            raise UnknownNameError(missing[0], "state", list(by_state) or startable)
-        self.state_names = tuple(state_names)
-        self.has_derivatives = all(s in by_state for s in state_names)
-        self.derivative_names = tuple(by_state[s].name if s in by_state else None for s in state_names)
-        self.n_states = len(state_names)
-        bad = [s for s in state_names if self._vars[s].start is None
-               or self._vars[s].initial not in (None, "exact", "approx")]
-        if bad:
-            raise InputError(
-                f"the states {bad} of {self.fmu_path.name} cannot be set as start values",
-                value=bad, rule="every state needs a start value with initial='exact' or 'approx'",
-                fix="give the states start values (fixed=true in Modelica) and re-export the FMU")
-        self.state_vr = np.array([self._vars[s].valueReference for s in state_names], dtype=np.uint32)
-        self.derivative_vr = (np.array([self._vars[d].valueReference for d in self.derivative_names], dtype=np.uint32)
-                              if self.has_derivatives else self.state_vr.copy())  # placeholder reads
-        self.default_state = np.array([float(self._vars[s].start) for s in state_names])
+                    rule="pysweep needs the continuous states to set and sample the state",
+                    fix="name them: states=[...] (CLI --states NAME,...)")
+            names = list(info.states)
+        names = list(names)
+        if self._me:
+            if sorted(names) != sorted(info.states):
+                bad = next((n for n in names if n not in by_state), None)
+                if bad is not None:
+                    raise UnknownNameError(bad, "state", list(info.states))
+                raise InputError(f"model exchange needs all continuous states {list(info.states)}, got {names}",
+                                 value=names, rule="a permutation of the FMU's continuous states",
+                                 fix="omit states= (the FMU's order) or list every state")
+            self._perm = np.array([info.states.index(n) for n in names])
+        else:
+            missing = [s for s in names if s not in by_state and s not in info.startable]
+            if missing:
+                raise UnknownNameError(missing[0], "state", list(by_state) or list(info.startable))
+            bad = [s for s in names if info.variables[s].start is None
+                   or info.variables[s].initial not in (None, "exact", "approx")]
+            if bad:
+                raise InputError(
+                    f"the states {bad} of {self.fmu_path.name} cannot be set as start values",
+                    value=bad, rule="every state needs a start value with initial='exact' or 'approx'",
+                    fix="give the states start values (fixed=true in Modelica) and re-export the FMU, "
+                        "or use interface='model-exchange'")
+        self.state_names = tuple(names)
+        self.n_states = len(names)
+        self.has_derivatives = all(s in by_state for s in names)
+        self.derivative_names = tuple(by_state.get(s) for s in names)
+        v = info.variables
+        self.state_vr = np.array([v[s].vr for s in names], dtype=np.uint32)
+        self.derivative_vr = (np.array([v[d].vr for d in self.derivative_names], dtype=np.uint32)
+                              if self.has_derivatives else self.state_vr.copy())  # NaN-filled on reading
+        self.default_state = np.array([0.0 if v[s].start is None else float(v[s].start) for s in names])
         self._velocity_map = None
 
     def _instantiate(self):
-        md = self.model_description
-        if md.fmiVersion.startswith("2"):
-
-            self._slave = FMU2Slave(guid=md.guid, unzipDirectory=self._unzipdir,
-                                    modelIdentifier=md.coSimulation.modelIdentifier,
-                                    instanceName=self.instance_name)
-            self._slave.instantiate()
-            self._c = self._slave.component
-            fn = self._slave._functions
-
-            def proto(name, *args):
-                addr = ctypes.cast(fn[name], ctypes.c_void_p).value
-                return ctypes.CFUNCTYPE(ctypes.c_int, *args)(addr)
-
-            vp, sz, dbl, i = ctypes.c_void_p, ctypes.c_size_t, ctypes.c_double, ctypes.c_int
-            self._doStep = proto("fmi2DoStep", vp, dbl, dbl, i)
-            self._getReal = proto("fmi2GetReal", vp, vp, sz, vp)
-            self._setReal = proto("fmi2SetReal", vp, vp, sz, vp)
-            self._reset = proto("fmi2Reset", vp)
-            self._setup = proto("fmi2SetupExperiment", vp, i, dbl, dbl, i, dbl)
-            self._enter = proto("fmi2EnterInitializationMode", vp)
-            self._exit = proto("fmi2ExitInitializationMode", vp)
-            self._v3 = False
-        elif md.fmiVersion.startswith("3"):
-
-            self._slave = FMU3Slave(instantiationToken=md.instantiationToken, unzipDirectory=self._unzipdir,
-                                    modelIdentifier=md.coSimulation.modelIdentifier,
-                                    instanceName=self.instance_name)
-            self._slave.instantiate()
-            self._c = self._slave.instance
-            self._v3 = True
-        else:
-            raise InputError(f"FMI version {md.fmiVersion} is not supported", value=md.fmiVersion,
-                             rule="FMI 2.0 or 3.0 Co-Simulation", fix="export an FMI 2.0 Co-Simulation FMU")
+        if self._inst is not None:
+            self._inst.free()
+        self._inst = open_instance(self.file, self.interface, self.instance_name)
+        self._fresh = True
         self._rec_vr = np.concatenate([self.state_vr, self.derivative_vr]).astype(np.uint32)
         self._state_buf = np.zeros(self.n_states)
         self._rec_buf = np.zeros(2 * self.n_states)
-        self._state_vr_addr = self.state_vr.ctypes.data
-        self._state_buf_addr = self._state_buf.ctypes.data
-        self._pkey = None  # reinit's cache of the parameter value references and values
+        if self._me:
+            self._ode = MEIntegrator(self._inst, self.tolerance)
+            self._x = np.zeros(self.n_states)  # in FMU order
 
-    def _check(self, function: str, status: int) -> None:
-        if status > 1:  # fmi2Warning = 1 is fine
-            self._initialised = False
-            raise FMICallError(function, status,
-                               f"{function} returned status {status} at t = {self.t:.17g} "
-                               f"({self.fmu_path.name}, parameters {self.parameters})")
+    @property
+    def settings(self) -> dict:
+        """What a result must record about how the FMU was driven."""
+        return {"interface": self.interface, "interface_reason": self.interface_reason,
+                "states": list(self.state_names), "fmi_version": self.fmi_version,
+                "integrator": "pysweep DOP853 (scipy), rtol = atol = tolerance" if self._me
+                else "the FMU's own (doStep)"}
 
     # ------------------------------------------------------------------ parameters
-    def set_parameters(self, **values: float) -> None:
-        """set_parameters(**values): set parameters by name; effective at the next ``reinit``
-        (``set_state`` re-initialises). Raises UnknownNameError for a name the FMU lacks, and
-        InputError for a non-finite value."""
+    def _checked(self, values: dict) -> dict:
+        out = {}
         for name, value in values.items():
             if name not in self._param_vr:
                 raise UnknownNameError(name, "parameter", list(self._param_vr))
-            v = float(value)
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                v = float("nan")
             if not np.isfinite(v):
                 raise InputError(f"parameter {name} = {value!r} is not finite", value=value,
                                  rule="parameters are finite real numbers", fix=f"e.g. --set {name}=1.0")
-            self.parameters[name] = v
+            out[name] = v
+        return out
 
-    def set_parameter(self, name: str, value: float) -> None:
-        """set_parameter(name, value): ``set_parameters(**{name: value})``."""
-        self.set_parameters(**{name: value})
+    def configure(self, parameters: dict | None = None) -> None:
+        """configure(parameters): replace the full parameter set (names not given return to the
+        FMU's start values); effective at the next ``reinit``. Raises UnknownNameError /
+        InputError (non-finite) and then changes nothing."""
+        self.parameters = self._checked(dict(parameters or {}))
+
+    def set_parameters(self, **values: float) -> None:
+        """set_parameters(**values): update the named parameters (the others keep their values);
+        effective at the next ``reinit``. Errors as ``configure``."""
+        self.parameters = {**self.parameters, **self._checked(values)}
 
     def parameter_value(self, name: str) -> float:
         """The value a parameter has at the next ``reinit`` (set value, else the FMU's start)."""
@@ -269,20 +236,15 @@ class FMUSystem:
             return self.parameters[name]
         if name not in self._param_vr:
             raise UnknownNameError(name, "parameter", list(self._param_vr))
-        return float(self._vars[name].start)
+        start = self.info.variables[name].start
+        return float("nan") if start is None else float(start)
 
     # ------------------------------------------------------------------ state
     def reinit(self, state=None, t: float = 0.0) -> None:
-        """reinit(state=None, t=0.0): reset the FMU, apply ``parameters``, set ``state`` (shape
-        (N,); default the FMU's start values) as start values and initialise at time ``t``.
-        The FMU's integrator restarts (fresh step-size selection)."""
-        items = tuple(self.parameters.items())
-        if items != self._pkey:  # rebuild the value-reference/value arrays only when they change
-            self._pkey = items
-            self._np = len(items)
-            self._pvr = np.array([self._param_vr[n] for n, _ in items] + self.state_vr.tolist(), dtype=np.uint32)
-            self._pval = np.array([v for _, v in items] + [0.0] * self.n_states, dtype=float)
-        n_set = self._np
+        """reinit(state=None, t=0.0): reset the FMU (re-instantiate it if the reset fails), apply
+        ``parameters``, set ``state`` (shape (N,); default the FMU's start values) and initialise at
+        time ``t``. The integrator restarts (fresh step-size selection)."""
+        x = None
         if state is not None:
             x = np.asarray(state, dtype=float).reshape(-1)
             if x.shape != (self.n_states,):
@@ -292,39 +254,33 @@ class FMUSystem:
             if not np.isfinite(x).all():
                 raise InputError("state contains non-finite values", value=x.tolist(),
                                  rule="finite state", fix="the run diverged; check the parameters")
+        items = tuple(self.parameters.items())
+        if items != self._pkey:  # rebuild the value-reference/value arrays only when they change
+            self._pkey = items
+            self._np = len(items)
+            self._pvr = np.array([self._param_vr[n] for n, _ in items] + self.state_vr.tolist(), dtype=np.uint32)
+            self._pval = np.array([v for _, v in items] + [0.0] * self.n_states, dtype=float)
+        n_set = self._np
+        if x is not None and not self._me:  # co-simulation: states are set as start values
             self._pval[n_set:] = x
             n_set += self.n_states
         t = float(t)
-        if self._v3:
-            s = self._slave
-            if self._initialised:
-                s.reset()
-            if n_set:
-                s.setFloat64(self._pvr[:n_set].tolist(), self._pval[:n_set].tolist())
-            s.enterInitializationMode(tolerance=self.tolerance, startTime=t)
-            s.exitInitializationMode()
-        else:
-            c = self._c
-            if self._initialised:
-                st = self._reset(c)
-                if st > 1:
-                    self._check("fmi2Reset", st)
-            self._initialised = False
-            st = self._setup(c, 1, self.tolerance, t, 0, 0.0)
-            if st > 1:
-                self._check("fmi2SetupExperiment", st)
-            if n_set:
-                st = self._setReal(c, self._pvr.ctypes.data, n_set, self._pval.ctypes.data)
-                if st > 1:
-                    self._check("fmi2SetReal", st)
-            st = self._enter(c)
-            if st > 1:
-                self._check("fmi2EnterInitializationMode", st)
-            st = self._exit(c)
-            if st > 1:
-                self._check("fmi2ExitInitializationMode", st)
-        self._initialised = True
+        if not self._fresh:
+            try:
+                self._inst.reset()
+            except FMICallError:
+                self._instantiate()
+                self.n_reinstantiations += 1
+        self._fresh = False
         self.t = t
+        self._inst.initialize(self.tolerance, t, self._pvr.ctypes.data, self._pval.ctypes.data, n_set)
+        if self._me:
+            self._ode.restart()
+            if x is None:
+                st = self._inst.get_states(self._x.ctypes.data, self.n_states)
+                self._inst.check("GetContinuousStates", st)
+            else:
+                self._x[self._perm] = x
         self.n_reinits += 1
 
     def set_state(self, state, t: float | None = None) -> None:
@@ -334,17 +290,17 @@ class FMUSystem:
     @property
     def state(self) -> np.ndarray:
         """The state vector, shape (N,), a fresh copy."""
-        if self._v3:
-            self._get(self.state_vr, self._state_buf)
-        else:
-            st = self._getReal(self._c, self._state_vr_addr, self.n_states, self._state_buf_addr)
-            if st > 1:
-                self._check("fmi2GetReal", st)
+        if self._me:
+            return self._x[self._perm].copy()
+        self._get(self.state_vr, self._state_buf)
         return self._state_buf.copy()
 
     def state_and_derivative(self) -> np.ndarray:
         """[x (N), dx/dt (N)] at the current time, shape (2N,); dx/dt is NaN if the FMU does not
         list the states' derivatives."""
+        if self._me:
+            dx = self._ode.rhs(self.t, self._x)
+            return np.concatenate([self._x[self._perm], dx[self._perm]])
         self._get(self._rec_vr, self._rec_buf)
         out = self._rec_buf.copy()
         if not self.has_derivatives:
@@ -352,10 +308,10 @@ class FMUSystem:
         return out
 
     def _get(self, vr: np.ndarray, out: np.ndarray) -> None:
-        if self._v3:
-            out[:] = self._slave.getFloat64(vr.tolist())
-        else:
-            self._check("fmi2GetReal", self._getReal(self._c, vr.ctypes.data, len(vr), out.ctypes.data))
+        if self._me:  # the FMU must see the current (t, x) before its variables are read
+            self._ode.rhs(self.t, self._x)
+        self._inst.check("GetReal", self._inst.get_reals(vr.ctypes.data, len(vr), out.ctypes.data),
+                         f"t = {self.t:.17g}")
 
     def read(self, names) -> np.ndarray:
         """read(names): current values of the named Real variables, shape (len(names),)."""
@@ -365,10 +321,10 @@ class FMUSystem:
         return out
 
     def value_reference(self, name: str) -> int:
-        v = self._vars.get(name)
+        v = self.info.variables.get(name)
         if v is None:
-            raise UnknownNameError(name, "variable", list(self._vars))
-        return v.valueReference
+            raise UnknownNameError(name, "variable", list(self.info.variables))
+        return v.vr
 
     def state_index(self, name: str) -> int:
         """Index of a state by name (raises UnknownNameError listing the states)."""
@@ -378,26 +334,42 @@ class FMUSystem:
             raise UnknownNameError(name, "state", list(self.state_names)) from None
 
     # ------------------------------------------------------------------ stepping
+    def _fail(self, exc: FMICallError):
+        """Re-raise an FMU failure with where it happened; the next ``reinit`` resets."""
+        raise FMICallError(exc.function, exc.status, f"{exc.message} at t = {self.t:.17g} ({self.fmu_path.name}, "
+                           f"parameters {self.parameters})") from None
+
     def advance(self, dt: float) -> None:
-        """advance(dt): one ``doStep`` from ``t`` to ``t + dt`` (dt > 0)."""
+        """advance(dt): from ``t`` to ``t + dt`` (dt > 0): one ``doStep`` (co-simulation) or one
+        DOP853 integration (model exchange)."""
         t = self.t
-        if self._v3:
-            self._slave.doStep(t, dt)
-        else:
-            st = self._doStep(self._c, t, dt, 1)
-            if st:
-                self._check("fmi2DoStep", st)
+        try:
+            if self._me:
+                self._x = self._ode.advance(self._x, t, t + dt)
+            else:
+                st = self._inst.do_step(t, dt)
+                if st > 1:
+                    self._inst.check("DoStep", st, f"from t = {t:.17g}, step {dt:.17g}")
+        except FMICallError as exc:
+            self._fail(exc)
         self.t = t + dt
         self.n_steps += 1
 
-    def advance_to(self, t_end: float) -> None:
-        """advance_to(t_end): one ``doStep`` to exactly ``t_end`` (no-op if t_end == t)."""
-        if t_end > self.t:
-            self.advance(t_end - self.t)
-            self.t = float(t_end)
+    def advance_to(self, t_end: float, max_step: float | None = None) -> None:
+        """advance_to(t_end, max_step=None): to exactly ``t_end`` (no-op if t_end <= t), in one step,
+        or in equal steps of at most ``max_step`` (long transients: each ``doStep`` stays within
+        the FMU solver's step budget)."""
+        t0 = self.t
+        if not t_end > t0:
+            return
+        n = 1 if max_step is None else max(1, int(np.ceil((t_end - t0) / max_step - 1e-9)))
+        for k in range(1, n + 1):
+            target = t_end if k == n else t0 + (t_end - t0) * k / n
+            self.advance(target - self.t)
+            self.t = float(target)
 
     def record(self, times, out: np.ndarray) -> None:
-        """record(times, out): doStep to each communication point ``times[k]`` (increasing, all
+        """record(times, out): step to each communication point ``times[k]`` (increasing, all
         > t) and write ``[x (N), dx/dt (N)]`` there into ``out[k]``.
 
         ``out`` is a preallocated C-contiguous float64 array of shape (len(times), 2N). The step
@@ -409,31 +381,37 @@ class FMUSystem:
             raise InputError(f"record buffer has shape {out.shape}/{out.dtype}", value=out.shape,
                              rule=f"a C-contiguous float64 array of shape ({n}, {2 * self.n_states})",
                              fix="allocate with np.empty((len(times), 2*n_states))")
-        if self._v3:
-            for k in range(n):
-                self.advance(times[k] - self.t)
-                self.t = float(times[k])
-                out[k] = self._slave.getFloat64(self._rec_vr.tolist())
+        if n == 0:
             return
-        c, dostep, getreal = self._c, self._doStep, self._getReal
-        vr, nvr = self._rec_vr.ctypes.data, len(self._rec_vr)
-        base, stride = out.ctypes.data, out.strides[0]
         tl = times.tolist()
         hl = np.diff(np.concatenate([[self.t], times])).tolist()
         if min(hl) <= 0:
             raise InputError("record times must increase and lie after the current time",
                              value=(self.t, tl[0]), rule="t < times[0] < times[1] < ...",
                              fix="pass a strictly increasing time grid starting after system.t")
+        dostep, getreal = self._inst.raw_do_step, self._inst.raw_get_reals
+        if dostep is None or getreal is None:  # model exchange, FMI 3 co-simulation
+            for k in range(n):
+                self.advance(tl[k] - self.t)
+                self.t = tl[k]
+                out[k] = self.state_and_derivative()
+            return
+        c = self._inst.c
+        vr, nvr = self._rec_vr.ctypes.data, len(self._rec_vr)
+        base, stride = out.ctypes.data, out.strides[0]
         t = self.t
         try:
             for k in range(n):
                 st = dostep(c, t, hl[k], 1)
                 if st:
-                    self._check("fmi2DoStep", st)
+                    self._inst.check("fmi2DoStep", st, f"from t = {t:.17g}, step {hl[k]:.17g}")
                 t = tl[k]
                 st = getreal(c, vr, nvr, base + k * stride)
                 if st:
-                    self._check("fmi2GetReal", st)
+                    self._inst.check("fmi2GetReal", st)
+        except FMICallError as exc:
+            self.t = t
+            self._fail(exc)
         finally:
             self.t = t
             self.n_steps += n
@@ -443,33 +421,42 @@ class FMUSystem:
 
     # ------------------------------------------------------------------ snapshots, clones
     def snapshot(self, serialize: bool = False) -> Snapshot:
-        """snapshot(serialize=False): the FMU state (``fmiGetFMUstate``) and ``t``; with
-        ``serialize`` also its bytes. Restore with ``restore``. Needs canGetAndSetFMUstate."""
-        if not self.model_description.coSimulation.canGetAndSetFMUstate:
+        """snapshot(serialize=False): the FMU state and ``t``; with ``serialize`` also its bytes.
+        Restore with ``restore``. Co-simulation needs canGetAndSetFMUstate."""
+        if self._me:
+            data = np.concatenate([self._x, [np.nan if self._ode.h is None else self._ode.h]])
+            return Snapshot(data.copy(), self.t, id(self), data.tobytes() if serialize else None)
+        if not self.info.can_get_set_state.get(CS):
             raise PysweepError(f"{self.fmu_path.name} cannot get/set its FMU state",
                                fix="use state / set_state (re-initialisation) instead")
-        h = self._slave.getFMUstate()
-        ser = bytes(self._slave.serializeFMUstate(h)) if serialize else None
+        h = self._inst.get_state()
+        ser = self._inst.serialize(h) if serialize else None
         return Snapshot(h, self.t, id(self), ser)
 
     def restore(self, snap: Snapshot) -> None:
-        """restore(snap): ``fmiSetFMUstate`` of a snapshot of this instance (or its bytes)."""
-        if snap.owner != id(self):
-            if snap.serialized is None:
-                raise InputError("snapshot belongs to another FMU instance", value=snap.owner,
-                                 rule="restore a snapshot into the instance that made it",
-                                 fix="take it with snapshot(serialize=True) to move it between instances")
-            h = self._slave.deSerializeFMUstate(snap.serialized)
+        """restore(snap): a snapshot of this instance (or its bytes, from another instance)."""
+        if snap.owner != id(self) and snap.serialized is None:
+            raise InputError("snapshot belongs to another FMU instance", value=snap.owner,
+                             rule="restore a snapshot into the instance that made it",
+                             fix="take it with snapshot(serialize=True) to move it between instances")
+        if self._me:
+            data = snap.handle if snap.owner == id(self) else np.frombuffer(snap.serialized, dtype=float)
+            if data.shape != (self.n_states + 1,):
+                raise InputError("the snapshot is not one of this FMU", value=data.shape,
+                                 rule=f"{self.n_states} states + step size", fix="restore into a clone")
+            self._x = np.array(data[:-1])
+            self._ode.h = None if np.isnan(data[-1]) else float(data[-1])
         else:
-            h = snap.handle
-        self._slave.setFMUstate(h)
+            h = snap.handle if snap.owner == id(self) else self._inst.deserialize(snap.serialized)
+            self._inst.set_state(h)
         self.t = snap.t
-        self._initialised = True
+        self._fresh = False
 
     def clone(self) -> FMUSystem:
-        """clone(): a new instance of the same FMU with the same parameters and tolerance."""
-        return FMUSystem(None, tolerance=self.tolerance, state_names=list(self.state_names),
-                         _template=self)
+        """clone(): a new instance of the same FMU with the same parameters, interface, states and
+        tolerance."""
+        return FMUSystem(self.file, parameters=self.parameters, tolerance=self.tolerance,
+                         states=list(self.state_names), interface=self.interface)
 
     def velocity_index(self, name: str) -> int | None:
         """Index of the state equal to d(name)/dt (e.g. ``va`` for ``xa``), found by probing the
@@ -494,17 +481,9 @@ class FMUSystem:
 
     def close(self) -> None:
         """Free the FMU instance (the object is unusable afterwards)."""
-        s = getattr(self, "_slave", None)
-        if s is not None:
-            try:
-                s.terminate()
-            except Exception:
-                pass
-            try:
-                s.freeInstance()
-            except Exception:
-                pass
-            self._slave = None
+        inst, self._inst = getattr(self, "_inst", None), None
+        if inst is not None:
+            inst.free()
 
     def __enter__(self):
         return self
@@ -513,134 +492,8 @@ class FMUSystem:
         self.close()
 
     def __repr__(self) -> str:
-        return (f"FMUSystem({self.fmu_path.name}, states={list(self.state_names)}, t={self.t:g}, "
-                f"parameters={self.parameters})")
-
-
-class StroboscopicMap:
-    """StroboscopicMap(system, period): the period-``period`` map of a periodically forced system,
-    x_{k+1} = P(x_k), one ``doStep`` per application.
-
-    ``step(n=1)`` advances n periods and returns the state (N,); ``orbit(n)`` returns the n
-    points, shape (n, N). Time stays on the grid t0 + k·period (computed as multiples, no drift).
-    """
-
-    def __init__(self, system: FMUSystem, period: float):
-        if not period > 0:
-            raise InputError(f"period {period!r} is not positive", value=period, rule="period > 0",
-                             fix="pass 2*pi/omega")
-        self.system, self.period = system, float(period)
-        self.k = 0
-        self.t0 = system.t
-
-    def step(self, n: int = 1) -> np.ndarray:
-        for _ in range(n):
-            self.k += 1
-            self.system.advance_to(self.t0 + self.k * self.period)
-        return self.system.state
-
-    def orbit(self, n: int) -> np.ndarray:
-        times = self.t0 + self.period * np.arange(self.k + 1, self.k + n + 1)
-        out = np.empty((n, 2 * self.system.n_states))
-        self.system.record(times, out)
-        self.k += n
-        return out[:, : self.system.n_states].copy()
-
-
-def periodic_orbit(system: FMUSystem, x0, period: float, k: int = 1, *, t0: float = 0.0, scale=None,
-                   d0: float = 1e-6, h_min: float | None = None, xtol: float = 1e-7, max_iter: int = 8):
-    """periodic_orbit(system, x0, period, k=1, *, t0=0.0, scale=None, d0=1e-6, h_min=None, xtol=1e-7,
-    max_iter=8) -> PeriodicOrbit
-
-    A fixed point of the k-fold stroboscopic map P^k (x ↦ the state k·period after ``reinit(x, t0)``)
-    by Newton's method (shooting), and its Floquet multipliers: the eigenvalues of the monodromy
-    matrix ∂P^k/∂x, approximated by forward differences of N + 1 runs per iteration
-    (x and x + δ_j e_j, δ_j = max(d0·scale_j, h_min); base and perturbed runs are re-initialised
-    alike, so the integrator's errors largely cancel). Only ``reinit``/``advance_to``/``state`` are
-    used: any periodically forced FMU works; ``t0`` sets the forcing phase.
-
-    ``h_min`` (default 1e4 × the system's tolerance) bounds the differences from below: FMI 2 passes
-    one tolerance, which FMUs (ours included) also apply as an absolute error bound, so a
-    difference quotient with step δ carries an error ~tolerance/δ. Measured at rest (F = 0, where
-    the exact multipliers are exp(λT) of the linearisation, |μ|max = 0.600194): δ = 1e-12 gives
-    1.32 (a false instability), δ = 1e-6 gives 0.59921, δ ≥ 1e-4 gives 0.60016–0.60019.
-
-    Keywords:
-        x0: start guess (N,), e.g. the last stroboscopic point of a recording.
-        scale: positive magnitude per state (N,) for the difference steps and the convergence test
-            (default max(|x0_j|, 1e-6·‖x0‖∞), or 1 if x0 = 0).
-        xtol: converged when every Newton step |dx_j| ≤ xtol·scale_j (default 1e-7).
-        max_iter: Newton iterations (default 8); from the third on, a residual that has not
-            halved stops the iteration (not converging).
-
-    Returns:
-        PeriodicOrbit(state, multipliers (N,) complex, sorted by modulus descending, max_modulus,
-        converged, iterations, residual = max_j |P^k(x)_j − x_j| / scale_j, n_runs). Not converged
-        (e.g. near a fold, where ∂P^k/∂x − I is singular, or a diverging run) is data:
-        ``converged=False`` with the last iterate. The system is left at the end of the last run.
-    """
-
-    if not (period > 0 and np.isfinite(period)):
-        raise InputError(f"period {period!r} is not positive", value=period, rule="period > 0",
-                         fix="pass 2*pi/omega")
-    k = int(k)
-    if k < 1:
-        raise InputError(f"k = {k} is not a whole number ≥ 1", value=k, rule="k ≥ 1", fix="k=1")
-    x = np.asarray(x0, dtype=float).reshape(-1).copy()
-    N = system.n_states
-    if x.shape != (N,):
-        raise InputError(f"x0 has shape {x.shape}, the FMU has {N} states", value=x.shape,
-                         rule=f"({N},) in state order {system.state_names}", fix="pass a state vector")
-    if scale is None:
-        top = float(np.max(np.abs(x)))
-        s = np.maximum(np.abs(x), 1e-6 * top) if top > 0 else np.ones(N)
-    else:
-        s = np.asarray(scale, dtype=float).reshape(-1)
-        if s.shape != (N,) or not np.all(s > 0):
-            raise InputError("scale must be N positive numbers", value=np.asarray(scale).tolist(),
-                             rule=f"shape ({N},), every entry > 0", fix="e.g. the largest |x_j| seen")
-    if h_min is None:
-        h_min = 1e4 * float(getattr(system, "tolerance", 0.0))
-    t_end = t0 + k * float(period)
-    n_runs = 0
-
-    def P(y):
-        nonlocal n_runs
-        system.reinit(y, t0)
-        system.advance_to(t_end)
-        n_runs += 1
-        return system.state
-
-    J = np.eye(N)
-    converged, it, residual = False, 0, np.inf
-    try:
-        for it in range(1, max_iter + 1):
-            px = P(x)
-            previous, residual = residual, float(np.max(np.abs(px - x) / s))
-            if it >= 3 and residual > 0.5 * previous:
-                break  # not converging (no orbit nearby, or a fold where ∂P/∂x − I is singular)
-            for j in range(N):
-                h = max(d0 * s[j], h_min)
-                e = x.copy()
-                e[j] += h
-                J[:, j] = (P(e) - px) / h
-            if not np.all(np.isfinite(J)):
-                break
-            dx = np.linalg.solve(J - np.eye(N), x - px)
-            x = x + dx
-            if not np.all(np.isfinite(x)):
-                break
-            if np.all(np.abs(dx) <= xtol * s):
-                converged = True
-                residual = float(np.max(np.abs(P(x) - x) / s))
-                break
-    except (FMICallError, np.linalg.LinAlgError):
-        converged = False
-    mu = np.linalg.eigvals(J) if np.all(np.isfinite(J)) else np.full(N, np.nan + 0j)
-    mu = mu[np.argsort(-np.abs(mu), kind="stable")]
-    return PeriodicOrbit(state=x, multipliers=mu, max_modulus=float(np.abs(mu[0])), converged=converged,
-                         iterations=it, residual=residual, n_runs=n_runs, period=float(period), k=k)
-
+        return (f"FMUSystem({self.fmu_path.name}, {self.interface}, states={list(self.state_names)}, "
+                f"t={self.t:g}, parameters={self.parameters})")
 
 def open_system(fmu=None, *, model: str | None = None, parameters: dict | None = None,
                 tolerance: float = 1e-8) -> FMUSystem:

@@ -2,7 +2,7 @@
 twin runs everywhere (a second method: Floquet exponents vs Lyapunov exponents)."""
 import numpy as np
 
-from pysweep.charts import lyapunov_chart
+from pysweep.lyapunov_chart import lyapunov_chart
 
 GRID = dict(omegas=np.linspace(1.45, 1.95, 3), F_values=np.linspace(100, 400, 7), n_transient=150, n_periods=20,
             n_lyapunov=300, workers=2)

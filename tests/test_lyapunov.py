@@ -63,7 +63,7 @@ def test_nvai_regimes_of_fig6(fmus, F, n_points, expected):
         assert lam[0] < -0.05
         # on a periodic orbit the spectrum is the Floquet exponents ln|mu_i| / T: shooting and
         # twin runs are two different computations of the same six numbers
-        from pysweep.system import periodic_orbit
+        from pysweep.periodic import periodic_orbit
 
         o = periodic_orbit(s, x, 2 * np.pi / OMEGA)
         floquet = np.sort(np.log(np.abs(o.multipliers)) / (2 * np.pi / OMEGA))[::-1]

@@ -6,7 +6,8 @@ import pytest
 from pysweep.errors import InputError
 from pysweep.sampling import find_extrema, hermite_coefficients, period_of, spread_of, stroboscopic
 from pysweep.sweep import sweep
-from pysweep.system import FMUSystem, periodic_orbit
+from pysweep.periodic import periodic_orbit
+from pysweep.system import FMUSystem
 from tests.oracles import linear_free_response
 
 

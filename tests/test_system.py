@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from pysweep.errors import InputError, UnknownNameError
-from pysweep.system import FMUSystem, StroboscopicMap
+from pysweep.periodic import StroboscopicMap
+from pysweep.system import FMUSystem
 from tests.oracles import linear_free_response, reference_solution
 
 
@@ -135,5 +136,10 @@ def test_bad_inputs_give_clear_errors(fmus, tmp_path, linear):
                 b = text.index("</CoSimulation>") + len("</CoSimulation>")
                 data = (text[:a] + text[b:]).encode()
             zout.writestr(item, data)
-    with pytest.raises(InputError, match="no Co-Simulation"):
-        FMUSystem(me_only)
+    with pytest.raises(InputError, match="no co-simulation interface"):
+        FMUSystem(me_only, interface="co-simulation")
+    with pytest.raises(InputError, match="is not co-simulation or model-exchange"):
+        FMUSystem(fmus["linear"], interface="cs")
+    # ... which the default rule drives through its model-exchange interface instead
+    with FMUSystem(me_only) as s:
+        assert s.interface == "model-exchange" and "default" in s.interface_reason

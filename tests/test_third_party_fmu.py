@@ -45,7 +45,8 @@ def test_lyapunov_exponents_of_a_foreign_fmu(third_party_fmu):
     lam = r.state_exponents
     print("exponents", lam)
     assert abs(lam.sum() - (-2 * ZETA * W)) < 1e-9
-    assert np.all(np.abs(lam - (-ZETA * W)) < 1e-2) and r.classification == "periodic"
+    # an autonomous system at rest: every exponent negative, no flow direction -> "equilibrium"
+    assert np.all(np.abs(lam - (-ZETA * W)) < 1e-2) and r.classification == "equilibrium"
 
 
 def test_unknown_state_name_lists_what_can_be_set(third_party_fmu):

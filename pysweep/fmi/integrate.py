@@ -1,0 +1,81 @@
+"""pysweep's integrator for an FMU's Model Exchange interface.
+
+Method: scipy's ``DOP853`` (Dormand–Prince 8(5,3), Hairer, Nørsett & Wanner, *Solving Ordinary
+Differential Equations I*, 2nd ed., Sec. II.10), with ``rtol = atol = tolerance`` on the FMU's
+continuous states, the right-hand side evaluated through ctypes (``fmi2SetTime`` /
+``fmi2SetContinuousStates`` / ``fmi2GetDerivatives`` or their FMI 3.0 counterparts). Every
+``advance`` integrates from (t, x) to exactly ``t_end``; the last accepted step size is kept as
+the first trial step of the next ``advance`` (the integrator's memory, part of the snapshot) and
+cleared by a re-initialisation, so a run depends only on its start state, time and parameters.
+State events are not handled: an FMU with event indicators is refused when the system is opened.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import DOP853
+
+from pysweep.errors import FMICallError
+
+MAX_STEPS = 1_000_000  # per advance, as the project's own co-simulation glue
+
+
+class MEIntegrator:
+    """MEIntegrator(instance, tolerance): DOP853 on ``instance``'s derivatives (module docstring).
+
+    ``rhs(t, x)`` evaluates f once; ``advance(x, t, t_end)`` returns x(t_end) (a new array);
+    ``h`` is the step-size memory (None after ``restart``); ``n_rhs`` counts evaluations.
+    """
+
+    def __init__(self, instance, tolerance: float):
+        self.instance, self.tolerance = instance, float(tolerance)
+        n = instance.n_states
+        self.n = n
+        self._x = np.zeros(n)
+        self._dx = np.zeros(n)
+        self._xa, self._dxa = self._x.ctypes.data, self._dx.ctypes.data
+        self._settime, self._setx, self._getdx = instance.raw_me
+        self._c = instance.c
+        self.h = None
+        self.n_rhs = 0
+
+    def restart(self) -> None:
+        self.h = None
+
+    def rhs(self, t: float, x) -> np.ndarray:
+        self._x[:] = x
+        c = self._c
+        st = self._settime(c, t)
+        if st > 1:
+            self.instance.check("SetTime", st, f"t = {t:.17g}")
+        st = self._setx(c, self._xa, self.n)
+        if st > 1:
+            self.instance.check("SetContinuousStates", st, f"t = {t:.17g}")
+        st = self._getdx(c, self._dxa, self.n)
+        if st > 1:
+            self.instance.check("GetDerivatives", st, f"t = {t:.17g}")
+        self.n_rhs += 1
+        return self._dx.copy()
+
+    def advance(self, x, t: float, t_end: float) -> np.ndarray:
+        if not t_end > t:
+            return np.array(x, dtype=float)
+        kw = {} if self.h is None else {"first_step": min(self.h, t_end - t)}
+        solver = DOP853(self.rhs, t, np.array(x, dtype=float), t_end, rtol=self.tolerance, atol=self.tolerance,
+                        **kw)
+        steps = 0
+        while solver.status == "running":
+            msg = solver.step()
+            steps += 1
+            if msg is not None or solver.status == "failed" or steps > MAX_STEPS:
+                raise FMICallError("DOP853", 2, f"pysweep's DOP853 on the FMU's derivatives failed at "
+                                   f"t = {solver.t:.17g}: {msg or 'maximum number of steps exceeded'}")
+            if steps == 1 or solver.t < t_end:
+                h = solver.step_size
+        if self.instance.completed_step():
+            raise FMICallError("CompletedIntegratorStep", 3, "the FMU asks for event mode or termination; "
+                               "pysweep's Model Exchange driver handles no events")
+        y = solver.y.copy()
+        if not np.all(np.isfinite(y)):
+            raise FMICallError("DOP853", 2, f"non-finite state at t = {t_end:.17g}")
+        self.h = h
+        return y

@@ -1,0 +1,192 @@
+"""The right-hand side of any Model Exchange FMU (FMI 2.0 or 3.0) as Python functions, for the
+harmonic balance, continuation and Floquet code (``FMUModelFunctions``), on the FMI access layer
+``pysweep.fmi``. Re-exported by ``pysweep.modelfunctions``, next to the generated
+``ModelFunctions``, with the same call shapes.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from pysweep.errors import FMICallError, InputError, UnknownNameError
+from pysweep.fmi import FMUFile, open_instance
+
+
+class _Layout:
+    """Name -> index helpers (as ``pysweep.modelfunctions``' for the generated functions)."""
+
+    def parameter_index(self, name: str) -> int:
+        """Index of the settable parameter ``name`` in the parameter vector."""
+        if name not in self.settable_names:
+            raise UnknownNameError(name, "settable parameter", list(self.settable_names))
+        return self.parameter_names.index(name)
+
+    def state_index(self, name: str) -> int:
+        if name not in self.state_names:
+            raise UnknownNameError(name, "state", list(self.state_names))
+        return self.state_names.index(name)
+
+    def parameter_vector(self, overrides: dict | None = None) -> np.ndarray:
+        """``(n_parameters,)`` vector of ``defaults`` with ``overrides`` (settable names) applied."""
+        p = np.array([self.defaults.get(n, 0.0) for n in self.parameter_names])
+        for key, val in (overrides or {}).items():
+            p[self.parameter_index(key)] = float(val)
+        return p
+
+
+class FMUModelFunctions(_Layout):
+    """``FMUModelFunctions(fmu_path)``: the right-hand side of any FMI 2.0 or 3.0 Model Exchange FMU,
+    point by point through ``GetDerivatives``; ``jac_x`` through ``GetDirectionalDerivative`` when the
+    FMU declares ``providesDirectionalDerivative``, else central finite differences (relative step
+    ``fd_step``, default 1e-6).
+
+    Same call shapes and parameter helpers as :class:`ModelFunctions` (``parameter_vector``,
+    ``parameter_index``, ``state_index``, ``derivatives``), so :class:`pysweep.hbm.residual.HBMProblem`,
+    the continuation and the Floquet code run on it unchanged; it loops over the batch in Python
+    (slow: ≈ 11 µs per right-hand side, ≈ 150 µs per Jacobian by differences on this model).
+    Parameters are given as a full vector in ``parameter_names`` order (default the FMU's
+    ``causality="parameter"`` variables; pass ``ModelFunctions``'s names to share its vectors);
+    only the settable ones are set in the FMU. ``defaults`` are the FMU's start values.
+    Derivatives with respect to time and to a parameter (``derivatives``) are central differences
+    (relative step ``fd_step``); a parameter change re-initialises the FMU, so the calculated
+    parameters follow their bindings inside the FMU.
+    """
+
+    def __init__(self, fmu_path, parameter_names=None, settable_names=None, fd_step: float = 1e-6):
+        self.file = FMUFile(fmu_path)
+        self.fmu_path = str(self.file.path)
+        info = self.file.info
+        if "model-exchange" not in info.identifiers:
+            raise InputError(f"{fmu_path} has no Model Exchange interface", value=str(fmu_path),
+                             rule="FMUModelFunctions needs a Model Exchange FMU (FMI 2.0 or 3.0)",
+                             fix="build the FMU with Model Exchange (pysweep.build.builder.build_fmu does)")
+        v = info.variables
+        self.state_names = info.states
+        self.n_states = len(self.state_names)
+        self.parameter_names = tuple(parameter_names or info.parameters)
+        self.settable_names = tuple(n for n in (settable_names or self.parameter_names) if n in info.parameters)
+        md = self.file.model_description
+        self.provides_directional = bool(md.modelExchange.providesDirectionalDerivative)
+        self.fd_step = fd_step
+        self.n_calls = 0
+        self._inst = open_instance(self.file, "model-exchange", "hbm")
+        self._settime, self._setx, self._getdx = self._inst.raw_me
+        self._deriv_vr = [v[d].vr for d in info.derivatives]
+        self._state_vr = [v[n].vr for n in self.state_names]
+        self._x = np.zeros(self.n_states)
+        self._dx = np.zeros(self.n_states)
+        self._last_p = None
+        self._fresh = True
+        self.name = info.model_name
+        # a calculated parameter has no start value: the FMU computes it and the entry is ignored
+        self.defaults = {n: (v[n].start if n in v and v[n].start is not None else 0.0) for n in self.parameter_names}
+
+    def _set_parameters(self, p):
+        p = tuple(float(q) for q in p)
+        if p == self._last_p:
+            return
+        names = list(self.settable_names)
+        vrs = np.array([self.file.info.variables[n].vr for n in names], dtype=np.uint32)
+        vals = np.array([p[self.parameter_names.index(n)] for n in names], dtype=float)
+        # set before initialisation so that fixed and tunable parameters alike are accepted; every
+        # change starts from a reset (re-instantiation if the reset fails), whatever failed before
+        self._last_p = None
+        if not self._fresh:
+            try:
+                self._inst.reset()
+            except FMICallError:
+                self._inst.free()
+                self._inst = open_instance(self.file, "model-exchange", "hbm")
+                self._settime, self._setx, self._getdx = self._inst.raw_me
+        self._fresh = False
+        self._inst.initialize(None, 0.0, vrs.ctypes.data, vals.ctypes.data, len(names))
+        self._last_p = p
+
+    def _point(self, t, x, p):
+        self._set_parameters(p)
+        c, inst = self._inst.c, self._inst
+        self._x[:] = x
+        st = self._settime(c, float(t))
+        if st > 1:
+            inst.check("SetTime", st)
+        st = self._setx(c, self._x.ctypes.data, self.n_states)
+        if st > 1:
+            inst.check("SetContinuousStates", st)
+        st = self._getdx(c, self._dx.ctypes.data, self.n_states)
+        if st > 1:
+            inst.check("GetDerivatives", st, f"t = {float(t):.17g}, x = {self._x.tolist()}")
+        self.n_calls += 1
+        return self._dx.copy()
+
+    def _batch(self, t, x, p):
+        x = np.asarray(x, float)
+        p = np.asarray(p, float)
+        batch = np.broadcast_shapes(np.shape(t), x.shape[:-1], p.shape[:-1])
+        tb = np.broadcast_to(t, batch).reshape(-1)
+        xb = np.broadcast_to(x, batch + x.shape[-1:]).reshape(-1, x.shape[-1])
+        pb = np.broadcast_to(p, batch + p.shape[-1:]).reshape(-1, p.shape[-1])
+        return batch, tb, xb, pb
+
+    def rhs(self, t, x, p):
+        batch, tb, xb, pb = self._batch(t, x, p)
+        out = np.array([self._point(ti, xi, pi) for ti, xi, pi in zip(tb, xb, pb)])
+        return out.reshape(batch + (self.n_states,))
+
+    def _jac_point(self, t, x, p):
+        n = self.n_states
+        if self.provides_directional:
+            self._point(t, x, p)
+            J = np.zeros((n, n))
+            for j in range(n):
+                J[:, j] = self._inst.directional_derivative(self._deriv_vr, [self._state_vr[j]], [1.0])
+            return J
+        J = np.zeros((n, n))
+        for j in range(n):
+            h = self.fd_step * max(1.0, abs(x[j]))
+            xp = np.array(x, float)
+            xp[j] += h
+            xm = np.array(x, float)
+            xm[j] -= h
+            J[:, j] = (self._point(t, xp, p) - self._point(t, xm, p)) / (2 * h)
+        return J
+
+    def rhs_and_jac(self, t, x, p):
+        batch, tb, xb, pb = self._batch(t, x, p)
+        f = np.array([self._point(ti, xi, pi) for ti, xi, pi in zip(tb, xb, pb)])
+        J = np.array([self._jac_point(ti, xi, pi) for ti, xi, pi in zip(tb, xb, pb)])
+        n = self.n_states
+        return f.reshape(batch + (n,)), J.reshape(batch + (n, n))
+
+    def jac_x(self, t, x, p):
+        return self.rhs_and_jac(t, x, p)[1]
+
+    def derivatives(self, t, x, p, parameter_index: int):
+        """``derivatives(t, x, p, c) -> (f, df/dx, df/dt (*b, n), df/dp_c (*b, n))``; df/dt and
+        df/dp_c by central differences (time step ``fd_step``·max(1, |t|), parameter step
+        ``fd_step``·|value|, or ``fd_step`` at 0)."""
+        f, J = self.rhs_and_jac(t, x, p)
+        batch, tb, xb, pb = self._batch(t, x, p)
+        ft = np.empty((len(tb), self.n_states))
+        fp = np.empty((len(tb), self.n_states))
+        c = int(parameter_index)
+        for k, (ti, xi, pi) in enumerate(zip(tb, xb, pb)):
+            h = self.fd_step * max(1.0, abs(ti))
+            ft[k] = (self._point(ti + h, xi, pi) - self._point(ti - h, xi, pi)) / (2 * h)
+        # group by parameter vector so that each perturbed vector re-initialises the FMU once
+        for key in {tuple(q) for q in pb}:
+            q = np.array(key)
+            sel = np.nonzero(np.all(pb == q, axis=1))[0]
+            # relative to the value (krnl2 ~ 1e-8 needs a step of its own size), absolute at 0
+            h = self.fd_step * (abs(q[c]) if q[c] != 0 else 1.0)
+            qp, qm = q.copy(), q.copy()
+            qp[c] += h
+            qm[c] -= h
+            up = np.array([self._point(tb[k], xb[k], qp) for k in sel])
+            dn = np.array([self._point(tb[k], xb[k], qm) for k in sel])
+            fp[sel] = (up - dn) / (2 * h)
+        n = self.n_states
+        return f, J, ft.reshape(batch + (n,)), fp.reshape(batch + (n,))
+
+    def close(self):
+        inst, self._inst = getattr(self, "_inst", None), None
+        if inst is not None:
+            inst.free()

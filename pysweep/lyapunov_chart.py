@@ -1,0 +1,339 @@
+"""Lyapunov charts over an F–Ω grid (Alabi, Gupta & Barry 2023, Sec. 5, Fig. 7) and parametric
+studies of the absorber (Figs. 8–10).
+
+Each Ω column is a forward sweep in F from rest and a backward sweep from the forward sweep's end
+(state hand-off, ``pysweep.sweep.run_column``), with a twin-run Lyapunov spectrum and class per
+point. A point is *unsafe* when its motion is quasi-periodic or chaotic. Per direction the chart
+gives the unsafe **area** (number of unsafe cells × ΔΩ × ΔF, in the units of the Ω–F plane) and
+the **onset F** per Ω (the smallest unsafe F of the column; NaN if the column is safe).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from pysweep.build import build_fmu
+from pysweep.errors import InputError, PysweepError, UnknownNameError
+from pysweep.execution import ColumnStore, run_columns
+from pysweep.provenance import file_sha256, package_versions
+from pysweep.sweep import run_column
+from pysweep.system import FMUSystem
+
+CLASSES = ("periodic", "quasi-periodic", "chaotic")
+FAILED = -1
+DIRECTIONS = ("forward", "backward")
+
+
+def class_code(name) -> int:
+    """0 periodic, 1 quasi-periodic, 2 chaotic (hyperchaotic counts as chaotic), -1 anything else
+    (failed)."""
+    if name == "hyperchaotic":
+        return 2
+    return CLASSES.index(name) if name in CLASSES else FAILED
+
+
+# FMU instances of this process, reused across the columns it runs; keyed by the FMU file's
+# content hash (a file replaced in place gets a new instance) and the instance settings. Each work
+# item configures the full parameter set, and every point re-initialises from a reset, so a column
+# never depends on what this process ran before.
+_SYSTEMS: dict = {}
+
+
+def _system(fmu: str, sha256: str, tolerance: float, interface=None, states=None) -> FMUSystem:
+    key = (sha256, tolerance, interface, None if states is None else tuple(states))
+    system = _SYSTEMS.get(key)
+    if system is None:
+        system = FMUSystem(fmu, tolerance=tolerance, interface=interface, states=states)
+        if system.file.sha256 != sha256:
+            system.close()
+            raise InputError(f"the FMU {fmu} changed while the chart ran", value=fmu,
+                             rule="one FMU file per chart", fix="re-run the chart")
+        _SYSTEMS[key] = system
+    return system
+
+
+def _failed_direction(n: int, message: str) -> dict:
+    return dict(code=np.full(n, FAILED, np.int8), exponents=None, spread=None, amplitude=np.full(n, np.nan),
+                period=np.zeros(n, np.int16), status="failed", message=message)
+
+
+def chart_column(item: dict) -> dict:
+    """Compute one Ω column (module-level so that it can be sent to worker processes). A column
+    whose FMU fails comes back with its points marked failed and the FMU's message."""
+    n = len(item["F_values"])
+    try:
+        system = _system(item["fmu"], item["fmu_sha256"], item["tolerance"], item.get("interface"),
+                         item.get("states"))
+        system.configure({**item["parameters"], item["omega_name"]: item["omega"]})
+        col = run_column(system, np.asarray(item["F_values"]), item["omega"], parameter=item["parameter"],
+                         lyapunov=item["lyapunov"], **item["sweep"])
+    except PysweepError as exc:
+        return {d: _failed_direction(n, str(exc).splitlines()[0]) for d in DIRECTIONS}
+    out = {}
+    for d in DIRECTIONS:
+        r = col.get(d)
+        if r is None:
+            out[d] = _failed_direction(n, "not run: the forward sweep failed")
+            out[d]["status"] = "not run"
+            continue
+        done = np.asarray(r["done"], bool)
+        cls = r["classification"] if r["classification"] is not None else [None] * n
+        codes = np.array([class_code(c) for c in cls], dtype=np.int8)
+        codes[~done] = FAILED
+        amp = np.asarray(r["amplitude"], float)
+        out[d] = dict(code=codes, exponents=None if r["exponents"] is None else np.asarray(r["exponents"], float),
+                      spread=None if r["spread"] is None else np.asarray(r["spread"], float),
+                      amplitude=amp[:, 0] if amp.ndim > 1 else amp, period=np.asarray(r["period"]),
+                      status=r["status"], message=r.get("message", ""))
+    return out
+
+
+@dataclass(frozen=True)
+class ChartResult:
+    """A Lyapunov chart.
+
+    Attributes:
+        dataset: xarray Dataset, dims (direction: 2, Omega: nΩ, F: nF[, exponent: M]) with
+            ``classification`` (int8: 0 periodic, 1 quasi-periodic, 2 chaotic, -1 failed),
+            ``lambda_max``, ``exponents``, ``spread``, ``amplitude``, ``period``, ``column_done``.
+        store: the Zarr store path (or None).
+        n_computed, n_resumed: columns computed in this call / found done in the store.
+        wall_time: seconds.
+        success, status, message: success iff every column is done with no failed point.
+    """
+
+    dataset: object
+    store: Path | None
+    n_computed: int
+    n_resumed: int
+    wall_time: float
+    success: bool = True
+    status: int = 0
+    message: str = "all columns computed"
+    summary_: dict = field(default_factory=dict)
+
+    def unsafe(self, direction: str = "backward") -> np.ndarray:
+        """(nΩ, nF) bool: quasi-periodic or chaotic."""
+        c = self.dataset["classification"].sel(direction=direction).values
+        return (c == 1) | (c == 2)
+
+    def unsafe_area(self, direction: str = "backward") -> float:
+        om, F = self.dataset["Omega"].values, self.dataset["F"].values
+        d_om = (om[-1] - om[0]) / (len(om) - 1) if len(om) > 1 else 1.0
+        d_F = (F[-1] - F[0]) / (len(F) - 1) if len(F) > 1 else 1.0
+        return float(self.unsafe(direction).sum() * d_om * d_F)
+
+    def onset(self, direction: str = "backward") -> np.ndarray:
+        """(nΩ,) the smallest unsafe F of each column, NaN where the column is safe."""
+        F = self.dataset["F"].values
+        u = self.unsafe(direction)
+        return np.array([F[row].min() if row.any() else np.nan for row in u])
+
+    def summary(self) -> dict:
+        om = self.dataset["Omega"].values
+        out = {"success": self.success, "message": self.message, "n_computed": self.n_computed,
+               "n_resumed": self.n_resumed, "wall_time_s": round(self.wall_time, 3)}
+        for d in DIRECTIONS:
+            onset = self.onset(d)
+            out[d] = {"unsafe_area": self.unsafe_area(d),
+                      "unsafe_cells": int(self.unsafe(d).sum()),
+                      "min_onset_F": None if np.all(np.isnan(onset)) else float(np.nanmin(onset)),
+                      "onset_F": {f"{o:.6g}": (None if np.isnan(v) else float(v)) for o, v in zip(om, onset)}}
+        return out
+
+
+def _template(omegas, F_values, n_exp: int):
+
+    nO, nF = len(omegas), len(F_values)
+    shape = (2, nO, nF)
+    return xr.Dataset(
+        {
+            "classification": (("direction", "Omega", "F"), np.full(shape, FAILED, np.int8),
+                               {"flag_values": "-1 0 1 2", "flag_meanings": "failed periodic quasi-periodic chaotic"}),
+            "lambda_max": (("direction", "Omega", "F"), np.full(shape, np.nan)),
+            "exponents": (("direction", "Omega", "F", "exponent"), np.full(shape + (n_exp,), np.nan)),
+            "spread": (("direction", "Omega", "F", "exponent"), np.full(shape + (n_exp,), np.nan)),
+            "amplitude": (("direction", "Omega", "F"), np.full(shape, np.nan)),
+            "period": (("direction", "Omega", "F"), np.zeros(shape, np.int16)),
+        },
+        coords={"direction": list(DIRECTIONS), "Omega": np.asarray(omegas, float), "F": np.asarray(F_values, float),
+                "exponent": np.arange(1, n_exp + 1)},
+    )
+
+
+def _largest_state_exponent(exps: np.ndarray) -> np.ndarray:
+    """λ₁ of the N-dimensional part: the autonomous form's spectrum holds the forcing-phase
+    exponent as an exact 0.0, which is dropped before taking the maximum."""
+    out = np.full(exps.shape[0], np.nan)
+    for i, row in enumerate(exps):
+        if not np.isfinite(row).any():
+            continue
+        zero = np.flatnonzero(row == 0.0)
+        out[i] = np.nanmax(np.delete(row, zero[:1]))
+    return out
+
+
+def _column_dataset(result: dict, omega: float, F_values, n_exp: int):
+
+    nF = len(F_values)
+    arrays = {k: [] for k in ("classification", "lambda_max", "exponents", "spread", "amplitude", "period")}
+    for d in DIRECTIONS:
+        r = result[d]
+        exps = r["exponents"] if r.get("exponents") is not None else np.full((nF, n_exp), np.nan)
+        if exps.shape != (nF, n_exp):  # a failed point's spectrum may be shorter
+            exps = np.full((nF, n_exp), np.nan)
+        spread = r.get("spread") if r.get("spread") is not None else np.full((nF, n_exp), np.nan)
+        arrays["classification"].append(r["code"])
+        arrays["lambda_max"].append(_largest_state_exponent(exps))
+        arrays["exponents"].append(exps)
+        arrays["spread"].append(spread)
+        arrays["amplitude"].append(r["amplitude"])
+        arrays["period"].append(np.asarray(r["period"], np.int16))
+    dims3 = ("direction", "Omega", "F")
+    data = {k: (dims3, np.stack(v)[:, None, :].astype(t))
+            for k, v, t in [("classification", arrays["classification"], np.int8),
+                            ("lambda_max", arrays["lambda_max"], float),
+                            ("amplitude", arrays["amplitude"], float),
+                            ("period", arrays["period"], np.int16)]}
+    for k in ("exponents", "spread"):
+        data[k] = (dims3 + ("exponent",), np.stack(arrays[k])[:, None, :, :].astype(float))
+    return xr.Dataset(data, coords={"direction": list(DIRECTIONS), "Omega": [omega], "F": np.asarray(F_values, float)})
+
+
+def _check_grid(name: str, values) -> np.ndarray:
+    v = np.atleast_1d(np.asarray(values, float))
+    if v.size == 0:
+        raise InputError(f"the {name} grid has 0 points", value=list(v), rule="a grid has at least 1 point",
+                         fix=f"e.g. --{name.lower()} 1.4:2:60" if name == "Omega" else "e.g. --F 0:500:50")
+    if not np.all(np.isfinite(v)):
+        raise InputError(f"the {name} grid holds non-finite values", value=list(v), rule="finite numbers")
+    if v.size > 1 and not (np.all(np.diff(v) > 0)):
+        raise InputError(f"the {name} grid is not strictly increasing", value=list(v),
+                         rule="start:stop:count with stop > start", fix="sort the values")
+    return v
+
+
+def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values, parameters: dict | None = None,
+                   parameter: str = "F", omega_name: str = "Omega", n_transient: int = 300, n_periods: int = 50,
+                   n_lyapunov: int = 1000, lyapunov_tol: float | None = None, tolerance: float = 1e-8,
+                   n_exponents: int | None = 2, lyapunov_method: str = "floquet", store=None, fresh: bool = False, workers: int | None = 1,
+                   scheduler=None, progress: bool = False, extra_sweep: dict | None = None,
+                   interface: str | None = None, states=None) -> ChartResult:
+    """lyapunov_chart(fmu=None, *, model="nondimensional", omegas, F_values, parameters=None,
+    parameter="F", omega_name="Omega", n_transient=300, n_periods=50, n_lyapunov=1000,
+    lyapunov_tol=None, tolerance=1e-8, n_exponents=2, lyapunov_method="floquet", store=None,
+    fresh=False, workers=1, scheduler=None, progress=False) -> ChartResult
+
+    The safe/unsafe Lyapunov chart (Fig. 7) over ``omegas`` × ``F_values``, both sweep directions.
+
+    Keywords:
+        fmu: an FMU path (default: the shipped ``model`` built on demand).
+        parameters: other parameter values (e.g. ``{"krnl2": 2.7e-8}``), the same for every column.
+        n_transient: transient periods per sweep point (default 300, the paper's setting).
+        n_periods: recorded periods per point for the amplitude and the period (default 50).
+        n_lyapunov: averaging periods of each point's spectrum (default 1000).
+        lyapunov_tol: classification tolerance on λ₁ (default: ``pysweep.lyapunov``'s).
+        n_exponents: leading exponents per point (default 2: λ₁ decides the class and λ₂ shows the
+            second zero of a torus; the phase exponent 0 is added); None = the full spectrum.
+        lyapunov_method: "floquet" (default): at points where shooting verified an asymptotically
+            stable periodic orbit, its exact Floquet exponents ln|μ|/T; twin runs at every other
+            point. "twin": twin runs at every point (the paper's method; ~3x the cost on the
+            nominal chart, same classes: tests/test_charts.py).
+        store: a Zarr path: columns are written as they complete; re-running resumes; a store of
+            other settings is refused (``StoreMismatchError``); ``fresh=True`` starts over.
+        workers: local processes (1 = serial; None = one per CPU). scheduler: a Dask address or
+            Client (then the columns run there). Every mode gives the same arrays, and a chart does
+            not depend on what ran before it in the process or worker.
+        interface, states: as ``FMUSystem`` (default: its interface rule; the FMU's states).
+
+    A column whose FMU fails (e.g. a Discard at its first point) is kept with its points marked
+    failed (classification -1); the message says where and why; the chart completes.
+    """
+
+    t0 = time.perf_counter()
+    omegas = _check_grid("Omega", omegas)
+    F_values = _check_grid("F", F_values)
+    for name, v, lo in (("n_transient", n_transient, 0), ("n_periods", n_periods, 1), ("n_lyapunov", n_lyapunov, 1)):
+        if int(v) != v or v < lo:
+            raise InputError(f"{name} = {v!r} is not a whole number >= {lo}", value=v, rule=f"{name} >= {lo}",
+                             fix=f"e.g. --{name.replace('_', '-')} 300")
+    if fmu is None:
+
+        fmu = build_fmu(model).path
+    fmu = str(Path(fmu).resolve())
+    parameters = dict(parameters or {})
+    # validate names now, before any worker starts
+    fmu_sha256 = file_sha256(fmu)
+    states = None if states is None else list(states)
+    probe = _system(fmu, fmu_sha256, tolerance, interface, states)
+
+    for name in list(parameters) + [parameter, omega_name]:
+        if name not in probe.parameter_names:
+            raise UnknownNameError(name, "parameter", list(probe.parameter_names))
+    for axis in (parameter, omega_name):
+        if axis in parameters:
+            raise InputError(f"{axis} = {parameters[axis]!r} is set, but {axis} is an axis of the chart",
+                             value=axis, rule=f"the chart's grids give {parameter} and {omega_name}",
+                             fix=f"drop --set {axis}=...; give its grid instead")
+    n_states = probe.n_states
+    if n_exponents is not None and not (isinstance(n_exponents, int) and 1 <= n_exponents <= n_states):
+        raise InputError(f"n_exponents = {n_exponents!r} is not in 1..{n_states}", value=n_exponents,
+                         rule=f"1 <= n_exponents <= {n_states}", fix="n_exponents=2, or None for all")
+    k = n_states if n_exponents is None else n_exponents
+    if lyapunov_method not in ("floquet", "twin"):
+        raise InputError(f"lyapunov_method {lyapunov_method!r} is not floquet or twin", value=lyapunov_method,
+                         rule="floquet | twin", fix="lyapunov_method='floquet'")
+    lyap = {"n_periods": int(n_lyapunov), "n_exponents": k, "method": lyapunov_method}
+    if lyapunov_tol is not None:
+        lyap["tol"] = float(lyapunov_tol)
+    sweep_kw = {"n_transient": int(n_transient), "n_periods": int(n_periods), **(extra_sweep or {})}
+    n_exp = k + 1  # autonomous form: the forcing phase adds the exponent 0
+    settings = {"omegas": [float(o) for o in omegas], "F_values": [float(f) for f in F_values],
+                "parameters": parameters, "parameter": parameter, "omega_name": omega_name,
+                "sweep": sweep_kw, "lyapunov": lyap, "tolerance": tolerance, "fmu_sha256": fmu_sha256,
+                "interface": probe.interface, "states": list(probe.state_names)}
+    template = _template(omegas, F_values, n_exp)
+    template.attrs.update({"versions": str(package_versions()), "fmu_path": fmu})
+    cstore = ColumnStore.open(store, template, settings, column_dim="Omega", fresh=fresh) if store else None
+    done = cstore.done() if cstore else np.zeros(len(omegas), bool)
+    n_resumed = int(done.sum())
+    columns: dict[int, object] = {}
+    failures: list[str] = []
+
+    def on_result(index, result):
+        col = _column_dataset(result, float(omegas[index]), F_values, n_exp)
+        if cstore:
+            cstore.write_column(index, col)
+        columns[index] = col
+        for d in DIRECTIONS:
+            if result[d]["status"] not in ("ok", "done", "finished"):
+                failures.append(f"Omega={omegas[index]:.6g} {d}: {result[d]['status']}"
+                                + (f": {result[d]['message']}" if result[d].get("message") else ""))
+
+    items = [(i, dict(fmu=fmu, fmu_sha256=fmu_sha256, interface=probe.interface, states=states,
+                      tolerance=tolerance, parameters=parameters, parameter=parameter,
+                      omega_name=omega_name, omega=float(omegas[i]), F_values=[float(f) for f in F_values],
+                      lyapunov=lyap, sweep=sweep_kw))
+             for i in range(len(omegas)) if not done[i]]
+    run_columns(chart_column, items, workers=workers, scheduler=scheduler, on_result=on_result,
+                progress=progress, description="Lyapunov chart")
+    if cstore:
+        ds = cstore.load()
+    else:
+
+        ds = xr.concat([columns[i] for i in sorted(columns)], dim="Omega")
+        ds["column_done"] = (("Omega",), np.ones(len(omegas), bool))
+    ds.attrs.update(template.attrs)
+    import json
+
+    ds.attrs["settings"] = json.dumps(settings, sort_keys=True)
+    failed_points = int((ds["classification"].values == FAILED).sum())
+    ok = bool(ds["column_done"].values.all()) and failed_points == 0
+    msg = "all columns computed" if ok else (
+        f"{failed_points} points failed" + (f" ({'; '.join(failures[:4])})" if failures else ""))
+    return ChartResult(ds, Path(store) if store else None, len(items), n_resumed, time.perf_counter() - t0,
+                       success=ok, status=0 if ok else 1, message=msg)

@@ -5,6 +5,8 @@ harmonic balance, continuation and Floquet code (``FMUModelFunctions``), on the 
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from pysweep.errors import FMICallError, InputError, UnknownNameError
@@ -52,6 +54,10 @@ class FMUModelFunctions(_Layout):
     """
 
     def __init__(self, fmu_path, parameter_names=None, settable_names=None, fd_step: float = 1e-6):
+        if not Path(str(fmu_path)).is_file():
+            raise InputError(f"no FMU file at {str(fmu_path)!r}", value=str(fmu_path),
+                             rule="the path of an existing .fmu file with Model Exchange (FMI 2.0 or 3.0)",
+                             fix="build one with pysweep.build.builder.build_fmu(...) or fix the path")
         self.file = FMUFile(fmu_path)
         self.fmu_path = str(self.file.path)
         info = self.file.info

@@ -1,18 +1,21 @@
-"""One time simulation of an FMU (any FMI 2.0 FMU; ours or someone else's), with parameters and
-start values set by name, written as CSV or NetCDF and plotted."""
+"""One time simulation of an FMU (any FMI 2.0 or 3.0 FMU; ours or someone else's), with parameters
+and start values set by name, written as CSV or NetCDF and plotted. It stands on the FMI access
+layer (``pysweep.system.FMUSystem``), so the states, parameters and interface follow the same
+rule as every other analysis."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import fmpy
 import numpy as np
 import xarray as xr
-from fmpy import read_model_description
 
-from pysweep.errors import InputError, UnknownNameError
+from pysweep.errors import FMICallError, InputError, UnknownNameError
+from pysweep.fmi import FMUFile
 from pysweep.plotting import pyplot, save_figure
 from pysweep.provenance import provenance_attrs
+from pysweep.system import FMUSystem
 
 
 @dataclass(frozen=True)
@@ -22,8 +25,10 @@ class SimulationResult:
     Attributes:
         time: shape (n_samples,).
         values: name -> array of shape (n_samples,), for each recorded variable.
-        fmu_path, fmi_type, parameters (the values set), start_values (the values set), settings.
-        success, status, message: as in scipy.integrate (status 0: finished).
+        fmu_path, fmi_type (the interface used), parameters (the values set), start_values (the
+        values set), settings (with ``interface``, ``interface_reason``, ``t_reached``).
+        success, status, message: as in scipy.integrate (status 0: finished; 1: the FMU stopped
+        early, at ``settings["t_reached"]``).
     """
 
     time: np.ndarray
@@ -63,28 +68,15 @@ class SimulationResult:
         return path
 
 
-def variable_names(model_description) -> dict[str, object]:
-    return {v.name: v for v in model_description.modelVariables}
-
-
-def state_names(model_description) -> list[str]:
-    """The continuous states, in the order of the ModelStructure's <Derivatives>."""
-    return [u.variable.derivative.name for u in model_description.derivatives]
-
-
-def check_names(model_description, parameters: dict, start_values: dict) -> None:
-    """Raise UnknownNameError for a parameter or start value the FMU does not have (or cannot set)."""
-    variables = variable_names(model_description)
-    settable_params = [n for n, v in variables.items() if v.causality in ("parameter", "input")]
-    for name in parameters:
-        if name not in settable_params:
-            raise UnknownNameError(name, "parameter", settable_params)
-    states = state_names(model_description)
-    startable = states + [n for n, v in variables.items()
-                          if v.initial in ("exact", "approx") and v.causality not in ("parameter",) and n not in states]
-    for name in start_values:
-        if name not in startable:
-            raise UnknownNameError(name, "start value", startable)
+def _interface_of(fmi_type: str | None, interface: str | None) -> str | None:
+    legacy = {"CoSimulation": "co-simulation", "ModelExchange": "model-exchange"}
+    if interface is None and fmi_type is not None:
+        if fmi_type not in legacy:
+            raise InputError(f"fmi_type {fmi_type!r} is not CoSimulation or ModelExchange", value=fmi_type,
+                             rule="fmi_type = CoSimulation | ModelExchange (or interface=...)",
+                             fix="interface='co-simulation'")
+        return legacy[fmi_type]
+    return interface
 
 
 def simulate(
@@ -97,53 +89,101 @@ def simulate(
     output: list[str] | None = None,
     output_interval: float | None = None,
     tolerance: float = 1e-8,
-    fmi_type: str = "CoSimulation",
+    interface: str | None = None,
+    states: list[str] | None = None,
+    fmi_type: str | None = None,
 ) -> SimulationResult:
-    """simulate(fmu_path; stop_time=100, parameters=None, start_values=None, output=None,
-    output_interval=None, tolerance=1e-8, fmi_type="CoSimulation") -> SimulationResult
+    """simulate(fmu_path; stop_time=100, start_time=0, parameters=None, start_values=None,
+    output=None, output_interval=None, tolerance=1e-8, interface=None, states=None)
+    -> SimulationResult
 
-    Run one simulation of an FMU with FMPy. With ``fmi_type="CoSimulation"`` the FMU's own
-    integrator runs (ours: Dormand–Prince 5(4) at ``tolerance``); with ``"ModelExchange"`` FMPy's
-    CVODE does. ``output`` defaults to the continuous states.
+    One simulation of an FMU through ``FMUSystem`` (the FMI access layer): co-simulation steps the
+    FMU's own solver (ours: Dormand–Prince 5(4) at ``tolerance``), model exchange integrates the
+    FMU's derivatives with pysweep's DOP853 at ``tolerance``; ``interface=None`` follows
+    ``FMUSystem``'s rule (``settings["interface_reason"]`` says which). ``output`` defaults to the
+    continuous states, sampled every ``output_interval`` (default (stop − start)/2000).
+    ``fmi_type`` ("CoSimulation" / "ModelExchange") is the older name of ``interface``.
+
+    A run the FMU stops early (a Discard/Error, a non-finite state) is returned with
+    ``success=False``, ``status=1``, the samples up to the time reached and the FMU's message.
 
     Raises:
-        UnknownNameError: a parameter or start value the FMU does not have.
-        InputError: stop_time not after start_time, a non-positive output_interval.
+        UnknownNameError: a parameter, start value or output the FMU does not have.
+        InputError: stop_time not after start_time, non-finite times or a non-positive
+            output_interval or tolerance.
     """
-
-    fmu_path = Path(fmu_path)
     parameters, start_values = dict(parameters or {}), dict(start_values or {})
+    for name, v in (("start_time", start_time), ("stop_time", stop_time)):
+        if not isinstance(v, (int, float, np.floating)) or not math.isfinite(v):
+            raise InputError(f"{name} = {v!r} is not a finite number", value=v, rule=f"{name} is finite",
+                             fix="e.g. --stop-time 200")
     if not stop_time > start_time:
         raise InputError(f"stop_time {stop_time} is not after start_time {start_time}", value=stop_time,
                          rule="stop_time > start_time", fix="give a later --stop-time")
-    if not tolerance > 0:
+    if not (tolerance > 0 and math.isfinite(tolerance)):
         raise InputError(f"tolerance {tolerance!r} is not positive", value=tolerance,
                          rule="the integrator's relative tolerance is > 0", fix="e.g. --tolerance 1e-8")
-    if output_interval is not None and not output_interval > 0:
+    if output_interval is not None and not (output_interval > 0 and math.isfinite(output_interval)):
         raise InputError(f"output_interval {output_interval} is not positive", value=output_interval,
                          rule="output_interval > 0", fix="e.g. --output-interval 0.01")
-    md = read_model_description(str(fmu_path))
-    check_names(md, parameters, start_values)
-    if output is None:
-        output = state_names(md)
-    else:
-        known = list(variable_names(md))
-        for name in output:
-            if name not in known:
-                raise UnknownNameError(name, "variable", known)
     if output_interval is None:
         output_interval = (stop_time - start_time) / 2000
-    rec = fmpy.simulate_fmu(
-        str(fmu_path), start_time=start_time, stop_time=stop_time, relative_tolerance=tolerance,
-        output_interval=output_interval, start_values={**parameters, **start_values}, output=output,
-        fmi_type=fmi_type, validate=False,
-    )
+    n_out = int(math.floor((stop_time - start_time) / output_interval + 1e-9))
+    if n_out > 10_000_000:
+        raise InputError(f"{n_out} output points are too many", value=output_interval,
+                         rule="at most 1e7 samples", fix="a larger --output-interval")
+    fmu = FMUFile(fmu_path)
+    if states is None and not fmu.info.states:  # a co-simulation FMU without declared derivatives
+        states = [n for n in start_values if n in fmu.info.startable] or None
+    system = FMUSystem(fmu, tolerance=tolerance, interface=_interface_of(fmi_type, interface), states=states)
+    try:
+        variables = list(fmu.info.variables)
+        for name in parameters:
+            if name not in system.parameter_names:
+                raise UnknownNameError(name, "parameter", list(system.parameter_names))
+        startable = list(system.state_names) + [n for n in fmu.info.startable if n not in system.state_names]
+        for name in start_values:
+            if name not in startable:
+                raise UnknownNameError(name, "start value", startable)
+        output = list(system.state_names) if output is None else list(output)
+        for name in output:
+            if name not in variables:
+                raise UnknownNameError(name, "variable", variables)
+        state_starts = {n: v for n, v in start_values.items() if n in system.state_names}
+        system.configure(parameters, {n: v for n, v in start_values.items() if n not in state_starts})
+        x0 = system.default_state.copy()
+        for n, v in state_starts.items():
+            x0[system.state_index(n)] = v
+        times = start_time + output_interval * np.arange(n_out + 1)
+        if times[-1] < stop_time - 1e-12 * max(1.0, abs(stop_time)):
+            times = np.append(times, stop_time)
+        times[-1] = min(times[-1], stop_time)
+        values = np.full((len(times), len(output)), np.nan)
+        success, status, message, k_done = True, 0, "the simulation reached stop_time", 0
+        try:
+            system.reinit(x0, start_time)
+            values[0] = system.read(output)
+            k_done = 1
+            for k in range(1, len(times)):
+                system.advance_to(float(times[k]))
+                row = system.read(output)
+                if not np.all(np.isfinite(row)):
+                    raise FMICallError("GetReal", 2, f"non-finite values at t = {times[k]:.17g}")
+                values[k] = row
+                k_done = k + 1
+        except FMICallError as exc:
+            success, status = False, 1
+            message = (f"the FMU stopped at t = {times[k_done - 1] if k_done else start_time:.17g} "
+                       f"of stop_time {stop_time:g}: {exc.message}")
+        settings = {"stop_time": stop_time, "start_time": start_time, "tolerance": tolerance,
+                    "output_interval": output_interval, **system.settings,
+                    "t_reached": float(times[k_done - 1]) if k_done else float(start_time)}
+    finally:
+        system.close()
     return SimulationResult(
-        time=np.asarray(rec["time"], dtype=float),
-        values={n: np.asarray(rec[n], dtype=float) for n in output},
-        fmu_path=fmu_path, fmi_type=fmi_type, parameters=parameters, start_values=start_values,
-        settings={"stop_time": stop_time, "start_time": start_time, "tolerance": tolerance,
-                  "output_interval": output_interval, "fmi_type": fmi_type},
+        time=times[:k_done].copy(), values={n: values[:k_done, i].copy() for i, n in enumerate(output)},
+        fmu_path=Path(fmu.path), fmi_type=settings["interface"], parameters=parameters, start_values=start_values,
+        settings=settings, success=success, status=status, message=message,
     )
 
 

@@ -196,6 +196,11 @@ class FMUSystem:
             self._x = np.zeros(self.n_states)  # in FMU order
 
     @property
+    def model_description(self):
+        """fmpy's ModelDescription of the FMU (read once, by ``FMUFile``)."""
+        return self.file.model_description
+
+    @property
     def settings(self) -> dict:
         """What a result must record about how the FMU was driven."""
         return {"interface": self.interface, "interface_reason": self.interface_reason,
@@ -219,11 +224,23 @@ class FMUSystem:
             out[name] = v
         return out
 
-    def configure(self, parameters: dict | None = None) -> None:
-        """configure(parameters): replace the full parameter set (names not given return to the
-        FMU's start values); effective at the next ``reinit``. Raises UnknownNameError /
-        InputError (non-finite) and then changes nothing."""
-        self.parameters = self._checked(dict(parameters or {}))
+    def configure(self, parameters: dict | None = None, start_values: dict | None = None) -> None:
+        """configure(parameters, start_values=None): replace the full parameter set (names not
+        given return to the FMU's start values) and the start values of other variables (not
+        states: those are the ``reinit`` state); effective at the next ``reinit``. Raises
+        UnknownNameError / InputError (non-finite) and then changes nothing."""
+        checked = self._checked(dict(parameters or {}))
+        starts = {}
+        for name, value in (start_values or {}).items():
+            if name not in self.info.startable or name in self.state_names:
+                raise UnknownNameError(name, "start value", [n for n in self.info.startable
+                                                             if n not in self.state_names])
+            v = float(value)
+            if not np.isfinite(v):
+                raise InputError(f"start value {name} = {value!r} is not finite", value=value,
+                                 rule="start values are finite real numbers", fix=f"e.g. --start {name}=0")
+            starts[name] = v
+        self.parameters, self._starts = checked, starts
 
     def set_parameters(self, **values: float) -> None:
         """set_parameters(**values): update the named parameters (the others keep their values);
@@ -254,11 +271,12 @@ class FMUSystem:
             if not np.isfinite(x).all():
                 raise InputError("state contains non-finite values", value=x.tolist(),
                                  rule="finite state", fix="the run diverged; check the parameters")
-        items = tuple(self.parameters.items())
+        items = tuple(self.parameters.items()) + tuple(self._starts.items())
         if items != self._pkey:  # rebuild the value-reference/value arrays only when they change
             self._pkey = items
             self._np = len(items)
-            self._pvr = np.array([self._param_vr[n] for n, _ in items] + self.state_vr.tolist(), dtype=np.uint32)
+            vrs = [self.info.variables[n].vr for n, _ in items]
+            self._pvr = np.array(vrs + self.state_vr.tolist(), dtype=np.uint32)
             self._pval = np.array([v for _, v in items] + [0.0] * self.n_states, dtype=float)
         n_set = self._np
         if x is not None and not self._me:  # co-simulation: states are set as start values
@@ -455,8 +473,10 @@ class FMUSystem:
     def clone(self) -> FMUSystem:
         """clone(): a new instance of the same FMU with the same parameters, interface, states and
         tolerance."""
-        return FMUSystem(self.file, parameters=self.parameters, tolerance=self.tolerance,
+        twin = FMUSystem(self.file, parameters=self.parameters, tolerance=self.tolerance,
                          states=list(self.state_names), interface=self.interface)
+        twin.configure(self.parameters, self._starts)
+        return twin
 
     def velocity_index(self, name: str) -> int | None:
         """Index of the state equal to d(name)/dt (e.g. ``va`` for ``xa``), found by probing the

@@ -42,9 +42,12 @@ def test_linear_oscillator_exponents_are_eigenvalue_real_parts(fmus, c, expected
 
 
 def _forward_to(system, F_end, n_points):
-    """State after a forward sweep from rest up to F_end (state after the last transient)."""
+    """State after a forward sweep from rest up to F_end (state after the last transient); the
+    system is then set to F_end (the sweep leaves the caller's parameters as it found them)."""
+    before = dict(system.parameters)
     r = sweep(system, np.linspace(0, F_end, n_points), omega=OMEGA, n_transient=300, n_periods=1)
-    assert r.success
+    assert r.success and system.parameters == before
+    system.set_parameters(F=F_end, Omega=OMEGA)
     return r.transient_state[-1]
 
 

@@ -77,7 +77,7 @@ def chart_column(item: dict) -> dict:
     for d in DIRECTIONS:
         r = col.get(d)
         if r is None:
-            out[d] = _failed_direction(n, "not run: the forward sweep failed")
+            out[d] = _failed_direction(n, "the forward sweep failed")
             out[d]["status"] = "not run"
             continue
         done = np.asarray(r["done"], bool)

@@ -54,8 +54,9 @@ def choose_interface(info, interface: str | None = None) -> tuple[str, str]:
         return CS, ("default: the FMU's co-simulation solver is pysweep's own" if info.is_pysweep
                     else "default: the FMU has no model-exchange interface")
     if ME in info.identifiers:
-        return ME, (f"default: pysweep's DOP853 on the model-exchange interface (the FMU comes from "
-                    f"{info.generation_tool or 'another exporter'}, whose co-simulation solver pysweep does not know)")
+        why = ("it has no co-simulation interface" if CS not in info.identifiers else
+               f"the co-simulation solver of {info.generation_tool or 'its exporter'} is not pysweep's own")
+        return ME, f"default: pysweep's DOP853 on the model-exchange interface ({why})"
     raise InputError("the FMU has neither a co-simulation nor a model-exchange interface", value=None,
                      rule="an FMI 2.0/3.0 FMU with CS or ME", fix="re-export the FMU")
 

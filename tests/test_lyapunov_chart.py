@@ -1,0 +1,140 @@
+"""Lyapunov charts: the Floquet shortcut at verified periodic points gives the same classes as
+twin runs everywhere (a second method: Floquet exponents vs Lyapunov exponents); a chart is the
+same whatever ran before it in the process or worker; failing points are data."""
+import numpy as np
+import pytest
+
+from pysweep.errors import UnknownNameError
+from pysweep.lyapunov_chart import FAILED, lyapunov_chart
+
+GRID = dict(omegas=np.linspace(1.45, 1.95, 3), F_values=np.linspace(100, 400, 7), n_transient=150, n_periods=20,
+            n_lyapunov=300, workers=2)
+
+
+def test_floquet_shortcut_matches_twin_runs(fmus):
+    fast = lyapunov_chart(fmus["nondimensional"], **GRID, lyapunov_method="floquet")
+    slow = lyapunov_chart(fmus["nondimensional"], **GRID, lyapunov_method="twin")
+    cf, cs = fast.dataset["classification"].values, slow.dataset["classification"].values
+    print("classes", cf.tolist(), "times", fast.wall_time, slow.wall_time)
+    np.testing.assert_array_equal(cf, cs)
+    periodic = cf == 0
+    assert periodic.sum() >= 10 and (~periodic).sum() >= 3  # both methods really exercised
+    lf, ls = fast.dataset["lambda_max"].values, slow.dataset["lambda_max"].values
+    # twin runs converge to the Floquet exponent of a periodic orbit: after 300 periods the finite-time
+    # error is largest near a bifurcation, where the orbit is weakly attracting
+    diff = np.abs(lf[periodic] - ls[periodic])
+    print("lambda_1 Floquet - twin: median", np.median(diff), "max", diff.max())
+    assert np.median(diff) < 1e-3 and diff.max() < 5e-3
+    np.testing.assert_array_equal(lf[~periodic], ls[~periodic])  # the same twin runs off the orbits
+
+
+# --- a chart depends only on its inputs, never on what ran before in the process or worker -----
+
+SMALL = dict(omegas=[1.6, 1.75], F_values=[250.0, 350.0], n_transient=100, n_periods=10, n_lyapunov=100)
+PARAMS_A = {"zeta1": 0.3, "krnl2": 2.7e-8}
+PARAMS_B = {}
+FIELDS = ("classification", "lambda_max", "exponents", "amplitude", "period")
+
+_FRESH = """
+import json, sys
+import numpy as np
+from pysweep.lyapunov_chart import lyapunov_chart
+kw, out = json.loads(sys.argv[1]), sys.argv[2]
+r = lyapunov_chart(sys.argv[3], **kw)
+np.savez(out, **{k: r.dataset[k].values for k in %r})
+""" % (FIELDS,)
+
+
+def _fresh(fmu, tmp_path, name, **kw):
+    """The chart computed alone in a new interpreter."""
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / f"{name}.npz"
+    subprocess.run([sys.executable, "-c", _FRESH, json.dumps(kw), str(out), str(fmu)], check=True,
+                   capture_output=True, text=True)
+    with np.load(out) as z:
+        return {k: z[k] for k in FIELDS}
+
+
+def _same(result, reference):
+    for k in FIELDS:
+        np.testing.assert_array_equal(result.dataset[k].values, reference[k], err_msg=k)
+
+
+@pytest.fixture(scope="module")
+def fresh_charts(fmus, tmp_path_factory):
+    d = tmp_path_factory.mktemp("fresh")
+    fmu = fmus["nondimensional"]
+    return {"A": _fresh(fmu, d, "A", **SMALL, parameters=PARAMS_A),
+            "B": _fresh(fmu, d, "B", **SMALL, parameters=PARAMS_B)}
+
+
+def test_two_charts_in_one_process_equal_each_alone(fmus, fresh_charts):
+    fmu = fmus["nondimensional"]
+    a = lyapunov_chart(fmu, **SMALL, parameters=PARAMS_A)
+    b = lyapunov_chart(fmu, **SMALL, parameters=PARAMS_B)
+    a2 = lyapunov_chart(fmu, **SMALL, parameters=PARAMS_A)
+    print("unsafe cells A", a.unsafe().sum(), "B", b.unsafe().sum())
+    assert not np.array_equal(a.dataset["amplitude"].values, b.dataset["amplitude"].values)  # they differ
+    _same(a, fresh_charts["A"])
+    _same(b, fresh_charts["B"])
+    _same(a2, fresh_charts["A"])
+
+
+def test_two_charts_on_persistent_dask_workers_equal_each_alone(fmus, fresh_charts):
+    from distributed import Client, LocalCluster
+
+    fmu = fmus["nondimensional"]
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with Client(cluster):
+            a = lyapunov_chart(fmu, **SMALL, parameters=PARAMS_A, scheduler=cluster.scheduler_address)
+            b = lyapunov_chart(fmu, **SMALL, parameters=PARAMS_B, scheduler=cluster.scheduler_address)
+    _same(a, fresh_charts["A"])
+    _same(b, fresh_charts["B"])
+
+
+def test_failing_column_then_normal_column_in_one_worker(fmus, fresh_charts):
+    """A column whose every point fails (Discard at the first step) is data; the next column in the
+    same process equals its fresh-process result."""
+    fmu = fmus["nondimensional"]
+    bad = lyapunov_chart(fmu, **SMALL, parameters={"zeta1": -5.0})
+    assert not bad.success and (bad.dataset["classification"].values == FAILED).all()
+    assert "Discard" in bad.message and "maximum number of steps" in bad.message  # the FMU's message
+    good = lyapunov_chart(fmu, **SMALL, parameters=PARAMS_B)
+    assert good.success
+    _same(good, fresh_charts["B"])
+
+
+@pytest.mark.parametrize("bad", [{"zeta1": -5.0}, {"krnl2": -2e-6}])
+def test_chart_over_a_failing_region_completes_and_resumes(fmus, tmp_path, bad):
+    store = tmp_path / "fail.zarr"
+    kw = dict(SMALL, omegas=[1.7], parameters=bad)
+    first = lyapunov_chart(fmus["nondimensional"], **kw, store=store)
+    assert not first.success and first.n_computed == 1
+    again = lyapunov_chart(fmus["nondimensional"], **kw, store=store)  # the store is finished
+    assert again.n_resumed == 1 and again.n_computed == 0
+    np.testing.assert_array_equal(again.dataset["classification"].values, first.dataset["classification"].values)
+
+
+def test_chart_at_huge_forcing_completes(fmus):
+    r = lyapunov_chart(fmus["nondimensional"], **dict(SMALL, omegas=[1.7], F_values=[1e300]))
+    assert not r.success and (r.dataset["classification"].values == FAILED).all()
+
+
+def test_replaced_fmu_file_is_not_run_from_the_old_binary(fmus, tmp_path):
+    """The process's instance cache is keyed by the file's hash: overwriting the FMU in place
+    makes the next chart run the new binary."""
+    import shutil
+
+    path = tmp_path / "model.fmu"
+    shutil.copy(fmus["nondimensional"], path)
+    kw = dict(SMALL, omegas=[1.7], F_values=[300.0])
+    before = lyapunov_chart(path, **kw)
+    shutil.copy(fmus["dimensional"], path)  # another model under the same name
+    with pytest.raises(UnknownNameError):  # the new FMU has no parameter F: the new file is read
+        lyapunov_chart(path, **kw)
+    shutil.copy(fmus["nondimensional"], path)
+    after = lyapunov_chart(path, **kw)
+    np.testing.assert_array_equal(before.dataset["amplitude"].values, after.dataset["amplitude"].values)

@@ -54,3 +54,72 @@ def test_unknown_state_name_lists_what_can_be_set(third_party_fmu):
 
     with pytest.raises(UnknownNameError, match="x"):
         FMUSystem(third_party_fmu, state_names=["q"])
+
+
+# --- FMI 3.0 Model Exchange FMUs of another exporter (CasADi), driven by pysweep's DOP853 -------
+
+@pytest.fixture(scope="module")
+def casadi_fmus(tmp_path_factory):
+    from tests.casadi_fmus import nvai_fmu, van_der_pol_fmu
+
+    d = tmp_path_factory.mktemp("casadi")
+    return {"vdp": van_der_pol_fmu(d / "vdp"), "nvai": nvai_fmu(d / "nvai")}
+
+
+def test_van_der_pol_limit_cycle_through_model_exchange(casadi_fmus):
+    """Autonomous Van der Pol, μ = 1: the limit cycle's spectrum is (0, −1.0599) (the trivial
+    exponent of the flow and the cycle's Floquet exponent); the class is "periodic"."""
+    with FMUSystem(casadi_fmus["vdp"]) as s:
+        assert s.fmi_version.startswith("3") and s.interface == "model-exchange"
+        assert "DOP853" in s.interface_reason
+        r = lyapunov_spectrum(s, period=1.0, dt=1.0, n_transient=50, n_periods=1000)
+    lam = r.state_exponents
+    print("Van der Pol exponents", lam, "spread", r.spread, "time", r.wall_time)
+    assert abs(lam[0]) < 2e-3 and abs(lam[1] + 1.0599) < 3e-3
+    assert r.classification == "periodic"
+    assert r.settings["interface"] == "model-exchange" and "interface_reason" in r.settings
+
+
+def test_fmi3_sweep_equals_fmi2_sweep(casadi_fmus, fmus):
+    """The same model as an FMI 3.0 ME FMU (CasADi) and as our FMI 2.0 FMU (co-simulation): the
+    sweeps agree to the integrators' tolerance; the periods are the same."""
+    from pysweep.sweep import sweep
+
+    grid = np.array([0.0, 100.0, 250.0])
+    out = {}
+    for name, path in (("fmi3", casadi_fmus["nvai"]), ("fmi2", fmus["nondimensional"])):
+        with FMUSystem(path, tolerance=1e-10) as s:
+            out[name] = sweep(s, grid, omega=1.6903, n_transient=60, n_periods=10)
+            assert out[name].success
+    a, b = out["fmi3"], out["fmi2"]
+    err = np.max(np.abs(a.amplitude - b.amplitude) / np.maximum(np.abs(b.amplitude), 1e-12))
+    print("FMI 3 vs FMI 2 amplitude rel. difference", err, "periods", a.period, b.period)
+    assert err < 1e-6
+    np.testing.assert_array_equal(a.period, b.period)
+    np.testing.assert_allclose(a.final_state, b.final_state, rtol=1e-6, atol=1e-6 * np.abs(b.final_state).max())
+    assert a.settings["fmi_version"].startswith("3") and a.settings["interface"] == "model-exchange"
+
+
+def test_fmi3_lyapunov_spectrum_equals_fmi2(casadi_fmus, fmus):
+    spectra = {}
+    for name, path in (("fmi3", casadi_fmus["nvai"]), ("fmi2", fmus["nondimensional"])):
+        with FMUSystem(path, parameters={"F": 100.0, "Omega": 1.6903}) as s:
+            r = lyapunov_spectrum(s, n_transient=100, n_periods=100)
+            spectra[name] = r
+    a, b = spectra["fmi3"], spectra["fmi2"]
+    print("FMI 3", np.round(a.exponents, 6), "\nFMI 2", np.round(b.exponents, 6))
+    np.testing.assert_allclose(a.exponents, b.exponents, atol=1e-4)
+    assert a.classification == b.classification == "periodic"
+
+
+def test_damped_oscillator_is_an_equilibrium_and_lorenz_chaotic(fmus):
+    """Autonomous classification: all exponents negative -> equilibrium; Lorenz's flow exponent is
+    removed before counting, one positive exponent remains -> chaotic."""
+    with FMUSystem(fmus["linear"], parameters=dict(m=1.0, c=0.5, k=4.0, F=0.0)) as s:
+        r = lyapunov_spectrum(s, period=0.5, dt=0.5, n_transient=0, n_periods=200)
+    assert r.classification == "equilibrium" and np.all(r.state_exponents < -0.2)
+    with FMUSystem(fmus["lorenz"]) as s:
+        r = lyapunov_spectrum(s, period=0.1, dt=0.1, n_transient=100, n_periods=3000)
+    print("Lorenz", r.exponents)
+    assert r.classification == "chaotic"
+    assert np.all(np.abs(r.exponents - [0.906, 0.0, -14.57]) < [0.05, 0.02, 0.1])

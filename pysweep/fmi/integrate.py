@@ -7,7 +7,8 @@ continuous states, the right-hand side evaluated through ctypes (``fmi2SetTime``
 ``advance`` integrates from (t, x) to exactly ``t_end``; the last accepted step size is kept as
 the first trial step of the next ``advance`` (the integrator's memory, part of the snapshot) and
 cleared by a re-initialisation, so a run depends only on its start state, time and parameters.
-State events are not handled: an FMU with event indicators is refused when the system is opened.
+An advance fails (``FMICallError``) after ``MAX_STEPS`` (1e5) steps, on a non-finite state, or
+when the step size falls below 1e-10 of the interval. State events are not handled: an FMU with event indicators is refused when the system is opened.
 """
 from __future__ import annotations
 
@@ -16,7 +17,11 @@ from scipy.integrate import DOP853
 
 from pysweep.errors import FMICallError
 
-MAX_STEPS = 1_000_000  # per advance, as the project's own co-simulation glue
+# Steps per advance before it fails as "maximum number of steps exceeded". Each step costs ~100 µs
+# of Python here (the project's C glue allows 1e6 per doStep); a diverging run (e.g. zeta1 = -5)
+# then fails within seconds instead of minutes.
+MAX_STEPS = 100_000
+H_MIN_RELATIVE = 1e-10  # a step below this fraction of the advance's span: the run has collapsed
 
 
 class MEIntegrator:
@@ -62,13 +67,20 @@ class MEIntegrator:
         kw = {} if self.h is None else {"first_step": min(self.h, t_end - t)}
         solver = DOP853(self.rhs, t, np.array(x, dtype=float), t_end, rtol=self.tolerance, atol=self.tolerance,
                         **kw)
-        steps = 0
+        steps, h_min = 0, H_MIN_RELATIVE * (t_end - t)
         while solver.status == "running":
-            msg = solver.step()
+            with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is reported below
+                msg = solver.step()
             steps += 1
-            if msg is not None or solver.status == "failed" or steps > MAX_STEPS:
+            if msg is None and not np.all(np.isfinite(solver.y)):
+                msg = "non-finite state"
+            elif msg is None and solver.status == "running" and solver.step_size < h_min:
+                msg = f"step size {solver.step_size:.3g} below {H_MIN_RELATIVE:g} of the interval"
+            elif msg is None and steps > MAX_STEPS:
+                msg = f"maximum number of steps ({MAX_STEPS}) exceeded"
+            if msg is not None or solver.status == "failed":
                 raise FMICallError("DOP853", 2, f"pysweep's DOP853 on the FMU's derivatives failed at "
-                                   f"t = {solver.t:.17g}: {msg or 'maximum number of steps exceeded'}")
+                                   f"t = {solver.t:.17g}: {msg or 'step failed'}")
             if steps == 1 or solver.t < t_end:
                 h = solver.step_size
         if self.instance.completed_step():

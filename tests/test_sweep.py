@@ -361,3 +361,17 @@ def test_phase_grid_figure_of_fig6_layout(nvai, tmp_path):
         np.testing.assert_array_equal(pts.get_xdata(), r.poincare[:, 2])  # xa at t = kT
     assert "F = 300" in fig.axes[2].texts[0].get_text() and "after a forward sweep" in fig.axes[2].texts[0].get_text()
     assert plot_phase_grid(rs, tmp_path / "g.png").stat().st_size > 10000
+
+
+def test_long_transient_is_stepped_in_chunks(nvai):
+    """20000 transient periods exceed the FMU solver's step budget of one doStep (1e6 steps);
+    the transient is stepped in chunks of 1000 periods."""
+    r = sweep(nvai, [300.0], omega=1.6903, n_transient=20000, n_periods=5)
+    assert r.success, r.message
+
+
+def test_sweep_leaves_the_callers_parameters_as_found(nvai):
+    nvai.configure({"zeta1": 0.04})
+    sweep(nvai, [10.0, 20.0], omega=1.6903, n_transient=5, n_periods=2)
+    assert nvai.parameters == {"zeta1": 0.04}
+    nvai.configure({})

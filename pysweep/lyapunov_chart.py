@@ -310,7 +310,7 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
             cstore.write_column(index, col)
         columns[index] = col
         for d in DIRECTIONS:
-            if result[d]["status"] not in ("ok", "done", "finished"):
+            if result[d]["status"] != "ok":
                 failures.append(f"Omega={omegas[index]:.6g} {d}: {result[d]['status']}"
                                 + (f": {result[d]['message']}" if result[d].get("message") else ""))
 

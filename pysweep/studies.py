@@ -79,7 +79,8 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
                      tolerance: float = 1e-8, n_exponents: int | None = 2, lyapunov_method: str = "floquet",
                      workers: int | None = 1, scheduler=None, fresh: bool = False,
                      store_dir=None, out_dir=None, figure_format: str = "png", progress: bool = False,
-                     direction: str = "backward", jump_settings: dict | None = None) -> StudyResult:
+                     direction: str = "backward", jump_settings: dict | None = None,
+                     interface: str | None = None, states=None) -> StudyResult:
     """parametric_study(parameter, values, *, fmu=None, model="nondimensional", omegas, F_values,
     parameters=None, bifurcation_omega=None, bifurcation_F=None, n_transient=300, n_periods=50,
     n_lyapunov=1000, tolerance=1e-8, workers=1, scheduler=None, fresh=False, store_dir=None,
@@ -88,7 +89,8 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
     The Lyapunov chart for each value of ``parameter`` (any parameter by name), compared on one
     figure, with the bifurcation diagram at ``bifurcation_omega`` and its jumps
     (``pysweep.jumps.detect_jumps`` rule, ``jump_settings``) for each value; a table of unsafe
-    area and onset F (``direction`` sweeps, the paper's choice: backward).
+    area and onset F (``direction`` sweeps, the paper's choice: backward). ``interface`` and
+    ``states`` as ``FMUSystem``.
     """
 
     if parameter in ("F", "Omega"):
@@ -110,11 +112,11 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
                                    n_transient=n_transient, n_periods=n_periods, n_lyapunov=n_lyapunov,
                                    tolerance=tolerance, n_exponents=n_exponents, lyapunov_method=lyapunov_method,
                                    store=store, fresh=fresh, workers=workers,
-                                   scheduler=scheduler, progress=progress)
+                                   scheduler=scheduler, progress=progress, interface=interface, states=states)
     if bifurcation_omega is not None:
 
         grid = np.linspace(0, 500, 251) if bifurcation_F is None else np.asarray(bifurcation_F, float)
-        with FMUSystem(fmu, tolerance=tolerance) as system:
+        with FMUSystem(fmu, tolerance=tolerance, interface=interface, states=states) as system:
             for v in values:
                 system.configure({**parameters, parameter: v, "Omega": bifurcation_omega})
                 bifs[v] = bifurcation(system, grid, "F", direction="both", omega=bifurcation_omega,

@@ -41,8 +41,8 @@ import numpy as np
 from pysweep.lyapunov_chart import lyapunov_chart
 kw, out = json.loads(sys.argv[1]), sys.argv[2]
 r = lyapunov_chart(sys.argv[3], **kw)
-np.savez(out, **{k: r.dataset[k].values for k in %r})
-""" % (FIELDS,)
+np.savez(out, **{k: r.dataset[k].values for k in FIELDS})
+""".replace("FIELDS", repr(FIELDS))
 
 
 def _fresh(fmu, tmp_path, name, **kw):

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from pysweep.errors import InputError
+from pysweep.periodic import periodic_orbit
 from pysweep.sampling import find_extrema, hermite_coefficients, period_of, spread_of, stroboscopic
 from pysweep.sweep import sweep
-from pysweep.periodic import periodic_orbit
 from pysweep.system import FMUSystem
 from tests.oracles import linear_free_response
 

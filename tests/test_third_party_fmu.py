@@ -123,3 +123,18 @@ def test_damped_oscillator_is_an_equilibrium_and_lorenz_chaotic(fmus):
     print("Lorenz", r.exponents)
     assert r.classification == "chaotic"
     assert np.all(np.abs(r.exponents - [0.906, 0.0, -14.57]) < [0.05, 0.02, 0.1])
+
+
+def test_cli_names_the_states_and_the_interface(third_party_fmu, casadi_fmus, capsys):
+    """--states for a co-simulation FMU that declares no derivatives; --interface for the rule."""
+    import json
+
+    from pysweep.cli import main
+
+    rc = main(["lyapunov", "--fmu", str(third_party_fmu), "--states", "x,v", "--period", "0.5",
+               "--approach", "rest", "--n-transient", "0", "--n-periods", "100", "--json", "--no-progress"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["classification"] == "equilibrium"
+    rc = main(["lyapunov", "--fmu", str(casadi_fmus["vdp"]), "--interface", "co-simulation", "--period", "1",
+               "--approach", "rest", "--n-periods", "10", "--no-progress"])
+    assert rc == 2 and "no co-simulation interface" in capsys.readouterr().err

@@ -5,15 +5,16 @@ import json
 from pathlib import Path
 
 from pysweep.build import build_fmu
-from pysweep.charts import lyapunov_chart
-from pysweep.cli.common import add_model_arguments, parse_assignments, parse_grid
+from pysweep.cli.common import add_interface_arguments, add_model_arguments, interface_options, parse_assignments, parse_grid
 from pysweep.errors import InputError
+from pysweep.lyapunov_chart import lyapunov_chart
 from pysweep.plots_charts import plot_lyapunov_chart
 from pysweep.studies import parametric_study
 
 
 def _chart_arguments(p) -> None:
     add_model_arguments(p)
+    add_interface_arguments(p)
     p.add_argument("--omega", default="1.4:2:60", help="Ω grid start:stop:count (default 1.4:2:60)")
     p.add_argument("--F", default="0:500:50", help="F grid start:stop:count (default 0:500:50)")
     p.add_argument("--n-transient", type=int, default=300, help="transient periods per point")
@@ -57,7 +58,7 @@ def _common(args) -> dict:
                 n_transient=args.n_transient, n_periods=args.n_periods, n_lyapunov=args.n_lyapunov,
                 tolerance=args.tolerance, n_exponents=args.n_exponents, lyapunov_method=args.lyapunov_method,
                 workers=args.workers, scheduler=args.scheduler, fresh=args.fresh,
-                progress=not args.no_progress)
+                progress=not args.no_progress, **interface_options(args))
 
 
 def run_chart(args) -> int:

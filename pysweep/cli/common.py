@@ -61,3 +61,18 @@ def nonnegative_float(text: str) -> float:
     if not value >= 0:
         raise argparse.ArgumentTypeError(f"{text!r} is negative; t_transient is a time span >= 0")
     return value
+
+
+def add_interface_arguments(parser: argparse.ArgumentParser) -> None:
+    """--interface and --states of every time-domain command (FMUSystem's keywords)."""
+    parser.add_argument("--interface", default=None, choices=("co-simulation", "model-exchange"),
+                        help="drive the FMU's co-simulation solver or integrate its model-exchange derivatives "
+                        "with pysweep's DOP853 (default: co-simulation for pysweep's FMUs, else model exchange)")
+    parser.add_argument("--states", default=None, metavar="NAME,...",
+                        help="the continuous states, for an FMU that declares no derivatives")
+
+
+def interface_options(args) -> dict:
+    states = getattr(args, "states", None)
+    return {"interface": getattr(args, "interface", None),
+            "states": None if not states else [s.strip() for s in states.split(",") if s.strip()]}

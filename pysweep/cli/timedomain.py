@@ -9,7 +9,14 @@ from pathlib import Path
 import numpy as np
 
 from pysweep.build import build_fmu
-from pysweep.cli.common import add_model_arguments, nonnegative_float, parse_assignments, parse_grid
+from pysweep.cli.common import (
+    add_interface_arguments,
+    add_model_arguments,
+    interface_options,
+    nonnegative_float,
+    parse_assignments,
+    parse_grid,
+)
 from pysweep.errors import InputError, UnknownNameError
 from pysweep.jumps import sweep_jumps
 from pysweep.lyapunov import lyapunov_spectrum
@@ -27,7 +34,7 @@ def _open_system(args):
 
         path = build_fmu(args.model, mo_path=args.mo).path
     params = parse_assignments(args.set)
-    return FMUSystem(path, parameters=params, tolerance=args.tolerance)
+    return FMUSystem(path, parameters=params, tolerance=args.tolerance, **interface_options(args))
 
 
 def _check_outputs(args):
@@ -44,6 +51,7 @@ def _check_outputs(args):
 
 def _common(p, *, periods=100, spp=16):
     add_model_arguments(p)
+    add_interface_arguments(p)
     p.add_argument("--omega", type=float, default=None, help="forcing frequency (default: the FMU's Omega/omega)")
     p.add_argument("--n-transient", type=int, default=300, help="transient periods discarded per point (300)")
     p.add_argument("--t-transient", type=nonnegative_float, default=None, help="transient time (overrides --n-transient)")

@@ -28,7 +28,7 @@ def main() -> None:
     ap.add_argument("--full", action="store_true")
     args = ap.parse_args()
     from pysweep.build import build_fmu
-    from pysweep.charts import lyapunov_chart
+    from pysweep.lyapunov_chart import lyapunov_chart
     from pysweep.sweep import bifurcation
     from pysweep.system import FMUSystem
 

@@ -137,9 +137,11 @@ def main(argv=None):
     system = FMUSystem(fmu, tolerance=args.tolerance)
     kw = dict(omega=omega, n_transient=args.n_transient, n_periods=args.n_periods,
               samples_per_period=args.samples_per_period)
-    t0 = time.perf_counter()
-    res = bifurcation(system, F, "F", direction="both", period_check="direct", **kw)
-    t_py = time.perf_counter() - t0
+    t_py = float("inf")
+    for _ in range(2):  # best of 2, as the C driver's best of 3: the machine may be shared
+        t0 = time.perf_counter()
+        res = bifurcation(system, F, "F", direction="both", period_check="direct", **kw)
+        t_py = min(t_py, time.perf_counter() - t0)
     amp_py = sum(float(np.nansum(r.amplitude[:, 0])) for r in res.values())
     t0 = time.perf_counter()
     res_fl = bifurcation(system, F, "F", direction="both", **kw)

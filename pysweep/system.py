@@ -517,10 +517,10 @@ class FMUSystem:
                 f"t={self.t:g}, parameters={self.parameters})")
 
 def open_system(fmu=None, *, model: str | None = None, parameters: dict | None = None,
-                tolerance: float = 1e-8) -> FMUSystem:
-    """open_system(fmu=None, *, model=None, parameters=None, tolerance=1e-8): an FMUSystem of the
-    given FMU file, or of a shipped model built with ``pysweep.build.builder.build_fmu(model)``."""
+                tolerance: float = 1e-8, interface: str | None = None, states=None) -> FMUSystem:
+    """open_system(fmu=None, *, model=None, parameters=None, tolerance=1e-8, interface=None,
+    states=None): an FMUSystem of the given FMU file, or of a shipped model built with
+    ``pysweep.build.build_fmu(model)``."""
     if fmu is None:
-
         fmu = build_fmu(model or "nondimensional").path
-    return FMUSystem(fmu, parameters=parameters, tolerance=tolerance)
+    return FMUSystem(fmu, parameters=parameters, tolerance=tolerance, interface=interface, states=states)

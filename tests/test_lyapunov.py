@@ -153,3 +153,13 @@ def test_n_exponents_out_of_range_is_refused(fmus):
     with FMUSystem(fmus["lorenz"]) as system:
         with pytest.raises(InputError, match="n_exponents"):
             lyapunov_spectrum(system, period=0.1, n_periods=10, n_transient=0, n_exponents=4)
+
+
+def test_twin_runs_leave_the_callers_system_as_found(fmus):
+    with FMUSystem(fmus["nondimensional"], parameters={"F": 100.0}) as s:
+        s.reinit()
+        s.advance_to(3.0)
+        x, t = s.state, s.t
+        lyapunov_spectrum(s, omega=1.2, n_transient=2, n_periods=3)
+        assert s.parameters == {"F": 100.0} and s.t == t
+        np.testing.assert_array_equal(s.state, x)

@@ -17,7 +17,7 @@ sides (with "either side", the last step of a steep branch before a flat one cou
 coarse grid, F ∈ [0, 8000] in steps of 50, the amplitude's proportional growth from F = 0 then
 passed as four "up jumps" at F = 25–175; with the local trend it does not.) Periodicity is
 "lost" where the stroboscopic period goes from k ≥ 1 to 0 (no period ≤ max_period) and
-"regained" the other way; the period per point is the sweep's (``sweep.stroboscopic_period``:
+"regained" the other way; the period per point is the sweep's (``periodic.stroboscopic_period``:
 repetition to rtol or to an absolute floor, then a Floquet check by shooting, so these locations
 are where |μ|max of the followed orbit crosses 1, not where a slow transient happens to settle).
 A jump's location is the midpoint of the two parameter values; the bracket is reported too.

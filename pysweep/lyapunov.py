@@ -277,7 +277,7 @@ def floquet_spectrum(orbit, *, n_exponents: int | None = None, tol: float | None
     """floquet_spectrum(orbit, *, n_exponents=None, tol=2e-3) -> LyapunovResult
 
     The Lyapunov spectrum of an asymptotically stable periodic orbit from its Floquet multipliers
-    (a ``PeriodicOrbit`` found by shooting, ``system.periodic_orbit``): λ_j = ln|μ_j| / (k·T), the
+    (a ``PeriodicOrbit`` found by shooting, ``periodic.periodic_orbit``): λ_j = ln|μ_j| / (k·T), the
     exact exponents of the orbit (Floquet theory), in the layout of ``lyapunov_spectrum`` (leading
     ``n_exponents``, the forcing-phase exponent 0 inserted, classified by the same rule). The
     twin-run spectrum converges to these numbers; the sweeps use this when asked

@@ -168,7 +168,7 @@ def stroboscopic_period(system, points, x_start=None, period: float | None = Non
     2. check="floquet" (forced systems): take k = k_d, or if k_d = 0 the smallest k whose k-step
        spread over the last half of the record is ≤ gate (relative) and still shrinking (its
        maximum over the last quarter of the record below that over the first); find the fixed point x* of
-       P^k from the last point by shooting (``system.periodic_orbit``) and its Floquet
+       P^k from the last point by shooting (``periodic_orbit``) and its Floquet
        multipliers. It counts only if shooting converges within ‖x* − P_last‖∞ ≤ gate·max|P|
        (Newton can land on a coexisting orbit far away, e.g. a stable period-7 orbit beside the
        torus at F = 320, Ω = 1.6903). Then k is the period iff |μ|max < 1 (an unstable orbit is not the

@@ -13,6 +13,9 @@
    ``--scipy-points`` points spread over the forward sweep, each from pysweep's hand-off state, and
    its time is scaled by pysweep's time on the same points to the whole sweep.
 
+Wall-clock and CPU-time ratios are both printed: on a shared machine the CPU-time ratio is the
+stable one.
+
 Usage: PYTHONPATH=. .venv/bin/python benchmarks/bench_sweep.py [--points 251] [--scipy-points 4]
 """
 from __future__ import annotations
@@ -58,7 +61,7 @@ int main(int argc, char **argv) {
     double *strobo = malloc(sizeof(double) * np_ * N), *ext = malloc(sizeof(double) * (M + 1));
     double amp_sum = 0; long n_rhs = 0;
     dopri5_ctx ctx;
-    struct timespec t0, t1; clock_gettime(CLOCK_MONOTONIC, &t0);
+    struct timespec t0, t1, c0, c1; clock_gettime(CLOCK_MONOTONIC, &t0); clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
     for (int dir = 0; dir < 2; ++dir) for (int ii = 0; ii < nv; ++ii) {
         int i = dir == 0 ? ii : nv - 1 - ii;
         p[iF] = vals[i]; model_update_calculated(p);
@@ -105,8 +108,9 @@ int main(int argc, char **argv) {
         amp_sum += (ne ? 0.5 * (qmax - qmin) : 0) + 0 * strobo[0];
         n_rhs += ctx.n_rhs;
     }
-    clock_gettime(CLOCK_MONOTONIC, &t1);
-    printf("%.9g %.17g %ld\n", (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec), amp_sum, n_rhs);
+    clock_gettime(CLOCK_MONOTONIC, &t1); clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
+    printf("%.9g %.17g %ld %.9g\n", (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec), amp_sum,
+           n_rhs, (double)(c1.tv_sec - c0.tv_sec) + 1e-9 * (double)(c1.tv_nsec - c0.tv_nsec));
     return 0;
 }
 """
@@ -137,11 +141,11 @@ def main(argv=None):
     system = FMUSystem(fmu, tolerance=args.tolerance)
     kw = dict(omega=omega, n_transient=args.n_transient, n_periods=args.n_periods,
               samples_per_period=args.samples_per_period)
-    t_py = float("inf")
+    t_py = cpu_py = float("inf")
     for _ in range(2):  # best of 2, as the C driver's best of 3: the machine may be shared
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = bifurcation(system, F, "F", direction="both", period_check="direct", **kw)
-        t_py = min(t_py, time.perf_counter() - t0)
+        t_py, cpu_py = min(t_py, time.perf_counter() - t0), min(cpu_py, time.process_time() - c0)
     amp_py = sum(float(np.nansum(r.amplitude[:, 0])) for r in res.values())
     t0 = time.perf_counter()
     res_fl = bifurcation(system, F, "F", direction="both", **kw)
@@ -161,7 +165,7 @@ def main(argv=None):
         for _ in range(3):
             out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout.split()
             best = out if best is None or float(out[0]) < float(best[0]) else best
-        t_c, amp_c = float(best[0]), float(best[1])
+        t_c, amp_c, cpu_c = float(best[0]), float(best[1]), float(best[3])
 
     # SciPy: the same per-point work on the first points of the forward sweep
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
@@ -195,6 +199,7 @@ def main(argv=None):
         "points": 2 * len(F), "pysweep_s": t_py, "pysweep_floquet_check_s": t_py_floquet,
         "floquet_check_cost": t_py_floquet / t_py - 1, "c_driver_s": t_c, "scipy_s_extrapolated": t_sp,
         "scipy_s_per_point": t_sp_point, "ratio_pysweep_over_c": t_py / t_c,
+        "pysweep_cpu_s": cpu_py, "c_driver_cpu_s": cpu_c, "ratio_cpu_pysweep_over_c": cpu_py / cpu_c,
         "speedup_over_scipy": t_sp / t_py, "scipy_point_F": F[idx].tolist(),
         "scipy_point_s": t_sp_pts, "pysweep_point_s": t_py_pts.tolist(), "amplitude_sum_pysweep": amp_py, "amplitude_sum_c": amp_c,
         "scipy_amplitudes": amp_sp,

@@ -66,8 +66,9 @@ class MEIntegrator:
         if not t_end > t:
             return np.array(x, dtype=float)
         kw = {} if self.h is None else {"first_step": min(self.h, t_end - t)}
-        solver = DOP853(self.rhs, t, np.array(x, dtype=float), t_end, rtol=self.tolerance, atol=self.tolerance,
-                        **kw)
+        with np.errstate(over="ignore", invalid="ignore"):  # the first-step estimate of a diverging run
+            solver = DOP853(self.rhs, t, np.array(x, dtype=float), t_end, rtol=self.tolerance,
+                            atol=self.tolerance, **kw)
         steps, h_min = 0, H_MIN_RELATIVE * (t_end - t)
         while solver.status == "running":
             with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is reported below

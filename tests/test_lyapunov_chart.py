@@ -138,3 +138,19 @@ def test_replaced_fmu_file_is_not_run_from_the_old_binary(fmus, tmp_path):
     shutil.copy(fmus["nondimensional"], path)
     after = lyapunov_chart(path, **kw)
     np.testing.assert_array_equal(before.dataset["amplitude"].values, after.dataset["amplitude"].values)
+
+
+def test_failed_points_do_not_depend_on_the_number_of_workers(fmus):
+    """Issue 8's case: with krnl2 = -1e-7, krnl1 = -1e-6 the Ω = 1.7 column fails from F = 300 on
+    (Discard); one worker (the Ω = 2.5 column after it in the same process) and two workers give
+    the same arrays, and Ω = 2.5 equals its chart alone."""
+    kw = dict(omegas=[1.7, 2.5], F_values=np.linspace(0, 450, 4), parameters={"krnl2": -1e-7, "krnl1": -1e-6},
+              n_transient=100, n_periods=10, n_lyapunov=50)
+    one = lyapunov_chart(fmus["nondimensional"], **kw, workers=1)
+    two = lyapunov_chart(fmus["nondimensional"], **kw, workers=2)
+    alone = lyapunov_chart(fmus["nondimensional"], **dict(kw, omegas=[2.5]), workers=1)
+    c = one.dataset["classification"].values
+    assert (c[:, 0] == FAILED).any() and (c[:, 1] != FAILED).all()
+    for k in FIELDS:
+        np.testing.assert_array_equal(one.dataset[k].values, two.dataset[k].values, err_msg=k)
+        np.testing.assert_array_equal(one.dataset[k].values[:, 1:], alone.dataset[k].values, err_msg=k)

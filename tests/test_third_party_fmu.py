@@ -138,3 +138,24 @@ def test_cli_names_the_states_and_the_interface(third_party_fmu, casadi_fmus, ca
     rc = main(["lyapunov", "--fmu", str(casadi_fmus["vdp"]), "--interface", "co-simulation", "--period", "1",
                "--approach", "rest", "--n-periods", "10", "--no-progress"])
     assert rc == 2 and "no co-simulation interface" in capsys.readouterr().err
+
+
+def test_van_der_pol_our_fmu_agrees_with_the_foreign_one(casadi_fmus):
+    """Our own FMI 2.0 FMU of the same oscillator (modelica/Oracles/VanDerPol.mo), stepped by its
+    own DP5(4) through co-simulation, against CasADi's FMI 3.0 FMU through pysweep's DOP853:
+    two exporters, two integrators, one spectrum."""
+    from pathlib import Path
+
+    from pysweep.build import build_fmu
+
+    mo = Path(__file__).resolve().parent.parent / "modelica" / "Oracles" / "VanDerPol.mo"
+    ours = build_fmu("Oracles.VanDerPol", mo_path=mo).path
+    spectra = {}
+    for name, path in (("ours", ours), ("casadi", casadi_fmus["vdp"])):
+        with FMUSystem(path) as s:
+            spectra[name] = lyapunov_spectrum(s, period=1.0, dt=1.0, n_transient=50, n_periods=300)
+    a, b = spectra["ours"], spectra["casadi"]
+    print("ours", a.state_exponents, a.settings["interface"], "casadi", b.state_exponents, b.settings["interface"])
+    assert a.settings["interface"] == "co-simulation" and b.settings["interface"] == "model-exchange"
+    np.testing.assert_allclose(a.state_exponents, b.state_exponents, atol=1e-5)
+    assert a.classification == b.classification == "periodic"

@@ -26,6 +26,7 @@ from pysweep.system import FMUSystem
 CLASSES = ("periodic", "quasi-periodic", "chaotic")
 FAILED = -1
 DIRECTIONS = ("forward", "backward")
+MESSAGE_LENGTH = 400  # characters of a failed column's message kept in the dataset/store
 
 
 def class_code(name) -> int:
@@ -99,7 +100,8 @@ class ChartResult:
     Attributes:
         dataset: xarray Dataset, dims (direction: 2, Omega: nΩ, F: nF[, exponent: M]) with
             ``classification`` (int8: 0 periodic, 1 quasi-periodic, 2 chaotic, -1 failed),
-            ``lambda_max``, ``exponents``, ``spread``, ``amplitude``, ``period``, ``column_done``.
+            ``lambda_max``, ``exponents``, ``spread``, ``amplitude``, ``period``, ``column_done``,
+            ``failure`` (direction, Omega): the message of a failed sweep ("" if none).
         store: the Zarr store path (or None).
         n_computed, n_resumed: columns computed in this call / found done in the store.
         wall_time: seconds.
@@ -159,6 +161,8 @@ def _template(omegas, F_values, n_exp: int):
             "spread": (("direction", "Omega", "F", "exponent"), np.full(shape + (n_exp,), np.nan)),
             "amplitude": (("direction", "Omega", "F"), np.full(shape, np.nan)),
             "period": (("direction", "Omega", "F"), np.zeros(shape, np.int16)),
+            # why a column's points failed (the FMU's message), "" where none did
+            "failure": (("direction", "Omega"), np.full((2, nO), "", dtype=f"<U{MESSAGE_LENGTH}")),
         },
         coords={"direction": list(DIRECTIONS), "Omega": np.asarray(omegas, float), "F": np.asarray(F_values, float),
                 "exponent": np.arange(1, n_exp + 1)},
@@ -201,6 +205,9 @@ def _column_dataset(result: dict, omega: float, F_values, n_exp: int):
                             ("period", arrays["period"], np.int16)]}
     for k in ("exponents", "spread"):
         data[k] = (dims3 + ("exponent",), np.stack(arrays[k])[:, None, :, :].astype(float))
+    failure = [(result[d].get("message") or "") if result[d]["status"] != "ok" else "" for d in DIRECTIONS]
+    data["failure"] = (("direction", "Omega"), np.array([[m[:MESSAGE_LENGTH]] for m in failure],
+                                                          dtype=f"<U{MESSAGE_LENGTH}"))
     return xr.Dataset(data, coords={"direction": list(DIRECTIONS), "Omega": [omega], "F": np.asarray(F_values, float)})
 
 
@@ -333,6 +340,9 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
     ds.attrs["settings"] = json.dumps(settings, sort_keys=True)
     failed_points = int((ds["classification"].values == FAILED).sum())
     ok = bool(ds["column_done"].values.all()) and failed_points == 0
+    if not failures:  # resumed: the messages stored with the columns
+        failures = [f"Omega={o:.6g} {d}: {m}" for d, row in zip(DIRECTIONS, ds["failure"].values)
+                    for o, m in zip(omegas, row) if m]
     msg = "all columns computed" if ok else (
         f"{failed_points} points failed" + (f" ({'; '.join(failures[:4])})" if failures else ""))
     return ChartResult(ds, Path(store) if store else None, len(items), n_resumed, time.perf_counter() - t0,

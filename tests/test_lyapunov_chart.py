@@ -115,6 +115,8 @@ def test_chart_over_a_failing_region_completes_and_resumes(fmus, tmp_path, bad):
     assert not first.success and first.n_computed == 1
     again = lyapunov_chart(fmus["nondimensional"], **kw, store=store)  # the store is finished
     assert again.n_resumed == 1 and again.n_computed == 0
+    stored = str(again.dataset["failure"].sel(direction="forward").values[0])
+    assert "failed" in stored and ("Discard" in stored or "Error" in stored) and stored in again.message
     np.testing.assert_array_equal(again.dataset["classification"].values, first.dataset["classification"].values)
 
 

@@ -610,7 +610,7 @@ def run_columns(task: Callable, items: Iterable, *, workers: int | None = 1, sch
         progress: a tqdm bar over the columns.
 
     ``task`` must be a module-level function (it is pickled to the workers); workers keep their
-    FMU instances between columns (see ``pysweep.charts``), so an FMU is loaded once per worker.
+    FMU instances between columns (see ``pysweep.lyapunov_chart``), so an FMU is loaded once per worker.
     A ``KeyboardInterrupt`` in the caller terminates the workers (or cancels the cluster's
     futures) before it propagates; results already passed to ``on_result`` are kept.
     """

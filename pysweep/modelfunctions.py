@@ -22,17 +22,18 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
+from pathlib import Path
+from zipfile import is_zipfile
 
 import numpy as np
 from fmpy import read_model_description
-from fmpy.fmi2 import FMU2Model
 
 from pysweep.build import resolve_model
 from pysweep.build.calculated import evaluate_calculated
 from pysweep.build.compiler import compile_model
 from pysweep.build.safe_codegen import casadi_ode_function, check_model_names
 from pysweep.errors import InputError, PysweepError, UnknownNameError
-from pysweep.system import _unzip
+from pysweep.fmufunctions import FMUModelFunctions
 
 # rumoca's casadi-ode text is never executed: pysweep.build.safe_codegen checks the model's names
 # and interprets the text with an arithmetic whitelist (casadi_ode_function); calculated
@@ -269,178 +270,12 @@ class ModelFunctions(_ParameterLayout):
         return f, jx, jt, jp[..., int(parameter_index)]
 
 
-class FMUModelFunctions(_ParameterLayout):
-    """``FMUModelFunctions(fmu_path)``: the right-hand side of any FMI 2.0 Model Exchange FMU, point by
-    point through ``fmi2GetDerivatives``; ``jac_x`` through ``fmi2GetDirectionalDerivative`` when the
-    FMU declares ``providesDirectionalDerivative``, else central finite differences (relative step
-    ``fd_step``, default 1e-6).
-
-    Same call shapes and parameter helpers as :class:`ModelFunctions` (``parameter_vector``,
-    ``parameter_index``, ``state_index``, ``derivatives``), so :class:`pysweep.hbm.residual.HBMProblem`,
-    the continuation and the Floquet code run on it unchanged; it loops over the batch in Python
-    (slow: ≈ 11 µs per right-hand side, ≈ 150 µs per Jacobian by differences on this model).
-    Parameters are given as a full vector in ``parameter_names`` order (default the FMU's
-    ``causality="parameter"`` variables; pass ``ModelFunctions``'s names to share its vectors);
-    only the settable ones are set in the FMU. ``defaults`` are the FMU's start values.
-    Derivatives with respect to time and to a parameter (``derivatives``) are central differences
-    (relative step ``fd_step``); a parameter change re-initialises the FMU, so the calculated
-    parameters follow their bindings inside the FMU.
-    """
-
-    def __init__(self, fmu_path, parameter_names=None, settable_names=None, fd_step: float = 1e-6):
-
-        self.fmu_path = str(fmu_path)
-        from pathlib import Path
-
-        if not Path(self.fmu_path).is_file():
-            raise InputError(f"no FMU file at {self.fmu_path!r}", value=self.fmu_path,
-                             rule="the path of an existing FMI 2.0 .fmu file with Model Exchange",
-                             fix="build one with pysweep.build.builder.build_fmu(...) or fix the path")
-        md = read_model_description(self.fmu_path)
-        if md.modelExchange is None:
-            raise InputError(f"{fmu_path} has no Model Exchange interface", value=str(fmu_path),
-                             rule="FMUModelFunctions needs an FMI 2.0 Model Exchange FMU",
-                             fix="build the FMU with Model Exchange (pysweep.build.builder.build_fmu does)")
-        self._vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.state_names = tuple(d.variable.derivative.name for d in md.derivatives)
-        self.n_states = len(self.state_names)
-        self.parameter_names = tuple(parameter_names or [v.name for v in md.modelVariables
-                                                          if v.causality == "parameter"])
-        tunable = {v.name for v in md.modelVariables if v.causality == "parameter"}
-        self.settable_names = tuple(n for n in (settable_names or self.parameter_names) if n in tunable)
-        self.provides_directional = bool(md.modelExchange.providesDirectionalDerivative)
-        self.fd_step = fd_step
-        self.n_calls = 0
-
-        unzip = _unzip(Path(self.fmu_path))
-        self._fmu = FMU2Model(guid=md.guid, unzipDirectory=unzip,
-                              modelIdentifier=md.modelExchange.modelIdentifier, instanceName="hbm")
-        self._fmu.instantiate()
-        self._fmu.setupExperiment(startTime=0.0)
-        self._deriv_vr = [d.variable.valueReference for d in md.derivatives]
-        self._state_vr = [self._vr[n] for n in self.state_names]
-        self._last_p = None
-        self.name = md.modelName
-        starts = {v.name: v.start for v in md.modelVariables}
-        self.defaults = {}
-        for n in self.parameter_names:
-            try:
-                self.defaults[n] = float(starts.get(n))
-            except (TypeError, ValueError):
-                self.defaults[n] = 0.0  # calculated parameter: the FMU computes it, the entry is ignored
-
-    def _set_parameters(self, p):
-        p = tuple(float(v) for v in p)
-        if p == self._last_p:
-            return
-        names = list(self.settable_names)
-        vrs = [self._vr[n] for n in names]
-        vals = [p[self.parameter_names.index(n)] for n in names]
-        # Set in initialisation mode so that fixed and tunable parameters alike are accepted.
-        self._fmu.reset()
-        self._fmu.setupExperiment(startTime=0.0)
-        self._fmu.setReal(vrs, vals)
-        self._fmu.enterInitializationMode()
-        self._fmu.exitInitializationMode()
-        self._fmu.enterContinuousTimeMode()
-        self._last_p = p
-
-    def _point(self, t, x, p):
-        self._set_parameters(p)
-        self._fmu.setTime(float(t))
-        self._fmu.setContinuousStates(np.ascontiguousarray(x, dtype=float).ctypes.data_as(
-            __import__("ctypes").POINTER(__import__("ctypes").c_double)), self.n_states)
-        dx = np.zeros(self.n_states)
-        self._fmu.getDerivatives(dx.ctypes.data_as(__import__("ctypes").POINTER(__import__("ctypes").c_double)),
-                                 self.n_states)
-        self.n_calls += 1
-        return dx
-
-    def _batch(self, t, x, p):
-        x = np.asarray(x, float)
-        p = np.asarray(p, float)
-        batch = np.broadcast_shapes(np.shape(t), x.shape[:-1], p.shape[:-1])
-        tb = np.broadcast_to(t, batch).reshape(-1)
-        xb = np.broadcast_to(x, batch + x.shape[-1:]).reshape(-1, x.shape[-1])
-        pb = np.broadcast_to(p, batch + p.shape[-1:]).reshape(-1, p.shape[-1])
-        return batch, tb, xb, pb
-
-    def rhs(self, t, x, p):
-        batch, tb, xb, pb = self._batch(t, x, p)
-        out = np.array([self._point(ti, xi, pi) for ti, xi, pi in zip(tb, xb, pb)])
-        return out.reshape(batch + (self.n_states,))
-
-    def _jac_point(self, t, x, p):
-        n = self.n_states
-        if self.provides_directional:
-            self._point(t, x, p)
-            J = np.zeros((n, n))
-            for j in range(n):
-                J[:, j] = self._fmu.getDirectionalDerivative(self._deriv_vr, [self._state_vr[j]], [1.0])
-            return J
-        J = np.zeros((n, n))
-        for j in range(n):
-            h = self.fd_step * max(1.0, abs(x[j]))
-            xp = np.array(x, float)
-            xp[j] += h
-            xm = np.array(x, float)
-            xm[j] -= h
-            J[:, j] = (self._point(t, xp, p) - self._point(t, xm, p)) / (2 * h)
-        return J
-
-    def rhs_and_jac(self, t, x, p):
-        batch, tb, xb, pb = self._batch(t, x, p)
-        f = np.array([self._point(ti, xi, pi) for ti, xi, pi in zip(tb, xb, pb)])
-        J = np.array([self._jac_point(ti, xi, pi) for ti, xi, pi in zip(tb, xb, pb)])
-        n = self.n_states
-        return f.reshape(batch + (n,)), J.reshape(batch + (n, n))
-
-    def jac_x(self, t, x, p):
-        return self.rhs_and_jac(t, x, p)[1]
-
-    def derivatives(self, t, x, p, parameter_index: int):
-        """``derivatives(t, x, p, c) -> (f, df/dx, df/dt (*b, n), df/dp_c (*b, n))``; df/dt and
-        df/dp_c by central differences (time step ``fd_step``·max(1, |t|), parameter step
-        ``fd_step``·|value|, or ``fd_step`` at 0)."""
-        f, J = self.rhs_and_jac(t, x, p)
-        batch, tb, xb, pb = self._batch(t, x, p)
-        ft = np.empty((len(tb), self.n_states))
-        fp = np.empty((len(tb), self.n_states))
-        c = int(parameter_index)
-        for k, (ti, xi, pi) in enumerate(zip(tb, xb, pb)):
-            h = self.fd_step * max(1.0, abs(ti))
-            ft[k] = (self._point(ti + h, xi, pi) - self._point(ti - h, xi, pi)) / (2 * h)
-        # group by parameter vector so that each perturbed vector re-initialises the FMU once
-        for key in {tuple(q) for q in pb}:
-            q = np.array(key)
-            sel = np.nonzero(np.all(pb == q, axis=1))[0]
-            # relative to the value (krnl2 ~ 1e-8 needs a step of its own size), absolute at 0
-            h = self.fd_step * (abs(q[c]) if q[c] != 0 else 1.0)
-            qp, qm = q.copy(), q.copy()
-            qp[c] += h
-            qm[c] -= h
-            up = np.array([self._point(tb[k], xb[k], qp) for k in sel])
-            dn = np.array([self._point(tb[k], xb[k], qm) for k in sel])
-            fp[sel] = (up - dn) / (2 * h)
-        n = self.n_states
-        return f, J, ft.reshape(batch + (n,)), fp.reshape(batch + (n,))
-
-    def close(self):
-        try:
-            self._fmu.terminate()
-            self._fmu.freeInstance()
-        except Exception:  # pragma: no cover
-            pass
-
 
 def fmu_functions(fmu_path, parameter_names=None, settable_names=None) -> FMUModelFunctions:
     """``fmu_functions(path) -> FMUModelFunctions``: the right-hand side of the FMU at ``path``
     through its Model Exchange interface, after checking (one clear :class:`InputError` each) that
     the path is an existing file, an FMU archive with a readable model description, and that the
     FMU has Model Exchange."""
-    from pathlib import Path
-    from zipfile import is_zipfile
-
     path = Path(str(fmu_path))
     if not path.is_file():
         raise InputError(f"no FMU file at {str(path)!r}", value=str(path),

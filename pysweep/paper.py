@@ -19,11 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from pysweep.build import build_fmu
-from pysweep.charts import lyapunov_chart
 from pysweep.errors import InputError
-from pysweep.hbm.charts import stability_chart
 from pysweep.hbm.frf import frf_analysis
+from pysweep.hbm.stability_chart import stability_chart
 from pysweep.jumps import sweep_jumps
+from pysweep.lyapunov_chart import lyapunov_chart
 from pysweep.modelfunctions import ModelFunctions
 from pysweep.plots.charts import plot_lyapunov_chart
 from pysweep.plots.hbm import plot_frf, plot_stability_chart

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from pysweep.charts import lyapunov_chart
 from pysweep.errors import InputError
 from pysweep.execution import StoreMismatchError
+from pysweep.lyapunov_chart import lyapunov_chart
 
 SMALL = dict(omegas=np.linspace(1.6, 1.8, 3), F_values=np.linspace(150, 400, 4), n_transient=60, n_periods=10,
              n_lyapunov=60)

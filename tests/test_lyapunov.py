@@ -42,9 +42,12 @@ def test_linear_oscillator_exponents_are_eigenvalue_real_parts(fmus, c, expected
 
 
 def _forward_to(system, F_end, n_points):
-    """State after a forward sweep from rest up to F_end (state after the last transient)."""
+    """State after a forward sweep from rest up to F_end (state after the last transient); the
+    system is then set to F_end (the sweep leaves the caller's parameters as it found them)."""
+    before = dict(system.parameters)
     r = sweep(system, np.linspace(0, F_end, n_points), omega=OMEGA, n_transient=300, n_periods=1)
-    assert r.success
+    assert r.success and system.parameters == before
+    system.set_parameters(F=F_end, Omega=OMEGA)
     return r.transient_state[-1]
 
 
@@ -63,7 +66,7 @@ def test_nvai_regimes_of_fig6(fmus, F, n_points, expected):
         assert lam[0] < -0.05
         # on a periodic orbit the spectrum is the Floquet exponents ln|mu_i| / T: shooting and
         # twin runs are two different computations of the same six numbers
-        from pysweep.system import periodic_orbit
+        from pysweep.periodic import periodic_orbit
 
         o = periodic_orbit(s, x, 2 * np.pi / OMEGA)
         floquet = np.sort(np.log(np.abs(o.multipliers)) / (2 * np.pi / OMEGA))[::-1]
@@ -150,3 +153,13 @@ def test_n_exponents_out_of_range_is_refused(fmus):
     with FMUSystem(fmus["lorenz"]) as system:
         with pytest.raises(InputError, match="n_exponents"):
             lyapunov_spectrum(system, period=0.1, n_periods=10, n_transient=0, n_exponents=4)
+
+
+def test_twin_runs_leave_the_callers_system_as_found(fmus):
+    with FMUSystem(fmus["nondimensional"], parameters={"F": 100.0}) as s:
+        s.reinit()
+        s.advance_to(3.0)
+        x, t = s.state, s.t
+        lyapunov_spectrum(s, omega=1.2, n_transient=2, n_periods=3)
+        assert s.parameters == {"F": 100.0} and s.t == t
+        np.testing.assert_array_equal(s.state, x)

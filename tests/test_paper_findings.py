@@ -6,7 +6,7 @@ periods per point, both sweep directions (the full-resolution numbers are in the
 import numpy as np
 import pytest
 
-from pysweep.charts import lyapunov_chart
+from pysweep.lyapunov_chart import lyapunov_chart
 
 COARSE = dict(omegas=np.linspace(1.4, 2.0, 7), F_values=np.linspace(0, 500, 11), n_transient=100, n_periods=20,
               n_lyapunov=100, workers=2)

@@ -174,7 +174,7 @@ def test_cli_bifurcation_json_files_and_bad_input(fmus, tmp_path, capsys):
 
 
 def test_phase_portraits_of_fig6(nvai, tmp_path):
-    from pysweep.plots_timedomain import plot_phase
+    from pysweep.plots.timedomain import plot_phase
     from pysweep.sweep import phase_portrait
 
     r100 = phase_portrait(nvai, 100.0, OMEGA, n_approach=11, n_periods=50)
@@ -306,7 +306,7 @@ def test_cli_bifurcation_lyapunov_figure_shows_the_spectrum(fmus, tmp_path, caps
     import matplotlib.image as mpimg
 
     from pysweep.cli import main
-    from pysweep.plots_timedomain import bifurcation_figure
+    from pysweep.plots.timedomain import bifurcation_figure
 
     out, fig_path = tmp_path / "b.nc", tmp_path / "b.png"
     rc = main(["bifurcation", "--fmu", str(fmus["nondimensional"]), "--grid", "0:300:16", "--omega", "1.6903",
@@ -348,7 +348,7 @@ def test_cli_bifurcation_lyapunov_figure_shows_the_spectrum(fmus, tmp_path, caps
 
 
 def test_phase_grid_figure_of_fig6_layout(nvai, tmp_path):
-    from pysweep.plots_timedomain import phase_figure, plot_phase_grid
+    from pysweep.plots.timedomain import phase_figure, plot_phase_grid
     from pysweep.sweep import phase_portrait
 
     rs = [phase_portrait(nvai, F, OMEGA, n_approach=n, n_periods=60) for F, n in ((100.0, 11), (300.0, 31))]
@@ -362,3 +362,17 @@ def test_phase_grid_figure_of_fig6_layout(nvai, tmp_path):
     header = fig.axes[2].get_title(loc="left")  # the row header (pysweep.plots.timedomain.phase_figure)
     assert "F = 300" in header and "after a forward sweep" in header
     assert plot_phase_grid(rs, tmp_path / "g.png").stat().st_size > 10000
+
+
+def test_long_transient_is_stepped_in_chunks(nvai):
+    """20000 transient periods exceed the FMU solver's step budget of one doStep (1e6 steps);
+    the transient is stepped in chunks of 1000 periods."""
+    r = sweep(nvai, [300.0], omega=1.6903, n_transient=20000, n_periods=5)
+    assert r.success, r.message
+
+
+def test_sweep_leaves_the_callers_parameters_as_found(nvai):
+    nvai.configure({"zeta1": 0.04})
+    sweep(nvai, [10.0, 20.0], omega=1.6903, n_transient=5, n_periods=2)
+    assert nvai.parameters == {"zeta1": 0.04}
+    nvai.configure({})

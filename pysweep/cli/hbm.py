@@ -13,7 +13,7 @@ from pysweep.errors import InputError
 from pysweep.hbm.frf import frf_analysis
 from pysweep.hbm.stability_chart import stability_chart
 from pysweep.modelfunctions import ModelFunctions, fmu_functions
-from pysweep.plots_hbm import plot_frf, plot_stability_chart
+from pysweep.plots.hbm import plot_frf, plot_stability_chart
 from pysweep.results import write_dataset
 from pysweep.sweep import sweeps_to_dataset
 

@@ -32,7 +32,7 @@ def phase_results(fmus):
 
 @pytest.fixture(scope="session")
 def small_chart(fmus):
-    from pysweep.charts import lyapunov_chart
+    from pysweep.lyapunov_chart import lyapunov_chart
 
     c = lyapunov_chart(fmus["nondimensional"], omegas=np.linspace(1.5, 1.9, 3), F_values=np.linspace(100, 400, 4),
                        n_transient=60, n_periods=10, n_lyapunov=60, workers=1)

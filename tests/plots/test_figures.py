@@ -107,7 +107,7 @@ def test_frf_figure(frf):
 
 
 def test_stability_chart_figure():
-    from pysweep.hbm.charts import stability_chart
+    from pysweep.hbm.stability_chart import stability_chart
 
     chart = stability_chart("nondimensional", F=np.linspace(0, 500, 12), Omega=np.linspace(1.4, 2.0, 8))
     fig = hbm.stability_chart_figure(chart)

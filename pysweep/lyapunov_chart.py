@@ -17,7 +17,7 @@ import numpy as np
 import xarray as xr
 
 from pysweep.build import build_fmu
-from pysweep.errors import InputError, UnknownNameError
+from pysweep.errors import InputError, PysweepError, UnknownNameError
 from pysweep.execution import ColumnStore, run_columns
 from pysweep.provenance import file_sha256, package_versions
 from pysweep.sweep import run_column
@@ -26,45 +26,70 @@ from pysweep.system import FMUSystem
 CLASSES = ("periodic", "quasi-periodic", "chaotic")
 FAILED = -1
 DIRECTIONS = ("forward", "backward")
+MESSAGE_LENGTH = 400  # characters of a failed column's message kept in the dataset/store
 
 
 def class_code(name) -> int:
+    """0 periodic, 1 quasi-periodic, 2 chaotic (hyperchaotic counts as chaotic), -1 anything else
+    (failed)."""
+    if name == "hyperchaotic":
+        return 2
     return CLASSES.index(name) if name in CLASSES else FAILED
 
 
-# one FMU instance per worker process, reused across the columns it runs
+# FMU instances of this process, reused across the columns it runs; keyed by the FMU file's
+# content hash (a file replaced in place gets a new instance) and the instance settings. Each work
+# item configures the full parameter set, and every point re-initialises from a reset, so a column
+# never depends on what this process ran before.
 _SYSTEMS: dict = {}
 
 
-def _system(fmu: str, tolerance: float):
+def _system(fmu: str, sha256: str, tolerance: float, interface=None, states=None) -> FMUSystem:
+    key = (sha256, tolerance, interface, None if states is None else tuple(states))
+    system = _SYSTEMS.get(key)
+    if system is None:
+        system = FMUSystem(fmu, tolerance=tolerance, interface=interface, states=states)
+        if system.file.sha256 != sha256:
+            system.close()
+            raise InputError(f"the FMU {fmu} changed while the chart ran", value=fmu,
+                             rule="one FMU file per chart", fix="re-run the chart")
+        _SYSTEMS[key] = system
+    return system
 
-    key = (fmu, tolerance)
-    if key not in _SYSTEMS:
-        _SYSTEMS[key] = FMUSystem(fmu, tolerance=tolerance)
-    return _SYSTEMS[key]
+
+def _failed_direction(n: int, message: str) -> dict:
+    return dict(code=np.full(n, FAILED, np.int8), exponents=None, spread=None, amplitude=np.full(n, np.nan),
+                period=np.zeros(n, np.int16), status="failed", message=message)
 
 
 def chart_column(item: dict) -> dict:
-    """Compute one Ω column (module-level so that it can be sent to worker processes)."""
-
-    system = _system(item["fmu"], item["tolerance"])
-    system.set_parameters(**item["parameters"], **{item["omega_name"]: item["omega"]})
-    col = run_column(system, np.asarray(item["F_values"]), item["omega"], parameter=item["parameter"],
-                     lyapunov=item["lyapunov"], **item["sweep"])
+    """Compute one Ω column (module-level so that it can be sent to worker processes). A column
+    whose FMU fails comes back with its points marked failed and the FMU's message."""
+    n = len(item["F_values"])
+    try:
+        system = _system(item["fmu"], item["fmu_sha256"], item["tolerance"], item.get("interface"),
+                         item.get("states"))
+        system.configure({**item["parameters"], item["omega_name"]: item["omega"]})
+        col = run_column(system, np.asarray(item["F_values"]), item["omega"], parameter=item["parameter"],
+                         lyapunov=item["lyapunov"], **item["sweep"])
+    except PysweepError as exc:
+        return {d: _failed_direction(n, str(exc).splitlines()[0]) for d in DIRECTIONS}
     out = {}
     for d in DIRECTIONS:
         r = col.get(d)
-        n = len(item["F_values"])
         if r is None:
-            out[d] = dict(code=np.full(n, FAILED, np.int8), exponents=None, amplitude=np.full(n, np.nan),
-                          period=np.zeros(n, np.int16), status="not run")
+            out[d] = _failed_direction(n, "the forward sweep failed")
+            out[d]["status"] = "not run"
             continue
-        codes = np.array([class_code(c) for c in r["classification"]], dtype=np.int8)
-        codes[~np.asarray(r["done"], bool)] = FAILED
+        done = np.asarray(r["done"], bool)
+        cls = r["classification"] if r["classification"] is not None else [None] * n
+        codes = np.array([class_code(c) for c in cls], dtype=np.int8)
+        codes[~done] = FAILED
         amp = np.asarray(r["amplitude"], float)
-        out[d] = dict(code=codes, exponents=np.asarray(r["exponents"], float), spread=np.asarray(r["spread"], float),
+        out[d] = dict(code=codes, exponents=None if r["exponents"] is None else np.asarray(r["exponents"], float),
+                      spread=None if r["spread"] is None else np.asarray(r["spread"], float),
                       amplitude=amp[:, 0] if amp.ndim > 1 else amp, period=np.asarray(r["period"]),
-                      status=r["status"])
+                      status=r["status"], message=r.get("message", ""))
     return out
 
 
@@ -75,7 +100,8 @@ class ChartResult:
     Attributes:
         dataset: xarray Dataset, dims (direction: 2, Omega: nΩ, F: nF[, exponent: M]) with
             ``classification`` (int8: 0 periodic, 1 quasi-periodic, 2 chaotic, -1 failed),
-            ``lambda_max``, ``exponents``, ``spread``, ``amplitude``, ``period``, ``column_done``.
+            ``lambda_max``, ``exponents``, ``spread``, ``amplitude``, ``period``, ``column_done``,
+            ``failure`` (direction, Omega): the message of a failed sweep ("" if none).
         store: the Zarr store path (or None).
         n_computed, n_resumed: columns computed in this call / found done in the store.
         wall_time: seconds.
@@ -135,6 +161,8 @@ def _template(omegas, F_values, n_exp: int):
             "spread": (("direction", "Omega", "F", "exponent"), np.full(shape + (n_exp,), np.nan)),
             "amplitude": (("direction", "Omega", "F"), np.full(shape, np.nan)),
             "period": (("direction", "Omega", "F"), np.zeros(shape, np.int16)),
+            # why a column's points failed (the FMU's message), "" where none did
+            "failure": (("direction", "Omega"), np.full((2, nO), "", dtype=f"<U{MESSAGE_LENGTH}")),
         },
         coords={"direction": list(DIRECTIONS), "Omega": np.asarray(omegas, float), "F": np.asarray(F_values, float),
                 "exponent": np.arange(1, n_exp + 1)},
@@ -160,6 +188,8 @@ def _column_dataset(result: dict, omega: float, F_values, n_exp: int):
     for d in DIRECTIONS:
         r = result[d]
         exps = r["exponents"] if r.get("exponents") is not None else np.full((nF, n_exp), np.nan)
+        if exps.shape != (nF, n_exp):  # a failed point's spectrum may be shorter
+            exps = np.full((nF, n_exp), np.nan)
         spread = r.get("spread") if r.get("spread") is not None else np.full((nF, n_exp), np.nan)
         arrays["classification"].append(r["code"])
         arrays["lambda_max"].append(_largest_state_exponent(exps))
@@ -175,6 +205,9 @@ def _column_dataset(result: dict, omega: float, F_values, n_exp: int):
                             ("period", arrays["period"], np.int16)]}
     for k in ("exponents", "spread"):
         data[k] = (dims3 + ("exponent",), np.stack(arrays[k])[:, None, :, :].astype(float))
+    failure = [(result[d].get("message") or "") if result[d]["status"] != "ok" else "" for d in DIRECTIONS]
+    data["failure"] = (("direction", "Omega"), np.array([[m[:MESSAGE_LENGTH]] for m in failure],
+                                                          dtype=f"<U{MESSAGE_LENGTH}"))
     return xr.Dataset(data, coords={"direction": list(DIRECTIONS), "Omega": [omega], "F": np.asarray(F_values, float)})
 
 
@@ -195,7 +228,8 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
                    parameter: str = "F", omega_name: str = "Omega", n_transient: int = 300, n_periods: int = 50,
                    n_lyapunov: int = 1000, lyapunov_tol: float | None = None, tolerance: float = 1e-8,
                    n_exponents: int | None = 2, lyapunov_method: str = "floquet", store=None, fresh: bool = False, workers: int | None = 1,
-                   scheduler=None, progress: bool = False, extra_sweep: dict | None = None) -> ChartResult:
+                   scheduler=None, progress: bool = False, extra_sweep: dict | None = None,
+                   interface: str | None = None, states=None) -> ChartResult:
     """lyapunov_chart(fmu=None, *, model="nondimensional", omegas, F_values, parameters=None,
     parameter="F", omega_name="Omega", n_transient=300, n_periods=50, n_lyapunov=1000,
     lyapunov_tol=None, tolerance=1e-8, n_exponents=2, lyapunov_method="floquet", store=None,
@@ -219,7 +253,12 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
         store: a Zarr path: columns are written as they complete; re-running resumes; a store of
             other settings is refused (``StoreMismatchError``); ``fresh=True`` starts over.
         workers: local processes (1 = serial; None = one per CPU). scheduler: a Dask address or
-            Client (then the columns run there). Every mode gives the same arrays.
+            Client (then the columns run there). Every mode gives the same arrays, and a chart does
+            not depend on what ran before it in the process or worker.
+        interface, states: as ``FMUSystem`` (default: its interface rule; the FMU's states).
+
+    A column whose FMU fails (e.g. a Discard at its first point) is kept with its points marked
+    failed (classification -1); the message says where and why; the chart completes.
     """
 
     t0 = time.perf_counter()
@@ -235,7 +274,9 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
     fmu = str(Path(fmu).resolve())
     parameters = dict(parameters or {})
     # validate names now, before any worker starts
-    probe = _system(fmu, tolerance)
+    fmu_sha256 = file_sha256(fmu)
+    states = None if states is None else list(states)
+    probe = _system(fmu, fmu_sha256, tolerance, interface, states)
 
     for name in list(parameters) + [parameter, omega_name]:
         if name not in probe.parameter_names:
@@ -260,7 +301,8 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
     n_exp = k + 1  # autonomous form: the forcing phase adds the exponent 0
     settings = {"omegas": [float(o) for o in omegas], "F_values": [float(f) for f in F_values],
                 "parameters": parameters, "parameter": parameter, "omega_name": omega_name,
-                "sweep": sweep_kw, "lyapunov": lyap, "tolerance": tolerance, "fmu_sha256": file_sha256(fmu)}
+                "sweep": sweep_kw, "lyapunov": lyap, "tolerance": tolerance, "fmu_sha256": fmu_sha256,
+                "interface": probe.interface, "states": list(probe.state_names)}
     template = _template(omegas, F_values, n_exp)
     template.attrs.update({"versions": str(package_versions()), "fmu_path": fmu})
     cstore = ColumnStore.open(store, template, settings, column_dim="Omega", fresh=fresh) if store else None
@@ -275,10 +317,12 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
             cstore.write_column(index, col)
         columns[index] = col
         for d in DIRECTIONS:
-            if result[d]["status"] not in ("ok", "done", "finished"):
-                failures.append(f"Omega={omegas[index]:.6g} {d}: {result[d]['status']}")
+            if result[d]["status"] != "ok":
+                failures.append(f"Omega={omegas[index]:.6g} {d}: {result[d]['status']}"
+                                + (f": {result[d]['message']}" if result[d].get("message") else ""))
 
-    items = [(i, dict(fmu=fmu, tolerance=tolerance, parameters=parameters, parameter=parameter,
+    items = [(i, dict(fmu=fmu, fmu_sha256=fmu_sha256, interface=probe.interface, states=states,
+                      tolerance=tolerance, parameters=parameters, parameter=parameter,
                       omega_name=omega_name, omega=float(omegas[i]), F_values=[float(f) for f in F_values],
                       lyapunov=lyap, sweep=sweep_kw))
              for i in range(len(omegas)) if not done[i]]
@@ -296,18 +340,10 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
     ds.attrs["settings"] = json.dumps(settings, sort_keys=True)
     failed_points = int((ds["classification"].values == FAILED).sum())
     ok = bool(ds["column_done"].values.all()) and failed_points == 0
+    if not failures:  # resumed: the messages stored with the columns
+        failures = [f"Omega={o:.6g} {d}: {m}" for d, row in zip(DIRECTIONS, ds["failure"].values)
+                    for o, m in zip(omegas, row) if m]
     msg = "all columns computed" if ok else (
         f"{failed_points} points failed" + (f" ({'; '.join(failures[:4])})" if failures else ""))
     return ChartResult(ds, Path(store) if store else None, len(items), n_resumed, time.perf_counter() - t0,
                        success=ok, status=0 if ok else 1, message=msg)
-
-
-def unsafe_fraction_table(results: dict, direction: str = "backward") -> list[dict]:
-    """One row per studied value: unsafe area and the smallest onset F."""
-    rows = []
-    for value, chart in results.items():
-        onset = chart.onset(direction)
-        rows.append({"value": value, "unsafe_area": chart.unsafe_area(direction),
-                     "unsafe_cells": int(chart.unsafe(direction).sum()),
-                     "min_onset_F": None if np.all(np.isnan(onset)) else float(np.nanmin(onset))})
-    return rows

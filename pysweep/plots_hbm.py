@@ -1,2 +1,0 @@
-"""Old name of ``pysweep.plots.hbm`` (kept so that existing imports keep working)."""
-from pysweep.plots.hbm import *  # noqa: F403

@@ -11,8 +11,7 @@ import pytest
 from pysweep.build import resolve_model
 from pysweep.build.compiler import compile_model
 from pysweep.build.safe_codegen import casadi_ode_function, check_identifier
-from pysweep.errors import InputError
-from pysweep.modelfunctions import ModelFunctions
+from pysweep.errors import InputError, ModelicaError
 
 INJECTION = "',__import__(\"os\").system(\"touch SENTINEL\"),'"
 INJECTED_MO = f"""model Inj "a parameter name that would run a shell command if exec'd"
@@ -55,13 +54,11 @@ def test_interpreted_function_equals_executed_module(model):
 
 
 def test_injected_name_refused_through_api(injected):
+    """The front end's names are checked when the model is compiled (pysweep.build.compiler), so
+    the generated text never reaches an evaluator; nothing runs."""
     t0 = time.perf_counter()
-    m = compile_model(injected / "Inj.mo")
-    with pytest.raises(InputError, match="not an identifier"):
-        ModelFunctions.from_compiled(m)
-    # the interpreter refuses the text itself too (names list is not a literal), without the check
-    with pytest.raises(InputError, match="non-literal"):
-        casadi_ode_function(m.casadi_rhs_source, "Inj")
+    with pytest.raises(ModelicaError, match="not an identifier"):
+        compile_model(injected / "Inj.mo")
     assert time.perf_counter() - t0 < 30
     assert not (injected / "SENTINEL").exists()
 

@@ -18,6 +18,7 @@ import numpy as np
 import xarray as xr
 
 from pysweep.errors import InputError, PysweepError
+from pysweep.metadata import describe
 
 
 class StoreMismatchError(PysweepError):
@@ -80,6 +81,7 @@ class ColumnStore:
         ds = template.copy()
         ds["column_done"] = ((column_dim,), np.zeros(n, dtype=bool))
         ds.attrs["settings"] = json.dumps(settings_json, sort_keys=True)
+        ds = describe(ds, template.attrs.get("fmu_path"))  # units, long_name (pysweep.metadata)
         encoding = {}
         for name, var in ds.data_vars.items():
             if column_dim in var.dims:

@@ -245,3 +245,24 @@ def _velocity(result, i):
     n = len(result.state_names)
     m = result.settings["samples_per_period"]
     return result.trajectory[m - 1 :: m, n + i]
+
+
+def plot_lyapunov(result, path, *, title: str | None = None):
+    """plot_lyapunov(result, path, *, title=None) -> path
+
+    The running Lyapunov estimates of a LyapunovResult against the renormalisation interval (the
+    convergence of the twin-run average), the tolerance band ±tol shaded; saved, returns the path.
+    """
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    h = np.asarray(result.history)
+    for j in range(h.shape[1] if h.ndim == 2 else 0):
+        ax.plot(np.arange(1, len(h) + 1), h[:, j], lw=0.9, label=f"λ{j + 1} = {result.state_exponents[j]:.3g}")
+    ax.axhspan(-result.tol, result.tol, color="0.85", zorder=0, label=f"±tol = {result.tol:g}")
+    ax.set_xlabel("renormalisation interval")
+    ax.set_ylabel("running estimate")
+    ax.set_title(title or f"Lyapunov spectrum: {result.classification}", fontsize=10)
+    ax.legend(fontsize=7, loc="best")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, path)

@@ -15,6 +15,7 @@ import numpy as np
 import xarray as xr
 
 from pysweep.errors import InputError
+from pysweep.metadata import describe
 from pysweep.provenance import provenance_attrs
 
 
@@ -255,7 +256,7 @@ def write_dataset(ds, path: str | os.PathLike) -> Path:
                          rule="results are written as NetCDF (.nc) or Zarr (.zarr)", fix="use out.nc or out.zarr")
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    ds = ds.copy()
+    ds = describe(ds)  # units, long_name, model identity (pysweep.metadata)
     for name, var in ds.variables.items():  # NetCDF cannot store bool
         if var.dtype == bool:
             ds[name] = var.astype(np.int8)

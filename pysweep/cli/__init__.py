@@ -1,16 +1,26 @@
 """The ``pysweep`` command line: argument parsing only; every command calls the public API.
 
 Each module in ``COMMAND_MODULES`` defines ``add_parser(subparsers)`` registering its commands
-with ``set_defaults(func=...)``.
+with ``set_defaults(func=...)``. ``make_parser`` adds ``--quiet``, ``--verbose``, ``--debug`` and
+``--no-progress`` to every command. ``main`` turns the project's errors and the predictable OS
+errors into one line ``pysweep CMD: error: ...`` on stderr (exit 2 for bad input, 1 for a failed
+analysis; a traceback only with ``--debug``); stdout carries only the result.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
+import logging
+import re
 import sys
+import traceback
+import zipfile
+
+import fmpy.fmi1
+import fmpy.fmi3
 
 from pysweep._version import __version__
-from pysweep.errors import PysweepError
+from pysweep.errors import FMICallError, PysweepError
 
 COMMAND_MODULES = (
     "pysweep.cli.build",
@@ -21,12 +31,63 @@ COMMAND_MODULES = (
     "pysweep.cli.paper",
 )
 
+log = logging.getLogger("pysweep")
+_FMU_LEVELS = {"OK": logging.INFO, "WARNING": logging.WARNING, "DISCARD": logging.WARNING,
+               "ERROR": logging.ERROR, "FATAL": logging.ERROR, "PENDING": logging.INFO}
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (no usage block) naming the command."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _fmu_print(*args, **kwargs) -> None:
+    # fmpy's default FMU logger callback prints "[LABEL] message" with print(); routed to logging
+    # (stderr) so that stdout keeps only the result and --json stays parseable
+    text = " ".join(str(a) for a in args)
+    m = re.match(r"\[(\w+)\] ", text)
+    logging.getLogger("pysweep.fmu").log(_FMU_LEVELS.get(m.group(1), logging.INFO) if m else logging.INFO,
+                                         text)
+
+
+def route_fmu_messages() -> None:
+    """Send the FMU log messages fmpy would print to stdout through ``logging`` instead."""
+    fmpy.fmi1.print = _fmu_print  # printLogMessage (FMI 1.0 and 2.0) looks ``print`` up here
+    fmpy.fmi3.print = _fmu_print
+
+
+def configure_logging(verbosity: int) -> None:
+    """--quiet (-1): errors only; default (0): warnings; --verbose (1): info; twice: debug."""
+    level = {-1: logging.ERROR, 0: logging.WARNING, 1: logging.INFO}.get(verbosity, logging.DEBUG)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("pysweep: %(levelname)s: %(message)s"))
+    log.handlers[:] = [handler]
+    log.setLevel(level)
+    log.propagate = False
+
+
+def _add_shared_flags(parser: argparse.ArgumentParser) -> None:
+    have = {s for a in parser._actions for s in a.option_strings}
+    group = parser.add_argument_group("output and diagnostics")
+    if "--no-progress" not in have:
+        group.add_argument("--no-progress", action="store_true", help="no progress bar")
+    if "--quiet" not in have:
+        group.add_argument("-q", "--quiet", dest="verbosity", action="store_const", const=-1, default=0,
+                           help="log errors only (stderr)")
+    if "--verbose" not in have:
+        group.add_argument("-v", "--verbose", dest="verbosity", action="count",
+                           help="log progress messages (stderr); twice for debug messages")
+    if "--debug" not in have:
+        group.add_argument("--debug", action="store_true", help="show the traceback of an error")
+
 
 def make_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="pysweep", description=__doc__.splitlines()[0])
+    parser = Parser(prog="pysweep", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"pysweep {__version__}",
                         help="print the version and exit")
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser, metavar="COMMAND")
     for name in COMMAND_MODULES:
         try:
             module = importlib.import_module(name)
@@ -35,20 +96,66 @@ def make_parser() -> argparse.ArgumentParser:
                 continue
             raise
         module.add_parser(sub)
+    for p in sub.choices.values():
+        _add_shared_flags(p)
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
+_NEGATIVE = re.compile(r"^-(\d|\.\d)")
 
-    args = make_parser().parse_args(argv)
+
+def _join_negative_values(argv: list[str]) -> list[str]:
+    # argparse takes "-1:1:3" for an option; "--Omega -1:1:3" becomes "--Omega=-1:1:3"
+    out: list[str] = []
+    for item in argv:
+        if out and out[-1].startswith("--") and "=" not in out[-1] and _NEGATIVE.match(item):
+            out[-1] = f"{out[-1]}={item}"
+        else:
+            out.append(item)
+    return out
+
+
+def _one_line(exc: BaseException) -> str:
+    if isinstance(exc, PysweepError):
+        text = str(exc)
+    elif isinstance(exc, OSError):
+        what = f" {exc.filename!r}" if exc.filename else ""
+        text = f"{exc.strerror or exc}{':' + what if what else ''}"
+    elif isinstance(exc, UnicodeDecodeError):
+        text = f"a file is not UTF-8 text ({exc.reason} at byte {exc.start})"
+    else:
+        text = f"{type(exc).__name__}: {exc}"
+    return "; ".join(part.strip() for part in text.splitlines() if part.strip())
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = make_parser()
+    try:
+        args = parser.parse_args(_join_negative_values(list(sys.argv[1:] if argv is None else argv)))
+    except SystemExit as exc:  # --help, --version, or a usage error already reported in one line
+        return int(exc.code or 0)
+    configure_logging(args.verbosity or 0)
+    route_fmu_messages()
+    prog = f"pysweep {args.command}"
     try:
         return int(args.func(args) or 0)
-    except PysweepError as exc:
-        print(f"pysweep {args.command}: error: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
-        print(f"pysweep {args.command}: interrupted; results written so far are kept", file=sys.stderr)
+        print(f"{prog}: interrupted; results written so far are kept", file=sys.stderr)
         return 130
+    except (PysweepError, OSError, UnicodeDecodeError, zipfile.BadZipFile, MemoryError) as exc:
+        # a failed FMI call during an analysis is a failed analysis (1); everything else here is
+        # input the command could not use (2): a bad value, a bad file, a path it cannot write
+        code = 1 if isinstance(exc, (FMICallError, MemoryError)) else 2
+        if args.debug:
+            traceback.print_exc()
+        print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
+        return code
+    except Exception as exc:  # a bug or an unforeseen failure: still one line unless --debug
+        if args.debug:
+            raise
+        print(f"{prog}: error: {_one_line(exc)} (an unexpected failure: rerun with --debug for the traceback)",
+              file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pysweep import build_fmu
 from pysweep.build import MODELS
+from pysweep.cli.common import check_mo, check_writable, emit
 
 
 def add_parser(sub) -> None:
@@ -11,18 +12,26 @@ def add_parser(sub) -> None:
                    help="short name (nondimensional, dimensional, linear, duffing, lorenz), a class name, "
                    "or 'all' (default: all shipped models); repeatable")
     p.add_argument("--mo", default=None, help="a .mo file of your own (then --model is its class name)")
-    p.add_argument("--backend", default="rumoca", choices=["rumoca", "openmodelica"])
+    p.add_argument("--backend", default="rumoca", choices=["rumoca", "openmodelica"],
+                   help="Modelica front end: rumoca (default, pinned) or OpenModelica's buildModelFMU")
     p.add_argument("--force", action="store_true", help="rebuild even if cached")
-    p.add_argument("--cache-dir", default=None)
+    p.add_argument("--cache-dir", default=None,
+                   help="folder of the FMU cache (default $PYSWEEP_CACHE_DIR or ~/.cache/pysweep/fmus)")
+    p.add_argument("--json", action="store_true", help="print the FMUs as JSON on stdout")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-
+    if args.cache_dir is not None:
+        check_writable(args.cache_dir, "--cache-dir", directory=True)
+    if args.mo is not None:
+        check_mo(args.mo)
     names = args.model or ([None] if args.mo else ["all"])
     if "all" in names:
         names = list(MODELS)
-    for name in names:
-        built = build_fmu(name, mo_path=args.mo, cache_dir=args.cache_dir, backend=args.backend, force=args.force)
-        print(f"{built.path}\t{'reused' if built.reused else 'built'}\t{built.model}")
+    built = [build_fmu(name, mo_path=args.mo, cache_dir=args.cache_dir, backend=args.backend, force=args.force)
+             for name in names]
+    emit(args, {"command": "build", "fmus": [{"path": str(b.path), "reused": b.reused, "model": b.model}
+                                             for b in built]},
+         "\n".join(f"{b.path}\t{'reused' if b.reused else 'built'}\t{b.model}" for b in built))
     return 0

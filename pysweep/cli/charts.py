@@ -1,99 +1,131 @@
 """pysweep chart / study: Lyapunov charts and absorber parametric studies."""
 from __future__ import annotations
 
-import json
+import re
 from pathlib import Path
 
-from pysweep.build import build_fmu
 from pysweep.charts import lyapunov_chart
-from pysweep.cli.common import add_model_arguments, parse_assignments, parse_grid
+from pysweep.cli.common import (
+    add_model_arguments,
+    add_output_arguments,
+    check_outputs,
+    check_writable,
+    emit,
+    fmi_keywords,
+    fmt,
+    fmu_path,
+    nonnegative_int,
+    parse_assignments,
+    parse_grid,
+    positive_float,
+    positive_int,
+    show_progress,
+)
 from pysweep.errors import InputError
 from pysweep.plots_charts import plot_lyapunov_chart
 from pysweep.studies import parametric_study
 
+_SCHEDULER = re.compile(r"^((tcp|tls|ucx|inproc|ws|wss)://)?[A-Za-z0-9_.\-\[\]:]+:\d{1,5}$")
 
-def _chart_arguments(p) -> None:
+
+def _chart_arguments(p, command: str) -> None:
     add_model_arguments(p)
-    p.add_argument("--omega", default="1.4:2:60", help="Ω grid start:stop:count (default 1.4:2:60)")
-    p.add_argument("--F", default="0:500:50", help="F grid start:stop:count (default 0:500:50)")
-    p.add_argument("--n-transient", type=int, default=300, help="transient periods per point")
-    p.add_argument("--n-periods", type=int, default=50, help="recorded periods per point")
-    p.add_argument("--n-lyapunov", type=int, default=1000, help="Lyapunov averaging periods per point")
-    p.add_argument("--tolerance", type=float, default=1e-8)
-    p.add_argument("--n-exponents", type=int, default=2, help="leading Lyapunov exponents per point (default 2)")
+    p.add_argument("--Omega", default="1.4:2:60", metavar="GRID",
+                   help="Ω grid start:stop:count or v1,v2,... (default 1.4:2:60; Ω > 0)")
+    p.add_argument("--F", default="0:500:50", metavar="GRID",
+                   help="F grid start:stop:count or v1,v2,... (default 0:500:50)")
+    p.add_argument("--n-transient", type=nonnegative_int, default=300, help="transient periods per point (default 300)")
+    p.add_argument("--n-periods", type=positive_int, default=50, help="recorded periods per point (default 50)")
+    p.add_argument("--n-lyapunov", type=positive_int, default=1000,
+                   help="Lyapunov averaging periods per point (default 1000)")
+    p.add_argument("--n-exponents", type=positive_int, default=2, help="leading Lyapunov exponents per point (default 2)")
     p.add_argument("--lyapunov-method", default="floquet", choices=["floquet", "twin"],
                    help="floquet: exact Floquet exponents where shooting verified a stable periodic orbit, "
                    "twin runs elsewhere (default); twin: twin runs at every point")
-    p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
-    p.add_argument("--scheduler", default=None, help="a Dask scheduler address: run the columns there")
+    p.add_argument("--workers", type=positive_int, default=1, help="local worker processes (default 1)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a Dask scheduler address (tcp://host:port): run the columns there")
     p.add_argument("--fresh", action="store_true", help="discard an existing store and start over")
-    p.add_argument("--out", default="results/chart", help="folder for figures")
-    p.add_argument("--format", default="png", choices=["png", "svg"])
-    p.add_argument("--json", action="store_true", help="print a machine-readable summary")
-    p.add_argument("--no-progress", action="store_true")
+    add_output_arguments(p, command, folder=True, figure=command == "chart")
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("chart", help="safe/unsafe Lyapunov chart over an F-Omega grid (Fig. 7)")
-    _chart_arguments(p)
-    p.add_argument("--store", default=None, help="Zarr store (default OUT/chart.zarr): resumable")
+    _chart_arguments(p, "chart")
+    p.add_argument("--store", default=None, help="Zarr store, resumable (default OUT/chart.zarr)")
     p.set_defaults(func=run_chart)
 
     s = sub.add_parser("study", help="Lyapunov charts and bifurcation diagrams for several values of "
                        "an absorber parameter (Figs. 8-10)")
-    _chart_arguments(s)
-    s.add_argument("--parameter", required=True, help="the parameter studied, e.g. krnl2")
-    s.add_argument("--values", required=True, help="comma-separated values, e.g. 1.3e-8,1.9e-8,2.7e-8")
-    s.add_argument("--bifurcation-omega", type=float, default=None,
+    _chart_arguments(s, "study")
+    s.add_argument("--vary", required=True, metavar="NAME=VALUES",
+                   help="the parameter studied and its values, e.g. --vary krnl2=1.3e-8,1.9e-8,2.7e-8")
+    s.add_argument("--bifurcation-Omega", type=positive_float, default=None,
                    help="Ω of the bifurcation diagrams and jump points (default: no diagrams)")
-    s.add_argument("--bifurcation-F", default="0:500:251", help="F grid of the diagrams")
+    s.add_argument("--bifurcation-F", default="0:500:251", metavar="GRID", help="F grid of the diagrams (default 0:500:251)")
+    s.add_argument("--format", default="png", choices=["png", "svg", "pdf"], help="figure format (default png)")
     s.set_defaults(func=run_study)
 
 
-def _common(args) -> dict:
+def _check_scheduler(args) -> None:
+    if args.scheduler is not None and not _SCHEDULER.match(args.scheduler):
+        raise InputError(f"--scheduler {args.scheduler!r} is not a scheduler address", value=args.scheduler,
+                         rule="[tcp://]HOST:PORT", fix="e.g. --scheduler tcp://127.0.0.1:8786")
 
-    fmu = args.fmu or build_fmu(args.model, mo_path=args.mo).path
-    return dict(fmu=fmu, omegas=parse_grid(args.omega, "--omega"), F_values=parse_grid(args.F, "--F"),
-                n_transient=args.n_transient, n_periods=args.n_periods, n_lyapunov=args.n_lyapunov,
-                tolerance=args.tolerance, n_exponents=args.n_exponents, lyapunov_method=args.lyapunov_method,
-                workers=args.workers, scheduler=args.scheduler, fresh=args.fresh,
-                progress=not args.no_progress)
+
+def _check_fresh(store: Path, fresh: bool) -> None:
+    # --fresh deletes the store: only ever a folder that is a Zarr store
+    if fresh and store.exists() and not any((store / m).exists() for m in (".zgroup", "zarr.json")):
+        raise InputError(f"--fresh would delete {str(store)!r}, which is not a results store", value=str(store),
+                         rule="--fresh discards a Zarr store written by pysweep", fix="choose another --store")
+
+
+def _common(args) -> dict:
+    _check_scheduler(args)
+    omegas = parse_grid(args.Omega, "--Omega", positive=True)
+    F_values = parse_grid(args.F, "--F")
+    fmu = fmu_path(args)
+    return dict(fmu=fmu, omegas=omegas, F_values=F_values, n_transient=args.n_transient, n_periods=args.n_periods,
+                n_lyapunov=args.n_lyapunov, tolerance=args.tolerance, n_exponents=args.n_exponents,
+                lyapunov_method=args.lyapunov_method, workers=args.workers, scheduler=args.scheduler,
+                fresh=args.fresh, progress=show_progress(args))
 
 
 def run_chart(args) -> int:
-
     out = Path(args.out)
-    chart = lyapunov_chart(**_common(args), parameters=parse_assignments(args.set),
-                           store=args.store or out / "chart.zarr")
-    fig = plot_lyapunov_chart(chart, out / f"lyapunov_chart.{args.format}")
-    summary = {**chart.summary(), "figure": str(fig), "store": str(chart.store)}
-    if args.json:
-        print(json.dumps(summary, indent=1))
-    else:
-        for d in ("forward", "backward"):
-            print(f"{d}: unsafe area {summary[d]['unsafe_area']:.4g}, first onset F {summary[d]['min_onset_F']}")
-        print(f"{fig}\n{chart.store}")
+    if args.figure == str(Path("results/chart/chart.png")) and out != Path("results/chart"):
+        args.figure = str(out / "chart.png")  # the figure follows --out unless given
+    store = Path(args.store) if args.store else out / "chart.zarr"
+    args.store = str(store)
+    check_outputs(args, folder=True)
+    _check_fresh(store, args.fresh)
+    parameters = parse_assignments(args.set)
+    common = _common(args)
+    chart = lyapunov_chart(**common, parameters=parameters, store=store, **fmi_keywords(args, lyapunov_chart))
+    fig = plot_lyapunov_chart(chart, args.figure)
+    summary = {**chart.summary(), "command": "chart", "figure": str(fig), "store": str(chart.store)}
+    lines = [f"{d}: unsafe area {fmt(summary[d]['unsafe_area'])}, first onset F = {fmt(summary[d]['min_onset_F'])}"
+             for d in ("forward", "backward") if d in summary]
+    emit(args, summary, "\n".join(lines + [str(fig), str(chart.store)]))
     return 0 if chart.success else 1
 
 
 def run_study(args) -> int:
-
-    try:
-        values = [float(v) for v in args.values.split(",") if v.strip()]
-    except ValueError:
-
-        raise InputError(f"--values {args.values!r} is not a comma-separated list of numbers",
-                         value=args.values, fix="e.g. --values 1.3e-8,1.9e-8,2.7e-8") from None
+    name, sep, text = args.vary.partition("=")
+    if not sep or not name.strip():
+        raise InputError(f"--vary {args.vary!r} is not NAME=VALUES", value=args.vary,
+                         rule="--vary NAME=v1,v2,... or NAME=start:stop:count", fix="e.g. --vary krnl2=1.3e-8,2.7e-8")
+    values = parse_grid(text, f"--vary {name.strip()}=")
+    out = Path(args.out)
+    check_outputs(args, folder=True)
+    check_writable(out / "stores", "--out", directory=True)
+    _check_fresh(out / "stores", False)
+    bif_F = parse_grid(args.bifurcation_F, "--bifurcation-F")
     common = _common(args)
-    study = parametric_study(args.parameter, values, **common, parameters=parse_assignments(args.set),
-                             store_dir=Path(args.out) / "stores", out_dir=Path(args.out),
-                             bifurcation_omega=args.bifurcation_omega,
-                             bifurcation_F=parse_grid(args.bifurcation_F, "--bifurcation-F"),
-                             figure_format=args.format)
-    if args.json:
-        print(json.dumps(study.summary(), indent=1))
-    else:
-        print(study.table_markdown())
-        for f in study.figures:
-            print(f)
+    study = parametric_study(name.strip(), values, **common, parameters=parse_assignments(args.set),
+                             store_dir=out / "stores", out_dir=out, bifurcation_omega=args.bifurcation_Omega,
+                             bifurcation_F=bif_F, figure_format=args.format,
+                             **fmi_keywords(args, parametric_study))
+    emit(args, {**study.summary(), "command": "study", "out": str(out)},
+         "\n".join([study.table_markdown()] + [str(f) for f in study.figures]))
     return 0 if study.success else 1

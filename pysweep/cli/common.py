@@ -1,63 +1,407 @@
-"""Argument helpers shared by the commands: ``--set name=value``, grids ``start:stop:count``."""
+"""The vocabulary every command shares, written once (README "Using it"):
+
+- ``--out`` (data file, or a folder for commands that write several) and ``--figure``, both with
+  defaults under ``results/<command>/``; checked (suffix, writable) before any computation;
+- grids ``start:stop:count`` (or ``v1,v2,...``) under the name of the swept variable (``--F``,
+  ``--Omega``), single values through ``--set NAME=VALUE``; every number finite;
+- ``--interface co-simulation|model-exchange`` and ``--states NAME,...`` on the time-domain
+  commands, passed to the API only when given;
+- ``--json`` (strict JSON: NaN/inf become null), ``--no-progress``; the CLI adds ``--quiet``,
+  ``--verbose`` and ``--debug`` to every command (``pysweep.cli.make_parser``).
+"""
 from __future__ import annotations
 
 import argparse
+import inspect
+import json
+import math
+import os
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
 
+import fmpy
 import numpy as np
+from fmpy import read_model_description
 
+from pysweep.build import build_fmu
 from pysweep.errors import InputError
+
+RESULTS = Path("results")
+MAX_GRID_POINTS = 100_000  # a grid is computed point by point: more is a typo, not a study
+MAX_COUNT = 10_000_000  # periods, samples, steps: beyond this the arrays do not fit in memory
+DATA_SUFFIXES = (".nc", ".zarr")
+FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
+INTERFACES = {"co-simulation": "CoSimulation", "model-exchange": "ModelExchange"}
+
+
+# ---------------------------------------------------------------------------------- numbers
+def fmt(x, digits: int = 4) -> str:
+    """A number for a message: ``digits`` significant digits, ``none`` for a missing value."""
+    if x is None:
+        return "none"
+    if isinstance(x, (int, np.integer)) and not isinstance(x, bool):
+        return str(int(x))
+    x = float(x)
+    return f"{x:.{digits}g}" if math.isfinite(x) else str(x)
+
+
+def interval(a, b, digits: int = 4) -> str:
+    """``(lo, hi)`` whatever the sweep direction."""
+    lo, hi = sorted((float(a), float(b)))
+    return f"({fmt(lo, digits)}, {fmt(hi, digits)})"
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} {text!r} is not a number", value=text, rule="a real number",
+                         fix=f"e.g. {what} 1.5") from None
+    if not math.isfinite(value):
+        raise InputError(f"{what} {text!r} is not finite", value=text, rule="numbers are finite",
+                         fix=f"give a finite value to {what}")
+    return value
+
+
+def _argtype(check):
+    """An argparse type from a checker that raises InputError (argparse reports it as one line)."""
+    def convert(text):
+        try:
+            return check(text)
+        except InputError as exc:
+            raise argparse.ArgumentTypeError(exc.message + (f"; rule: {exc.rule}" if exc.rule else "")) from None
+    convert.__name__ = check.__name__
+    return convert
+
+
+def _finite(text):
+    return _number(text, "value")
+
+
+def _positive(text):
+    v = _number(text, "value")
+    if not v > 0:
+        raise InputError(f"{text!r} is not > 0", value=text, rule="a positive number")
+    return v
+
+
+def _nonnegative(text):
+    v = _number(text, "value")
+    if not v >= 0:
+        raise InputError(f"{text!r} is negative", value=text, rule="a time span >= 0")
+    return v
+
+
+def _count(text, minimum):
+    try:
+        v = int(text)
+    except ValueError:
+        raise InputError(f"{text!r} is not a whole number", value=text, rule="a whole number") from None
+    if not minimum <= v <= MAX_COUNT:
+        raise InputError(f"{text!r} is out of range", value=text, rule=f"{minimum} <= n <= {MAX_COUNT}")
+    return v
+
+
+finite_float = _argtype(_finite)
+positive_float = _argtype(_positive)
+nonnegative_float = _argtype(_nonnegative)
+positive_int = _argtype(lambda t: _count(t, 1))
+nonnegative_int = _argtype(lambda t: _count(t, 0))
+positive_int.__name__, nonnegative_int.__name__ = "positive_int", "nonnegative_int"
 
 
 def parse_assignments(items: list[str] | None, what: str = "--set") -> dict[str, float]:
+    """``NAME=VALUE`` items -> {name: finite float}."""
     out: dict[str, float] = {}
     for item in items or []:
         name, sep, value = item.partition("=")
-        if not sep or not name.strip():
-            raise InputError(f"{what} {item!r} is not of the form name=value", value=item,
-                             rule="name=value, e.g. krnl2=2.7e-8", fix=f"write {what} NAME=VALUE")
+        name = name.strip()
+        if not sep or not name:
+            raise InputError(f"{what} {item!r} is not of the form NAME=VALUE", value=item,
+                             rule="NAME=VALUE, e.g. krnl2=2.7e-8", fix=f"write {what} NAME=VALUE")
         try:
-            out[name.strip()] = float(value)
+            v = float(value)
         except ValueError:
             raise InputError(f"{what} {item!r}: {value!r} is not a number", value=value,
-                             rule="the value is a real number", fix="e.g. F=300 or krnl2=2.7e-8") from None
+                             rule="the value is a real number", fix=f"e.g. {what} {name}=1.5") from None
+        if not math.isfinite(v):
+            raise InputError(f"{what} {item!r}: the value is not finite", value=value,
+                             rule="parameters and start values are finite", fix=f"e.g. {what} {name}=1.5")
+        out[name] = v
     return out
 
 
-def parse_grid(text: str, name: str = "grid") -> np.ndarray:
-    """``start:stop:count`` (count points, both ends included) or a single number."""
-    parts = text.split(":")
-    try:
-        if len(parts) == 1:
-            return np.array([float(parts[0])])
-        if len(parts) == 3:
-            start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
-        else:
-            raise ValueError
-    except ValueError:
+def parse_grid(text: str, name: str = "--F", *, positive: bool = False) -> np.ndarray:
+    """``start:stop:count`` (count points, both ends included) or ``v1,v2,...`` (or one value).
+
+    Every value finite; 1 <= count <= MAX_GRID_POINTS; with ``positive`` every value > 0."""
+    text = str(text).strip()
+    example = f"{name} 0:500:251" if name == "--F" else f"{name} 1.4:2:61"
+    if text.count(":") == 2:
+        a, b, c = text.split(":")
+        start, stop = _number(a, name), _number(b, name)
+        try:
+            count = float(c)
+        except ValueError:
+            count = None
+        if count is None or count != int(count):
+            raise InputError(f"{name} {text!r}: the count {c!r} is not a whole number", value=text,
+                             rule="start:stop:count with a whole count", fix=f"e.g. {example}")
+        if not 1 <= count <= MAX_GRID_POINTS:
+            raise InputError(f"{name} {text!r} has {fmt(count)} points", value=text,
+                             rule=f"1 <= count <= {MAX_GRID_POINTS}", fix=f"e.g. {example}")
+        if count > 1 and start == stop:
+            raise InputError(f"{name} {text!r} repeats one value {int(count)} times", value=text,
+                             rule="start != stop when count > 1", fix=f"e.g. {example}")
+        values = np.linspace(start, stop, int(count))
+    elif ":" in text:
         raise InputError(f"{name} {text!r} is not start:stop:count", value=text,
-                         rule="start:stop:count with count a whole number, or one number",
-                         fix=f"e.g. {name} 0:500:251") from None
-    if count < 1:
-        raise InputError(f"{name} {text!r} has {count} points", value=count,
-                         rule="a grid has at least 1 point", fix=f"e.g. {name} {parts[0]}:{parts[1]}:50")
-    return np.linspace(start, stop, count)
+                         rule="start:stop:count, or v1,v2,...", fix=f"e.g. {example}")
+    else:
+        parts = [p for p in text.split(",") if p.strip()]
+        if not parts:
+            raise InputError(f"{name} is empty", value=text, rule="start:stop:count, or v1,v2,...",
+                             fix=f"e.g. {example}")
+        if len(parts) > MAX_GRID_POINTS:
+            raise InputError(f"{name} has {len(parts)} values", value=len(parts), rule=f"at most {MAX_GRID_POINTS}")
+        values = np.array([_number(p.strip(), name) for p in parts])
+    if positive and not np.all(values > 0):
+        raise InputError(f"{name} {text!r} has values <= 0", value=text,
+                         rule=f"{name.lstrip('-')} > 0 (the forcing period is 2 pi/{name.lstrip('-')})",
+                         fix=f"e.g. {example}")
+    return values
 
 
-def add_model_arguments(parser: argparse.ArgumentParser) -> None:
+def grid_option(text: str) -> str:
+    """argparse type of a grid: checked later with its name (``parse_grid``); kept as text."""
+    return text
+
+
+def states_option(text: str) -> list[str]:
+    names = [s.strip() for s in text.split(",") if s.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(f"{text!r} names no state; e.g. --states xH,vH")
+    return names
+
+
+# ---------------------------------------------------------------------------------- arguments
+def add_model_arguments(parser: argparse.ArgumentParser, *, time_domain: bool = True) -> None:
+    """--model, --mo, --fmu, --set (and --interface, --states, --tolerance on time-domain commands)."""
     parser.add_argument("--model", default="nondimensional",
                         help="a shipped model (nondimensional, dimensional, linear, duffing, lorenz) "
-                        "or a Modelica class name inside --mo")
-    parser.add_argument("--mo", default=None, help="a .mo file of your own")
-    parser.add_argument("--fmu", default=None, help="use this FMU instead of building one")
-    parser.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter (repeatable)")
+                        "or a Modelica class name inside --mo (default nondimensional)")
+    parser.add_argument("--mo", default=None, help="a .mo file of your own (then --model is its class name)")
+    parser.add_argument("--set", action="append", metavar="NAME=VALUE",
+                        help="set a parameter to one value (repeatable), e.g. --set F=300")
+    if time_domain:
+        parser.add_argument("--fmu", default=None, help="use this FMU instead of building one")
+        parser.add_argument("--interface", choices=tuple(INTERFACES), default=None,
+                            help="FMI interface that is stepped (default: co-simulation, the FMU's own integrator)")
+        parser.add_argument("--states", type=states_option, default=None, metavar="NAME,...",
+                            help="the continuous states, in order (default: those the FMU lists)")
+        parser.add_argument("--tolerance", type=positive_float, default=1e-8,
+                            help="relative tolerance of the FMU's integrator (default 1e-8)")
 
 
-def nonnegative_float(text: str) -> float:
-    """argparse type: a number >= 0 (a time span such as --t-transient)."""
+def add_output_arguments(parser: argparse.ArgumentParser, command: str, *, data: str = ".nc",
+                         figure: bool = True, folder: bool = False) -> None:
+    """--out (file or folder), --figure, --json, --no-progress."""
+    default = RESULTS / command if folder else RESULTS / command / f"{command}{data}"
+    parser.add_argument("--out", default=str(default),
+                        help=f"{'folder' if folder else 'data file (.nc or .zarr)'} (default {default})")
+    if figure:
+        fig = RESULTS / command / f"{command}.png"
+        parser.add_argument("--figure", default=str(fig),
+                            help=f"figure file: .png, .svg or .pdf (default {fig})")
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def show_progress(args) -> bool:
+    """Progress bars only when asked for and when stderr (where tqdm draws) is a terminal."""
+    return not getattr(args, "no_progress", False) and not getattr(args, "quiet", False) and sys.stderr.isatty()
+
+
+# ---------------------------------------------------------------------------------- paths
+def check_writable(path, what: str, *, directory: bool = False, suffixes=None) -> Path:
+    """Refuse (InputError) an output path that cannot be written, without creating anything:
+    a wrong suffix, an existing path of the other kind (file vs folder), or a nearest existing
+    ancestor that is not a writable folder (probed with a temporary file, since root passes
+    ``os.access``)."""
+    p = Path(path)
+    if suffixes is not None and p.suffix.lower() not in suffixes:
+        raise InputError(f"{what} {str(p)!r} has an unknown suffix", value=str(p),
+                         rule=f"{what} ends in {' or '.join(suffixes)}", fix=f"e.g. {what} result{suffixes[0]}")
+    if p.exists():
+        is_dir_kind = directory or p.suffix.lower() == ".zarr"
+        if p.is_dir() and not is_dir_kind:
+            raise InputError(f"{what} {str(p)!r} is a folder", value=str(p), rule=f"{what} names a file",
+                             fix=f"e.g. {what} {p / ('result' + (suffixes or ('.nc',))[0])}")
+        if not p.is_dir() and is_dir_kind:
+            raise InputError(f"{what} {str(p)!r} is a file", value=str(p), rule=f"{what} names a folder",
+                             fix=f"choose another {what}")
+    ancestor = p if p.is_dir() else p.parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise InputError(f"{what} {str(p)!r} cannot be created: {str(ancestor)!r} is a file", value=str(p),
+                         rule=f"{what} lies in a folder you can write", fix=f"choose another {what}")
     try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f"{text!r} is negative; t_transient is a time span >= 0")
-    return value
+        fd, probe = tempfile.mkstemp(dir=ancestor, prefix=".pysweep-probe-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"{what} {str(p)!r} is not writable ({exc.strerror} in {str(ancestor)!r})",
+                         value=str(p), rule=f"{what} lies in a folder you can write",
+                         fix=f"choose another {what}") from None
+    if p.is_file() and not os.access(p, os.W_OK):
+        raise InputError(f"{what} {str(p)!r} is read-only", value=str(p), rule=f"{what} can be replaced",
+                         fix=f"choose another {what}")
+    return p
+
+
+def check_outputs(args, *, out_suffixes=DATA_SUFFIXES, folder: bool = False) -> None:
+    """Check --out / --figure / --store of a command before it computes anything."""
+    if getattr(args, "out", None) is not None:
+        check_writable(args.out, "--out", directory=folder, suffixes=None if folder else out_suffixes)
+    if getattr(args, "figure", None) is not None:
+        check_writable(args.figure, "--figure", suffixes=FIGURE_SUFFIXES)
+    if getattr(args, "store", None) is not None:
+        check_writable(args.store, "--store", directory=True, suffixes=(".zarr",))
+
+
+# ---------------------------------------------------------------------------------- FMUs
+def check_fmu(path) -> Path:
+    """Refuse (InputError) an --fmu that pysweep cannot load, before any computation: missing, a
+    folder, not a zip, no or unreadable modelDescription.xml, no binary for this platform."""
+    p = Path(path)
+    rule = "an FMI 2.0/3.0 .fmu file (a zip with modelDescription.xml and binaries/)"
+    if not p.exists():
+        raise InputError(f"--fmu {str(p)!r} does not exist", value=str(p), rule=rule, fix="build one with pysweep build")
+    if not p.is_file():
+        raise InputError(f"--fmu {str(p)!r} is not a file", value=str(p), rule=rule, fix="give the .fmu file itself")
+    if not zipfile.is_zipfile(p):
+        raise InputError(f"--fmu {str(p)!r} is not a zip archive", value=str(p), rule=rule, fix="check the file")
+    try:
+        md = read_model_description(str(p), validate=False)
+    except Exception as exc:  # fmpy raises bare Exceptions, lxml XMLSyntaxError, KeyError for a missing XML
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InputError(f"--fmu {str(p)!r} has no readable modelDescription.xml ({msg})", value=str(p),
+                         rule=rule, fix="check the file; `fmpy validate` reports what is wrong") from None
+    with zipfile.ZipFile(p) as z:
+        names = set(z.namelist())
+    ids = [i.modelIdentifier for i in (md.coSimulation, md.modelExchange) if i is not None]
+    plat = fmpy.platform if md.fmiVersion.startswith("2") else fmpy.platform_tuple
+    ext = {"win64": ".dll", "linux64": ".so", "darwin64": ".dylib"}.get(fmpy.platform, ".so")
+    if ids and not any(f"binaries/{plat}/{i}{ext}" in names for i in ids):
+        raise InputError(f"--fmu {str(p)!r} has no binary for {plat} (binaries/{plat}/{ids[0]}{ext})",
+                         value=str(p), rule="the FMU carries a binary for this platform",
+                         fix="rebuild the FMU on this platform (pysweep build)")
+    if md.fmiVersion.startswith("2") and md.coSimulation is not None:
+        _probe_instance(p, md)
+    return p
+
+
+def _probe_instance(p: Path, md) -> None:
+    # a broken binary or a GUID the binary does not know only shows when it is instantiated
+    import shutil
+
+    from fmpy.fmi2 import FMU2Slave
+
+    tmp = tempfile.mkdtemp(prefix="pysweep-probe-")
+    try:
+        fmpy.extract(str(p), unzipdir=tmp)
+        try:
+            slave = FMU2Slave(guid=md.guid, unzipDirectory=tmp, modelIdentifier=md.coSimulation.modelIdentifier,
+                              instanceName="probe")
+            slave.instantiate()
+        except Exception as exc:  # OSError of a bad ELF, fmpy's bare Exception of a NULL instance
+            raise InputError(f"--fmu {str(p)!r} cannot be instantiated ({str(exc).splitlines()[0] if str(exc) else exc!r})",
+                             value=str(p), rule="the FMU's binary loads and accepts its modelDescription.xml's GUID",
+                             fix="rebuild the FMU (pysweep build --force)") from None
+        slave.freeInstance()
+        try:
+            slave.freeLibrary()
+        except Exception:  # noqa: BLE001  (unloading is best effort)
+            pass
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def check_mo(path) -> Path:
+    """Refuse (InputError) a --mo that is missing, a folder or not UTF-8 text."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"--mo {str(p)!r} {'is a folder' if p.is_dir() else 'does not exist'}", value=str(p),
+                         rule="--mo names a Modelica .mo file", fix="give the path of the .mo file")
+    try:
+        p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"--mo {str(p)!r} is not UTF-8 text (byte {exc.start})", value=str(p),
+                         rule="Modelica files are UTF-8", fix="save the file as UTF-8") from None
+    return p
+
+
+def fmu_path(args) -> Path:
+    """The FMU of a command: --fmu (checked) or the --model/--mo build (cached)."""
+    if getattr(args, "fmu", None):
+        return check_fmu(args.fmu)
+    if getattr(args, "mo", None):
+        check_mo(args.mo)
+    return Path(build_fmu(args.model, mo_path=args.mo).path)
+
+
+def _accepts(fn, name: str) -> bool:
+    params = inspect.signature(fn).parameters
+    return name in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
+
+
+def fmi_keywords(args, fn) -> dict:
+    """``interface=`` / ``states=`` for ``fn`` when the user gave them (and only then). Refused
+    clearly when this version of ``fn`` does not take them."""
+    kw = {}
+    if getattr(args, "interface", None) is not None:
+        kw["interface"] = args.interface
+    if getattr(args, "states", None) is not None:
+        kw["states"] = args.states
+    for name in list(kw):
+        if not _accepts(fn, name):
+            if name == "states" and _accepts(fn, "state_names"):
+                kw["state_names"] = kw.pop("states")
+            elif name == "interface" and kw[name] == "co-simulation":
+                kw.pop(name)  # the default of every time-domain analysis
+            else:
+                raise InputError(f"--{name} {kw[name]!r} is not supported by {fn.__qualname__} in this version",
+                                 value=kw[name], rule=f"--{name} needs the {name}= keyword of the API",
+                                 fix=f"drop --{name}")
+    return kw
+
+
+# ---------------------------------------------------------------------------------- output
+def _clean(obj):
+    """JSON-ready: numpy scalars/arrays to Python, NaN/inf to None (strict JSON), paths to str."""
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _clean(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(f"{float(obj):.8g}") if math.isfinite(obj) else None  # 8 significant digits
+    if isinstance(obj, (str, type(None))):
+        return obj
+    return str(obj)
+
+
+def emit(args, summary: dict, text: str) -> None:
+    """The result on stdout: strict JSON with --json, else the text (nothing else goes to stdout)."""
+    if getattr(args, "json", False):
+        print(json.dumps(_clean(summary), indent=1, allow_nan=False))
+    else:
+        print(text)

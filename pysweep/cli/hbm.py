@@ -2,114 +2,158 @@
 F–Ω stability chart (Fig. 3). Argument parsing only; the work is in ``pysweep.hbm``."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
-from pysweep.cli.common import add_model_arguments, parse_assignments, parse_grid
+from pysweep.cli.common import (
+    add_model_arguments,
+    add_output_arguments,
+    check_outputs,
+    emit,
+    fmt,
+    fmu_path,
+    nonnegative_int,
+    parse_assignments,
+    parse_grid,
+    positive_int,
+    show_progress,
+)
 from pysweep.errors import InputError
 from pysweep.hbm.charts import stability_chart
 from pysweep.hbm.frf import frf_analysis
+from pysweep.metadata import describe
 from pysweep.modelfunctions import ModelFunctions
 from pysweep.plots_hbm import plot_frf, plot_stability_chart
 from pysweep.results import write_dataset
 from pysweep.sweep import sweeps_to_dataset
 
+DEFAULT_F = 100.0
+
 
 def _harmonics(text):
-    return text if text == "auto" else int(text)
+    if text == "auto":
+        return text
+    try:
+        h = int(text)
+    except ValueError:
+        h = 0
+    if not 1 <= h <= 50:
+        import argparse
+
+        raise argparse.ArgumentTypeError(f"{text!r} is not 'auto' or a whole number of harmonics in 1..50")
+    return h
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("frf", help="HBM frequency response with stability, over a time-domain FMU sweep")
-    add_model_arguments(p)
-    p.add_argument("--F", type=float, default=None,
-                   help="forcing amplitude F (default 100; --set F=... is the same)")
-    p.add_argument("--omega", default="1.4:2.0:61",
-                   help="Ω range start:stop:count (count = time-domain sweep points; default 1.4:2.0:61)")
+    add_model_arguments(p, time_domain=False)
+    p.add_argument("--fmu", default=None, help="FMU of the time-domain sweeps (default: built from --model/--mo)")
+    p.add_argument("--Omega", default="0.5:2.5:81", metavar="GRID",
+                   help="Ω range start:stop:count; count = time-domain sweep points (default 0.5:2.5:81, "
+                   "both resonances of Fig. 2); F is set by --set F=... (default 100)")
     p.add_argument("--n-harmonics", type=_harmonics, default="auto",
                    help="H, or 'auto' (convergence check over 1,3,5,7,9; default)")
     p.add_argument("--compare-h1", action="store_true", help="also draw the paper's H = 1")
     p.add_argument("--state", default=None, help="plotted state (default xa, the hand-arm system)")
-    p.add_argument("--stability", default="monodromy", choices=["monodromy", "hill", "both", "none"])
+    p.add_argument("--stability", default="monodromy", choices=["monodromy", "hill", "both", "none"],
+                   help="Floquet multipliers by the monodromy matrix (default), Hill's method, both, or none")
     p.add_argument("--no-sweep", action="store_true", help="skip the time-domain FMU sweep overlay")
-    p.add_argument("--n-transient", type=int, default=300)
-    p.add_argument("--n-periods", type=int, default=20)
-    p.add_argument("--output", default="results/frf.nc",
-                   help=".nc or .zarr (the time-domain sweeps go next to it as NAME.sweeps.nc)")
-    p.add_argument("--plot", default=None, help="figure (default next to --output, .png)")
-    p.add_argument("--json", action="store_true", help="print a JSON summary")
+    p.add_argument("--n-transient", type=nonnegative_int, default=300,
+                   help="transient periods per time-domain sweep point (default 300)")
+    p.add_argument("--n-periods", type=positive_int, default=20,
+                   help="recorded periods per time-domain sweep point (default 20)")
+    add_output_arguments(p, "frf")
     p.set_defaults(func=run_frf)
 
     s = sub.add_parser("stability", help="F–Ω chart of the dominant Floquet multiplier (HBM)")
-    add_model_arguments(s)
-    s.add_argument("--F", default="0:500:1000", help="F grid start:stop:count (default 0:500:1000)")
-    s.add_argument("--omega", default="1.4:2.0:500", help="Ω grid (default 1.4:2.0:500)")
-    s.add_argument("--n-harmonics", type=int, default=1, help="H (default 1, the paper's)")
-    s.add_argument("--n-steps", type=int, default=48, help="RK4 steps per period of the monodromy")
+    add_model_arguments(s, time_domain=False)
+    s.add_argument("--F", default="0:500:1000", metavar="GRID", help="F grid start:stop:count (default 0:500:1000)")
+    s.add_argument("--Omega", default="1.4:2.0:500", metavar="GRID", help="Ω grid (default 1.4:2.0:500; Ω > 0)")
+    s.add_argument("--n-harmonics", type=positive_int, default=1, help="H (default 1, the paper's)")
+    s.add_argument("--n-steps", type=positive_int, default=48, help="RK4 steps per period of the monodromy (default 48)")
     s.add_argument("--stability", default="monodromy", choices=["monodromy", "hill"],
                    help="Floquet multipliers by the monodromy matrix (default, the paper's) or Hill's "
                    "method (consistent with the HBM's folds; misses the Neimark-Sacker loss at H = 1)")
-    s.add_argument("--output", default="results/stability.nc")
-    s.add_argument("--plot", default=None)
-    s.add_argument("--json", action="store_true")
+    add_output_arguments(s, "stability")
     s.set_defaults(func=run_stability)
 
 
 def _functions(args):
-
     return ModelFunctions.from_name(args.model, args.mo)
 
 
+def _resolved(mf, sets: dict, axes: tuple) -> dict:
+    """Every settable parameter's value (the model's default unless --set), the axes left out."""
+    out = {n: float(mf.defaults[n]) for n in getattr(mf, "settable_names", ()) if n in mf.defaults and n not in axes}
+    out.update({k: v for k, v in sets.items() if k not in axes})
+    return out
+
+
+def _fmu_for_provenance(args):
+    # the HBM works on the model's equations; the FMU built from the same model identifies them
+    return fmu_path(args)
+
+
 def run_frf(args) -> int:
-
-
-
+    check_outputs(args)
+    sets = parse_assignments(args.set)
+    grid = parse_grid(args.Omega, "--Omega", positive=True)
+    if "Omega" in sets:
+        raise InputError(f"--set Omega={fmt(sets['Omega'])} but Omega is the swept axis", value=sets["Omega"],
+                         rule="the frequency response sweeps Omega over --Omega", fix="drop --set Omega=...")
+    F = sets.get("F", DEFAULT_F)
+    fmu = _fmu_for_provenance(args)
     mf = _functions(args)
-    params = parse_assignments(args.set)
-    if args.F is not None and "F" in params and params["F"] != args.F:
-        raise InputError(f"--F {args.F:g} and --set F={params['F']:g} disagree", value=[args.F, params["F"]],
-                         rule="the forcing amplitude is given once", fix="drop one of --F / --set F=")
-    args.F = args.F if args.F is not None else params.pop("F", 100.0)
-    params.pop("F", None)
-    grid = parse_grid(args.omega, "--omega")
-    res = frf_analysis(mf, F=args.F, omega_grid=grid, parameters=params, n_harmonics=args.n_harmonics,
-                       compare_h1=args.compare_h1, state=args.state, stability=args.stability, fmu=args.fmu,
+    params = _resolved(mf, sets, ("F", "Omega"))
+    res = frf_analysis(mf, F=F, omega_grid=grid, parameters=params, n_harmonics=args.n_harmonics,
+                       compare_h1=args.compare_h1, state=args.state, stability=args.stability, fmu=str(fmu),
                        model=args.model, sweep=not args.no_sweep, n_transient=args.n_transient,
-                       n_periods=args.n_periods, progress=True)
+                       n_periods=args.n_periods, progress=show_progress(args))
     branches, sweeps, check = list(res.branches), res.sweeps, res.harmonics_check
     info = {}
     if check is not None:
         info["harmonics_check"] = {"chosen": check.n_harmonics, "message": check.message,
-                                   "amplitude_change": check.amplitude_change.tolist(),
-                                   "multiplier_change": check.multiplier_change.tolist()}
-    out = write_dataset(branches[0].to_dataset(), args.output)
+                                   "amplitude_change": check.amplitude_change, "multiplier_change": check.multiplier_change}
+    ds = branches[0].to_dataset()
+    ds.attrs["F"] = F
+    out = str(write_dataset(describe(ds, fmu), args.out))
+    failed = []
     if sweeps:
-
-        sw_path = Path(args.output).with_name(Path(args.output).stem + ".sweeps" + Path(args.output).suffix)
+        p = Path(args.out)
+        sw_path = p.with_name(p.stem + ".sweeps" + p.suffix)
         info["sweeps_output"] = str(write_dataset(sweeps_to_dataset(sweeps), sw_path))
         info["sweep_points"] = int(len(grid))
-        info["sweeps_not_period1"] = {d: int(np.sum(r.period != 1)) for d, r in sweeps.items()}
-    fig = plot_frf(branches, args.plot or Path(args.output).with_suffix(".png"), sweeps=sweeps)
-    if args.json:
-        print(json.dumps(dict(branches[0].summary(), F=args.F, output=str(out), figure=str(fig), **info),
-                         indent=1))
-    else:
-        print(f"{out}\n{fig}")
-    return 0 if branches[0].success else 1
+        info["sweeps"] = {d: {"status": r.status, "n_done": r.n_done, "message": r.message,
+                              "not_period1": int(np.sum(r.period[r.done] != 1))} for d, r in sweeps.items()}
+        failed = [f"{d} sweep {r.status} ({r.n_done}/{len(r.values)} points)" for d, r in sweeps.items() if not r.success]
+    fig = str(plot_frf(branches, args.figure, sweeps=sweeps))
+    summary = dict(branches[0].summary(), command="frf", F=F, out=out, figure=fig, **info)
+    b = branches[0]
+    lines = [f"F = {fmt(F)}, H = {b.n_harmonics}: {len(b.values)} points over Ω {fmt(grid.min())} to {fmt(grid.max())}, "
+             f"max amplitude {fmt(np.max(b.amplitude))}, {len(b.folds)} folds; {b.message}"]
+    lines += failed + [p for p in (out, info.get("sweeps_output"), fig) if p]
+    emit(args, summary, "\n".join(lines))
+    return 0 if b.success and not failed else 1
 
 
 def run_stability(args) -> int:
-
+    check_outputs(args)
+    sets = parse_assignments(args.set)
+    F = parse_grid(args.F, "--F")
+    Omega = parse_grid(args.Omega, "--Omega", positive=True)
+    for axis in ("F", "Omega"):
+        if axis in sets:
+            raise InputError(f"--set {axis}={fmt(sets[axis])} but {axis} is an axis of the chart", value=sets[axis],
+                             rule="the chart's grids give F and Omega", fix=f"drop --set {axis}=...")
+    fmu = _fmu_for_provenance(args)
     mf = _functions(args)
-    chart = stability_chart(mf, F=parse_grid(args.F, "--F"), Omega=parse_grid(args.omega, "--omega"),
-                            n_harmonics=args.n_harmonics, parameters=parse_assignments(args.set),
-                            n_steps=args.n_steps, stability=args.stability, progress=True)
-    out = write_dataset(chart.to_dataset(), args.output)
-    fig = plot_stability_chart(chart, args.plot or Path(args.output).with_suffix(".png"))
-    if args.json:
-        print(json.dumps(dict(chart.summary(), output=str(out), figure=str(fig)), indent=1, default=float))
-    else:
-        print(f"{out}\n{fig}")
+    chart = stability_chart(mf, F=F, Omega=Omega, n_harmonics=args.n_harmonics,
+                            parameters=_resolved(mf, sets, ("F", "Omega")), n_steps=args.n_steps,
+                            stability=args.stability, progress=show_progress(args))
+    out = str(write_dataset(describe(chart.to_dataset(), fmu), args.out))
+    fig = str(plot_stability_chart(chart, args.figure))
+    summary = dict(chart.summary(), command="stability", out=out, figure=fig)
+    emit(args, summary, f"unstable fraction {fmt(summary['unstable_fraction'])}, first boundary F = "
+                        f"{fmt(summary['boundary_min_F'])}; {chart.message}\n{out}\n{fig}")
     return 0 if chart.success else 1

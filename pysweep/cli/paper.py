@@ -1,8 +1,10 @@
 """pysweep paper: every analysis of Alabi, Gupta & Barry (2023), Figs. 2-10, and a report."""
 from __future__ import annotations
 
-import json
+import contextlib
+import sys
 
+from pysweep.cli.common import check_outputs, emit, positive_int, show_progress
 from pysweep.paper import reproduce_paper
 
 
@@ -13,25 +15,25 @@ def add_parser(sub) -> None:
                       help="coarse grids, a few minutes on two cores (default)")
     mode.add_argument("--full", dest="mode", action="store_const", const="full", help="the paper's resolution")
     p.set_defaults(mode="quick")
-    p.add_argument("--out", default="results/paper")
-    p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--format", default="png", choices=["png", "svg"])
+    p.add_argument("--out", default="results/paper", help="folder of the report, figures and data (default results/paper)")
+    p.add_argument("--workers", type=positive_int, default=2, help="local worker processes for the charts (default 2)")
+    p.add_argument("--format", default="png", choices=["png", "svg", "pdf"], help="figure format (default png)")
     p.add_argument("--only", nargs="*", default=None,
-                   choices=["frf", "stability", "bifurcation", "phase", "chart", "studies"])
+                   choices=["frf", "stability", "bifurcation", "phase", "chart", "studies"],
+                   help="run only these parts (default: all)")
     p.add_argument("--fresh", action="store_true", help="discard stored charts and start over")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-
-    result = reproduce_paper(args.out, mode=args.mode, workers=args.workers, fmt=args.format,
-                             only=tuple(args.only) if args.only else None, progress=not args.json,
-                             fresh=args.fresh)
-    if args.json:
-        print(json.dumps(result.summary(), indent=1, default=float))
-    else:
-        for c in result.checks:
-            print(f"[{'yes' if c.holds else 'NO '}] {c.figure}: {c.statement} ({c.evidence})")
-        print(f"report: {result.report}")
+    check_outputs(args, folder=True)
+    # the analyses report their timings with print(): keep stdout for the result
+    with contextlib.redirect_stdout(sys.stderr):
+        result = reproduce_paper(args.out, mode=args.mode, workers=args.workers, fmt=args.format,
+                                 only=tuple(args.only) if args.only else None, progress=show_progress(args),
+                                 fresh=args.fresh)
+    text = [f"[{'yes' if c.holds else 'NO '}] {c.figure}: {c.statement} ({c.evidence})" for c in result.checks]
+    emit(args, result.summary(), "\n".join(text + [f"report: {result.report}"]))
     return 0 if result.success else 1

@@ -1,10 +1,23 @@
 """pysweep simulate: one time simulation, written as CSV/NetCDF/Zarr, with a plot."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
-from pysweep import build_fmu, simulate
-from pysweep.cli.common import add_model_arguments, parse_assignments
+from pysweep import simulate
+from pysweep.cli.common import (
+    INTERFACES,
+    add_model_arguments,
+    add_output_arguments,
+    check_outputs,
+    emit,
+    fmt,
+    fmu_path,
+    parse_assignments,
+    positive_float,
+)
+from pysweep.errors import InputError
+from pysweep.results import write_dataset
 from pysweep.simulate import plot_simulation
 
 
@@ -12,23 +25,48 @@ def add_parser(sub) -> None:
     p = sub.add_parser("simulate", help="one time simulation of an FMU")
     add_model_arguments(p)
     p.add_argument("--start", action="append", metavar="STATE=VALUE", help="start value of a state (repeatable)")
-    p.add_argument("--stop-time", type=float, default=200.0)
-    p.add_argument("--output-interval", type=float, default=None)
-    p.add_argument("--tolerance", type=float, default=1e-8)
-    p.add_argument("--fmi-type", default="CoSimulation", choices=["CoSimulation", "ModelExchange"])
-    p.add_argument("--variables", nargs="*", default=None, help="variables to record (default: the states)")
-    p.add_argument("--output", default="results/simulation.nc", help="result file: .csv, .nc or .zarr")
-    p.add_argument("--plot", default=None, help="figure file (default: next to --output, .png)")
+    p.add_argument("--stop-time", type=positive_float, default=200.0, help="end of the simulation (default 200)")
+    p.add_argument("--output-interval", type=positive_float, default=None,
+                   help="time between recorded samples (default: stop time / 2000)")
+    p.add_argument("--variables", nargs="*", default=None,
+                   help="other variables to record besides the states (default: the states only)")
+    add_output_arguments(p, "simulate")
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
+def _write(result, out: str) -> str:
+    path = Path(out)
+    if path.suffix.lower() != ".csv":
+        return str(write_dataset(result.to_dataset(), path))
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.csv")  # atomic: a reader never sees half a file
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        result.write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return str(path)
 
-    fmu = args.fmu or build_fmu(args.model, mo_path=args.mo).path
-    result = simulate(fmu, stop_time=args.stop_time, parameters=parse_assignments(args.set),
-                      start_values=parse_assignments(args.start, "--start"), output=args.variables,
-                      output_interval=args.output_interval, tolerance=args.tolerance, fmi_type=args.fmi_type)
-    out = result.write(args.output)
-    fig = plot_simulation(result, args.plot or Path(args.output).with_suffix(".png"))
-    print(f"{out}\n{fig}")
-    return 0
+
+def run(args) -> int:
+    check_outputs(args, out_suffixes=(".csv", ".nc", ".zarr"))
+    parameters, starts = parse_assignments(args.set), parse_assignments(args.start, "--start")
+    fmu = fmu_path(args)
+    output = None
+    if args.states is not None or args.variables:
+        output = list(args.states or []) + [v for v in args.variables or [] if v not in (args.states or [])]
+        if not output:
+            raise InputError("--variables names nothing", value=args.variables, rule="at least one variable",
+                             fix="drop --variables (the states are recorded)")
+    result = simulate(fmu, stop_time=args.stop_time, parameters=parameters, start_values=starts, output=output,
+                      output_interval=args.output_interval, tolerance=args.tolerance,
+                      fmi_type=INTERFACES[args.interface or "co-simulation"])
+    out = _write(result, args.out)
+    fig = str(plot_simulation(result, args.figure))
+    t_end = float(result.time[-1]) if len(result.time) else None
+    summary = {"command": "simulate", "success": result.success, "status": result.status,
+               "message": result.message, "n_samples": int(len(result.time)), "t_end": t_end,
+               "parameters": result.parameters, "interface": args.interface or "co-simulation",
+               "out": out, "figure": fig}
+    emit(args, summary, f"{result.message}: t = 0 to {fmt(t_end, 6)}, {len(result.time)} samples\n{out}\n{fig}")
+    return 0 if result.success else 1

@@ -2,176 +2,211 @@
 pysweep.sweep, pysweep.jumps, pysweep.lyapunov and pysweep.plots_timedomain."""
 from __future__ import annotations
 
-import json
+import math
+import shutil
 import time
 from pathlib import Path
 
 import numpy as np
 
-from pysweep.build import build_fmu
-from pysweep.cli.common import add_model_arguments, nonnegative_float, parse_assignments, parse_grid
+from pysweep.cli.common import (
+    add_model_arguments,
+    add_output_arguments,
+    check_outputs,
+    emit,
+    fmi_keywords,
+    fmt,
+    fmu_path,
+    interval,
+    nonnegative_float,
+    nonnegative_int,
+    parse_assignments,
+    parse_grid,
+    positive_float,
+    positive_int,
+    show_progress,
+)
 from pysweep.errors import InputError, UnknownNameError
 from pysweep.jumps import sweep_jumps
 from pysweep.lyapunov import lyapunov_spectrum
-from pysweep.plots_timedomain import plot_bifurcation, plot_phase_grid
+from pysweep.plots_timedomain import plot_bifurcation, plot_lyapunov, plot_phase_grid
 from pysweep.results import write_dataset
-from pysweep.sweep import bifurcation, phase_portrait, sweep, sweeps_to_dataset
+from pysweep.sweep import FREQUENCY_NAMES, bifurcation, phase_portrait, sweep, sweeps_to_dataset
 from pysweep.system import FMUSystem
 
 
-def _open_system(args):
-
-    if args.fmu:
-        path = args.fmu
-    else:
-
-        path = build_fmu(args.model, mo_path=args.mo).path
-    params = parse_assignments(args.set)
-    return FMUSystem(path, parameters=params, tolerance=args.tolerance)
-
-
-def _check_outputs(args):
-    for name in ("out", "figure"):
-        p = getattr(args, name, None)
-        if p is None:
-            continue
-        suffix = Path(p).suffix.lower()
-        allowed = (".nc", ".zarr") if name == "out" else (".png", ".svg")
-        if suffix not in allowed:
-            raise InputError(f"--{name} {p!r} has an unknown suffix", value=p,
-                             rule=f"--{name} ends in {' or '.join(allowed)}", fix=f"e.g. --{name} result{allowed[0]}")
-
-
-def _common(p, *, periods=100, spp=16):
+def _common(p, command: str, *, periods: int = 100, spp: int = 16) -> None:
     add_model_arguments(p)
-    p.add_argument("--omega", type=float, default=None, help="forcing frequency (default: the FMU's Omega/omega)")
-    p.add_argument("--n-transient", type=int, default=300, help="transient periods discarded per point (300)")
-    p.add_argument("--t-transient", type=nonnegative_float, default=None, help="transient time (overrides --n-transient)")
-    p.add_argument("--n-periods", type=int, default=periods, help=f"recorded periods ({periods})")
-    p.add_argument("--samples-per-period", type=int, default=spp, help=f"communication points per period ({spp})")
-    p.add_argument("--tolerance", type=float, default=1e-8, help="FMU integrator tolerance (1e-8)")
-    p.add_argument("--out", default=None, help="results file: .nc (NetCDF) or .zarr")
-    p.add_argument("--figure", default=None, help="figure file: .png or .svg")
-    p.add_argument("--json", action="store_true", help="print a machine-readable summary")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--n-transient", type=nonnegative_int, default=300,
+                   help="transient periods discarded per point (default 300)")
+    p.add_argument("--t-transient", type=nonnegative_float, default=None,
+                   help="transient time, rounded up to whole periods (overrides --n-transient)")
+    p.add_argument("--n-periods", type=positive_int, default=periods, help=f"recorded periods (default {periods})")
+    p.add_argument("--samples-per-period", type=positive_int, default=spp,
+                   help=f"communication points per forcing period (default {spp})")
+    add_output_arguments(p, command)
 
 
-def _sweep_args(p):
-    p.add_argument("--parameter", default="F", help="the swept parameter (F)")
-    p.add_argument("--grid", default="0:500:251", help="start:stop:count (0:500:251)")
-    p.add_argument("--direction", default="both", choices=("forward", "backward", "both"))
-    p.add_argument("--coordinate", action="append", default=None, help="state whose extrema are recorded (xa)")
+def _grid_arguments(p, *, default_F: str | None) -> None:
+    what = "the values" if default_F is None else "the grid"
+    p.add_argument("--F", default=None, metavar="GRID",
+                   help=f"{what} of F: start:stop:count or v1,v2,..."
+                   + (f" (default {default_F})" if default_F else " (default: one point at the FMU's or --set F)"))
+    p.add_argument("--Omega", default=None, metavar="GRID", help=f"{what} of Omega instead of F (Omega > 0)")
+    p.add_argument("--vary", default=None, metavar="NAME=GRID",
+                   help=f"{what} of another parameter instead, e.g. --vary krnl2=1e-8:3e-8:21")
+
+
+def _sweep_args(p) -> None:
+    _grid_arguments(p, default_F="0:500:251")
+    p.add_argument("--direction", default="both", choices=("forward", "backward", "both"),
+                   help="sweep direction; both: the backward sweep starts where the forward one ends (default)")
+    p.add_argument("--coordinate", action="append", default=None,
+                   help="state whose extrema are recorded (default xa or the first state; repeatable)")
     p.add_argument("--lyapunov", action="store_true", help="Lyapunov spectrum at every point")
-    p.add_argument("--lyapunov-periods", type=int, default=1000,
-                   help="averaging periods per point (1000; 300 calls tori at F = 228-326 chaotic: λ1 ≈ 0.0025 > tol)")
+    p.add_argument("--lyapunov-periods", type=positive_int, default=1000,
+                   help="averaging periods per point (default 1000; 300 calls tori at F = 228-326 chaotic)")
     p.add_argument("--period-check", default="floquet", choices=("floquet", "direct"),
-                   help="stroboscopic period: repetition + Floquet check by shooting (floquet), or repetition only")
+                   help="stroboscopic period: repetition + Floquet check by shooting (floquet, default), "
+                   "or repetition only (direct)")
     p.add_argument("--poincare", action="store_true", help="draw the stroboscopic Poincaré points in the figure")
     p.add_argument("--title", default=None, help="figure title (default: model, parameter, Ω)")
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("bifurcation", help="forward/backward sweep: extrema, Poincaré points[, Lyapunov]")
-    _common(p)
+    _common(p, "bifurcation")
     _sweep_args(p)
     p.set_defaults(func=cmd_bifurcation)
 
     p = sub.add_parser("jumps", help="jump and periodicity-change locations along sweeps")
-    _common(p)
+    _common(p, "jumps")
     _sweep_args(p)
-    p.add_argument("--rel-jump", type=float, default=0.2, help="relative amplitude change that is a jump (0.2)")
-    p.add_argument("--trend-factor", type=float, default=5.0, help="multiple of the median step change (5)")
+    p.add_argument("--rel-jump", type=positive_float, default=0.2,
+                   help="relative amplitude change that is a jump (default 0.2)")
+    p.add_argument("--trend-factor", type=positive_float, default=5.0,
+                   help="multiple of the median step change that is a jump (default 5)")
     p.set_defaults(func=cmd_jumps)
 
     p = sub.add_parser("lyapunov", help="Lyapunov spectrum by twin runs at one parameter point")
-    _common(p, periods=1000)
+    _common(p, "lyapunov", periods=1000)
     p.add_argument("--approach", default="forward", choices=("forward", "rest"),
                    help="reach F by a forward sweep from rest (default) or start at rest")
-    p.add_argument("--dt", type=float, default=None, help="renormalisation interval (one period)")
-    p.add_argument("--d0", type=float, default=1e-6, help="relative twin separation (1e-6)")
-    p.add_argument("--tol", type=float, default=2e-3, help="classification tolerance (2e-3)")
-    p.add_argument("--period", type=float, default=None, help="sampling period of an autonomous system")
+    p.add_argument("--dt", type=positive_float, default=None, help="renormalisation interval (default one period)")
+    p.add_argument("--d0", type=positive_float, default=1e-6, help="relative twin separation (default 1e-6)")
+    p.add_argument("--tol", type=positive_float, default=2e-3, help="classification tolerance on λ1 (default 2e-3)")
+    p.add_argument("--period", type=positive_float, default=None,
+                   help="sampling period of an autonomous system (default: 2π/Ω of a forced one)")
     p.set_defaults(func=cmd_lyapunov)
 
     p = sub.add_parser("phase", help="phase portrait and Poincaré map after the transient")
-    _common(p, periods=200, spp=64)
+    _common(p, "phase", periods=200, spp=64)
+    _grid_arguments(p, default_F=None)
     p.add_argument("--approach", default="forward", choices=("forward", "rest"),
                    help="reach the point by a forward sweep from rest (default) or start at rest")
-    p.add_argument("--parameter", default="F", help="the parameter --values sets (F)")
-    p.add_argument("--values", default=None,
-                   help="comma-separated values of --parameter, one figure row each (e.g. 100,300,7900 for Fig. 6)")
     p.add_argument("--lyapunov", action="store_true", help="classify by the Lyapunov spectrum")
-    p.add_argument("--lyapunov-periods", type=int, default=1000, help="averaging periods (1000)")
+    p.add_argument("--lyapunov-periods", type=positive_int, default=1000, help="averaging periods (default 1000)")
     p.add_argument("--title", default=None, help="figure title")
     p.set_defaults(func=cmd_phase)
 
 
-def _emit(args, summary: dict, text: str):
-    if args.json:
-        print(json.dumps(summary, default=float))
-    else:
-        print(text)
+# ------------------------------------------------------------------------------ helpers
+def _swept(args, *, required: bool):
+    """(parameter, values) of --F / --Omega / --vary (one of them), or (None, None)."""
+    given = [(n, getattr(args, n)) for n in ("F", "Omega") if getattr(args, n, None) is not None]
+    if getattr(args, "vary", None) is not None:
+        name, sep, grid = args.vary.partition("=")
+        if not sep or not name.strip():
+            raise InputError(f"--vary {args.vary!r} is not NAME=GRID", value=args.vary,
+                             rule="--vary NAME=start:stop:count or NAME=v1,v2,...", fix="e.g. --vary krnl2=1e-8:3e-8:21")
+        given.append((name.strip(), grid))
+    if len(given) > 1:
+        raise InputError(f"{len(given)} swept variables ({', '.join(n for n, _ in given)})", value=given,
+                         rule="one of --F, --Omega, --vary per run", fix="keep one; set the others with --set")
+    if not given:
+        if not required:
+            return None, None
+        given = [("F", "0:500:251")]
+    name, text = given[0]
+    label = f"--{name}" if name in ("F", "Omega") else f"--vary {name}="
+    return name, parse_grid(text, label, positive=name in FREQUENCY_NAMES)
+
+
+def _open_system(args, path) -> FMUSystem:
+    return FMUSystem(path, parameters=parse_assignments(args.set), tolerance=args.tolerance,
+                     **fmi_keywords(args, FMUSystem))
+
+
+def _omega(system, swept: str | None):
+    """The forcing frequency, resolved (so that it is in the settings), unless it is swept."""
+    name = next((n for n in FREQUENCY_NAMES if n in system.parameter_names), None)
+    if name is None or name == swept:
+        return None
+    value = system.parameter_value(name)
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(f"{name} = {value!r} is not > 0", value=value, rule=f"{name} > 0 (T = 2π/{name})",
+                         fix=f"--set {name}=1.6903")
+    return value
+
+
+def _figure_title(args, system, what: str, omega) -> str:
+    if getattr(args, "title", None):
+        return args.title
+    sets = ", ".join(f"{k} = {fmt(v)}" for k, v in parse_assignments(args.set).items() if k not in ("F", "Omega"))
+    return (f"{system.model_description.modelName}: {what}" + (f", Ω = {fmt(omega)}" if omega is not None else "")
+            + (f" ({sets})" if sets else ""))
+
+
+def _prepare(args, *, required_grid: bool):
+    """Everything checked before any computation: outputs, numbers, grid, FMU, names."""
+    check_outputs(args)
+    parse_assignments(args.set)
+    parameter, values = _swept(args, required=required_grid)
+    system = _open_system(args, fmu_path(args))
+    if parameter is not None and parameter not in system.parameter_names:
+        raise UnknownNameError(parameter, "parameter", list(system.parameter_names))
+    return system, parameter, values, _omega(system, parameter)
 
 
 def _run_sweeps(args):
-
-    _check_outputs(args)
-    values = parse_grid(args.grid, "--grid")
-    system = _open_system(args)
+    system, parameter, values, omega = _prepare(args, required_grid=True)
     lyap = dict(n_periods=args.lyapunov_periods) if args.lyapunov else None
-    checkpoint = None
-    if args.out:
-        p = Path(args.out)
-        checkpoint = p.with_name(f"{p.stem}.partial{p.suffix}")
+    p = Path(args.out)
+    checkpoint = p.with_name(f"{p.stem}.partial{p.suffix}")
     t0 = time.perf_counter()
-    res = bifurcation(system, values, args.parameter, direction=args.direction, omega=args.omega,
+    res = bifurcation(system, values, parameter, direction=args.direction, omega=omega,
                       t_transient=args.t_transient, n_transient=args.n_transient, n_periods=args.n_periods,
                       samples_per_period=args.samples_per_period, coordinates=args.coordinate,
                       period_check=args.period_check, lyapunov=lyap, checkpoint=checkpoint,
-                      progress=not args.no_progress)
-    return system, res, checkpoint, time.perf_counter() - t0
+                      progress=show_progress(args))
+    return system, parameter, omega, res, checkpoint, time.perf_counter() - t0
 
 
-def _write_sweeps(args, res, checkpoint):
-    if not args.out:
-        return None
-
-    write_dataset(sweeps_to_dataset(res), args.out)
-    if checkpoint is not None:  # the per-direction checkpoints are superseded
-        import shutil
-
-        for d in res:
-            c = checkpoint.with_name(f"{checkpoint.stem}.{d}{checkpoint.suffix}") if len(res) > 1 else checkpoint
-            if c.is_dir():
-                shutil.rmtree(c, ignore_errors=True)
-            else:
-                c.unlink(missing_ok=True)
-    return args.out
+def _write_sweeps(args, res, checkpoint) -> str:
+    out = str(write_dataset(sweeps_to_dataset(res), args.out))
+    for d in res:  # the per-direction checkpoints are superseded
+        c = checkpoint.with_name(f"{checkpoint.stem}.{d}{checkpoint.suffix}") if len(res) > 1 else checkpoint
+        if c.is_dir():
+            shutil.rmtree(c, ignore_errors=True)
+        else:
+            c.unlink(missing_ok=True)
+    return out
 
 
-def _figure_title(args, system, what: str) -> str:
-    if getattr(args, "title", None):
-        return args.title
-    name = system.model_description.modelName
-    om = args.omega
-    if om is None:
-        om = next((system.parameter_value(n) for n in ("Omega", "omega") if n in system.parameter_names), None)
-    sets = ", ".join(f"{k} = {v:g}" for k, v in parse_assignments(args.set).items() if k not in ("F", "Omega"))
-    return f"{name}: {what}" + (f", Ω = {om:g}" if om is not None else "") + (f" ({sets})" if sets else "")
+def _paths_text(*paths) -> str:
+    return "\n".join(str(p) for p in paths if p)
 
 
+# ------------------------------------------------------------------------------ commands
 def cmd_bifurcation(args):
-
-    system, res, cp, wall = _run_sweeps(args)
+    system, parameter, omega, res, cp, wall = _run_sweeps(args)
     jumps = {d: sweep_jumps(r) for d, r in res.items()}
     out = _write_sweeps(args, res, cp)
-    if args.figure:
-
-        what = f"bifurcation diagram in {args.parameter}" + (" with Lyapunov spectra" if args.lyapunov else "")
-        plot_bifurcation(res, args.figure, jumps=jumps, show_poincare=args.poincare,
-                         title=_figure_title(args, system, what))
-    summary = {"command": "bifurcation", "parameter": args.parameter, "wall_time": wall, "out": out,
-               "figure": args.figure, "fmu": str(system.fmu_path),
+    what = f"bifurcation diagram in {parameter}" + (" with Lyapunov spectra" if args.lyapunov else "")
+    fig = str(plot_bifurcation(res, args.figure, jumps=jumps, show_poincare=args.poincare,
+                               title=_figure_title(args, system, what, omega)))
+    summary = {"command": "bifurcation", "parameter": parameter, "Omega": omega, "wall_time": round(wall, 2),
+               "out": out, "figure": fig, "fmu": str(system.fmu_path),
                "directions": {d: {"status": r.status, "message": r.message, "n_done": r.n_done,
                                   "n_points": len(r.values), "first_jump": jumps[d].first,
                                   "second_jump": jumps[d].second,
@@ -180,38 +215,34 @@ def cmd_bifurcation(args):
                                   {c: int(np.sum(np.asarray(r.lyapunov_class) == c))
                                    for c in ("periodic", "quasi-periodic", "chaotic", "failed")}}
                               for d, r in res.items()}}
-    text = "\n".join(f"{d}: {r.status}, {r.n_done}/{len(r.values)} points, jumps at "
-                     f"{jumps[d].first}, {jumps[d].second}" for d, r in res.items())
-    _emit(args, summary, text + f"\n{wall:.2f} s" + (f"; results in {out}" if out else ""))
+    text = "\n".join(f"{d}: {r.status}, {r.n_done}/{len(r.values)} points, jumps at {parameter} = "
+                     f"{fmt(jumps[d].first)}, {fmt(jumps[d].second)}" for d, r in res.items())
+    emit(args, summary, f"{text}\n{fmt(wall, 3)} s\n{_paths_text(out, fig)}")
     return 0 if all(r.success for r in res.values()) else 1
 
 
 def cmd_jumps(args):
-
-    system, res, cp, wall = _run_sweeps(args)
+    system, parameter, omega, res, cp, wall = _run_sweeps(args)
     jumps = {d: sweep_jumps(r, rel_jump=args.rel_jump, trend_factor=args.trend_factor) for d, r in res.items()}
     out = _write_sweeps(args, res, cp)
-    if args.figure:
-
-        plot_bifurcation(res, args.figure, jumps=jumps, show_poincare=args.poincare,
-                         title=_figure_title(args, system, f"jumps in {args.parameter}"))
-    summary = {"command": "jumps", "wall_time": wall, "out": out,
-               "directions": {d: j.summary() for d, j in jumps.items()}}
+    fig = str(plot_bifurcation(res, args.figure, jumps=jumps, show_poincare=args.poincare,
+                               title=_figure_title(args, system, f"jumps in {parameter}", omega)))
+    summary = {"command": "jumps", "parameter": parameter, "Omega": omega, "wall_time": round(wall, 2),
+               "out": out, "figure": fig, "directions": {d: j.summary() for d, j in jumps.items()}}
     lines = []
     for d, j in jumps.items():
-        lines.append(f"{d}: first jump {j.first}, second jump {j.second}")
-        lines += [f"  {e.kind:22s} {args.parameter} in ({e.before:g}, {e.after:g}) "
-                  f"amplitude {e.amplitude_before:.4g} -> {e.amplitude_after:.4g}" for e in j.jumps]
-    _emit(args, summary, "\n".join(lines))
+        lines.append(f"{d}: first jump {fmt(j.first)}, second jump {fmt(j.second)}")
+        lines += [f"  {e.kind:22s} {parameter} in {interval(e.before, e.after)} "
+                  f"amplitude {fmt(e.amplitude_before)} -> {fmt(e.amplitude_after)}" for e in j.jumps]
+    emit(args, summary, "\n".join(lines) + f"\n{_paths_text(out, fig)}")
     return 0 if all(r.success for r in res.values()) else 1
 
 
-def _reach_state(args, system):
-
+def _reach_state(args, system, omega):
     F = system.parameter_value("F") if "F" in system.parameter_names else None
     if args.approach == "forward" and F is not None and F > 0:
-        pre = sweep(system, np.linspace(0, F, 51), "F", omega=args.omega, n_transient=args.n_transient,
-                    n_periods=1, progress=not args.no_progress)
+        pre = sweep(system, np.linspace(0, F, 51), "F", omega=omega, n_transient=args.n_transient,
+                    n_periods=1, progress=show_progress(args))
         if not pre.success:
             raise InputError(f"the approach sweep failed: {pre.message}", value=F)
         system.set_parameters(F=F)
@@ -220,77 +251,52 @@ def _reach_state(args, system):
 
 
 def cmd_lyapunov(args):
-
-    _check_outputs(args)
-    if args.figure:
-        raise InputError("lyapunov writes no figure", value=args.figure, rule="--figure is for bifurcation/phase",
-                         fix="drop --figure (use bifurcation --lyapunov for Figs. 4-5)")
-    system = _open_system(args)
-    state, ntr = _reach_state(args, system)
-    r = lyapunov_spectrum(system, state=state, omega=args.omega, period=args.period,
+    system, _, _, omega = _prepare(args, required_grid=False)
+    if args.period is not None:
+        omega = None
+    state, ntr = _reach_state(args, system, omega)
+    r = lyapunov_spectrum(system, state=state, omega=omega, period=args.period,
                           t_transient=args.t_transient if ntr else None, n_transient=ntr,
                           n_periods=args.n_periods, dt=args.dt, d0=args.d0, tol=args.tol,
-                          progress=not args.no_progress)
-    if args.out:
-
-        write_dataset(r.to_dataset(), args.out)
-    summary = dict(r.summary(), command="lyapunov", out=args.out, parameters=system.parameters)
-    spread = " ".join(f"{v:.1e}" for v in r.spread)
-    text = (f"exponents {np.array2string(r.exponents, precision=5)}\nspread    [{spread}]\n"
-            f"class {r.classification} ({r.status}); {r.wall_time:.2f} s")
-    _emit(args, summary, text)
+                          progress=show_progress(args))
+    out = str(write_dataset(r.to_dataset(), args.out))
+    fig = str(plot_lyapunov(r, args.figure, title=_figure_title(args, system, f"Lyapunov spectrum: {r.classification}",
+                                                                omega)))
+    summary = dict(r.summary(), command="lyapunov", Omega=omega, out=out, figure=fig, parameters=system.parameters)
+    spectrum = ", ".join(fmt(v, 3) for v in r.exponents)
+    spread = ", ".join(fmt(v, 2) for v in r.spread)
+    text = (f"exponents [{spectrum}]\nspread    [{spread}]\n"
+            f"class {r.classification} ({r.status}); {fmt(r.wall_time, 3)} s\n{_paths_text(out, fig)}")
+    emit(args, summary, text)
     return 0 if r.success else 1
 
 
-def _parse_values(text: str | None):
-    if text is None:
-        return None
-    try:
-        vals = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise InputError(f"--values {text!r} is not a comma-separated list of numbers", value=text,
-                         rule="v1,v2,... (e.g. 100,300,7900)", fix="--values 100,300,7900") from None
-    if not vals:
-        raise InputError("--values is empty", value=text, rule="at least one value", fix="--values 100")
-    return vals
-
-
 def cmd_phase(args):
-
-    _check_outputs(args)
-    values = _parse_values(args.values)
-    system = _open_system(args)
-    if values is None:
-        F = system.parameter_value(args.parameter) if args.parameter in system.parameter_names else None
-        values = [F]
-    elif args.parameter not in system.parameter_names:
-
-        raise UnknownNameError(args.parameter, "parameter", list(system.parameter_names))
+    system, parameter, values, omega = _prepare(args, required_grid=False)
+    if parameter is None:
+        parameter = "F" if "F" in system.parameter_names else None
+        values = [system.parameter_value(parameter) if parameter else None]
     results = []
     for v in values:
-        results.append(phase_portrait(system, v, args.omega, parameter=args.parameter, approach=args.approach,
+        results.append(phase_portrait(system, v, omega, parameter=parameter or "F", approach=args.approach,
                                       n_transient=args.n_transient, n_periods=args.n_periods,
                                       samples_per_period=args.samples_per_period,
                                       lyapunov={"n_periods": args.lyapunov_periods} if args.lyapunov else None))
+    p = Path(args.out)
     outs = []
-    if args.out:
-
-        p = Path(args.out)
-        for v, r in zip(values, results):
-            target = p if len(values) == 1 else p.with_name(f"{p.stem}.{args.parameter}={v:g}{p.suffix}")
-            outs.append(str(write_dataset(r.to_dataset(), target)))
-    if args.figure:
-
-        what = "phase portraits and Poincaré maps" + (" after a forward sweep" if args.approach == "forward" else "")
-        plot_phase_grid(results, args.figure, title=_figure_title(args, system, what))
-    items = [{args.parameter: v, "classification": r.classification, "stroboscopic_period": r.period,
-              "floquet_multiplier": None if not np.isfinite(r.multiplier) else float(r.multiplier),
-              "exponents": None if r.lyapunov is None else [float(x) for x in r.lyapunov.exponents],
+    for v, r in zip(values, results):
+        target = p if len(values) == 1 else p.with_name(f"{p.stem}.{parameter}={fmt(v, 6)}{p.suffix}")
+        outs.append(str(write_dataset(r.to_dataset(), target)))
+    what = "phase portraits and Poincaré maps" + (" after a forward sweep" if args.approach == "forward" else "")
+    fig = str(plot_phase_grid(results, args.figure, title=_figure_title(args, system, what, omega)))
+    items = [{parameter: v, "classification": r.classification, "stroboscopic_period": r.period,
+              "floquet_multiplier": r.multiplier,
+              "exponents": None if r.lyapunov is None else list(r.lyapunov.exponents),
               "status": r.status, "message": r.message} for v, r in zip(values, results)]
-    summary = {"command": "phase", "out": outs or None, "figure": args.figure, "points": items}
-    if len(items) == 1:  # the single-point form of earlier versions
+    summary = {"command": "phase", "parameter": parameter, "Omega": omega, "out": outs, "figure": fig, "points": items}
+    if len(items) == 1:  # the single-point form
         summary.update({k: items[0][k] for k in ("classification", "stroboscopic_period", "exponents", "status")})
-    text = "\n".join(f"{args.parameter} = {v:g}: {r.classification}; stroboscopic period {r.period}"
+    text = "\n".join(f"{parameter} = {fmt(v)}: {r.classification}; stroboscopic period {r.period}"
                      for v, r in zip(values, results))
-    _emit(args, summary, text)
+    emit(args, summary, f"{text}\n{_paths_text(*outs, fig)}")
     return 0 if all(r.success for r in results) else 1

@@ -19,7 +19,7 @@ def test_build_prints_the_path_of_each_fmu(capsys, fmus):
 def test_simulate_writes_csv_netcdf_and_plot(tmp_path, capsys):
     csv = tmp_path / "lin.csv"
     assert main(["simulate", "--model", "linear", "--set", "k=9", "--start", "x=0.5", "--stop-time", "5",
-                 "--output-interval", "0.01", "--output", str(csv)]) == 0
+                 "--output-interval", "0.01", "--out", str(csv)]) == 0
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
     t, x = data[:, 0], data[:, 1]
     wd = np.sqrt(9 - 0.01)
@@ -27,7 +27,7 @@ def test_simulate_writes_csv_netcdf_and_plot(tmp_path, capsys):
     assert np.max(np.abs(x - exact)) < 1e-7
     assert (tmp_path / "lin.png").stat().st_size > 1000
     nc = tmp_path / "nd.nc"
-    assert main(["simulate", "--set", "F=300", "--stop-time", "20", "--output", str(nc)]) == 0
+    assert main(["simulate", "--set", "F=300", "--stop-time", "20", "--out", str(nc)]) == 0
     ds = xr.open_dataset(nc)
     assert set(ds.data_vars) == {"xH", "vH", "xa", "va", "xN", "vN"}
     assert '"F": 300.0' in ds.attrs["parameters"] and len(ds.attrs["fmu_sha256"]) == 64

@@ -81,7 +81,7 @@ def test_bad_grids_are_refused(fmus, bad, match):
 def test_killed_chart_resumes_to_the_uninterrupted_result(fmus, serial, tmp_path):
     store = tmp_path / "k.zarr"
     cmd = [sys.executable, "-m", "pysweep.cli", "chart", "--fmu", str(fmus["nondimensional"]),
-           "--omega", "1.6:1.8:3", "--F", "150:400:4", "--n-transient", "60", "--n-periods", "10",
+           "--Omega", "1.6:1.8:3", "--F", "150:400:4", "--n-transient", "60", "--n-periods", "10",
            "--n-lyapunov", "60", "--store", str(store), "--out", str(tmp_path / "fig"), "--no-progress"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.time() + 120

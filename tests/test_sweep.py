@@ -143,7 +143,7 @@ def test_cli_bifurcation_json_files_and_bad_input(fmus, tmp_path, capsys):
     from pysweep.cli import main
 
     out, fig = tmp_path / "b.nc", tmp_path / "b.svg"
-    rc = main(["bifurcation", "--fmu", str(fmus["nondimensional"]), "--grid", "150:250:6", "--omega", "1.6903",
+    rc = main(["bifurcation", "--fmu", str(fmus["nondimensional"]), "--F", "150:250:6", "--set", "Omega=1.6903",
                "--n-transient", "100", "--n-periods", "20", "--out", str(out), "--figure", str(fig), "--json",
                "--no-progress"])
     assert rc == 0
@@ -158,7 +158,7 @@ def test_cli_bifurcation_json_files_and_bad_input(fmus, tmp_path, capsys):
     events = summary["directions"]["forward"]["events"]
     assert ["up", summary["directions"]["forward"]["first_jump"]] in events
     # phase at several values: one dataset per value, one figure row each
-    rc = main(["phase", "--fmu", str(fmus["nondimensional"]), "--omega", "1.6903", "--values", "50,100",
+    rc = main(["phase", "--fmu", str(fmus["nondimensional"]), "--set", "Omega=1.6903", "--F", "50,100",
                "--n-transient", "100", "--n-periods", "20", "--out", str(tmp_path / "p.nc"),
                "--figure", str(tmp_path / "p.png"), "--json", "--no-progress"])
     assert rc == 0
@@ -166,7 +166,7 @@ def test_cli_bifurcation_json_files_and_bad_input(fmus, tmp_path, capsys):
     assert [pt["F"] for pt in ph["points"]] == [50.0, 100.0]
     assert all(pt["stroboscopic_period"] == 1 and 0.5 < pt["floquet_multiplier"] < 0.7 for pt in ph["points"])
     assert (tmp_path / "p.F=50.nc").exists() and (tmp_path / "p.F=100.nc").exists() and (tmp_path / "p.png").exists()
-    assert main(["phase", "--fmu", str(fmus["nondimensional"]), "--values", "1,x"]) == 2
+    assert main(["phase", "--fmu", str(fmus["nondimensional"]), "--F", "1,x"]) == 2
     bad = tmp_path / "bad.nc"
     assert main(["bifurcation", "--fmu", str(fmus["nondimensional"]), "--set", "krnl3=1", "--out", str(bad)]) == 2
     assert main(["lyapunov", "--fmu", str(fmus["nondimensional"]), "--n-periods", "-1", "--out", str(bad)]) == 2
@@ -309,7 +309,7 @@ def test_cli_bifurcation_lyapunov_figure_shows_the_spectrum(fmus, tmp_path, caps
     from pysweep.plots_timedomain import bifurcation_figure
 
     out, fig_path = tmp_path / "b.nc", tmp_path / "b.png"
-    rc = main(["bifurcation", "--fmu", str(fmus["nondimensional"]), "--grid", "0:300:16", "--omega", "1.6903",
+    rc = main(["bifurcation", "--fmu", str(fmus["nondimensional"]), "--F", "0:300:16", "--set", "Omega=1.6903",
                "--n-transient", "100", "--n-periods", "20", "--lyapunov", "--lyapunov-periods", "200",
                "--poincare", "--out", str(out), "--figure", str(fig_path), "--json", "--no-progress"])
     assert rc == 0

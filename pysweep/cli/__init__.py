@@ -37,7 +37,12 @@ _FMU_LEVELS = {"OK": logging.INFO, "WARNING": logging.WARNING, "DISCARD": loggin
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse with a one-line error (no usage block) naming the command."""
+    """argparse with a one-line error (no usage block) naming the command, and no abbreviations
+    (``--output`` must not silently become ``--output-interval``)."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs["allow_abbrev"] = False
+        super().__init__(*args, **kwargs)
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
@@ -98,6 +103,7 @@ def make_parser() -> argparse.ArgumentParser:
         module.add_parser(sub)
     for p in sub.choices.values():
         _add_shared_flags(p)
+    parser.commands = sub.choices  # name -> subparser (unknown arguments are reported by the command)
     return parser
 
 
@@ -131,7 +137,9 @@ def _one_line(exc: BaseException) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser()
     try:
-        args = parser.parse_args(_join_negative_values(list(sys.argv[1:] if argv is None else argv)))
+        args, extra = parser.parse_known_args(_join_negative_values(list(sys.argv[1:] if argv is None else argv)))
+        if extra:
+            parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # --help, --version, or a usage error already reported in one line
         return int(exc.code or 0)
     configure_logging(args.verbosity or 0)

@@ -93,8 +93,6 @@ def _common(args) -> dict:
 
 def run_chart(args) -> int:
     out = Path(args.out)
-    if args.figure == str(Path("results/chart/chart.png")) and out != Path("results/chart"):
-        args.figure = str(out / "chart.png")  # the figure follows --out unless given
     store = Path(args.store) if args.store else out / "chart.zarr"
     args.store = str(store)
     check_outputs(args, folder=True)

@@ -213,8 +213,9 @@ def add_output_arguments(parser: argparse.ArgumentParser, command: str, *, data:
                         help=f"{'folder' if folder else 'data file (.nc or .zarr)'} (default {default})")
     if figure:
         fig = RESULTS / command / f"{command}.png"
-        parser.add_argument("--figure", default=str(fig),
-                            help=f"figure file: .png, .svg or .pdf (default {fig})")
+        where = f"OUT/{command}.png" if folder else "next to --out, .png"
+        parser.add_argument("--figure", default=None,
+                            help=f"figure file: .png, .svg or .pdf (default {where}: {fig})")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -263,7 +264,11 @@ def check_writable(path, what: str, *, directory: bool = False, suffixes=None) -
 
 
 def check_outputs(args, *, out_suffixes=DATA_SUFFIXES, folder: bool = False) -> None:
-    """Check --out / --figure / --store of a command before it computes anything."""
+    """Check --out / --figure / --store of a command before it computes anything; an unset
+    --figure goes next to --out (``OUT.png``, or ``OUT/<command>.png`` for a folder)."""
+    if hasattr(args, "figure") and args.figure is None and getattr(args, "out", None) is not None:
+        out = Path(args.out)
+        args.figure = str(out / f"{args.command}.png" if folder else out.with_suffix(".png"))
     if getattr(args, "out", None) is not None:
         check_writable(args.out, "--out", directory=folder, suffixes=None if folder else out_suffixes)
     if getattr(args, "figure", None) is not None:
@@ -305,20 +310,35 @@ def check_fmu(path) -> Path:
 
 
 def _probe_instance(p: Path, md) -> None:
-    # a broken binary or a GUID the binary does not know only shows when it is instantiated
+    # a broken binary or a GUID the binary does not know only shows when it is instantiated; the
+    # FMU's messages are collected into the error line instead of being logged separately
+    import ctypes
     import shutil
 
-    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+    from fmpy.logging import addLoggerProxy
 
+    messages: list[str] = []
+
+    def collect(component, instance, status, category, message):
+        messages.append(message.decode("utf-8", "replace") if message else "")
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(collect)
+    callbacks.allocateMemory = defaultCallbacks.allocateMemory
+    callbacks.freeMemory = defaultCallbacks.freeMemory
+    addLoggerProxy(ctypes.byref(callbacks))
     tmp = tempfile.mkdtemp(prefix="pysweep-probe-")
+    cwd = os.getcwd()  # fmpy changes into the binaries folder to load them and, if that fails, stays there
     try:
         fmpy.extract(str(p), unzipdir=tmp)
         try:
             slave = FMU2Slave(guid=md.guid, unzipDirectory=tmp, modelIdentifier=md.coSimulation.modelIdentifier,
                               instanceName="probe")
-            slave.instantiate()
+            slave.instantiate(callbacks=callbacks)
         except Exception as exc:  # OSError of a bad ELF, fmpy's bare Exception of a NULL instance
-            raise InputError(f"--fmu {str(p)!r} cannot be instantiated ({str(exc).splitlines()[0] if str(exc) else exc!r})",
+            why = "; ".join(m for m in messages if m) or (str(exc).splitlines()[0] if str(exc) else repr(exc))
+            raise InputError(f"--fmu {str(p)!r} cannot be instantiated ({why})",
                              value=str(p), rule="the FMU's binary loads and accepts its modelDescription.xml's GUID",
                              fix="rebuild the FMU (pysweep build --force)") from None
         slave.freeInstance()
@@ -327,6 +347,7 @@ def _probe_instance(p: Path, md) -> None:
         except Exception:  # noqa: BLE001  (unloading is best effort)
             pass
     finally:
+        os.chdir(cwd)
         shutil.rmtree(tmp, ignore_errors=True)
 
 
@@ -393,7 +414,7 @@ def _clean(obj):
     if isinstance(obj, (int, np.integer)):
         return int(obj)
     if isinstance(obj, (float, np.floating)):
-        return float(f"{float(obj):.8g}") if math.isfinite(obj) else None  # 8 significant digits
+        return float(obj) if math.isfinite(obj) else None  # full precision: JSON is for machines
     if isinstance(obj, (str, type(None))):
         return obj
     return str(obj)

@@ -69,7 +69,7 @@ def add_parser(sub) -> None:
     s = sub.add_parser("stability", help="F–Ω chart of the dominant Floquet multiplier (HBM)")
     add_model_arguments(s, time_domain=False)
     s.add_argument("--F", default="0:500:1000", metavar="GRID", help="F grid start:stop:count (default 0:500:1000)")
-    s.add_argument("--Omega", default="1.4:2.0:500", metavar="GRID", help="Ω grid (default 1.4:2.0:500; Ω > 0)")
+    s.add_argument("--Omega", default="1.4:2.0:500", metavar="GRID", help="Ω grid start:stop:count (default 1.4:2.0:500; Ω > 0)")
     s.add_argument("--n-harmonics", type=positive_int, default=1, help="H (default 1, the paper's)")
     s.add_argument("--n-steps", type=positive_int, default=48, help="RK4 steps per period of the monodromy (default 48)")
     s.add_argument("--stability", default="monodromy", choices=["monodromy", "hill"],
@@ -124,8 +124,8 @@ def run_frf(args) -> int:
         sw_path = p.with_name(p.stem + ".sweeps" + p.suffix)
         info["sweeps_output"] = str(write_dataset(sweeps_to_dataset(sweeps), sw_path))
         info["sweep_points"] = int(len(grid))
-        info["sweeps"] = {d: {"status": r.status, "n_done": r.n_done, "message": r.message,
-                              "not_period1": int(np.sum(r.period[r.done] != 1))} for d, r in sweeps.items()}
+        info["sweeps_not_period1"] = {d: int(np.sum(r.period[r.done] != 1)) for d, r in sweeps.items()}
+        info["sweeps"] = {d: {"status": r.status, "n_done": r.n_done, "message": r.message} for d, r in sweeps.items()}
         failed = [f"{d} sweep {r.status} ({r.n_done}/{len(r.values)} points)" for d, r in sweeps.items() if not r.success]
     fig = str(plot_frf(branches, args.figure, sweeps=sweeps))
     summary = dict(branches[0].summary(), command="frf", F=F, out=out, figure=fig, **info)

@@ -64,9 +64,13 @@ def run(args) -> int:
     out = _write(result, args.out)
     fig = str(plot_simulation(result, args.figure))
     t_end = float(result.time[-1]) if len(result.time) else None
-    summary = {"command": "simulate", "success": result.success, "status": result.status,
-               "message": result.message, "n_samples": int(len(result.time)), "t_end": t_end,
+    success, message = result.success, result.message
+    if success and (t_end is None or t_end < args.stop_time - 1e-9 * max(1.0, abs(args.stop_time))):
+        # the FMU gave up early (fmi2Discard) but the record reads like a finished run
+        success, message = False, f"the FMU stopped at t = {fmt(t_end, 6)} before the stop time {fmt(args.stop_time, 6)}"
+    summary = {"command": "simulate", "success": success, "status": result.status if success else 1,
+               "message": message, "n_samples": int(len(result.time)), "t_end": t_end,
                "parameters": result.parameters, "interface": args.interface or "co-simulation",
                "out": out, "figure": fig}
-    emit(args, summary, f"{result.message}: t = 0 to {fmt(t_end, 6)}, {len(result.time)} samples\n{out}\n{fig}")
-    return 0 if result.success else 1
+    emit(args, summary, f"{message}: t = 0 to {fmt(t_end, 6)}, {len(result.time)} samples\n{out}\n{fig}")
+    return 0 if success else 1

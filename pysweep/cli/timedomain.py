@@ -52,7 +52,7 @@ def _grid_arguments(p, *, default_F: str | None) -> None:
     p.add_argument("--F", default=None, metavar="GRID",
                    help=f"{what} of F: start:stop:count or v1,v2,..."
                    + (f" (default {default_F})" if default_F else " (default: one point at the FMU's or --set F)"))
-    p.add_argument("--Omega", default=None, metavar="GRID", help=f"{what} of Omega instead of F (Omega > 0)")
+    p.add_argument("--Omega", default=None, metavar="GRID", help=f"{what} of Omega instead of F: start:stop:count or v1,v2,... (Omega > 0)")
     p.add_argument("--vary", default=None, metavar="NAME=GRID",
                    help=f"{what} of another parameter instead, e.g. --vary krnl2=1e-8:3e-8:21")
 

@@ -25,8 +25,8 @@ def frf_run(tmp_path_factory):
 
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        rc = main(["frf", "--set", "F=100", "--omega", "1.5:1.7:5", "--n-harmonics", "auto",
-                   "--n-transient", "150", "--n-periods", "10", "--output", str(out), "--json"])
+        rc = main(["frf", "--set", "F=100", "--Omega", "1.5:1.7:5", "--n-harmonics", "auto",
+                   "--n-transient", "150", "--n-periods", "10", "--out", str(out), "--json"])
     return rc, json.loads(buf.getvalue()), out
 
 
@@ -42,7 +42,7 @@ def test_frf_summary_and_files(frf_run, nvai):
     assert summary["harmonics_check"]["chosen"] == summary["n_harmonics"] == 1  # F = 100: H = 1 converged to 1e-3
     assert summary["sweep_points"] == 5 and summary["sweeps_not_period1"] == {"forward": 0, "backward": 0}
     fig, sw = out.with_suffix(".png"), out.with_name("frf.sweeps.nc")
-    assert summary["output"] == str(out) and summary["figure"] == str(fig) and summary["sweeps_output"] == str(sw)
+    assert summary["out"] == str(out) and summary["figure"] == str(fig) and summary["sweeps_output"] == str(sw)
     assert png_size(fig) == (1500, 930)  # 10 x 6.2 in at 150 dpi: two panels (FRF + difference)
     ds = xr.open_dataset(out)
     assert ds.attrs["n_harmonics"] == 1 and json.loads(ds.attrs["settings"])["F"] == 100.0
@@ -67,10 +67,10 @@ def test_frf_summary_and_files(frf_run, nvai):
         assert rel < 1e-3  # H = 1 truncation (2.6e-4 at F = 100) + 150 transient periods
 
 
-def test_frf_conflicting_amplitudes(tmp_path, capsys):
-    rc = main(["frf", "--F", "100", "--set", "F=300", "--no-sweep", "--output", str(tmp_path / "x.nc")])
+def test_frf_refuses_a_set_swept_axis(tmp_path, capsys):
+    rc = main(["frf", "--set", "F=300", "--set", "Omega=1.6", "--no-sweep", "--out", str(tmp_path / "x.nc")])
     err = capsys.readouterr().err
-    assert rc == 2 and "disagree" in err and "fix:" in err
+    assert rc == 2 and "swept axis" in err and "fix:" in err
     assert not (tmp_path / "x.nc").exists()
 
 
@@ -82,7 +82,7 @@ def test_stability_summary_and_files(tmp_path, capsys, nvai):
     from pysweep.hbm.residual import HBMProblem
 
     out = tmp_path / "chart.nc"
-    rc = main(["stability", "--F", "0:300:31", "--omega", "1.45:1.7:3", "--output", str(out), "--json"])
+    rc = main(["stability", "--F", "0:300:31", "--Omega", "1.45:1.7:3", "--out", str(out), "--json"])
     summary = json.loads(capsys.readouterr().out)
     assert rc == 0 and summary["success"]
     assert summary["shape"] == [31, 3] and summary["n_harmonics"] == 1 and summary["stability"] == "monodromy"
@@ -106,5 +106,5 @@ def test_stability_summary_and_files(tmp_path, capsys, nvai):
 
 
 def test_stability_bad_grid(tmp_path, capsys):
-    rc = main(["stability", "--F", "0:300:0", "--output", str(tmp_path / "c.nc")])
+    rc = main(["stability", "--F", "0:300:0", "--out", str(tmp_path / "c.nc")])
     assert rc == 2 and "0 points" in capsys.readouterr().err

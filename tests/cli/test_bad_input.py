@@ -1,0 +1,171 @@
+"""Bad input, table-driven: every row exits 2 with one line ``pysweep CMD: error: ...`` on stderr,
+no traceback, and writes nothing (the outputs are checked before any computation)."""
+import os
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from pysweep.cli import main
+
+UNWRITABLE = "/proc/pysweep-test"  # not writable even by root
+
+CASES = [
+    # non-finite or out-of-rule numbers
+    ("simulate --set F=inf", "not finite"),
+    ("simulate --set F=nan", "not finite"),
+    ("simulate --set F", "NAME=VALUE"),
+    ("simulate --set F=abc", "not a number"),
+    ("simulate --start xH=inf", "not finite"),
+    ("simulate --stop-time inf", "not finite"),
+    ("simulate --stop-time nan", "not finite"),
+    ("simulate --stop-time -1", "not > 0"),
+    ("simulate --output-interval 0", "not > 0"),
+    ("simulate --tolerance -1", "tolerance"),
+    ("simulate --interface bogus", "invalid choice"),
+    ("simulate --set krnl9=1 --stop-time 1", "krnl2"),
+    ("lyapunov --t-transient inf", "not finite"),
+    ("lyapunov --t-transient -5", "negative"),
+    ("lyapunov --set F=inf", "not finite"),
+    ("lyapunov --n-periods -1", "out of range"),
+    ("lyapunov --n-periods 1e12", "whole number"),
+    ("frf --F nan", "unrecognized arguments"),
+    ("frf --set F=nan", "not finite"),
+    ("frf --Omega 0:0:1", "<= 0"),
+    ("frf --Omega nan:1:3", "not finite"),
+    ("frf --Omega -1:1:3", "<= 0"),
+    ("frf --set F=300 --set Omega=1.6 --no-sweep", "swept axis"),
+    ("stability --F 0:100:1e12", "points"),
+    ("stability --F 0:300:0", "0 points"),
+    ("stability --Omega -1:1:3", "<= 0"),
+    ("stability --F 0:100:3 --Omega 0:2:5", "Omega"),
+    ("stability --n-steps 0", "n-steps"),
+    ("bifurcation --F 0:500:1e12", "points"),
+    ("bifurcation --F 0:500:2.5", "whole number"),
+    ("bifurcation --F 0:500", "start:stop:count"),
+    ("bifurcation --F 0:500:11 --Omega 1:2:3", "one of --F, --Omega, --vary"),
+    ("bifurcation --vary krnl3=0:1:3", "krnl3"),
+    ("bifurcation --set krnl3=1", "krnl3"),
+    ("bifurcation --states ,", "names no state"),
+    ("jumps --rel-jump 0", "not > 0"),
+    ("phase --F 1,x", "not a number"),
+    ("chart --scheduler not-an-address", "scheduler"),
+    ("chart --workers 0", "out of range"),
+    ("chart --Omega 0:2:5", "<= 0"),
+    ("chart --Omega 1.6:1.7:2 --F 100:200:2 --set Omega=3", "axis of the chart"),
+    ("study --vary F=1,2 --Omega 1.6:1.7:2 --F 100:200:2", "axis"),
+    ("study --vary krnl2", "NAME=VALUES"),
+    ("paper --workers 0", "out of range"),
+    # outputs: suffix, a file in the way, unwritable, a folder where a file goes
+    ("simulate --out r.txt", "unknown suffix"),
+    ("simulate --figure r.xyz", "unknown suffix"),
+    ("lyapunov --figure r.xyz", "unknown suffix"),
+    ("frf --out r.csv", "unknown suffix"),
+    ("simulate --out inputs/afile/r.nc", "is a file"),
+    ("simulate --out inputs/dir.nc", "is a folder"),
+    (f"simulate --out {UNWRITABLE}/r.nc", "not writable"),
+    (f"simulate --figure {UNWRITABLE}/r.png", "not writable"),
+    (f"bifurcation --out {UNWRITABLE}/b.nc", "not writable"),
+    ("chart --store inputs/afile/x.zarr", "is a file"),
+    (f"chart --store {UNWRITABLE}/x.zarr", "not writable"),
+    ("chart --fresh --store inputs/userfiles.zarr", "not a results store"),
+    ("paper --out inputs/afile/p", "is a file"),
+    ("build --cache-dir inputs/afile/cache", "is a file"),
+    (f"build --cache-dir {UNWRITABLE}", "not writable"),
+    # FMUs that cannot be used
+    ("simulate --fmu inputs/missing.fmu", "does not exist"),
+    ("simulate --fmu inputs/dir.fmu", "not a file"),
+    ("simulate --fmu inputs/notzip.fmu", "not a zip"),
+    ("simulate --fmu inputs/noxml.fmu", "modelDescription"),
+    ("simulate --fmu inputs/badxml.fmu", "modelDescription"),
+    ("simulate --fmu inputs/nobinary.fmu", "no binary"),
+    ("simulate --fmu inputs/brokenbin.fmu", "cannot be instantiated"),
+    ("simulate --fmu inputs/guid.fmu", "GUID"),
+    ("bifurcation --fmu inputs/guid.fmu", "GUID"),
+    ("lyapunov --fmu inputs/brokenbin.fmu", "cannot be instantiated"),
+    ("chart --fmu inputs/nobinary.fmu", "no binary"),
+    # Modelica files that cannot be read
+    ("simulate --mo inputs/missing.mo --model M", "does not exist"),
+    ("simulate --mo inputs/latin1.mo --model M", "UTF-8"),
+    ("simulate --mo inputs/modir.mo --model M", "is a folder"),
+    ("build --mo inputs/latin1.mo --model M", "UTF-8"),
+    ("frf --mo inputs/latin1.mo --model M", "UTF-8"),
+    # the old dialect is refused, never guessed (no abbreviations: --output is not --output-interval)
+    ("simulate --output r.nc", "unrecognized arguments"),
+    ("bifurcation --grid 0:500:11", "unrecognized arguments"),
+    ("chart --omega 1.4:2:3", "unrecognized arguments"),
+    # --json does not turn an error into output
+    ("simulate --json --set F=inf", "not finite"),
+]
+
+
+def _rezip(src: Path, dst: Path, edit) -> None:
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for item in zin.infolist():
+            data = edit(item.filename, zin.read(item.filename))
+            if data is not None:
+                zout.writestr(item, data)
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory, fmus):
+    d = tmp_path_factory.mktemp("bad") / "inputs"
+    d.mkdir()
+    good = Path(fmus["linear"])
+    (d / "afile").write_text("a file, not a folder")
+    (d / "dir.nc").mkdir()
+    (d / "dir.fmu").mkdir()
+    (d / "modir.mo").mkdir()
+    (d / "userfiles.zarr").mkdir()
+    (d / "userfiles.zarr" / "thesis.tex").write_text("precious")
+    (d / "notzip.fmu").write_text("not a zip")
+    with zipfile.ZipFile(d / "noxml.fmu", "w") as z:
+        z.writestr("readme.txt", "no model description")
+    _rezip(good, d / "badxml.fmu", lambda n, b: b"<fmiModelDescription" if n == "modelDescription.xml" else b)
+    _rezip(good, d / "nobinary.fmu", lambda n, b: None if n.startswith("binaries/") else b)
+    _rezip(good, d / "brokenbin.fmu", lambda n, b: b"\x7fELF garbage" if n.endswith(".so") else b)
+    import re
+
+    _rezip(good, d / "guid.fmu", lambda n, b: re.sub(rb'guid="[^"]*"', b'guid="{00000000-0000-0000-0000-000000000000}"', b)
+           if n == "modelDescription.xml" else b)
+    (d / "latin1.mo").write_bytes("model M \"caf\xe9\" Real x(start = 1); equation der(x) = -x; end M;".encode("latin-1"))
+    return d
+
+
+def _files(root: Path) -> set:
+    return {str(p.relative_to(root)) for p in root.rglob("*")}
+
+
+@pytest.mark.parametrize("command, needle", CASES, ids=[c[0] for c in CASES])
+def test_bad_input_is_one_clean_line(command, needle, inputs, monkeypatch, capsys):
+    work = inputs.parent
+    monkeypatch.chdir(work)
+    before = _files(work)
+    rc = main(command.split())
+    assert os.getcwd() == str(work)  # fmpy leaves the cwd in the binaries folder of an FMU it fails to load
+    out, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert rc == 2, err
+    assert len(lines) == 1 and lines[0].startswith(f"pysweep {command.split()[0]}: error: "), err
+    assert needle in lines[0] and "Traceback" not in err
+    assert out == ""
+    assert _files(work) == before  # nothing written, nothing deleted
+    assert (inputs / "userfiles.zarr" / "thesis.tex").read_text() == "precious"
+
+
+def test_the_table_is_large_enough():
+    assert len(CASES) >= 40 and len({c for c, _ in CASES}) == len(CASES)
+
+
+def test_debug_shows_the_traceback(capsys):
+    assert main(["simulate", "--set", "F=inf", "--debug"]) == 2
+    assert "Traceback" in capsys.readouterr().err
+
+
+def test_the_fmu_probe_leaves_no_folder(inputs, monkeypatch, tmp_path):
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    for name in ("guid.fmu", "brokenbin.fmu"):
+        assert main(["simulate", "--fmu", str(inputs / name), "--out", str(tmp_path / "r.nc")]) == 2
+    assert list(tmp_path.iterdir()) == []

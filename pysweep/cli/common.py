@@ -312,11 +312,10 @@ def check_fmu(path) -> Path:
 def _probe_instance(p: Path, md) -> None:
     # a broken binary or a GUID the binary does not know only shows when it is instantiated; the
     # FMU's messages are collected into the error line instead of being logged separately
-    import ctypes
+    import re
     import shutil
 
     from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-    from fmpy.logging import addLoggerProxy
 
     messages: list[str] = []
 
@@ -327,7 +326,8 @@ def _probe_instance(p: Path, md) -> None:
     callbacks.logger = fmi2CallbackLoggerTYPE(collect)
     callbacks.allocateMemory = defaultCallbacks.allocateMemory
     callbacks.freeMemory = defaultCallbacks.freeMemory
-    addLoggerProxy(ctypes.byref(callbacks))
+    # no fmpy.logging.addLoggerProxy: it keeps one process-wide target, which would then dangle
+    # for every later FMU; the printf arguments are missing from the messages instead
     tmp = tempfile.mkdtemp(prefix="pysweep-probe-")
     cwd = os.getcwd()  # fmpy changes into the binaries folder to load them and, if that fails, stays there
     try:
@@ -337,15 +337,14 @@ def _probe_instance(p: Path, md) -> None:
                               instanceName="probe")
             slave.instantiate(callbacks=callbacks)
         except Exception as exc:  # OSError of a bad ELF, fmpy's bare Exception of a NULL instance
-            why = "; ".join(m for m in messages if m) or (str(exc).splitlines()[0] if str(exc) else repr(exc))
+            why = "; ".join(re.sub(r"\s*%[-#0-9.]*l*[sdgfeiuxc]", "", m) for m in messages if m)
+            why = why or (str(exc).splitlines()[0] if str(exc) else repr(exc))
+            if "GUID" in why:
+                why += f"; modelDescription.xml has {md.guid}"
             raise InputError(f"--fmu {str(p)!r} cannot be instantiated ({why})",
                              value=str(p), rule="the FMU's binary loads and accepts its modelDescription.xml's GUID",
                              fix="rebuild the FMU (pysweep build --force)") from None
-        slave.freeInstance()
-        try:
-            slave.freeLibrary()
-        except Exception:  # noqa: BLE001  (unloading is best effort)
-            pass
+        slave.freeInstance()  # also unloads the library
     finally:
         os.chdir(cwd)
         shutil.rmtree(tmp, ignore_errors=True)

@@ -121,7 +121,7 @@ def test_json_parses_when_the_fmu_logs(tmp_path, monkeypatch, capsys):
     rc = main(["simulate", "--set", "zeta1=-5", "--stop-time", "200", "--json"])
     out, err = capsys.readouterr()
     summary = json.loads(out)
-    assert "DISCARD" in err
+    assert "[DISCARD] fmi2DoStep: integration from t = " in err and "%" not in err  # formatted, even after probes
     assert rc == 1 and summary["success"] is False and summary["t_end"] < 200
     assert "stopped at t = 4.49" in summary["message"]
 

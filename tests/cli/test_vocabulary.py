@@ -134,3 +134,21 @@ def test_text_output_is_rounded(tmp_path, monkeypatch, capsys):
     out = capsys.readouterr().out.splitlines()
     assert out[0].endswith("samples") and "0.7" in out[0] and "None" not in out[0]
     assert out[1:] == ["results/simulate/simulate.nc", "results/simulate/simulate.png"]
+
+
+def test_the_readme_examples_parse():
+    """The command lines of the README's "Using it" section are valid for this parser."""
+    import re
+    import shlex
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    section = readme.split("## Using it", 1)[1].split("```text", 1)[1].split("```", 1)[0]
+    lines = [ln for ln in section.splitlines() if ln.startswith("pysweep ")]
+    assert len(lines) >= 10
+    for line in lines:
+        line = re.sub(r"\s*\[[^\]]*\]", "", line)  # optional parts shown in brackets
+        argv = shlex.split(re.split(r"\s{2,}", line)[0])[1:]  # the command, without the description column
+        if argv[:1] == ["build"]:
+            continue
+        PARSER.parse_args(argv)

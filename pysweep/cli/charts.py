@@ -6,6 +6,7 @@ from pathlib import Path
 
 from pysweep.charts import lyapunov_chart
 from pysweep.cli.common import (
+    add_fmi_arguments,
     add_model_arguments,
     add_output_arguments,
     check_outputs,
@@ -30,6 +31,7 @@ _SCHEDULER = re.compile(r"^((tcp|tls|ucx|inproc|ws|wss)://)?[A-Za-z0-9_.\-\[\]:]
 
 def _chart_arguments(p, command: str) -> None:
     add_model_arguments(p)
+    add_fmi_arguments(p)
     p.add_argument("--Omega", default="1.4:2:60", metavar="GRID",
                    help="Ω grid start:stop:count or v1,v2,... (default 1.4:2:60; Ω > 0)")
     p.add_argument("--F", default="0:500:50", metavar="GRID",

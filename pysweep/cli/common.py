@@ -187,22 +187,26 @@ def states_option(text: str) -> list[str]:
 
 
 # ---------------------------------------------------------------------------------- arguments
-def add_model_arguments(parser: argparse.ArgumentParser, *, time_domain: bool = True) -> None:
-    """--model, --mo, --fmu, --set (and --interface, --states, --tolerance on time-domain commands)."""
+def add_model_arguments(parser: argparse.ArgumentParser, *, fmu: bool = True) -> None:
+    """--model, --mo, --set (and --fmu): the model of a command, as in every earlier version."""
     parser.add_argument("--model", default="nondimensional",
                         help="a shipped model (nondimensional, dimensional, linear, duffing, lorenz) "
                         "or a Modelica class name inside --mo (default nondimensional)")
     parser.add_argument("--mo", default=None, help="a .mo file of your own (then --model is its class name)")
+    if fmu:
+        parser.add_argument("--fmu", default=None, help="use this FMU instead of building one")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE",
                         help="set a parameter to one value (repeatable), e.g. --set F=300")
-    if time_domain:
-        parser.add_argument("--fmu", default=None, help="use this FMU instead of building one")
-        parser.add_argument("--interface", choices=tuple(INTERFACES), default=None,
-                            help="FMI interface that is stepped (default: co-simulation, the FMU's own integrator)")
-        parser.add_argument("--states", type=states_option, default=None, metavar="NAME,...",
-                            help="the continuous states, in order (default: those the FMU lists)")
-        parser.add_argument("--tolerance", type=positive_float, default=1e-8,
-                            help="relative tolerance of the FMU's integrator (default 1e-8)")
+
+
+def add_fmi_arguments(parser: argparse.ArgumentParser) -> None:
+    """--interface, --states, --tolerance: how a time-domain command steps the FMU."""
+    parser.add_argument("--interface", choices=tuple(INTERFACES), default=None,
+                        help="FMI interface that is stepped (default: co-simulation, the FMU's own integrator)")
+    parser.add_argument("--states", type=states_option, default=None, metavar="NAME,...",
+                        help="the continuous states, in order (default: those the FMU lists)")
+    parser.add_argument("--tolerance", type=positive_float, default=1e-8,
+                        help="relative tolerance of the FMU's integrator (default 1e-8)")
 
 
 def add_output_arguments(parser: argparse.ArgumentParser, command: str, *, data: str = ".nc",
@@ -237,6 +241,10 @@ def check_writable(path, what: str, *, directory: bool = False, suffixes=None) -
                          rule=f"{what} ends in {' or '.join(suffixes)}", fix=f"e.g. {what} result{suffixes[0]}")
     if p.exists():
         is_dir_kind = directory or p.suffix.lower() == ".zarr"
+        if p.suffix.lower() == ".zarr" and p.is_dir() and any(p.iterdir()) and not any(
+                (p / m).exists() for m in (".zgroup", ".zattrs", "zarr.json")):
+            raise InputError(f"{what} {str(p)!r} is a folder that is not a Zarr store", value=str(p),
+                             rule=f"{what} replaces only a Zarr store", fix=f"choose another {what}")
         if p.is_dir() and not is_dir_kind:
             raise InputError(f"{what} {str(p)!r} is a folder", value=str(p), rule=f"{what} names a file",
                              fix=f"e.g. {what} {p / ('result' + (suffixes or ('.nc',))[0])}")

@@ -47,7 +47,7 @@ def _harmonics(text):
 
 def add_parser(sub) -> None:
     p = sub.add_parser("frf", help="HBM frequency response with stability, over a time-domain FMU sweep")
-    add_model_arguments(p, time_domain=False)
+    add_model_arguments(p, fmu=False)
     p.add_argument("--fmu", default=None, help="FMU of the time-domain sweeps (default: built from --model/--mo)")
     p.add_argument("--Omega", default="0.5:2.5:81", metavar="GRID",
                    help="Ω range start:stop:count; count = time-domain sweep points (default 0.5:2.5:81, "
@@ -67,7 +67,7 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run_frf)
 
     s = sub.add_parser("stability", help="F–Ω chart of the dominant Floquet multiplier (HBM)")
-    add_model_arguments(s, time_domain=False)
+    add_model_arguments(s, fmu=False)
     s.add_argument("--F", default="0:500:1000", metavar="GRID", help="F grid start:stop:count (default 0:500:1000)")
     s.add_argument("--Omega", default="1.4:2.0:500", metavar="GRID", help="Ω grid start:stop:count (default 1.4:2.0:500; Ω > 0)")
     s.add_argument("--n-harmonics", type=positive_int, default=1, help="H (default 1, the paper's)")

@@ -7,6 +7,7 @@ from pathlib import Path
 from pysweep import simulate
 from pysweep.cli.common import (
     INTERFACES,
+    add_fmi_arguments,
     add_model_arguments,
     add_output_arguments,
     check_outputs,
@@ -24,6 +25,7 @@ from pysweep.simulate import plot_simulation
 def add_parser(sub) -> None:
     p = sub.add_parser("simulate", help="one time simulation of an FMU")
     add_model_arguments(p)
+    add_fmi_arguments(p)
     p.add_argument("--start", action="append", metavar="STATE=VALUE", help="start value of a state (repeatable)")
     p.add_argument("--stop-time", type=positive_float, default=200.0, help="end of the simulation (default 200)")
     p.add_argument("--output-interval", type=positive_float, default=None,

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from pysweep.cli.common import (
+    add_fmi_arguments,
     add_model_arguments,
     add_output_arguments,
     check_outputs,
@@ -37,6 +38,7 @@ from pysweep.system import FMUSystem
 
 def _common(p, command: str, *, periods: int = 100, spp: int = 16) -> None:
     add_model_arguments(p)
+    add_fmi_arguments(p)
     p.add_argument("--n-transient", type=nonnegative_int, default=300,
                    help="transient periods discarded per point (default 300)")
     p.add_argument("--t-transient", type=nonnegative_float, default=None,

@@ -68,7 +68,8 @@ CASES = [
     (f"bifurcation --out {UNWRITABLE}/b.nc", "not writable"),
     ("chart --store inputs/afile/x.zarr", "is a file"),
     (f"chart --store {UNWRITABLE}/x.zarr", "not writable"),
-    ("chart --fresh --store inputs/userfiles.zarr", "not a results store"),
+    ("chart --fresh --store inputs/userfiles.zarr", "not a Zarr store"),
+    ("simulate --out inputs/userfiles.zarr", "not a Zarr store"),
     ("paper --out inputs/afile/p", "is a file"),
     ("build --cache-dir inputs/afile/cache", "is a file"),
     (f"build --cache-dir {UNWRITABLE}", "not writable"),
@@ -169,3 +170,11 @@ def test_the_fmu_probe_leaves_no_folder(inputs, monkeypatch, tmp_path):
     for name in ("guid.fmu", "brokenbin.fmu"):
         assert main(["simulate", "--fmu", str(inputs / name), "--out", str(tmp_path / "r.nc")]) == 2
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_folder_of_user_files_named_zarr_is_not_replaced(tmp_path, capsys):
+    folder = tmp_path / "mine.zarr"
+    folder.mkdir()
+    (folder / "notes.txt").write_text("keep")
+    assert main(["simulate", "--stop-time", "1", "--out", str(folder)]) == 2
+    assert "not a Zarr store" in capsys.readouterr().err and (folder / "notes.txt").read_text() == "keep"

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import inspect
 import json
+import logging
 import math
 import os
 import sys
@@ -34,6 +35,7 @@ MAX_COUNT = 10_000_000  # periods, samples, steps: beyond this the arrays do not
 DATA_SUFFIXES = (".nc", ".zarr")
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
 INTERFACES = {"co-simulation": "CoSimulation", "model-exchange": "ModelExchange"}
+log = logging.getLogger("pysweep.cli")
 
 
 # ---------------------------------------------------------------------------------- numbers
@@ -375,10 +377,14 @@ def check_mo(path) -> Path:
 def fmu_path(args) -> Path:
     """The FMU of a command: --fmu (checked) or the --model/--mo build (cached)."""
     if getattr(args, "fmu", None):
-        return check_fmu(args.fmu)
-    if getattr(args, "mo", None):
-        check_mo(args.mo)
-    return Path(build_fmu(args.model, mo_path=args.mo).path)
+        path = check_fmu(args.fmu)
+    else:
+        if getattr(args, "mo", None):
+            check_mo(args.mo)
+        built = build_fmu(args.model, mo_path=args.mo)
+        path = Path(built.path)
+        log.info("FMU of %s: %s (%s)", built.model, path, "reused" if built.reused else "built")
+    return path
 
 
 def _accepts(fn, name: str) -> bool:
@@ -429,6 +435,7 @@ def _clean(obj):
 
 def emit(args, summary: dict, text: str) -> None:
     """The result on stdout: strict JSON with --json, else the text (nothing else goes to stdout)."""
+    log.info("done: %s", ", ".join(f"{k} {v}" for k, v in summary.items() if k in ("out", "figure", "store")))
     if getattr(args, "json", False):
         print(json.dumps(_clean(summary), indent=1, allow_nan=False))
     else:

@@ -152,3 +152,16 @@ def test_the_readme_examples_parse():
         if argv[:1] == ["build"]:
             continue
         PARSER.parse_args(argv)
+
+
+def test_quiet_and_verbose_set_the_log_level(tmp_path, monkeypatch, capsys):
+    from pysweep.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    argv = ["simulate", "--set", "zeta1=-5", "--stop-time", "10"]
+    assert main(argv + ["--verbose"]) == 1
+    err = capsys.readouterr().err
+    assert "INFO: FMU of NVAI.HIMHASNVAINondimensional" in err and "WARNING: [DISCARD]" in err
+    assert main(argv + ["--quiet"]) == 1
+    out, err = capsys.readouterr()
+    assert err == "" and "stopped at t = 4.49" in out

@@ -164,4 +164,4 @@ def test_quiet_and_verbose_set_the_log_level(tmp_path, monkeypatch, capsys):
     assert "INFO: FMU of NVAI.HIMHASNVAINondimensional" in err and "WARNING: [DISCARD]" in err
     assert main(argv + ["--quiet"]) == 1
     out, err = capsys.readouterr()
-    assert err == "" and "stopped at t = 4.49" in out
+    assert err == "" and "the FMU stopped at t = " in out

@@ -12,6 +12,7 @@ kept. Conventions: CF 1.10, section 3.1 (``units``, UDUNITS syntax; "1" = dimens
 """
 from __future__ import annotations
 
+import json
 from functools import lru_cache
 from pathlib import Path
 
@@ -82,6 +83,19 @@ PARAMETER_VALUED = {"boundary": "F", "sweep_boundary": "F", "first_jump": "F", "
 
 
 @lru_cache(maxsize=32)
+def _parameter_starts(path: str, mtime_ns: int) -> dict:
+    md = read_model_description(path, validate=False)
+    out = {}
+    for v in md.modelVariables:
+        if v.causality == "parameter" and v.type in ("Real", "Float64") and v.start is not None:
+            try:
+                out[v.name] = float(v.start)
+            except (TypeError, ValueError):
+                pass
+    return out
+
+
+@lru_cache(maxsize=32)
 def _model_units(path: str, mtime_ns: int) -> tuple[dict, dict, str, bool, tuple]:
     md = read_model_description(path, validate=False)
     units, names = {}, {}
@@ -144,6 +158,12 @@ def describe(ds, fmu=None):
         ds.attrs.setdefault("model_name", model_name)
         ds.attrs.setdefault("fmu_path", str(fmu))
         ds.attrs.setdefault("fmu_sha256", file_sha256(fmu))
+        if isinstance(ds.attrs.get("parameters"), str):
+            # every parameter's value in the run: the ones set, and the FMU's start values of the rest
+            p = Path(fmu).resolve()
+            given = json.loads(ds.attrs["parameters"])
+            ds.attrs["parameters"] = json.dumps({**_parameter_starts(str(p), p.stat().st_mtime_ns), **given},
+                                                sort_keys=True)
     axis_of_kind = {"state": "state", "coordinate": "coordinate", "trajectory": "variable"}
     for name in list(ds.variables):
         var = ds[name]

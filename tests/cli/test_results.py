@@ -94,5 +94,7 @@ def test_settings_hold_the_resolved_frequency(written):
     st = xr.open_dataset(root / "stability.nc")
     params = json.loads(st.attrs["parameters"])
     assert params["krnl2"] == pytest.approx(1.9e-8) and "F" not in params and "Omega" not in params
+    sim = json.loads(xr.open_dataset(root / "simulate.nc").attrs["parameters"])
+    assert sim["F"] == 300.0 and sim["krnl2"] == pytest.approx(1.9e-8) and sim["Omega"] == pytest.approx(1.6903)
     frf = xr.open_dataset(root / "frf.nc")
     assert json.loads(frf.attrs["settings"])["F"] == 100.0

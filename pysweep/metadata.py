@@ -160,10 +160,10 @@ def describe(ds, fmu=None):
         ds.attrs.setdefault("fmu_sha256", file_sha256(fmu))
         if isinstance(ds.attrs.get("parameters"), str):
             # every parameter's value in the run: the ones set, and the FMU's start values of the rest
+            # (not of an axis or variable of the dataset: a swept F has no single value)
             p = Path(fmu).resolve()
-            given = json.loads(ds.attrs["parameters"])
-            ds.attrs["parameters"] = json.dumps({**_parameter_starts(str(p), p.stat().st_mtime_ns), **given},
-                                                sort_keys=True)
+            starts = {k: v for k, v in _parameter_starts(str(p), p.stat().st_mtime_ns).items() if k not in ds.variables}
+            ds.attrs["parameters"] = json.dumps({**starts, **json.loads(ds.attrs["parameters"])}, sort_keys=True)
     axis_of_kind = {"state": "state", "coordinate": "coordinate", "trajectory": "variable"}
     for name in list(ds.variables):
         var = ds[name]

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import re
+import socket
 from pathlib import Path
 
 from pysweep.charts import lyapunov_chart
@@ -70,9 +71,21 @@ def add_parser(sub) -> None:
 
 
 def _check_scheduler(args) -> None:
-    if args.scheduler is not None and not _SCHEDULER.match(args.scheduler):
+    if args.scheduler is None:
+        return
+    if not _SCHEDULER.match(args.scheduler):
         raise InputError(f"--scheduler {args.scheduler!r} is not a scheduler address", value=args.scheduler,
                          rule="[tcp://]HOST:PORT", fix="e.g. --scheduler tcp://127.0.0.1:8786")
+    # reachable before a store is created for it (TCP addresses; other protocols are left to Dask)
+    proto, _, rest = args.scheduler.rpartition("://")
+    if proto in ("", "tcp"):
+        host, _, port = rest.rpartition(":")
+        try:
+            socket.create_connection((host.strip("[]"), int(port)), timeout=5).close()
+        except OSError as exc:
+            raise InputError(f"no scheduler answers at {args.scheduler!r} ({exc.strerror or exc})",
+                             value=args.scheduler, rule="a running Dask scheduler",
+                             fix="start one (dask scheduler) or drop --scheduler") from None
 
 
 def _check_fresh(store: Path, fresh: bool) -> None:

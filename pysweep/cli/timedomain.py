@@ -280,7 +280,10 @@ def cmd_phase(args):
         values = [system.parameter_value(parameter) if parameter else None]
     results = []
     for v in values:
-        results.append(phase_portrait(system, v, omega, parameter=parameter or "F", approach=args.approach,
+        # a frequency is phase_portrait's omega (its approach sweeps the amplitude F, not Ω from 0)
+        at = dict(F=None, omega=v, parameter="F") if parameter in FREQUENCY_NAMES else \
+            dict(F=v, omega=omega, parameter=parameter or "F")
+        results.append(phase_portrait(system, **at, approach=args.approach,
                                       n_transient=args.n_transient, n_periods=args.n_periods,
                                       samples_per_period=args.samples_per_period,
                                       lyapunov={"n_periods": args.lyapunov_periods} if args.lyapunov else None))

@@ -77,11 +77,11 @@ def test_installed_wheel_runs_from_an_empty_directory(dists, tmp_path):
     assert run("--version").strip().startswith("pysweep ")
     assert "built" in run("build")
     assert list((tmp_path / "cache").glob("*.fmu"))
-    run("simulate", "--set", "F=100", "--stop-time", "50", "--output", "r.nc", "--plot", "r.png")
+    run("simulate", "--set", "F=100", "--stop-time", "50", "--out", "r.nc", "--figure", "r.png")
     assert (work / "r.nc").stat().st_size > 0
     out = json.loads(run("lyapunov", "--set", "F=100", "--n-transient", "50", "--n-periods", "100", "--json"))
     assert out["classification"] == "periodic"
-    run("frf", "--set", "F=100", "--omega", "1.5:1.8:4", "--no-sweep", "--n-harmonics", "3", "--output", "frf.nc", "--plot", "frf.png")
+    run("frf", "--set", "F=100", "--Omega", "1.5:1.8:4", "--no-sweep", "--n-harmonics", "3", "--out", "frf.nc", "--figure", "frf.png")
     assert (work / "frf.nc").stat().st_size > 0
 
     un = subprocess.run([str(py), "-m", "pip", "uninstall", "-y", "pysweep-fmu"], capture_output=True, text=True)

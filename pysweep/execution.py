@@ -44,6 +44,7 @@ import xarray as xr
 import zarr
 
 from pysweep.errors import InputError, PysweepError
+from pysweep.metadata import describe
 
 log = logging.getLogger(__name__)
 
@@ -299,6 +300,7 @@ class ColumnStore:
         ds.attrs["settings"] = json.dumps(self.settings, sort_keys=True)
         ds.attrs["pysweep_store"] = STORE_KIND
         ds.attrs["pysweep_store_version"] = STORE_VERSION
+        ds = describe(ds, template.attrs.get("fmu_path"))  # units, long_name (pysweep.metadata)
         tmp = self.path.with_name(f".{self.path.name}.creating-{os.getpid()}")
         _remove_tree(tmp)
         try:

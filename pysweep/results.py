@@ -17,6 +17,7 @@ import numpy as np
 import xarray as xr
 
 from pysweep.errors import InputError
+from pysweep.metadata import describe
 from pysweep.provenance import provenance_attrs
 
 
@@ -348,7 +349,7 @@ def write_dataset(ds, path: str | os.PathLike) -> Path:
     """
     path = Path(path)
     kind = output_suffix(path)
-    ds = ds.copy()
+    ds = describe(ds)  # units, long_name, model identity (pysweep.metadata)
     for name, var in ds.variables.items():  # NetCDF cannot store bool
         if var.dtype == bool:
             ds[name] = var.astype(np.int8)

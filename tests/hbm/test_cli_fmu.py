@@ -37,8 +37,8 @@ def _run(argv):
 def test_frf_on_the_duffing_fmu_reproduces_the_analytic_curve(fmus, tmp_path):
     out = tmp_path / "frf.nc"
     rc, text = _run(["frf", "--fmu", str(fmus["duffing"]), "--set", f"zeta={ZETA}", "--set", f"gamma={GAMMA}",
-                     "--F", str(F), "--omega", "0.8:1.6:4", "--n-harmonics", "1", "--n-transient", "50",
-                     "--n-periods", "5", "--output", str(out), "--json"])
+                     "--set", f"F={F}", "--Omega", "0.8:1.6:4", "--n-harmonics", "1", "--n-transient", "50",
+                     "--n-periods", "5", "--out", str(out), "--json"])
     summary = json.loads(text)
     assert rc == 0, summary
     assert summary["equations"].startswith("FMU ") and "Model Exchange" in summary["equations"]
@@ -64,7 +64,7 @@ def test_missing_or_bad_fmu_exits_2(command, tmp_path):
     not_zip.write_text("not a zip")
     for path in (tmp_path / "missing.fmu", not_zip, tmp_path):
         r = subprocess.run([sys.executable, "-m", "pysweep", command, "--fmu", str(path),
-                            "--output", str(tmp_path / "o.nc")], capture_output=True, text=True, timeout=120)
+                            "--out", str(tmp_path / "o.nc")], capture_output=True, text=True, timeout=120)
         assert r.returncode == 2, r.stderr
         assert r.stderr.count("\n") <= 4 and "Traceback" not in r.stderr and str(path) in r.stderr
     assert not (tmp_path / "o.nc").exists()
@@ -76,7 +76,7 @@ def test_cosimulation_only_fmu_is_refused(tmp_path):
     subprocess.run([str(exe), "build", "-f", str(src), "-d", str(tmp_path)], check=True, capture_output=True)
     fmu = next(tmp_path.glob("*.fmu"))
     r = subprocess.run([sys.executable, "-m", "pysweep", "stability", "--fmu", str(fmu),
-                        "--output", str(tmp_path / "o.nc")], capture_output=True, text=True, timeout=120)
+                        "--out", str(tmp_path / "o.nc")], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "Model Exchange" in r.stderr, r.stderr
 
 
@@ -99,11 +99,10 @@ def test_stability_on_the_fmu_equals_the_generated_model(fmus, duffing, tmp_path
 def test_frf_with_failed_sweeps_exits_1(fmus, tmp_path):
     """Negative damping: the HBM branch exists (an unstable periodic solution), the time-domain
     sweeps diverge; the result reports the failed sweep and the command exits 1 (issue 9)."""
-    rc, text = _run(["frf", "--fmu", str(fmus["duffing"]), "--set", "zeta=-0.5", "--F", "1",
-                     "--omega", "0.8:1.6:3", "--n-harmonics", "1", "--n-transient", "200", "--n-periods", "5",
-                     "--output", str(tmp_path / "frf.nc"), "--json"])
-    # the FMU's [DISCARD] log line may precede the JSON on stdout today (issue 9, FMI layer)
-    summary = json.loads(text[text.index("{\n"):])
+    rc, text = _run(["frf", "--fmu", str(fmus["duffing"]), "--set", "zeta=-0.5", "--set", "F=1",
+                     "--Omega", "0.8:1.6:3", "--n-harmonics", "1", "--n-transient", "200", "--n-periods", "5",
+                     "--out", str(tmp_path / "frf.nc"), "--json"])
+    summary = json.loads(text)  # FMU log lines go to stderr: stdout is the JSON alone
     assert summary["success"]  # the HBM branch itself
     assert rc == 1 and summary["analysis_status"] == 2
     assert "failed" in summary["analysis_message"] and "failed" in summary["sweeps_status"].values()

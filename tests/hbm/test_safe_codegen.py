@@ -66,7 +66,7 @@ def test_injected_name_refused_through_api(injected):
 @pytest.mark.parametrize("command", ["frf", "stability"])
 def test_injected_name_refused_on_cli(injected, command):
     r = subprocess.run([sys.executable, "-m", "pysweep", command, "--mo", "Inj.mo", "--model", "Inj",
-                        "--output", str(injected / "o.nc")], capture_output=True, text=True, timeout=120,
+                        "--out", str(injected / "o.nc")], capture_output=True, text=True, timeout=120,
                        cwd=injected)
     assert r.returncode == 2, r.stderr
     assert "not an identifier" in r.stderr and "Traceback" not in r.stderr

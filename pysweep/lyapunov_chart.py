@@ -9,6 +9,7 @@ the **onset F** per Ω (the smallest unsafe F of the column; NaN if the column i
 """
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,7 +19,7 @@ import xarray as xr
 
 from pysweep.build import build_fmu
 from pysweep.errors import InputError, PysweepError, UnknownNameError
-from pysweep.execution import ColumnStore, run_columns
+from pysweep.execution import ColumnStore, check_execution, run_columns
 from pysweep.provenance import file_sha256, package_versions
 from pysweep.sweep import run_column
 from pysweep.system import FMUSystem
@@ -305,7 +306,19 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
                 "interface": probe.interface, "states": list(probe.state_names)}
     template = _template(omegas, F_values, n_exp)
     template.attrs.update({"versions": str(package_versions()), "fmu_path": fmu})
+    check_execution(workers=workers, scheduler=scheduler)  # before the store is created or deleted
     cstore = ColumnStore.open(store, template, settings, column_dim="Omega", fresh=fresh) if store else None
+    try:
+        return _run_chart(cstore, store, omegas, F_values, n_exp, fmu, fmu_sha256, probe, states, tolerance,
+                          parameters, parameter, omega_name, lyap, sweep_kw, workers, scheduler, progress,
+                          template, settings, t0)
+    finally:
+        if cstore:
+            cstore.close()
+
+
+def _run_chart(cstore, store, omegas, F_values, n_exp, fmu, fmu_sha256, probe, states, tolerance, parameters,
+               parameter, omega_name, lyap, sweep_kw, workers, scheduler, progress, template, settings, t0):
     done = cstore.done() if cstore else np.zeros(len(omegas), bool)
     n_resumed = int(done.sum())
     columns: dict[int, object] = {}
@@ -335,8 +348,6 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
         ds = xr.concat([columns[i] for i in sorted(columns)], dim="Omega")
         ds["column_done"] = (("Omega",), np.ones(len(omegas), bool))
     ds.attrs.update(template.attrs)
-    import json
-
     ds.attrs["settings"] = json.dumps(settings, sort_keys=True)
     failed_points = int((ds["classification"].values == FAILED).sum())
     ok = bool(ds["column_done"].values.all()) and failed_points == 0
@@ -345,5 +356,8 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
                     for o, m in zip(omegas, row) if m]
     msg = "all columns computed" if ok else (
         f"{failed_points} points failed" + (f" ({'; '.join(failures[:4])})" if failures else ""))
+    recomputed = getattr(cstore, "recomputed", None) if cstore else None
+    if recomputed:
+        msg += f"; {len(recomputed)} damaged stored columns were recomputed"
     return ChartResult(ds, Path(store) if store else None, len(items), n_resumed, time.perf_counter() - t0,
                        success=ok, status=0 if ok else 1, message=msg)

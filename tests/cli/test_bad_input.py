@@ -50,7 +50,7 @@ CASES = [
     ("jumps --rel-jump 0", "not > 0"),
     ("phase --F 1,x", "not a number"),
     ("chart --scheduler not-an-address", "scheduler"),
-    ("chart --scheduler tcp://127.0.0.1:1", "no scheduler answers"),
+    ("chart --scheduler tcp://127.0.0.1:1", "could not be reached"),
     ("chart --workers 0", "out of range"),
     ("chart --Omega 0:2:5", "<= 0"),
     ("chart --Omega 1.6:1.7:2 --F 100:200:2 --set Omega=3", "axis of the chart"),

@@ -8,6 +8,7 @@ import sys
 import textwrap
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -75,14 +76,14 @@ KILLED_WRITER = textwrap.dedent("""
 
 
 @pytest.mark.parametrize("name", ["r.nc", "r.csv", "r.zarr"])
-def test_kill_during_simulate_output_keeps_a_readable_file(tmp_path, name):
+def test_kill_during_simulate_output_keeps_a_readable_file(tmp_path, name, fmus):
     """SimulationResult.write (what `pysweep simulate --output` calls) killed at several moments:
     the file always reads back whole (the previous version or the new one)."""
     from pysweep.simulate import SimulationResult
 
     path = tmp_path / name
-    fmu = tmp_path / "m.fmu"  # the provenance attributes hash it; its content does not matter here
-    fmu.write_bytes(b"not an fmu")
+    fmu = tmp_path / "m.fmu"  # the attributes describe the model and hash the file: a real FMU
+    fmu.write_bytes(Path(fmus["linear"]).read_bytes())
     n = 1000
     SimulationResult(time=np.arange(n, dtype=float), values={"x": np.ones(n), "v": np.ones(n)}, fmu_path=fmu,
                      fmi_type="CoSimulation", parameters={}, start_values={}).write(path)

@@ -6,4 +6,9 @@ model VanDerPol "Van der Pol oscillator, autonomous: at mu = 1 a limit cycle wit
 equation
   der(x) = v;
   der(v) = mu*(1 - x^2)*v - x;
+  annotation (
+    experiment(StartTime = 0, StopTime = 100, Tolerance = 1e-8, Interval = 0.01),
+    Documentation(info = "<html>
+<p>x' = v, v' = mu (1 - x<sup>2</sup>) v - x: an autonomous oscillator whose limit cycle at mu = 1 has the Lyapunov exponents (0, -1.0599); the oracle of the classification of autonomous systems (the zero exponent is the flow direction, not a torus).</p>
+</html>"));
 end VanDerPol;

@@ -40,7 +40,8 @@ from pysweep.errors import FMICallError, InputError
 
 log = logging.getLogger("pysweep.fmi")
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
-_LEVEL = (logging.DEBUG, logging.WARNING, logging.INFO, logging.ERROR, logging.CRITICAL, logging.DEBUG)
+# OK, Warning, Discard, Error, Fatal, Pending: a Discard (the FMU gave up a step) is worth a warning
+_LEVEL = (logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL, logging.DEBUG)
 
 _vp, _sz, _dbl, _int = ctypes.c_void_p, ctypes.c_size_t, ctypes.c_double, ctypes.c_int
 _libc = ctypes.CDLL(None)
@@ -75,8 +76,8 @@ class _Base:
         text = (message or b"").decode("utf-8", "replace")
         if status >= 1:
             self.last_message = text
-        log.log(_LEVEL[status] if 0 <= status < len(_LEVEL) else logging.ERROR, "%s [%s] %s", self.name,
-                _STATUS[status] if 0 <= status < len(_STATUS) else status, text)
+        log.log(_LEVEL[status] if 0 <= status < len(_LEVEL) else logging.ERROR, "[%s] %s (FMU instance %s)",
+                _STATUS[status].upper() if 0 <= status < len(_STATUS) else status, text, self.name)
 
     def error(self, function: str, status: int, detail: str = "") -> FMICallError:
         name = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)

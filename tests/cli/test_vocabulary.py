@@ -11,7 +11,7 @@ from pysweep.cli.common import check_outputs, show_progress
 
 PARSER = make_parser()
 COMMANDS = PARSER.commands
-ANALYSES = sorted(set(COMMANDS) - {"build"})
+ANALYSES = sorted(set(COMMANDS) - {"build", "export"})  # build and export write FMUs, not results
 TIME_DOMAIN = ("simulate", "bifurcation", "jumps", "lyapunov", "phase", "chart", "study")
 FOLDER_OUTPUT = ("chart", "study", "paper")
 OLD_DIALECT = ("--output", "--plot", "--omega", "--grid", "--values", "--parameter", "--fmi-type",

@@ -34,6 +34,8 @@ FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 MODELS: dict[str, tuple[str, str]] = {
     "nondimensional": ("NVAI/HIMHASNVAINondimensional.mo", "NVAI.HIMHASNVAINondimensional"),
     "dimensional": ("NVAI/HIMHASNVAI.mo", "NVAI.HIMHASNVAI"),
+    "no-absorber": ("NVAI/HIMHASNoAbsorberNondimensional.mo", "NVAI.HIMHASNoAbsorberNondimensional"),
+    "no-absorber-dimensional": ("NVAI/HIMHASNoAbsorber.mo", "NVAI.HIMHASNoAbsorber"),
     "linear": ("Oracles/LinearOscillator.mo", "Oracles.LinearOscillator"),
     "duffing": ("Oracles/Duffing.mo", "Oracles.Duffing"),
     "lorenz": ("Oracles/Lorenz.mo", "Oracles.Lorenz"),

@@ -1,0 +1,35 @@
+within NVAI;
+model HIMHASNoAbsorber
+  "Absorber-free baseline: hand-held impact machine (H) + hand-arm system (a), SI units, Table 1 values of HIMHASNVAI without the absorber-inerter"
+  // Masses
+  parameter Real mH(unit = "kg") = 1.7 "mass of the hand-held impact machine";
+  parameter Real ms(unit = "kg") = 0.049 "mass of the hand skin moving with the machine";
+  parameter Real ma(unit = "kg") = 1.55 "mass of the hand-arm system";
+  // Machine-ground connection
+  parameter Real kHL(unit = "N/m") = 3.0e5 "linear machine-ground stiffness";
+  parameter Real kH(unit = "N/m3") = 3.0e8 "cubic machine-ground stiffness (force kH*xH^3)";
+  parameter Real cH(unit = "N.s/m") = 50 "machine-ground damping";
+  // Machine-hand (skin) connection
+  parameter Real ks(unit = "N/m") = 62804 "machine-hand stiffness";
+  parameter Real cs(unit = "N.s/m") = 192.90 "machine-hand damping";
+  // Hand-arm to trunk (ground)
+  parameter Real ka(unit = "N/m") = 4279 "hand-arm to trunk stiffness";
+  parameter Real ca(unit = "N.s/m") = 76 "hand-arm to trunk damping";
+  // Excitation Fw = Fref*(omega/omegaRef)^2*sin(omega*t)
+  parameter Real Fref(unit = "N") = 300 "reference excitation amplitude";
+  parameter Real omegaRef(unit = "rad/s") = 164.0 "reference excitation frequency (26.1 Hz)";
+  parameter Real omega(unit = "rad/s") = 700.05 "excitation frequency (1.6903 omega_1)";
+  // States, named by body (as in HIMHASNVAI)
+  Real xH(unit = "m", start = 0, fixed = true) "displacement of the machine";
+  Real vH(unit = "m/s", start = 0, fixed = true) "velocity of the machine";
+  Real xa(unit = "m", start = 0, fixed = true) "displacement of the hand-arm system";
+  Real va(unit = "m/s", start = 0, fixed = true) "velocity of the hand-arm system";
+equation
+  der(xH) = vH;
+  der(xa) = va;
+  // machine (with skin): m1 = mH + ms
+  der(vH) = (-cH*vH - kHL*xH - kH*xH^3 - cs*(vH - va) - ks*(xH - xa)
+             + Fref*(omega/omegaRef)^2*sin(omega*time))/(mH + ms);
+  // hand-arm system
+  der(va) = (-ca*va - ka*xa - cs*(va - vH) - ks*(xa - xH))/ma;
+end HIMHASNoAbsorber;

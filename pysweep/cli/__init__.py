@@ -19,6 +19,8 @@ COMMAND_MODULES = (
     "pysweep.cli.hbm",
     "pysweep.cli.charts",
     "pysweep.cli.paper",
+    "pysweep.cli.exposure",
+    "pysweep.cli.optimise",
 )
 
 

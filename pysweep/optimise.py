@@ -58,7 +58,7 @@ SPLIT = "inerter_fraction"
 
 def mass_ratio(design: dict) -> float:
     """Physical absorber mass m_N/m1 = (1 − β)/α of a design."""
-    return (1.0 - float(design.get(SPLIT, NOMINAL_DESIGN[SPLIT]))) / float(design["alpha"])
+    return (1.0 - float(design.get(SPLIT, NOMINAL_DESIGN[SPLIT]))) / float(design.get("alpha", NOMINAL_DESIGN["alpha"]))
 
 
 @dataclass(frozen=True)
@@ -66,7 +66,8 @@ class DesignSettings:
     """What an evaluation depends on (stored with the results; a store refuses other settings).
 
     Keywords: chart grids ``F`` and ``Omega`` (start, stop, count), ``n_harmonics`` of the chart,
-    ``operating_point`` (F, Ω) for a_hw, ``mass_budget`` (m_N/m1), ``bounds``, ``model``."""
+    ``operating_point`` (F, Ω) for a_hw, ``mass_budget`` (m_N/m1), ``h_max`` (the chart's largest
+    continuation step: its cost is the branch length over h_max, not the grid), ``bounds``, ``model``."""
 
     F: tuple = (0.0, 500.0, 21)
     Omega: tuple = (1.4, 2.0, 9)
@@ -74,6 +75,7 @@ class DesignSettings:
     operating_point: tuple = (100.0, 1.6903)
     exposure_harmonics: int = 5
     mass_budget: float = 0.03
+    h_max: float = 0.05
     bounds: tuple = tuple(DEFAULT_BOUNDS.items())
     model: str = "nondimensional"
 
@@ -130,7 +132,7 @@ def evaluate_design(item) -> dict:
     fns = _model_functions(s.model)
     params = _model_parameters(design)
     F, Om = s.grid("F"), s.grid("Omega")
-    ch = stability_chart(fns, F=F, Omega=Om, n_harmonics=s.n_harmonics, parameters=params)
+    ch = stability_chart(fns, F=F, Omega=Om, n_harmonics=s.n_harmonics, parameters=params, h_max=s.h_max)
     onset = float(np.nanmin(ch.sweep_boundary)) if np.isfinite(ch.sweep_boundary).any() else float(F.max())
     unsafe = ~(ch.dominant < 1.0)
     dF, dO = (F[-1] - F[0]) / (len(F) - 1), (Om[-1] - Om[0]) / (len(Om) - 1)
@@ -196,6 +198,9 @@ class DesignStore:
                     continue  # a line torn by a kill: that design is recomputed
                 self._add(rec["key"], rec["design"], rec["result"])
             self.n_resumed = len(self.results)
+            if lines[-1]:  # the file ends in a torn line: start the next record on a line of its own
+                with open(self.path, "a") as fh:
+                    fh.write("\n")
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
@@ -242,7 +247,11 @@ class BatchEvaluator:
     def __call__(self, xs) -> list[dict]:
         designs = [self.design(x) for x in xs]
         out: list = [self.store.get(d) for d in designs]
-        todo = [(i, (designs[i], self.context)) for i, r in enumerate(out) if r is None]
+        first: dict = {}  # a design twice in one batch is evaluated once
+        todo = []
+        for i, r in enumerate(out):
+            if r is None and first.setdefault(design_key(designs[i]), i) == i:
+                todo.append((i, (designs[i], self.context)))
         self.n_cached += len(designs) - len(todo)
         if self.max_evaluations is not None and self.n_evaluated + len(todo) > self.max_evaluations:
             raise KeyboardInterrupt(f"max_evaluations = {self.max_evaluations} reached")  # a planned stop
@@ -253,7 +262,7 @@ class BatchEvaluator:
             self.n_evaluated += 1
 
         run_columns(self.task, todo, workers=self.workers, scheduler=self.scheduler, on_result=on_result)
-        return out
+        return [r if r is not None else out[first[design_key(d)]] for r, d in zip(out, designs)]
 
 
 def minimise(evaluator: BatchEvaluator, score, bounds, *, constraint=None, seed: int = 1, maxiter: int = 20,

@@ -56,3 +56,57 @@ def test_den_hartog_optimum_found_by_the_optimiser():
     # i.e. zeta/f here): the optimiser converged to it, far inside Den Hartog's 1 %
     z_exact = 0.25 * math.sqrt((8 + 9 * MU - 4 * math.sqrt(4 + 3 * MU)) / (1 + MU))
     assert abs((z / f) / z_exact - 1) < 1e-3
+
+
+def _run_dh(path, max_evaluations=None):
+    store = DesignStore(path, {"oracle": "den hartog", "mu": MU})
+    ev = BatchEvaluator(_tmd_task, store, ("f", "zeta"), max_evaluations=max_evaluations)
+    res = minimise(ev, lambda r: r["peak"], [(0.8, 1.1), (0.01, 0.2)], seed=5, maxiter=15, popsize=8)
+    return res, ev, store
+
+
+def test_store_resumes_after_a_kill_with_identical_result(tmp_path):
+    path = tmp_path / "designs.jsonl"
+    ref, ev_ref, _ = _run_dh(tmp_path / "ref.jsonl")
+    with pytest.raises(KeyboardInterrupt):
+        _run_dh(path, max_evaluations=70)  # stopped part-way (as by Ctrl-C / kill)
+    with open(path, "a") as fh:
+        fh.write('{"key": "torn')  # a line torn by the kill is ignored
+    res, ev, store = _run_dh(path)
+    assert store.n_resumed > 0
+    assert ev.n_evaluated == ev_ref.n_evaluated - store.n_resumed
+    np.testing.assert_array_equal(res.x, ref.x)
+    with pytest.raises(StoreMismatchError):
+        DesignStore(path, {"oracle": "den hartog", "mu": 0.01})
+
+
+def test_non_dominated_and_mass_budget():
+    P = np.array([[1, 2, 3], [2, 1, 3], [2, 2, 3], [1, 2, 3], [np.inf, 0, 0]], float)
+    assert non_dominated(P).tolist() == [True, True, False, False, False]
+    assert mass_ratio(NOMINAL_DESIGN) == pytest.approx(0.034 / 1.749, rel=1e-3)  # m_N = 0.02 m_H
+    with pytest.raises(InputError, match="mass_budget"):
+        DesignSettings(mass_budget=0.0)
+    with pytest.raises(InputError, match="bounds"):
+        DesignSettings(bounds=(("zeta3", (0.03, 0.01)),))
+
+
+def test_tiny_absorber_optimisation_checks_every_front_design(tmp_path):
+    s = DesignSettings(F=(0.0, 400.0, 6), Omega=(1.5, 1.9, 3), n_harmonics=1, h_max=0.3,
+                       bounds=(("krnl2", (1.0e-8, 3.0e-8)), ("zeta3", (0.005, 0.02))), mass_budget=0.03)
+    res = optimise_absorber(s, store=tmp_path / "d.jsonl", objectives=("a_hw",), maxiter=1, popsize=3,
+                            pareto_generations=1, pareto_population=6)
+    assert res.front and res.success, res.message
+    for r in res.front + [res.nominal]:
+        chk = r["check"]
+        assert chk["td_a_hw"] > 0 and np.isfinite(chk["td_onset_F"])
+        assert chk["class_agrees"]
+        if chk["hbm_periodic_at_operating_point"]:
+            assert chk["a_hw_rel_diff"] < 1e-3
+    summary = res.summary()
+    assert "front_checked" in summary and summary["n_front"] == len(res.front)
+    json.dumps(summary, default=float)
+    best = res.best["a_hw"]["result"]["a_hw"]
+    assert best <= min(r["result"]["a_hw"] for r in res.designs if r["result"]["status"] == 0) + 1e-12
+    again = optimise_absorber(s, store=tmp_path / "d.jsonl", objectives=("a_hw",), maxiter=1, popsize=3,
+                              pareto_generations=1, pareto_population=6)
+    assert again.n_evaluated == 0 and again.n_resumed == len(res.designs)

@@ -435,10 +435,10 @@ def exposure_map(model="nondimensional", *, F=None, Omega=None, parameters: dict
         ok[v] = True
         mult = hb["multiplier"].copy()
         mult[~v] = np.nan
-        start_states, start_F = hb["last_state"], hb["last_F"]
+        start_states = hb["last_state"]
     else:
         n = fns.n_states
-        start_states, start_F = np.zeros((nO, n)), np.zeros(nO)
+        start_states = np.zeros((nO, n))
     if method in ("auto", "time-domain"):
         fmu_path = str(fmu) if fmu is not None else str(build_fmu(_model_name(model) if isinstance(model, str)
                                                                 else _shipped_name(fns)).path)
@@ -580,9 +580,9 @@ def plot_exposure(maps: dict[str, ExposureMap], path, *, body: str = "hand", hou
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from pathlib import Path
+
+    import matplotlib.pyplot as plt
 
     n = len(maps)
     fig, axes = plt.subplots(2, n, figsize=(4.6 * n, 7.0), squeeze=False, constrained_layout=True)

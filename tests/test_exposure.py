@@ -8,7 +8,7 @@ import pytest
 from pysweep import iso5349
 from pysweep.cli import main
 from pysweep.errors import InputError, UnknownNameError
-from pysweep.exposure import NOMINAL, exposure_map, exposure_point, hbm_forward_path
+from pysweep.exposure import NOMINAL, exposure_map, exposure_point, exposure_section, hbm_forward_path
 from pysweep.hbm.frf import solve_periodic
 from pysweep.hbm.residual import HBMProblem
 from pysweep.modelfunctions import ModelFunctions
@@ -153,3 +153,12 @@ def test_cli_exposure_point_and_bad_input(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--f-hz" in err and "Traceback" not in err
     assert main(["exposure", "--F", "80", "--hours", "-1", "--out", str(tmp_path)]) == 2
+
+
+def test_paper_section_with_and_without_the_absorber():
+    md, numbers = exposure_section(points=((100.0, 1.6903),), n_periods=20)
+    assert "| 100 | 1.6903 |" in md and "EU action value" in md
+    p = numbers["points"][0]
+    assert p["absorber"]["success"] and p["no_absorber"]["success"]
+    assert p["absorber"]["hours_to_action"] == pytest.approx(8 * (2.5 / p["absorber"]["a_hv"]) ** 2)
+    assert p["f_hz"] == pytest.approx(1.6903 * NOMINAL.omega1 / (2 * math.pi))

@@ -7,10 +7,18 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from pysweep.optimise import (NOMINAL_DESIGN, BatchEvaluator, DesignSettings, DesignStore, mass_ratio, minimise,
-                              non_dominated, optimise_absorber)
 from pysweep.errors import InputError
 from pysweep.execution import StoreMismatchError
+from pysweep.optimise import (
+    NOMINAL_DESIGN,
+    BatchEvaluator,
+    DesignSettings,
+    DesignStore,
+    mass_ratio,
+    minimise,
+    non_dominated,
+    optimise_absorber,
+)
 
 MU = 0.005  # small: Den Hartog's damping formula is an approximation whose error grows with mu
 

@@ -11,8 +11,7 @@ import numpy as np
 
 from pysweep.cli.common import parse_assignments, parse_grid
 from pysweep.errors import InputError
-from pysweep.exposure import (BODIES, NOMINAL, comparison_dataset, compare_absorber, plot_exposure,
-                              point_from_map)
+from pysweep.exposure import BODIES, NOMINAL, compare_absorber, comparison_dataset, plot_exposure, point_from_map
 from pysweep.results import write_dataset
 
 

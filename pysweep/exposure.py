@@ -22,7 +22,9 @@ Method at each operating point (``method="auto"``):
   natural continuation (substeps ≤ ``dF_max``, secant predictor, batched Newton across the Ω
   columns), verified as a stable periodic orbit (Newton converged, no jump between substeps,
   Floquet multipliers from the batched RK4 monodromy of ``pysweep.hbm.charts`` all |μ| < 1, the
-  highest harmonic's share of the acceleration below ``tail_tol``). Its a_hw comes analytically
+  highest harmonic's share √(w_H²(A_H²+B_H²)/Σ_m w_m²(A_m²+B_m²)) of the weighted acceleration
+  below ``tail_tol`` = 0.02: the harmonics beyond H, smaller still, change a_hw by ≲ tail²/2 =
+  2e-4 relative). Its a_hw comes analytically
   from the harmonics: a_hw² = Σ_m |W_h(f_m)|² (A_m² + B_m²)/2 (``pysweep.iso5349``).
 * Time domain elsewhere (and after the first unverified point of a column, where a forward sweep
   may have jumped): the FMU from the last verified orbit's state, each point handing its final
@@ -227,8 +229,8 @@ def hbm_a_hw(problem, X, Om, state_index, scales: Scales) -> tuple[np.ndarray, n
     return np.sqrt(total), tail
 
 
-def hbm_forward_path(functions, F, Omega, *, parameters: dict | None = None, n_harmonics: int = 5,
-                     dF_max: float = 5.0, n_steps: int = 64, tail_tol: float = 1e-3, tol: float = 1e-10,
+def hbm_forward_path(functions, F, Omega, *, parameters: dict | None = None, n_harmonics: int = 7,
+                     dF_max: float = 5.0, n_steps: int = 64, tail_tol: float = 0.02, tol: float = 1e-10,
                      max_iter: int = 25, jump_tol: float = 0.2, scales: Scales | None = None) -> dict:
     """Periodic solutions on the forward path from rest, for all Ω columns at once (see the module
     docstring). Returns a dict of arrays (nF, nΩ): ``X`` (nF, nΩ, size), ``verified`` (bool),
@@ -383,13 +385,13 @@ def _td_column(item) -> dict:
 
 
 def exposure_map(model="nondimensional", *, F=None, Omega=None, parameters: dict | None = None,
-                 n_harmonics: int = 5, method: str = "auto", fmu=None, workers: int | None = 1,
+                 n_harmonics: int = 7, method: str = "auto", fmu=None, workers: int | None = 1,
                  scheduler=None, n_transient: int = 200, n_periods: int = 40,
-                 samples_per_period: int = 128, dF_max: float = 5.0, tail_tol: float = 1e-3,
+                 samples_per_period: int = 128, dF_max: float = 5.0, tail_tol: float = 0.02,
                  tolerance: float = 1e-10, progress: bool = False) -> ExposureMap:
     """``exposure_map(model="nondimensional", F=np.linspace(0, 500, 26), Omega=np.linspace(1.4, 2,
-    16), parameters=None, n_harmonics=5, method="auto", workers=1, n_transient=200, n_periods=40,
-    samples_per_period=128, dF_max=5.0, tail_tol=1e-3, tolerance=1e-10) -> ExposureMap``.
+    16), parameters=None, n_harmonics=7, method="auto", workers=1, n_transient=200, n_periods=40,
+    samples_per_period=128, dF_max=5.0, tail_tol=0.02, tolerance=1e-10) -> ExposureMap``.
 
     a_hw of the hand-arm mass and of the machine at every (F, Ω) on the forward path from rest
     (see the module docstring: HBM where verified, the FMU time domain elsewhere).
@@ -587,12 +589,18 @@ def plot_exposure(maps: dict[str, ExposureMap], path, *, body: str = "hand", hou
     n = len(maps)
     fig, axes = plt.subplots(2, n, figsize=(4.6 * n, 7.0), squeeze=False, constrained_layout=True)
     vmax = max(float(np.nanmax(m.a_hw(body))) if np.isfinite(m.a_hw(body)).any() else 1.0 for m in maps.values())
+    logs = {}
+    for label, m in maps.items():
+        t = m.exposure(body, hours=hours, axis_factor=axis_factor)["hours_to_action"] * 3600.0
+        with np.errstate(divide="ignore"):
+            logs[label] = np.where(np.isfinite(t) & (t > 0), np.log10(np.where(t > 0, t, 1.0)), np.nan)
+    finite = np.concatenate([v[np.isfinite(v)] for v in logs.values()] + [np.array([0.0, 1.0])])
+    lo, hi = float(finite.min()), float(finite.max())
     for col, (label, m) in enumerate(maps.items()):
         a = m.a_hw(body)
-        t = m.exposure(body, hours=hours, axis_factor=axis_factor)["hours_to_action"]
         for row, (z, title, kw) in enumerate(((a, f"a_hw {body} (m/s²)", dict(vmin=0, vmax=vmax, cmap="viridis")),
-                                               (np.log10(np.clip(t, 1e-3, 1e3)), "log10 hours to 2.5 m/s²",
-                                                dict(vmin=-2, vmax=2, cmap="RdYlGn")))):
+                                               (logs[label], "log10 seconds a day to reach 2.5 m/s²",
+                                                dict(vmin=lo, vmax=hi, cmap="RdYlGn")))):
             ax = axes[row, col]
             if len(m.F) > 1 and len(m.Omega) > 1:
                 pc = ax.pcolormesh(m.Omega, m.F, z, shading="nearest", **kw)

@@ -73,7 +73,7 @@ class DesignSettings:
     Omega: tuple = (1.4, 2.0, 9)
     n_harmonics: int = 3
     operating_point: tuple = (100.0, 1.6903)
-    exposure_harmonics: int = 5
+    exposure_harmonics: int = 7
     mass_budget: float = 0.03
     h_max: float = 0.05
     bounds: tuple = tuple(DEFAULT_BOUNDS.items())
@@ -465,6 +465,7 @@ def optimise_absorber(settings: DesignSettings | None = None, *, store=None, fre
 
 def _nsga2(ev, names, bounds, mass_of, budget, seed, generations, population):
     """NSGA-II (pymoo) on the three objectives, the population evaluated as one batch."""
+    # imported here: pymoo's import costs ~0.5 s and only the front search needs it
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.core.problem import Problem
     from pymoo.optimize import minimize

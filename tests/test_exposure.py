@@ -116,7 +116,8 @@ def test_no_absorber_model_reproduces_the_linear_two_dof_frf(baseline):
 
 @pytest.mark.parametrize("model", ["nondimensional", "no-absorber"])
 def test_hbm_a_hw_equals_time_domain_at_periodic_points(model):
-    F, Om = [60.0, 120.0], [1.5, 1.6903]
+    # Ω = 1.4, F = 150: a strongly distorted orbit (highest-harmonic share 1e-2 for the baseline)
+    F, Om = [60.0, 150.0], [1.4, 1.6903]
     hb = exposure_map(model, F=F, Omega=Om, method="hbm")
     td = exposure_map(model, F=F, Omega=Om, method="time-domain", samples_per_period=256, n_transient=300)
     assert hb.success and td.success and hb.periodic.all() and td.periodic.all()

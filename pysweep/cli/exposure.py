@@ -31,7 +31,7 @@ def add_parser(sub) -> None:
     p.add_argument("--hours", type=float, default=8.0, help="daily trigger time in hours (default 8)")
     p.add_argument("--axis-factor", type=float, default=1.0,
                    help="a_hv = factor × a_hw of the one modelled axis (1.0-1.7; default 1.0)")
-    p.add_argument("--n-harmonics", type=int, default=5, help="H of the HBM (default 5)")
+    p.add_argument("--n-harmonics", type=int, default=7, help="H of the HBM (default 7)")
     p.add_argument("--method", default="auto", choices=["auto", "hbm", "time-domain"])
     p.add_argument("--no-baseline", action="store_true", help="only the model with the absorber")
     p.add_argument("--workers", type=int, default=1, help="processes for the time-domain columns")

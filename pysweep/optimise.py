@@ -266,7 +266,7 @@ class BatchEvaluator:
 
 
 def minimise(evaluator: BatchEvaluator, score, bounds, *, constraint=None, seed: int = 1, maxiter: int = 20,
-             popsize: int = 6, tol: float = 1e-6, polish: bool = False, init: str = "sobol"):
+             popsize: int = 6, tol: float = 1e-6, polish: bool = False, init: str = "latinhypercube"):
     """``minimise(evaluator, score, bounds, constraint=None, seed=1, maxiter=20, popsize=6)``: scipy's
     differential evolution on ``score(result) -> float`` with the population evaluated as one batch
     by ``evaluator``. ``constraint``: (fun(x) -> float, upper) for ``NonlinearConstraint``."""

@@ -118,3 +118,15 @@ def test_tiny_absorber_optimisation_checks_every_front_design(tmp_path):
     again = optimise_absorber(s, store=tmp_path / "d.jsonl", objectives=("a_hw",), maxiter=1, popsize=3,
                               pareto_generations=1, pareto_population=6)
     assert again.n_evaluated == 0 and again.n_resumed == len(res.designs)
+
+
+def test_cli_optimise_bad_input_is_a_clear_error(tmp_path, capsys):
+    from pysweep.cli import main
+
+    for argv, word in ((["--bound", "zeta3=0.1"], "--bound"), (["--operating-point", "100"], "operating-point"),
+                       (["--mass-budget", "2"], "mass_budget"), (["--objectives", "speed"], "speed"),
+                       (["--bound", "zeta3=0.03:0.01"], "bounds")):
+        assert main(["optimise", "--out", str(tmp_path)] + argv) == 2
+        err = capsys.readouterr().err
+        assert word in err and "Traceback" not in err and err.startswith("pysweep optimise: error:"), err
+    assert not (tmp_path / "designs.jsonl").exists()

@@ -13,7 +13,8 @@ to the bounds (e.g. ``kr2``).
 Inner evaluation of a design (:func:`evaluate_design`): the fast HBM stability chart
 (``pysweep.hbm.charts.stability_chart``, coarse grid) gives the onset F (the smallest
 ``sweep_boundary`` over Ω: where a forward sweep from rest first has no stable periodic solution;
-``F_max`` of the chart when it has none) and the unsafe area (Ω·F area of the cells whose
+``F_max`` of the chart when it has none — a saturated objective: such designs tie on it, so
+widen the F grid to rank them) and the unsafe area (Ω·F area of the cells whose
 forward-path solution is not a stable periodic orbit); ``pysweep.exposure.exposure_map`` at the
 operating point gives a_hw (HBM where verified, time domain otherwise).
 

@@ -113,8 +113,10 @@ def test_tiny_absorber_optimisation_checks_every_front_design(tmp_path):
     summary = res.summary()
     assert "front_checked" in summary and summary["n_front"] == len(res.front)
     json.dumps(summary, default=float)
-    best = res.best["a_hw"]["result"]["a_hw"]
-    assert best <= min(r["result"]["a_hw"] for r in res.designs if r["result"]["status"] == 0) + 1e-12
+    # one objective: the front is the design of least a_hw among all evaluated (DE + NSGA-II + nominal)
+    least = min(r["result"]["a_hw"] for r in res.designs if r["result"]["status"] == 0)
+    assert [r["result"]["a_hw"] for r in res.front] == [least]
+    assert res.best["a_hw"]["result"]["a_hw"] >= least
     again = optimise_absorber(s, store=tmp_path / "d.jsonl", objectives=("a_hw",), maxiter=1, popsize=3,
                               pareto_generations=1, pareto_population=6)
     assert again.n_evaluated == 0 and again.n_resumed == len(res.designs)

@@ -26,7 +26,7 @@ def main() -> None:
     ap.add_argument("--popsize", type=int, default=2)
     ap.add_argument("--generations", type=int, default=2)
     ap.add_argument("--population", type=int, default=8)
-    ap.add_argument("--kill-after", type=float, default=40.0)
+    ap.add_argument("--kill-after", type=float, default=120.0)
     a = ap.parse_args()
     s = DesignSettings()
     evaluate_design((NOMINAL_DESIGN, s.to_json()))  # compile the model functions once
@@ -39,7 +39,7 @@ def main() -> None:
     print(f"one design evaluation: {min(times):.2f} s (min of 3; {', '.join(f'{x:.2f}' for x in times)})")
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()
-        res = optimise_absorber(s, store=Path(tmp) / "d.jsonl", maxiter=a.maxiter, popsize=a.popsize,
+        res = optimise_absorber(s, store=Path(tmp) / "cli_ref" / "designs.jsonl", maxiter=a.maxiter, popsize=a.popsize,
                                 pareto_generations=a.generations, pareto_population=a.population, workers=2)
         wall = time.perf_counter() - t
         print(f"whole run on 2 workers: {wall:.1f} s, {res.n_evaluated} designs "
@@ -58,9 +58,13 @@ def main() -> None:
         t = time.perf_counter()
         r = subprocess.run(cmd, capture_output=True, text=True)
         summ = json.loads(r.stdout)
+        keys = lambda p: {json.loads(x)["key"] for x in open(p).read().split("\n")[1:] if x.strip()}  # noqa: E731
+        same = keys(out / "designs.jsonl") == keys(Path(tmp) / "cli_ref" / "designs.jsonl")
         print(f"killed after {a.kill_after:.0f} s with {n_before} designs stored; resumed run: "
               f"{summ['n_resumed']} resumed, {summ['n_evaluated']} evaluated, {time.perf_counter() - t:.1f} s, "
-              f"exit {r.returncode}, front {summ['n_front']} (uninterrupted run: {len(res.front)})")
+              f"exit {r.returncode}, front {summ['n_front']} (uninterrupted run: {len(res.front)}); "
+              f"the same designs as the uninterrupted run: {same}; same table: "
+              f"{sorted(json.dumps(r, default=float) for r in summ['table']) == sorted(json.dumps(r, default=float) for r in res.table())}")
 
 
 if __name__ == "__main__":

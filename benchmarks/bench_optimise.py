@@ -65,6 +65,10 @@ def main() -> None:
               f"exit {r.returncode}, front {summ['n_front']} (uninterrupted run: {len(res.front)}); "
               f"the same designs as the uninterrupted run: {same}; same table: "
               f"{sorted(json.dumps(r, default=float) for r in summ['table']) == sorted(json.dumps(r, default=float) for r in res.table())}")
+        for x, y in zip(summ["table"], json.loads(json.dumps(res.table(), default=float))):
+            if x != y:
+                print("resumed:      ", {k: v for k, v in x.items() if y.get(k) != v})
+                print("uninterrupted:", {k: v for k, v in y.items() if x.get(k) != v})
 
 
 if __name__ == "__main__":

@@ -78,7 +78,7 @@ def run_optimise(args) -> int:
     tmp = table.with_name(".designs.md.tmp")
     tmp.write_text(res.table_markdown() + "\n")
     tmp.replace(table)
-    summary = dict(res.summary(), figure=str(fig), table=str(table))
+    summary = dict(res.summary(), figure=str(fig), table_file=str(table))
     if args.json:
         print(json.dumps(summary, indent=1, default=float))
     else:

@@ -30,6 +30,8 @@ COMMAND_MODULES = (
     "pysweep.cli.charts",
     "pysweep.cli.paper",
     "pysweep.cli.export",
+    "pysweep.cli.exposure",
+    "pysweep.cli.optimise",
 )
 
 log = logging.getLogger("pysweep")

@@ -21,7 +21,7 @@ Method at each operating point (``method="auto"``):
 * HBM first: the periodic solution on the forward path from rest, followed in F at fixed Ω by
   natural continuation (substeps ≤ ``dF_max``, secant predictor, batched Newton across the Ω
   columns), verified as a stable periodic orbit (Newton converged, no jump between substeps,
-  Floquet multipliers from the batched RK4 monodromy of ``pysweep.hbm.charts`` all |μ| < 1, the
+  Floquet multipliers from the batched RK4 monodromy of ``pysweep.hbm.stability_chart`` all |μ| < 1, the
   highest harmonic's share √(w_H²(A_H²+B_H²)/Σ_m w_m²(A_m²+B_m²)) of the weighted acceleration
   below ``tail_tol`` = 0.02: the harmonics beyond H, smaller still, change a_hw by ≲ tail²/2 =
   2e-4 relative). Its a_hw comes analytically
@@ -51,7 +51,7 @@ from pysweep import iso5349
 from pysweep.build import build_fmu
 from pysweep.errors import InputError, UnknownNameError
 from pysweep.execution import run_columns
-from pysweep.hbm.charts import batched_monodromy
+from pysweep.hbm.floquet import batched_monodromy
 from pysweep.hbm.residual import HBMProblem
 from pysweep.modelfunctions import ModelFunctions
 from pysweep.provenance import provenance_attrs

@@ -11,7 +11,7 @@ m_N/m1 = (1 − β)/α, which the mass budget bounds: (1 − β)/α ≤ ``mass_b
 to the bounds (e.g. ``kr2``).
 
 Inner evaluation of a design (:func:`evaluate_design`): the fast HBM stability chart
-(``pysweep.hbm.charts.stability_chart``, coarse grid) gives the onset F (the smallest
+(``pysweep.hbm.stability_chart.stability_chart``, coarse grid) gives the onset F (the smallest
 ``sweep_boundary`` over Ω: where a forward sweep from rest first has no stable periodic solution;
 ``F_max`` of the chart when it has none — a saturated objective: such designs tie on it, so
 widen the F grid to rank them) and the unsafe area (Ω·F area of the cells whose
@@ -45,7 +45,7 @@ from pysweep.build import build_fmu
 from pysweep.errors import InputError, UnknownNameError
 from pysweep.execution import StoreMismatchError, run_columns
 from pysweep.exposure import exposure_map
-from pysweep.hbm.charts import stability_chart
+from pysweep.hbm.stability_chart import stability_chart
 from pysweep.modelfunctions import ModelFunctions
 from pysweep.sweep import sweep
 from pysweep.system import FMUSystem

@@ -20,11 +20,13 @@ import numpy as np
 
 from pysweep.build import build_fmu
 from pysweep.errors import InputError
+from pysweep.exposure import exposure_section
 from pysweep.hbm.frf import frf_analysis
 from pysweep.hbm.stability_chart import stability_chart
 from pysweep.jumps import sweep_jumps
 from pysweep.lyapunov_chart import lyapunov_chart
 from pysweep.modelfunctions import ModelFunctions
+from pysweep.optimise import optimise_absorber
 from pysweep.plots.charts import plot_lyapunov_chart
 from pysweep.plots.hbm import plot_frf, plot_stability_chart
 from pysweep.plots.style import UNSAFE_DEFINITION
@@ -124,7 +126,7 @@ def _fmt(x, digits=4):
     return str(x)
 
 
-PARTS = ("frf", "stability", "bifurcation", "phase", "chart", "studies")
+PARTS = ("frf", "stability", "bifurcation", "phase", "chart", "studies", "exposure")
 
 SETTING_MEANINGS = {
     "frf_sweep": "Fig. 2: points of the time-domain sweeps in Ω", "frf_transient": "Fig. 2: transient periods per point",
@@ -213,6 +215,8 @@ def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: in
         timed("fig7_chart", lambda: _fig7(fmu, run))
     if "studies" in parts:
         timed("fig8_10_studies", lambda: _figs8_10(fmu, run))
+    if "exposure" in parts:
+        timed("exposure", lambda: _exposure(run))
     checks = [_explained(c, run, ref) for c in run.checks]
     wall = time.perf_counter() - t_all
     report, page = _write_report(run, checks, timings, wall, ref)
@@ -221,6 +225,55 @@ def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: in
     doc.write_atomic(run.out / "summary.json", json.dumps(summary, indent=1, default=float))
     return PaperResult(run.out, report, page, tuple(run.figures), run.numbers, tuple(checks), wall, mode,
                        timings=timings, sources=dict(run.sources))
+
+
+def _exposure(run):
+    """Beyond the paper: the operator's ISO 5349-1 exposure at the paper's operating points, with and
+    without the absorber (``pysweep.exposure``); in full mode also an absorber design search
+    (``pysweep.optimise``, resumable store in ``data/``) and its best designs."""
+    optimisation = None
+    if run.mode == "full":
+        optimisation = optimise_absorber(store=run.out / "data" / "optimise.jsonl", fresh=run.fresh,
+                                         workers=run.workers)
+    _, numbers = exposure_section(optimisation=optimisation)
+    run.numbers["exposure"] = numbers
+    run.sources["exposure"] = "computed in this run" + (
+        "; designs from the store data/optimise.jsonl where already evaluated" if optimisation is not None else "")
+
+
+def _exposure_blocks(numbers) -> list:
+    rows = []
+    for e in numbers["points"]:
+        a, b = e["absorber"], e["no_absorber"]
+        ratio = a["a_hv"] / b["a_hv"] if b["a_hv"] else float("nan")
+        rows.append((_fmt(e["F"]), _fmt(e["Omega"]), f"{e['f_hz']:.1f}", f"{e['force_N']:.0f}",
+                     f"{b['a_hv']:.3g} ({b['method']})", f"{a['a_hv']:.3g} ({a['method']})", f"{ratio:.3f}",
+                     _fmt(b["hours_to_action"], 3), _fmt(a["hours_to_action"], 3)))
+    blocks = [
+        doc.Heading("Beyond the paper — the operator's hand: ISO 5349-1 vibration exposure", anchor="exposure"),
+        doc.Para("a_hw is the W_h-weighted r.m.s. acceleration of the hand-arm mass (ISO 5349-1 Annex A, filters of "
+                 "ISO 8041), in m/s², from the HBM where the point is a verified stable periodic orbit and from the "
+                 "FMU's time domain elsewhere (the method in brackets). The model has one axis: a_hv = a_hw, which "
+                 "assumes the other two axes still (a lower bound). Hours: daily trigger time at which "
+                 "A(8) = a_hv·√(T/8 h) reaches the EU action value 2.5 m/s² (Directive 2002/44/EC). SI values "
+                 "through ω₁ = 414.16 rad/s and x₀ = g/ω₁² = 5.72e-5 m; the model's forces are several kN, so "
+                 "only the ratios with/without the absorber are meaningful for a real tool."),
+        doc.Table(("F", "Ω", "f (Hz)", "force (N)", "a_hv without absorber", "a_hv with absorber", "ratio",
+                   "h to action, without", "h to action, with"), tuple(rows)),
+    ]
+    opt = numbers.get("optimisation")
+    if opt:
+        table = opt["table"]
+        cols = list(dict.fromkeys(k for r in table for k in r))
+        blocks += [doc.Para(f"Absorber design search (`pysweep optimise`: differential evolution per objective, "
+                            f"NSGA-II on all three, {opt['n_designs']} designs; every front design re-checked in the "
+                            f"time domain: {'all agree' if opt['front_checked'] else 'NOT all agree'}). "
+                            "onset_F and unsafe_area from the coarse HBM stability chart, a_hw in m/s² at the named "
+                            "operating point; td_*: the time-domain check."),
+                   doc.Table(tuple(cols), tuple(tuple(_fmt(r.get(c)) for c in cols) for r in table))]
+    else:
+        blocks.append(doc.Para("The absorber design search (`pysweep optimise`) runs in full mode."))
+    return blocks
 
 
 def _load_reference(reference) -> dict | None:
@@ -673,6 +726,8 @@ def _write_report(run, checks, timings, wall, ref) -> tuple[Path, Path]:
             k, cap = run.captions[f]
             if k == key:
                 d.add(doc.Figure(Path(f), cap))
+    if "exposure" in n:
+        d.add(*_exposure_blocks(n["exposure"]))
     d.add(doc.Heading("Where our results differ from the paper, and why"))
     not_yes = [c for c in checks if c.outcome != "yes"]
     if not_yes:

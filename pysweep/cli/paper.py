@@ -19,7 +19,7 @@ def add_parser(sub) -> None:
     p.add_argument("--workers", type=positive_int, default=2, help="local worker processes for the charts (default 2)")
     p.add_argument("--format", default="png", choices=["png", "svg", "pdf"], help="figure format (default png)")
     p.add_argument("--only", nargs="*", default=None,
-                   choices=["frf", "stability", "bifurcation", "phase", "chart", "studies"],
+                   choices=["frf", "stability", "bifurcation", "phase", "chart", "studies", "exposure"],
                    help="run only these parts (default: all)")
     p.add_argument("--fresh", action="store_true", help="discard stored charts and start over")
     p.add_argument("--reference", default=None,

@@ -361,11 +361,15 @@ def _probe_instance(p: Path, md) -> None:
 
 
 def check_mo(path) -> Path:
-    """Refuse (InputError) a --mo that is missing, a folder or not UTF-8 text."""
+    """Refuse (InputError) a --mo that is missing, not UTF-8 text, or a folder that is not a
+    Modelica library (a library root or package folder is accepted with --model Package.Class)."""
     p = Path(path)
+    if p.is_dir() and ((p / "package.mo").is_file() or any(p.glob("*/package.mo"))):
+        return p  # resolved (and its class file located) by pysweep.build.resolve_model
     if not p.is_file():
         raise InputError(f"--mo {str(p)!r} {'is a folder' if p.is_dir() else 'does not exist'}", value=str(p),
-                         rule="--mo names a Modelica .mo file", fix="give the path of the .mo file")
+                         rule="--mo names a Modelica .mo file or a library folder (with package.mo)",
+                         fix="give the path of the .mo file, or a library root with --model Package.Class")
     try:
         p.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:

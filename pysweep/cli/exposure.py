@@ -19,7 +19,7 @@ def add_parser(sub) -> None:
     p = sub.add_parser("exposure", help="ISO 5349-1 hand-arm exposure (a_hw, A(8), time to 2.5/5 m/s²), "
                        "with and without the absorber")
     p.add_argument("--F", default="100", help="F: one value or a grid start:stop:count (default 100)")
-    p.add_argument("--Omega", "--omega", dest="Omega", default="1.6903",
+    p.add_argument("--Omega", dest="Omega", default="1.6903",
                    help="Ω: one value or a grid start:stop:count (default 1.6903)")
     p.add_argument("--force-N", type=float, default=None,
                    help="physical force amplitude (N) instead of --F (needs --f-hz)")

@@ -15,7 +15,7 @@ def add_parser(sub) -> None:
     p = sub.add_parser("optimise", help="absorber design optimisation (Pareto front of onset F, unsafe "
                        "area, a_hw) with time-domain checks; resumable")
     p.add_argument("--F", default="0:500:21", help="chart F grid start:stop:count (default 0:500:21)")
-    p.add_argument("--Omega", "--omega", dest="Omega", default="1.4:2.0:9", help="chart Ω grid (default 1.4:2.0:9)")
+    p.add_argument("--Omega", dest="Omega", default="1.4:2.0:9", help="chart Ω grid (default 1.4:2.0:9)")
     p.add_argument("--n-harmonics", type=int, default=3, help="H of the stability chart (default 3)")
     p.add_argument("--operating-point", default="100,1.6903", help="F,Ω where a_hw is minimised")
     p.add_argument("--mass-budget", type=float, default=0.03, help="m_N/m1 budget (nominal design 0.0194)")

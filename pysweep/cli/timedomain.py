@@ -264,11 +264,13 @@ def cmd_lyapunov(args):
     out = str(write_dataset(r.to_dataset(), args.out))
     fig = str(plot_lyapunov(r, args.figure, title=_figure_title(args, system, f"Lyapunov spectrum: {r.classification}",
                                                                 omega)))
-    summary = dict(r.summary(), command="lyapunov", Omega=omega, out=out, figure=fig, parameters=system.parameters)
+    summary = dict(r.summary(), command="lyapunov", Omega=omega, out=out, figure=fig, parameters=system.parameters,
+                   interface=system.interface, interface_reason=system.interface_reason)
     spectrum = ", ".join(fmt(v, 3) for v in r.exponents)
     spread = ", ".join(fmt(v, 2) for v in r.spread)
     text = (f"exponents [{spectrum}]\nspread    [{spread}]\n"
-            f"class {r.classification} ({r.status}); {fmt(r.wall_time, 3)} s\n{_paths_text(out, fig)}")
+            f"class {r.classification} ({r.status}); {fmt(r.wall_time, 3)} s\n"
+            f"interface {system.interface} ({system.interface_reason})\n{_paths_text(out, fig)}")
     emit(args, summary, text)
     return 0 if r.success else 1
 

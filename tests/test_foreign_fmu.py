@@ -78,6 +78,27 @@ def test_the_fmu_is_valid_and_foreign(vdp_fmu):
         x = np.array([0.7, -1.3])
         s.reinit(x)
         assert np.allclose(s.state_and_derivative(), np.concatenate([x, _f(x)]), rtol=0, atol=1e-15)
+        s.configure({"mu": 2.5})  # the parameter reaches the FMU at the next reinit
+        s.reinit(x)
+        assert np.allclose(s.state_and_derivative()[2:], _f(x, 2.5), rtol=0, atol=1e-15)
+
+
+def test_cosimulation_state_snapshots_continue_bit_identically(vdp_fmu):
+    """The FMU's get/set/serialize FMU state: a restored run, in the same or a second instance,
+    repeats the original steps exactly."""
+    with FMUSystem(vdp_fmu, interface="co-simulation") as a, FMUSystem(vdp_fmu, interface="co-simulation") as b:
+        a.reinit([1.0, 0.5])
+        a.advance(1.0)
+        snap = a.snapshot(serialize=True)
+        a.advance(2.5)
+        first = a.state
+        a.restore(snap)
+        a.advance(2.5)
+        b.restore(snap)
+        b.advance(2.5)
+        np.testing.assert_array_equal(a.state, first)
+        np.testing.assert_array_equal(b.state, first)
+        assert a.t == b.t == 3.5
 
 
 def test_model_exchange_is_the_default_and_gets_the_limit_cycle(vdp_fmu, floquet_oracle):

@@ -204,7 +204,8 @@ def add_model_arguments(parser: argparse.ArgumentParser, *, fmu: bool = True) ->
 def add_fmi_arguments(parser: argparse.ArgumentParser) -> None:
     """--interface, --states, --tolerance: how a time-domain command steps the FMU."""
     parser.add_argument("--interface", choices=tuple(INTERFACES), default=None,
-                        help="FMI interface that is stepped (default: co-simulation, the FMU's own integrator)")
+                        help="FMI interface that is stepped (default: co-simulation for pysweep FMUs, model exchange "
+                        "with pysweep's integrator for others; the choice is stated in the result)")
     parser.add_argument("--states", type=states_option, default=None, metavar="NAME,...",
                         help="the continuous states, in order (default: those the FMU lists)")
     parser.add_argument("--tolerance", type=positive_float, default=1e-8,

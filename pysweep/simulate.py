@@ -173,8 +173,8 @@ def simulate(
                 k_done = k + 1
         except FMICallError as exc:
             success, status = False, 1
-            message = (f"the FMU stopped at t = {times[k_done - 1] if k_done else start_time:.17g} "
-                       f"of stop_time {stop_time:g}: {exc.message}")
+            message = (f"the FMU stopped at t = {times[k_done - 1] if k_done else start_time:.6g} (the last "
+                       f"output point reached) of stop_time {stop_time:g}: {exc.message}")
         settings = {"stop_time": stop_time, "start_time": start_time, "tolerance": tolerance,
                     "output_interval": output_interval, **system.settings,
                     "t_reached": float(times[k_done - 1]) if k_done else float(start_time)}

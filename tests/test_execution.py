@@ -79,15 +79,21 @@ def test_bad_grids_are_refused(fmus, bad, match):
         lyapunov_chart(fmus["nondimensional"], **{**SMALL, **bad})
 
 
-def test_killed_chart_resumes_to_the_uninterrupted_result(fmus, serial, tmp_path):
+def test_killed_chart_resumes_to_the_uninterrupted_result(fmus, tmp_path):
+    """SIGKILL once a column is stored, then the same command again: it resumes the stored columns,
+    computes the rest, and the chart equals the uninterrupted one. Six columns of 200 Lyapunov
+    periods, so that the kill lands half-way on a quiet machine too."""
+    settings = dict(omegas=np.linspace(1.6, 1.8, 6), F_values=np.linspace(150, 400, 4), n_transient=60,
+                    n_periods=10, n_lyapunov=200)
+    reference = lyapunov_chart(fmus["nondimensional"], **settings)
     store = tmp_path / "k.zarr"
     cmd = [sys.executable, "-m", "pysweep.cli", "chart", "--fmu", str(fmus["nondimensional"]),
-           "--Omega", "1.6:1.8:3", "--F", "150:400:4", "--n-transient", "60", "--n-periods", "10",
-           "--n-lyapunov", "60", "--store", str(store), "--out", str(tmp_path / "fig"), "--no-progress"]
+           "--Omega", "1.6:1.8:6", "--F", "150:400:4", "--n-transient", "60", "--n-periods", "10",
+           "--n-lyapunov", "200", "--store", str(store), "--out", str(tmp_path / "fig"), "--no-progress"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.time() + 120
     while time.time() < deadline:
-        time.sleep(0.05)
+        time.sleep(0.02)
         if (store / "column_done").exists():
             try:
                 done = xr.open_zarr(store, consolidated=False)["column_done"].values
@@ -98,12 +104,12 @@ def test_killed_chart_resumes_to_the_uninterrupted_result(fmus, serial, tmp_path
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     done = xr.open_zarr(store, consolidated=False)["column_done"].values
-    assert 1 <= done.sum() < 3, done  # really interrupted half-way
+    assert 1 <= done.sum() < 6, done  # really interrupted half-way
     out = subprocess.run(cmd + ["--json"], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     summary = json.loads(out.stdout)
-    assert summary["n_resumed"] == int(done.sum()) and summary["n_computed"] == 3 - int(done.sum())
-    _assert_identical(_arrays(serial.dataset), _arrays(xr.open_zarr(store, consolidated=False)))
+    assert summary["n_resumed"] == int(done.sum()) and summary["n_computed"] == 6 - int(done.sum()), out.stderr
+    _assert_identical(_arrays(reference.dataset), _arrays(xr.open_zarr(store, consolidated=False)))
 
 
 def test_store_of_another_grid_is_refused(fmus, tmp_path):

@@ -32,7 +32,9 @@ def add_parser(sub) -> None:
     p.add_argument("--axis-factor", type=float, default=1.0,
                    help="a_hv = factor × a_hw of the one modelled axis (1.0-1.7; default 1.0)")
     p.add_argument("--n-harmonics", type=int, default=7, help="H of the HBM (default 7)")
-    p.add_argument("--method", default="auto", choices=["auto", "hbm", "time-domain"])
+    p.add_argument("--method", default="auto", choices=["auto", "hbm", "time-domain"],
+                   help="HBM where the point is a verified stable periodic orbit and the time domain elsewhere "
+                   "(auto, default), or one of them everywhere")
     p.add_argument("--no-baseline", action="store_true", help="only the model with the absorber")
     p.add_argument("--workers", type=int, default=1, help="processes for the time-domain columns")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address")

@@ -15,7 +15,7 @@ def add_parser(sub) -> None:
     p = sub.add_parser("optimise", help="absorber design optimisation (Pareto front of onset F, unsafe "
                        "area, a_hw) with time-domain checks; resumable")
     p.add_argument("--F", default="0:500:21", help="chart F grid start:stop:count (default 0:500:21)")
-    p.add_argument("--Omega", dest="Omega", default="1.4:2.0:9", help="chart Ω grid (default 1.4:2.0:9)")
+    p.add_argument("--Omega", dest="Omega", default="1.4:2.0:9", help="chart Ω grid start:stop:count (default 1.4:2.0:9)")
     p.add_argument("--n-harmonics", type=int, default=3, help="H of the stability chart (default 3)")
     p.add_argument("--operating-point", default="100,1.6903", help="F,Ω where a_hw is minimised")
     p.add_argument("--mass-budget", type=float, default=0.03, help="m_N/m1 budget (nominal design 0.0194)")
@@ -28,7 +28,7 @@ def add_parser(sub) -> None:
     p.add_argument("--popsize", type=int, default=3, help="DE population per variable (default 3)")
     p.add_argument("--generations", type=int, default=4, help="NSGA-II generations (default 4)")
     p.add_argument("--population", type=int, default=12, help="NSGA-II population (default 12)")
-    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--seed", type=int, default=1, help="random seed of the optimisers (default 1)")
     p.add_argument("--workers", type=int, default=1, help="local processes for the evaluations")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address")
     p.add_argument("--store", default=None, help="design store (default OUT/designs.jsonl): resumable")

@@ -13,7 +13,7 @@ PARSER = make_parser()
 COMMANDS = PARSER.commands
 ANALYSES = sorted(set(COMMANDS) - {"build", "export"})  # build and export write FMUs, not results
 TIME_DOMAIN = ("simulate", "bifurcation", "jumps", "lyapunov", "phase", "chart", "study")
-FOLDER_OUTPUT = ("chart", "study", "paper")
+FOLDER_OUTPUT = ("chart", "study", "paper", "exposure", "optimise")
 OLD_DIALECT = ("--output", "--plot", "--omega", "--grid", "--values", "--parameter", "--fmi-type",
                "--bifurcation-omega")
 
@@ -123,7 +123,7 @@ def test_json_parses_when_the_fmu_logs(tmp_path, monkeypatch, capsys):
     summary = json.loads(out)
     assert "[DISCARD] fmi2DoStep: integration from t = " in err and "%" not in err  # formatted, even after probes
     assert rc == 1 and summary["success"] is False and summary["t_end"] < 200
-    assert "stopped at t = 4.49" in summary["message"]
+    assert "stopped at t = 4.4 " in summary["message"]  # the last output point before the divergence
 
 
 def test_text_output_is_rounded(tmp_path, monkeypatch, capsys):

@@ -13,8 +13,10 @@ from pysweep.errors import FMICallError, InputError, UnknownNameError
 from pysweep.fmi import FMUFile, open_instance
 
 
-class _Layout:
-    """Name -> index helpers (as ``pysweep.modelfunctions``' for the generated functions)."""
+class ParameterLayout:
+    """Name -> index helpers shared by both right-hand-side providers (this module's FMU functions
+    and ``pysweep.modelfunctions.ModelFunctions``); they need the attributes ``state_names``,
+    ``parameter_names``, ``settable_names`` and ``defaults``."""
 
     def parameter_index(self, name: str) -> int:
         """Index of the settable parameter ``name`` in the parameter vector."""
@@ -35,7 +37,7 @@ class _Layout:
         return p
 
 
-class FMUModelFunctions(_Layout):
+class FMUModelFunctions(ParameterLayout):
     """``FMUModelFunctions(fmu_path)``: the right-hand side of any FMI 2.0 or 3.0 Model Exchange FMU,
     point by point through ``GetDerivatives``; ``jac_x`` through ``GetDirectionalDerivative`` when the
     FMU declares ``providesDirectionalDerivative``, else central finite differences (relative step

@@ -32,8 +32,9 @@ from pysweep.build import resolve_model
 from pysweep.build.calculated import evaluate_calculated
 from pysweep.build.compiler import compile_model
 from pysweep.build.safe_codegen import casadi_ode_function, check_model_names
-from pysweep.errors import InputError, PysweepError, UnknownNameError
+from pysweep.errors import InputError, PysweepError
 from pysweep.fmufunctions import FMUModelFunctions
+from pysweep.fmufunctions import ParameterLayout as _ParameterLayout
 
 # rumoca's casadi-ode text is never executed: pysweep.build.safe_codegen checks the model's names
 # and interprets the text with an arithmetic whitelist (casadi_ode_function); calculated
@@ -127,29 +128,6 @@ def casadi_to_numpy(function, name: str = "f"):
     f = namespace[name]
     f.__source__ = src
     return f
-
-
-class _ParameterLayout:
-    """Name -> index helpers shared by both right-hand-side providers (they need the attributes
-    ``state_names``, ``parameter_names``, ``settable_names`` and ``defaults``)."""
-
-    def parameter_index(self, name: str) -> int:
-        """Index of the settable parameter ``name`` in the parameter vector."""
-        if name not in self.settable_names:
-            raise UnknownNameError(name, "settable parameter", list(self.settable_names))
-        return self.parameter_names.index(name)
-
-    def state_index(self, name: str) -> int:
-        if name not in self.state_names:
-            raise UnknownNameError(name, "state", list(self.state_names))
-        return self.state_names.index(name)
-
-    def parameter_vector(self, overrides: dict | None = None) -> np.ndarray:
-        """``(n_parameters,)`` vector of ``defaults`` with ``overrides`` (settable names) applied."""
-        p = np.array([self.defaults.get(n, 0.0) for n in self.parameter_names])
-        for key, val in (overrides or {}).items():
-            p[self.parameter_index(key)] = float(val)
-        return p
 
 
 @dataclass(frozen=True)

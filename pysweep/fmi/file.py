@@ -20,7 +20,6 @@ binary loaded) afresh; the directories are removed at exit.
 from __future__ import annotations
 
 import atexit
-import hashlib
 import shutil
 import tempfile
 import threading
@@ -29,6 +28,7 @@ from pathlib import Path
 
 from fmpy import extract, read_model_description
 
+from pysweep.build.cache import file_sha256 as sha256_of
 from pysweep.errors import InputError
 
 PROJECT_TOOL = "pysweep"  # prefix of the generationTool our builder writes
@@ -42,14 +42,6 @@ _LOCK = threading.Lock()
 def _cleanup() -> None:
     for d in list(_UNZIPPED.values()):
         shutil.rmtree(d, ignore_errors=True)
-
-
-def sha256_of(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,6 @@ Everything downstream (FMU glue, modelDescription.xml, the HBM functions) reads 
 """
 from __future__ import annotations
 
-import hashlib
 import logging
 import re
 import tempfile
@@ -76,7 +75,6 @@ class CompiledModel:
         calc_depth: passes of ``calc_c`` needed to settle chained bindings.
         casadi_rhs_source: rumoca's ``casadi-ode`` module for the same right-hand side.
         casadi_calc_source: likewise for the bindings (``None`` if there are none).
-        source_hash: sha256 of the .mo sources, the front-end version and this module.
         source_files: the .mo files read.
         outputs: the computed outputs (states declared ``output`` are not listed here).
         out_c: C source of ``<identifier>__out_derivative_rhs(t, z, q, y)``, q = [p, x, dx]
@@ -97,7 +95,6 @@ class CompiledModel:
     calc_depth: int
     casadi_rhs_source: str
     casadi_calc_source: str | None
-    source_hash: str
     source_files: tuple[Path, ...] = field(default=())
     outputs: tuple[Output, ...] = ()
     out_c: str | None = None
@@ -377,16 +374,6 @@ def _check_names(names: list[tuple[str, str]], files: list[Path]) -> None:
         )
 
 
-def _hash_sources(files: list[Path]) -> str:
-    h = hashlib.sha256()
-    h.update(RUMOCA_VERSION.encode())
-    h.update(Path(__file__).read_bytes())
-    for f in files:
-        h.update(f.name.encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()
-
-
 def free_calculated_parameters(flat: str, decls: list[dict], param_names: set[str],
                                files=()) -> tuple[str, list[tuple[str, str, str]]]:
     """Rewrite the flat model so that no parameter or start value is bound to an expression
@@ -562,7 +549,6 @@ def compile_model(mo_path: str | Path, model: str | None = None) -> CompiledMode
         calc_depth=_binding_depth(removed, param_names),
         casadi_rhs_source=casadi_rhs,
         casadi_calc_source=casadi_calc,
-        source_hash=_hash_sources(files),
         source_files=tuple(files),
         outputs=tuple(outputs),
         out_c=out_c,

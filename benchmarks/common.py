@@ -59,7 +59,7 @@ def build_c_driver(fmu_path: str | Path, workdir: str | Path | None = None, main
                 zf.extract(member, work)
     src = work / "sources"
     (src / f"{name}_main.c").write_text(main_source)
-    files = [f for f in ("model_rhs.c", "model_calc.c", "model_glue.c", "dopri5.c", f"{name}_main.c")
+    files = [f for f in ("model_rhs.c", "model_calc.c", "model_out.c", "model_glue.c", "dopri5.c", f"{name}_main.c")
              if (src / f).exists()]
     exe = work / name
     subprocess.run(["gcc", "-std=gnu99", "-O2", "-I", str(src), "-o", str(exe), *[str(src / f) for f in files], "-lm"],

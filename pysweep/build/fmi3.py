@@ -61,7 +61,7 @@ def stage_fmu3(compiled, token: str, stage: Path, cc: str, cflags: list[str], *,
             (sources / name).write_text(text)
             c_files.append(name)
     (sources / "model_config.h").write_text(model_config_h(compiled, token, experiment))
-    for f in ("model.h", "dopri5.h", "dopri5.c"):
+    for f in ("model.h", "dopri5.h", "dopri5.c", "pysweep_glibc.h"):
         shutil.copy(GLUE_DIR / f, sources / f)
     shutil.copy(FMI3_DIR / "fmi3_glue.c", sources / "fmi3_glue.c")
     c_files += ["fmi3_glue.c", "dopri5.c"]
@@ -69,7 +69,9 @@ def stage_fmu3(compiled, token: str, stage: Path, cc: str, cflags: list[str], *,
     for f in FMI3_HEADERS:
         shutil.copy(headers / f, sources / f)
     so = binaries / f"{compiled.identifier}.so"
-    cmd = [cc, *cflags, "-I", str(sources), "-o", str(so), *[str(sources / f) for f in c_files], "-lm"]
+    # the oldest glibc symbol versions, as the FMI 2.0 binary (pysweep_glibc.h)
+    cmd = [cc, *cflags, "-include", "pysweep_glibc.h", "-I", str(sources), "-o", str(so),
+           *[str(sources / f) for f in c_files], "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise BuildError(

@@ -210,3 +210,24 @@ def test_builds_are_reproducible(tmp_path):
     a = build_fmu("Oracles.LinearOscillator", mo_path=mo, cache_dir=tmp_path / "a")
     b = build_fmu("Oracles.LinearOscillator", mo_path=mo, cache_dir=tmp_path / "b", force=True)
     assert file_sha256(a.path) == file_sha256(b.path)
+
+
+def _binary3(fmu, tmp_path) -> Path:
+    with zipfile.ZipFile(fmu) as zf:
+        so = [n for n in zf.namelist() if n.startswith("binaries/x86_64-linux/") and n.endswith(".so")]
+        assert len(so) == 1
+        zf.extract(so[0], tmp_path)
+    return tmp_path / so[0]
+
+
+@pytest.mark.parametrize("name", ["nondimensional", "duffing"])
+def test_fmi3_binary_exports_only_fmi3_functions_and_the_same_glibc_baseline(name, tmp_path):
+    """The FMI 3.0 binary is built like the FMI 2.0 one: internal symbols hidden, glibc symbol
+    versions <= GLIBC_2.2.5 (plus __stack_chk_fail@GLIBC_2.4)."""
+    so = _binary3(build_fmu(name, fmi_version=3).path, tmp_path)
+    nm = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True, check=True)
+    exported = {line.split()[-1] for line in nm.stdout.splitlines() if line.strip()}
+    assert exported and all(s.startswith("fmi3") for s in exported), sorted(s for s in exported if not s.startswith("fmi3"))
+    needed = _glibc_versions(so)
+    too_new = {s: v for s, v in needed.items() if v > ((2, 4) if s == "__stack_chk_fail" else (2, 2, 5))}
+    assert not too_new, too_new

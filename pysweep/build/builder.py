@@ -33,7 +33,7 @@ from fmpy.validation import validate_fmu
 from pysweep.build.annotations import read_experiment
 from pysweep.build.cache import BuiltFMU, writable_cache
 from pysweep.build.compiler import RUMOCA_VERSION, c_identifier, compile_model, default_model_name
-from pysweep.build.description import model_config_h, model_description_xml, model_glue_c, model_guid
+from pysweep.build.description import model_config_h, model_description_xml, model_glue_c
 from pysweep.build.fmi3 import FMI3_DIR, stage_documentation, stage_fmu3
 from pysweep.build.openmodelica import build_with_openmodelica
 from pysweep.build.resources import GLUE_DIR, MODELICA_DIR
@@ -233,7 +233,7 @@ def build_fmu(
     with tempfile.TemporaryDirectory(prefix="pysweep-fmu-") as tmp:
         stage = Path(tmp) / "fmu"
         if fmi_version == 3:
-            stage_fmu3(compiled, model_guid(compiled, digest), stage, cc_path, CFLAGS, version=_version())
+            stage_fmu3(compiled, None, stage, cc_path, CFLAGS, version=_version())
         else:
             _stage_fmu(compiled, digest, stage, cc_path)
         partial = cache / f".{target.name}.{os.getpid()}.partial"

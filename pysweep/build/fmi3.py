@@ -6,8 +6,10 @@ The FMI 3.0 FMU has the FMI 2.0 value references plus ``time``; its binary is in
 """
 from __future__ import annotations
 
+import hashlib
 import shutil
 import subprocess
+import uuid
 from pathlib import Path
 
 import fmpy
@@ -47,7 +49,20 @@ def stage_documentation(compiled, stage: Path, experiment: Experiment) -> None:
             shutil.copy(mo, docs / "modelica" / mo.name)
 
 
-def stage_fmu3(compiled, token: str, stage: Path, cc: str, cflags: list[str], *, version: str) -> None:
+_TOKEN_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
+
+
+def content_token(compiled, sources: Path, experiment, version: str) -> str:
+    """The instantiation token: a hash of the model description (its token a placeholder) and of
+    the source files staged with the placeholder token."""
+    desc = model_description_xml3(compiled, _TOKEN_PLACEHOLDER, version=version, experiment=experiment)
+    h = hashlib.sha256(b"pysweep-token-3\0" + desc.encode() + b"\0")
+    for f in sorted(p for p in sources.iterdir() if p.is_file()):
+        h.update(f.name.encode() + b"\0" + hashlib.sha256(f.read_bytes()).digest())
+    return "{" + str(uuid.UUID(h.hexdigest()[:32])) + "}"
+
+
+def stage_fmu3(compiled, token: str | None, stage: Path, cc: str, cflags: list[str], *, version: str) -> None:
     """Write sources, compile the binary and write the XML of the FMI 3.0 FMU into ``stage``."""
     experiment = read_experiment(compiled.mo_path) if compiled.mo_path else Experiment()
     sources = stage / "sources"
@@ -60,7 +75,7 @@ def stage_fmu3(compiled, token: str, stage: Path, cc: str, cflags: list[str], *,
         if text:
             (sources / name).write_text(text)
             c_files.append(name)
-    (sources / "model_config.h").write_text(model_config_h(compiled, token, experiment))
+    (sources / "model_config.h").write_text(model_config_h(compiled, token or _TOKEN_PLACEHOLDER, experiment))
     for f in ("model.h", "dopri5.h", "dopri5.c", "pysweep_glibc.h"):
         shutil.copy(GLUE_DIR / f, sources / f)
     shutil.copy(FMI3_DIR / "fmi3_glue.c", sources / "fmi3_glue.c")
@@ -68,6 +83,9 @@ def stage_fmu3(compiled, token: str, stage: Path, cc: str, cflags: list[str], *,
     headers = fmi3_header_dir()
     for f in FMI3_HEADERS:
         shutil.copy(headers / f, sources / f)
+    if token is None:  # from the description and the sources only: equal with any compiler and flags
+        token = content_token(compiled, sources, experiment, version)
+        (sources / "model_config.h").write_text(model_config_h(compiled, token, experiment))
     so = binaries / f"{compiled.identifier}.so"
     # the oldest glibc symbol versions, as the FMI 2.0 binary (pysweep_glibc.h)
     cmd = [cc, *cflags, "-include", "pysweep_glibc.h", "-I", str(sources), "-o", str(so),

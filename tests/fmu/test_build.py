@@ -96,21 +96,24 @@ def _cc_wrapper(tmp_path, name, extra_flags):
     return str(w)
 
 
-def test_guid_depends_on_the_description_and_sources_only(tmp_path):
-    """Two flag sets (-O2 and -O0 -g) and, where installed, clang: different binaries, one GUID."""
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_guid_depends_on_the_description_and_sources_only(tmp_path, fmi_version):
+    """Two flag sets (-O2 and -O0 -g) and, where installed, clang: different binaries, one GUID
+    (FMI 3.0: one instantiation token)."""
     from fmpy import read_model_description
 
     mo = _copy_model(tmp_path)
     compilers = ["gcc", _cc_wrapper(tmp_path, "gcc-O0", "-O0 -g")] + (["clang"] if shutil.which("clang") else [])
-    built = [build_fmu("Oracles.LinearOscillator", mo_path=mo, cache_dir=tmp_path / f"c{i}", cc=cc)
-             for i, cc in enumerate(compilers)]
+    built = [build_fmu("Oracles.LinearOscillator", mo_path=mo, cache_dir=tmp_path / f"c{i}", cc=cc,
+                       fmi_version=fmi_version) for i, cc in enumerate(compilers)]
     guids = {read_model_description(str(b.path)).guid for b in built}
-    binaries = {_binary(b.path, tmp_path / f"x{i}").read_bytes() for i, b in enumerate(built)}
+    extract = _binary if fmi_version == 2 else _binary3
+    binaries = {extract(b.path, tmp_path / f"x{i}").read_bytes() for i, b in enumerate(built)}
     assert len(binaries) == len(compilers)  # the flags did change the binary
     assert len(guids) == 1, guids
     # and a change of the sources changes it
     mo.write_text(mo.read_text().replace("= 4 \"stiffness\"", "= 5 \"stiffness\""))
-    other = build_fmu("Oracles.LinearOscillator", mo_path=mo, cache_dir=tmp_path / "c9")
+    other = build_fmu("Oracles.LinearOscillator", mo_path=mo, cache_dir=tmp_path / "c9", fmi_version=fmi_version)
     assert read_model_description(str(other.path)).guid not in guids
 
 

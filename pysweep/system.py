@@ -27,6 +27,7 @@ carries both into every result.
 """
 from __future__ import annotations
 
+import ctypes
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +35,8 @@ import numpy as np
 from pysweep.build import build_fmu
 from pysweep.errors import FMICallError, InputError, PysweepError, UnknownNameError
 from pysweep.fmi import FMUFile, MEIntegrator, open_instance
+from pysweep.fmi.native import address as native_address
+from pysweep.fmi.native import record_loop
 
 CS, ME = "co-simulation", "model-exchange"
 
@@ -419,6 +422,32 @@ class FMUSystem:
         vr, nvr = self._rec_vr.ctypes.data, len(self._rec_vr)
         base, stride = out.ctypes.data, out.strides[0]
         t = self.t
+        loop = record_loop()
+        if loop is not None:  # the same calls from C (pysweep.fmi.native): no per-point Python work
+            tarr = np.ascontiguousarray(times, dtype=np.float64)
+            done, which = ctypes.c_size_t(0), ctypes.c_int(0)
+            st = loop(native_address(dostep), native_address(getreal), c, t, tarr.ctypes.data, n, vr, nvr, base,
+                      stride // 8, ctypes.byref(done), ctypes.byref(which))
+            k = done.value
+            try:
+                if st and which.value == 0:
+                    t = tl[k - 1] if k else t
+                    self._inst.check("fmi2DoStep", st, f"from t = {t:.17g}, step {hl[k]:.17g}")
+                elif st:
+                    t = tl[k]
+                    self._inst.check("fmi2GetReal", st)
+                else:
+                    t = tl[-1]
+            except FMICallError as exc:
+                self.t = t
+                self._fail(exc)
+            finally:
+                self.t = t
+                self.n_steps += n
+            if not self.has_derivatives:
+                N = self.n_states
+                out[:, N:] = np.gradient(out[:, :N], times, axis=0, edge_order=2) if n >= 3 else np.nan
+            return
         try:
             for k in range(n):
                 st = dostep(c, t, hl[k], 1)

@@ -54,6 +54,7 @@ from pysweep.execution import run_columns
 from pysweep.hbm.floquet import batched_monodromy
 from pysweep.hbm.residual import HBMProblem
 from pysweep.modelfunctions import ModelFunctions
+from pysweep.plots.style import pyplot, save_figure
 from pysweep.provenance import provenance_attrs
 from pysweep.sweep import stroboscopic_period
 from pysweep.system import FMUSystem
@@ -579,12 +580,7 @@ def plot_exposure(maps: dict[str, ExposureMap], path, *, body: str = "hand", hou
                   axis_factor: float = 1.0):
     """Figure: a_hw and the daily time to the action value over F–Ω, per variant (columns), with
     the HBM/time-domain points marked."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from pathlib import Path
-
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     n = len(maps)
     fig, axes = plt.subplots(2, n, figsize=(4.6 * n, 7.0), squeeze=False, constrained_layout=True)
@@ -612,13 +608,7 @@ def plot_exposure(maps: dict[str, ExposureMap], path, *, body: str = "hand", hou
             ax.set_xlabel("Ω")
             ax.set_ylabel("F")
     axes[0, 0].legend(fontsize=7, loc="upper left")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return save_figure(fig, path, dpi=120)
 
 
 #: The paper's operating points (F, Ω) for the exposure section (Figs. 4–6 and the studies' Ω).

@@ -47,6 +47,7 @@ from pysweep.execution import StoreMismatchError, run_columns
 from pysweep.exposure import exposure_map
 from pysweep.hbm.stability_chart import stability_chart
 from pysweep.modelfunctions import ModelFunctions
+from pysweep.plots.style import pyplot, save_figure
 from pysweep.sweep import sweep
 from pysweep.system import FMUSystem
 
@@ -491,10 +492,7 @@ def _nsga2(ev, names, bounds, mass_of, budget, seed, generations, population):
 def plot_front(result: OptimisationResult, path):
     """Figure: the evaluated designs and the front in the (onset F, unsafe area) and (onset F, a_hw)
     planes, the paper's nominal design marked."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     R = [r["result"] for r in result.designs if r["result"].get("feasible") and r["result"]["status"] == 0]
     Fr = [r["result"] for r in result.front]
@@ -507,13 +505,7 @@ def plot_front(result: OptimisationResult, path):
         ax.set_xlabel("onset F of the unsafe region")
         ax.set_ylabel(label)
     axes[0].legend(fontsize=8)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return save_figure(fig, path, dpi=120)
 
 
 def settings_digest(settings: dict) -> str:

@@ -114,6 +114,24 @@ def rk4_node_phases(n_steps: int) -> np.ndarray:
     return np.pi * np.arange(2 * n_steps + 1) / n_steps
 
 
+def node_synthesis(Hj: int, n_steps: int) -> np.ndarray:
+    """``(2·n_steps+1, 2·Hj+1)`` matrix S: values at the RK4 nodes of a signal from its ``Nj = 2·Hj+1``
+    equally spaced samples over one period (its Fourier coefficients, exact for harmonics <= Hj,
+    evaluated at the nodes)."""
+    Nj = 2 * Hj + 1
+    th = 2 * np.pi * np.arange(Nj) / Nj
+    A = np.full((2 * Hj + 1, Nj), 1.0 / Nj)
+    for m in range(1, Hj + 1):
+        A[2 * m - 1] = 2.0 / Nj * np.cos(m * th)
+        A[2 * m] = 2.0 / Nj * np.sin(m * th)
+    nodes = rk4_node_phases(n_steps)
+    G = np.ones((len(nodes), 2 * Hj + 1))
+    for m in range(1, Hj + 1):
+        G[:, 2 * m - 1] = np.cos(m * nodes)
+        G[:, 2 * m] = np.sin(m * nodes)
+    return G @ A
+
+
 def rk4_variational(J, h, n_steps: int) -> np.ndarray:
     """``rk4_variational(J (*b, 2·n_steps+1, n, n), h (*b,), n_steps) -> Φ (*b, n, n)``: classical
     RK4 for Φ' = J(t) Φ, Φ(0) = I, with J given at the nodes t_k, t_k + h/2 (the stepper every
@@ -156,19 +174,9 @@ def batched_monodromy(problem, X, p, *, n_steps: int = 48) -> np.ndarray:
 
     xs = evaluate(Xc, th)  # (B, Nj, n)
     J = fns.jac_x(th[None, :] / Om[:, None], xs, p[:, None, :])  # (B, Nj, n, n)
-    # Fourier coefficients of J (exact for harmonics <= Hj), then values at the RK4 nodes
-    A = np.full((2 * Hj + 1, Nj), 1.0 / Nj)
-    for m in range(1, Hj + 1):
-        A[2 * m - 1] = 2.0 / Nj * np.cos(m * th)
-        A[2 * m] = 2.0 / Nj * np.sin(m * th)
-    nodes = rk4_node_phases(n_steps)
-    G = np.ones((len(nodes), 2 * Hj + 1))
-    for m in range(1, Hj + 1):
-        G[:, 2 * m - 1] = np.cos(m * nodes)
-        G[:, 2 * m] = np.sin(m * nodes)
-    S = G @ A  # (2M+1, Nj): node values from samples
+    S = node_synthesis(Hj, n_steps)  # (2M+1, Nj): node values from samples
     B = X.shape[0]
-    Jn = (S @ J.reshape(B, Nj, n * n)).reshape(B, len(nodes), n, n)
+    Jn = (S @ J.reshape(B, Nj, n * n)).reshape(B, S.shape[0], n, n)
     return rk4_variational(Jn, 2 * np.pi / Om / n_steps, n_steps)
 
 

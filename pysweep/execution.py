@@ -20,6 +20,7 @@ the columns already written are kept (a column being written is finished first) 
 """
 from __future__ import annotations
 
+import contextlib
 import errno
 import fcntl
 import gc
@@ -599,6 +600,38 @@ def _stop_resource_tracker() -> None:
             pass
 
 
+_SHARED: dict = {}  # the pool of the innermost ``worker_pool`` block: {"workers": n, "pool": executor or None}
+
+
+@contextlib.contextmanager
+def worker_pool(workers: int | None):
+    """worker_pool(workers): within the block, every ``run_columns`` call with this ``workers``
+    count uses one pool of local processes, started on first use and stopped at the end, instead
+    of starting its own (a pool start costs ~2 s of imports per worker; ``pysweep paper`` runs a
+    dozen charts and sweeps). Workers keep nothing between items that an item could see (each
+    configures its full parameter set and re-initialises from a reset), so results are those of
+    separate pools."""
+    check_execution(workers=workers)
+    previous = dict(_SHARED)
+    _SHARED.clear()
+    _SHARED.update(workers=workers if workers is not None else (os.cpu_count() or 1), pool=None)
+    try:
+        yield
+    finally:
+        pool = _SHARED.get("pool")
+        _SHARED.clear()
+        _SHARED.update(previous)
+        if pool is not None:
+            pool.shutdown(wait=True)
+
+
+def _new_pool(workers: int) -> ProcessPoolExecutor:
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")  # FMU binaries and fork do not mix well
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)
+
+
 def run_columns(task: Callable, items: Iterable, *, workers: int | None = 1, scheduler=None,
                 on_result: Callable[[int, object], None], progress: bool = False,
                 description: str = "columns") -> None:
@@ -668,10 +701,13 @@ def run_columns(task: Callable, items: Iterable, *, workers: int | None = 1, sch
                 if previous is not None:
                     signal.signal(signal.SIGINT, previous)
         elif items:
-            import multiprocessing
-
-            ctx = multiprocessing.get_context("spawn")  # FMU binaries and fork do not mix well
-            pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)
+            n_workers = workers if workers is not None else (os.cpu_count() or 1)
+            shared = _SHARED.get("workers") == n_workers
+            pool = _SHARED.get("pool") if shared else None
+            if pool is None:
+                pool = _new_pool(n_workers)
+                if shared:
+                    _SHARED["pool"] = pool
             # A Ctrl-C only sets a flag, checked here between waits: a KeyboardInterrupt raised at an
             # arbitrary bytecode can land in a finalizer run by the garbage collector and be lost
             # ("Exception ignored in ..."), which is how the first SIGINTs used to be ignored.
@@ -692,6 +728,8 @@ def run_columns(task: Callable, items: Iterable, *, workers: int | None = 1, sch
                         finish(pending.pop(future), future.result())
             except BaseException as exc:
                 _stop_pool(pool)
+                if shared:
+                    _SHARED["pool"] = None  # the next call of the block starts a new one
                 if isinstance(exc, KeyboardInterrupt):
                     del pool
                     _stop_resource_tracker()
@@ -699,7 +737,8 @@ def run_columns(task: Callable, items: Iterable, *, workers: int | None = 1, sch
             finally:
                 if previous is not None:
                     signal.signal(signal.SIGINT, previous)
-            pool.shutdown(wait=True)
+            if not shared:
+                pool.shutdown(wait=True)
     finally:
         if bar is not None:
             bar.close()

@@ -34,12 +34,14 @@ of λ₁ exceeds tol the class is still given but ``status`` says "unconverged".
 """
 from __future__ import annotations
 
+import ctypes
 import math
 import time
 
 import numpy as np
 
 from pysweep.errors import FMICallError, InputError
+from pysweep.fmi.native import twin_loop
 from pysweep.results import LyapunovResult
 from pysweep.system import FMUSystem
 
@@ -59,7 +61,7 @@ with ``configure`` at every ``sync_parameters``, and its state when no start sta
 
     def sync_parameters(self):
         for s in (self.base, *self.twins):
-            s.configure(self.system.parameters)
+            s.configure(self.system.parameters, self.system.start_values)
 
     @property
     def n_steps(self):
@@ -204,10 +206,25 @@ def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | Non
 
         bar = tqdm(total=n_int, desc="Lyapunov twin runs", unit="interval", mininterval=0.5)
     k_done = 0
+    t_base = t0 + n_tr * T
+    native = _NativeIntervals([base, *active], N) if n_int else None
     try:
-        for k in range(n_int):
+        k = 0
+        while k < n_int:
+            if native is not None and native.available:
+                k_end = min(n_int, k + NATIVE_BLOCK)
+                n_ok, code, x, t, Q = native.run(x, t, Q, t_base, dt, k, k_end, d0, logs)
+                k_done = k = k + n_ok
+                if bar is not None:
+                    bar.update(n_ok)
+                if code == -1:
+                    status, message = "failed", f"non-finite separation at t = {t:g}"
+                    break
+                if code:
+                    native.available = False  # the Python loop repeats the interval: its error, or a re-instantiation
+                continue
             delta = d0 * max(1.0, float(np.linalg.norm(x)))
-            t1 = t0 + n_tr * T + (k + 1) * dt
+            t1 = t_base + (k + 1) * dt
             base.reinit(x, t)
             base.advance_to(t1)
             for j, tw in enumerate(active):
@@ -221,8 +238,8 @@ def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | Non
             Q = Q * sgn
             logs[k] = np.log(np.abs(np.diag(R)))
             x, t = xb, t1
-            k_done = k + 1
-            if not np.all(np.isfinite(logs[k])) or not np.all(np.isfinite(x)):
+            k_done = k = k + 1
+            if not np.all(np.isfinite(logs[k - 1])) or not np.all(np.isfinite(x)):
                 status, message = "failed", f"non-finite separation at t = {t:g}"
                 break
             if bar is not None:
@@ -271,6 +288,57 @@ def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | Non
                           wall_time=time.perf_counter() - t_wall, success=status in ("ok", "unconverged"),
                           status=status, message=message or "ok", settings=settings,
                           fmu_path=str(sysm.fmu_path), parameters=dict(sysm.parameters))
+
+
+NATIVE_BLOCK = 200  # intervals per compiled call: Ctrl-C and the progress bar are seen between blocks
+
+
+class _NativeIntervals:
+    """Benettin intervals of the runs (base first) in compiled code (``pysweep.fmi.native``),
+    when every run is an FMI 2.0 co-simulation instance of one FMU; ``available`` is False
+    otherwise (the Python loop of ``lyapunov_spectrum`` runs) and after a failed FMI call (the
+    Python loop repeats that interval, with its error message or a re-instantiation)."""
+
+    def __init__(self, runs, N: int):
+        self.runs, self.N = runs, N
+        self.loop = twin_loop()
+        handles = [r.reinit_handles() for r in runs] if self.loop is not None else []
+        self.available = bool(handles) and all(h is not None for h in handles) and len(
+            {(h.functions, h.n_parameters, h.tolerance, h.vr.tobytes(), h.values.tobytes()) for h in handles}) == 1
+        if not self.available:
+            return
+        h = handles[0]
+        self.handles = handles
+        self.fns = np.array(h.functions, dtype=np.uintp)
+        self.comps = np.array([g.component for g in handles], dtype=np.uintp)
+        self.vr, self.values, self.np_ = h.vr, h.values.copy(), h.n_parameters
+        self.state_vr = np.ascontiguousarray(h.state_vr, dtype=np.uint32)
+        self.fresh = all(g.fresh for g in handles)
+        if any(g.fresh for g in handles) and not self.fresh:
+            self.available = False  # mixed: let the Python loop initialise them
+        self.work = np.zeros(len(runs) * N)
+
+    def run(self, x, t, Q, t_base, dt, k0, k1, d0, logs):
+        """Intervals k0 .. k1-1 from (x, t) with directions Q (N, k); writes logs[k0:k0+n]. Returns
+        (n done, code: 0 ok / -1 non-finite / FMI status, x, t, Q)."""
+        k = Q.shape[1]
+        xs = np.ascontiguousarray(x, dtype=np.float64).copy()
+        q = np.ascontiguousarray(Q.T, dtype=np.float64).copy()  # column j contiguous
+        out = np.zeros((k1 - k0, k))
+        tt = ctypes.c_double(t)
+        done, which, run = ctypes.c_size_t(0), ctypes.c_int(0), ctypes.c_size_t(0)
+        h = self.handles[0]
+        code = self.loop(self.fns.ctypes.data, self.comps.ctypes.data, len(self.runs), 0 if h.tolerance is None else 1,
+                         0.0 if h.tolerance is None else h.tolerance, self.vr.ctypes.data, self.values.ctypes.data,
+                         self.np_, self.state_vr.ctypes.data, self.N, ctypes.byref(tt), t_base, dt, k0, k1, d0,
+                         1 if self.fresh else 0, xs.ctypes.data, q.ctypes.data, out.ctypes.data,
+                         self.work.ctypes.data, ctypes.byref(done), ctypes.byref(which), ctypes.byref(run))
+        n = int(done.value)
+        logs[k0:k0 + n] = out[:n]
+        for i, r in enumerate(self.runs):  # a failed interval has already called into runs 0 .. run
+            r.native_done(tt.value, n, touched=n > 0 or (code > 0 and i <= run.value))
+        self.fresh = self.fresh and n == 0 and code == 0
+        return n, int(code), xs, tt.value, q.T.copy()
 
 
 def floquet_spectrum(orbit, *, n_exponents: int | None = None, tol: float | None = None) -> LyapunovResult:

@@ -22,7 +22,7 @@ from pysweep.errors import InputError, PysweepError, UnknownNameError
 from pysweep.execution import ColumnStore, check_execution, run_columns
 from pysweep.provenance import file_sha256, package_versions
 from pysweep.sweep import run_column
-from pysweep.system import FMUSystem
+from pysweep.system import worker_system
 
 CLASSES = ("periodic", "quasi-periodic", "chaotic")
 FAILED = -1
@@ -38,26 +38,6 @@ def class_code(name) -> int:
     return CLASSES.index(name) if name in CLASSES else FAILED
 
 
-# FMU instances of this process, reused across the columns it runs; keyed by the FMU file's
-# content hash (a file replaced in place gets a new instance) and the instance settings. Each work
-# item configures the full parameter set, and every point re-initialises from a reset, so a column
-# never depends on what this process ran before.
-_SYSTEMS: dict = {}
-
-
-def _system(fmu: str, sha256: str, tolerance: float, interface=None, states=None) -> FMUSystem:
-    key = (sha256, tolerance, interface, None if states is None else tuple(states))
-    system = _SYSTEMS.get(key)
-    if system is None:
-        system = FMUSystem(fmu, tolerance=tolerance, interface=interface, states=states)
-        if system.file.sha256 != sha256:
-            system.close()
-            raise InputError(f"the FMU {fmu} changed while the chart ran", value=fmu,
-                             rule="one FMU file per chart", fix="re-run the chart")
-        _SYSTEMS[key] = system
-    return system
-
-
 def _failed_direction(n: int, message: str) -> dict:
     return dict(code=np.full(n, FAILED, np.int8), exponents=None, spread=None, amplitude=np.full(n, np.nan),
                 period=np.zeros(n, np.int16), status="failed", message=message)
@@ -68,7 +48,7 @@ def chart_column(item: dict) -> dict:
     whose FMU fails comes back with its points marked failed and the FMU's message."""
     n = len(item["F_values"])
     try:
-        system = _system(item["fmu"], item["fmu_sha256"], item["tolerance"], item.get("interface"),
+        system = worker_system(item["fmu"], item["fmu_sha256"], item["tolerance"], item.get("interface"),
                          item.get("states"))
         system.configure({**item["parameters"], item["omega_name"]: item["omega"]})
         col = run_column(system, np.asarray(item["F_values"]), item["omega"], parameter=item["parameter"],
@@ -105,6 +85,7 @@ class ChartResult:
             ``failure`` (direction, Omega): the message of a failed sweep ("" if none).
         store: the Zarr store path (or None).
         n_computed, n_resumed: columns computed in this call / found done in the store.
+        reused: True when an equivalent chart passed as ``reuse`` was returned.
         wall_time: seconds.
         success, status, message: success iff every column is done with no failed point.
     """
@@ -118,6 +99,7 @@ class ChartResult:
     status: int = 0
     message: str = "all columns computed"
     summary_: dict = field(default_factory=dict)
+    reused: bool = False  # an equivalent chart given in ``reuse``, returned as it was
 
     def unsafe(self, direction: str = "backward") -> np.ndarray:
         """(nΩ, nF) bool: quasi-periodic or chaotic."""
@@ -212,6 +194,15 @@ def _column_dataset(result: dict, omega: float, F_values, n_exp: int):
     return xr.Dataset(data, coords={"direction": list(DIRECTIONS), "Omega": [omega], "F": np.asarray(F_values, float)})
 
 
+def _equivalent(settings: dict, probe) -> str:
+    """The settings with the parameters that equal the FMU's own start values dropped, as a
+    canonical string: two charts with equal strings compute the same thing."""
+    starts = {n: probe.info.variables[n].start for n in settings.get("parameters", {}) if n in probe.info.variables}
+    params = {n: v for n, v in settings.get("parameters", {}).items()
+              if starts.get(n) is None or float(starts[n]) != float(v)}
+    return json.dumps({**settings, "parameters": params}, sort_keys=True)
+
+
 def _check_grid(name: str, values) -> np.ndarray:
     v = np.atleast_1d(np.asarray(values, float))
     if v.size == 0:
@@ -230,7 +221,7 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
                    n_lyapunov: int = 1000, lyapunov_tol: float | None = None, tolerance: float = 1e-8,
                    n_exponents: int | None = 2, lyapunov_method: str = "floquet", store=None, fresh: bool = False, workers: int | None = 1,
                    scheduler=None, progress: bool = False, extra_sweep: dict | None = None,
-                   interface: str | None = None, states=None) -> ChartResult:
+                   interface: str | None = None, states=None, reuse=()) -> ChartResult:
     """lyapunov_chart(fmu=None, *, model="nondimensional", omegas, F_values, parameters=None,
     parameter="F", omega_name="Omega", n_transient=300, n_periods=50, n_lyapunov=1000,
     lyapunov_tol=None, tolerance=1e-8, n_exponents=2, lyapunov_method="floquet", store=None,
@@ -257,6 +248,10 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
             Client (then the columns run there). Every mode gives the same arrays, and a chart does
             not depend on what ran before it in the process or worker.
         interface, states: as ``FMUSystem`` (default: its interface rule; the FMU's states).
+        reuse: charts already computed (ChartResults, e.g. Fig. 7's nominal chart in a study of
+            an absorber parameter): one made with the same FMU, grids and settings and the same
+            effective parameter values (a parameter set to the FMU's own value counts as unset)
+            is returned as it is instead of being computed again.
 
     A column whose FMU fails (e.g. a Discard at its first point) is kept with its points marked
     failed (classification -1); the message says where and why; the chart completes.
@@ -277,7 +272,7 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
     # validate names now, before any worker starts
     fmu_sha256 = file_sha256(fmu)
     states = None if states is None else list(states)
-    probe = _system(fmu, fmu_sha256, tolerance, interface, states)
+    probe = worker_system(fmu, fmu_sha256, tolerance, interface, states)
 
     for name in list(parameters) + [parameter, omega_name]:
         if name not in probe.parameter_names:
@@ -304,6 +299,12 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
                 "parameters": parameters, "parameter": parameter, "omega_name": omega_name,
                 "sweep": sweep_kw, "lyapunov": lyap, "tolerance": tolerance, "fmu_sha256": fmu_sha256,
                 "interface": probe.interface, "states": list(probe.state_names)}
+    same = _equivalent(settings, probe)
+    for chart in reuse or ():
+        stored = json.loads(chart.dataset.attrs.get("settings", "{}"))
+        if stored and chart.success and _equivalent(stored, probe) == same:
+            return ChartResult(chart.dataset, chart.store, 0, len(omegas), chart.wall_time, success=True,
+                               status=0, message=chart.message, reused=True)
     template = _template(omegas, F_values, n_exp)
     template.attrs.update({"versions": str(package_versions()), "fmu_path": fmu})
     check_execution(workers=workers, scheduler=scheduler)  # before the store is created or deleted

@@ -10,6 +10,7 @@ report); every verdict other than "yes" is explained, with the other mode's valu
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import time
@@ -20,6 +21,7 @@ import numpy as np
 
 from pysweep.build import build_fmu
 from pysweep.errors import InputError
+from pysweep.execution import worker_pool
 from pysweep.exposure import exposure_section
 from pysweep.hbm.frf import frf_analysis
 from pysweep.hbm.stability_chart import stability_chart
@@ -39,6 +41,9 @@ from pysweep.sweep import bifurcation, phase_portrait, sweeps_to_dataset
 from pysweep.system import FMUSystem
 
 OMEGA_BIF = 1.6903  # the paper's Ω for Figs. 4-6
+# Lyapunov spectra along the bifurcation diagrams, as in the charts: at points where shooting verified
+# an asymptotically stable periodic orbit its exact Floquet exponents, twin runs elsewhere
+LYAPUNOV_METHOD = "floquet"
 
 MODES = {
     "quick": dict(
@@ -161,6 +166,7 @@ class _Run:
     numbers: dict = field(default_factory=dict)
     checks: list = field(default_factory=list)
     sources: dict = field(default_factory=dict)  # section key -> "computed" / "loaded from store ..."
+    charts: dict = field(default_factory=dict)  # Lyapunov charts computed, reused by the studies when equal
 
     def figure(self, key, path, caption):
         self.figures.append(path)
@@ -202,6 +208,19 @@ def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: in
         if progress:
             print(f"[paper] {name}: {timings[name]} s", flush=True)
 
+    with worker_pool(workers) if workers != 1 else contextlib.nullcontext():  # one pool for all parts
+        _run_parts(run, parts, fmu, timed)
+    checks = [_explained(c, run, ref) for c in run.checks]
+    wall = time.perf_counter() - t_all
+    report, page = _write_report(run, checks, timings, wall, ref)
+    summary = {"mode": mode, "numbers": run.numbers, "checks": [c.as_dict() for c in checks], "timings_s": timings,
+               "sources": run.sources, "settings": run.s}
+    doc.write_atomic(run.out / "summary.json", json.dumps(summary, indent=1, default=float))
+    return PaperResult(run.out, report, page, tuple(run.figures), run.numbers, tuple(checks), wall, mode,
+                       timings=timings, sources=dict(run.sources))
+
+
+def _run_parts(run, parts, fmu, timed):
     if "frf" in parts:
         timed("fig2_frf", lambda: _fig2(fmu, run))
     if "stability" in parts:
@@ -217,14 +236,6 @@ def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: in
         timed("fig8_10_studies", lambda: _figs8_10(fmu, run))
     if "exposure" in parts:
         timed("exposure", lambda: _exposure(run))
-    checks = [_explained(c, run, ref) for c in run.checks]
-    wall = time.perf_counter() - t_all
-    report, page = _write_report(run, checks, timings, wall, ref)
-    summary = {"mode": mode, "numbers": run.numbers, "checks": [c.as_dict() for c in checks], "timings_s": timings,
-               "sources": run.sources, "settings": run.s}
-    doc.write_atomic(run.out / "summary.json", json.dumps(summary, indent=1, default=float))
-    return PaperResult(run.out, report, page, tuple(run.figures), run.numbers, tuple(checks), wall, mode,
-                       timings=timings, sources=dict(run.sources))
 
 
 def _exposure(run):
@@ -398,7 +409,8 @@ def _fig45(fmu, run):
                                       ("fig5", 8000.0, s["fig5_F"], s["fig5_lyap"])):
             system.set_parameters(Omega=OMEGA_BIF)
             res = bifurcation(system, np.linspace(0, F_max, n), "F", direction="both", omega=OMEGA_BIF,
-                              n_transient=s["transient"], n_periods=s["periods"], lyapunov={"n_periods": n_lyap})
+                              n_transient=s["transient"], n_periods=s["periods"], workers=run.workers,
+                              lyapunov={"n_periods": n_lyap, "method": LYAPUNOV_METHOD})
             jumps = {d: sweep_jumps(r) for d, r in res.items()}
             write_dataset(sweeps_to_dataset(res), out / "data" / f"{fig}_bifurcation.nc")
             path = plot_bifurcation(res, out / f"{fig}_bifurcation.{run.fmt}", jumps=jumps,
@@ -456,6 +468,8 @@ def _fig6(fmu, run):
 # -- Fig. 7: Lyapunov charts -------------------------------------------------------------------------
 def _source_of(chart) -> str:
     total = chart.n_computed + chart.n_resumed
+    if chart.reused:
+        return f"the Fig. 7 chart (the same parameter values and settings), reused ({total} columns)"
     if chart.n_resumed and not chart.n_computed:
         return f"loaded from the store {chart.store.name} (all {total} columns; nothing recomputed)"
     if chart.n_resumed:
@@ -477,6 +491,7 @@ def _fig7(fmu, run):
     run.figure("fig7", path, "Fig. 7: class of every (Ω, F) cell after the forward (left) and backward (right) sweeps "
                "in F; black line: the onset (lowest unsafe F of each Ω).")
     run.sources["fig7"] = _source_of(chart)
+    run.charts["fig7"] = chart
     summ = chart.summary()
     run.numbers["fig7"] = {d: {k: summ[d][k] for k in ("unsafe_area", "unsafe_cells", "min_onset_F")}
                            for d in ("forward", "backward")}
@@ -511,7 +526,9 @@ def _figs8_10(fmu, run):
                                  n_transient=s["chart_transient"], n_periods=s["chart_periods"],
                                  n_lyapunov=s["chart_lyap"], workers=run.workers, store_dir=out / "data" / "stores",
                                  out_dir=out, figure_format=run.fmt, progress=run.progress, fresh=run.fresh,
-                                 bifurcation_lyapunov={"n_periods": s["study_bif_lyap"], "n_exponents": 2})
+                                 bifurcation_lyapunov={"n_periods": s["study_bif_lyap"], "n_exponents": 2,
+                                                       "method": LYAPUNOV_METHOD},
+                                 reuse=tuple(run.charts.values()))
         for k, f in enumerate(study.figures):
             run.figure(fig, f, f"Fig. {fig[3:]} (i): unsafe cells of each {name} value (backward sweeps)" if k == 0 else
                        f"Fig. {fig[3:]}: bifurcation diagram at Ω = {om} for {name} = {values[k - 1]:g}, λ1 and λ2 below")

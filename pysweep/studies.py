@@ -81,7 +81,7 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
                      store_dir=None, out_dir=None, figure_format: str = "png", progress: bool = False,
                      direction: str = "backward", jump_settings: dict | None = None,
                      bifurcation_lyapunov: dict | None = None, interface: str | None = None,
-                     states=None) -> StudyResult:
+                     states=None, reuse=()) -> StudyResult:
     """parametric_study(parameter, values, *, fmu=None, model="nondimensional", omegas, F_values,
     parameters=None, bifurcation_omega=None, bifurcation_F=None, n_transient=300, n_periods=50,
     n_lyapunov=1000, tolerance=1e-8, workers=1, scheduler=None, fresh=False, store_dir=None,
@@ -92,7 +92,9 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
     (``pysweep.jumps.detect_jumps`` rule, ``jump_settings``) for each value, with the Lyapunov
     spectrum along it when ``bifurcation_lyapunov`` (keywords of ``lyapunov_spectrum``); a table of unsafe
     area and onset F (``direction`` sweeps, the paper's choice: backward). ``interface`` and
-    ``states`` as ``FMUSystem``.
+    ``states`` as ``FMUSystem``. ``workers`` run the chart columns and the bifurcation diagrams'
+    twin-run spectra. ``reuse``: charts already computed (``lyapunov_chart``'s ``reuse``: e.g. the
+    nominal chart, equal to the chart of a value that is the FMU's own).
     """
 
     if parameter in ("F", "Omega"):
@@ -114,7 +116,8 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
                                    n_transient=n_transient, n_periods=n_periods, n_lyapunov=n_lyapunov,
                                    tolerance=tolerance, n_exponents=n_exponents, lyapunov_method=lyapunov_method,
                                    store=store, fresh=fresh, workers=workers,
-                                   scheduler=scheduler, progress=progress, interface=interface, states=states)
+                                   scheduler=scheduler, progress=progress, interface=interface, states=states,
+                                   reuse=reuse)
     if bifurcation_omega is not None:
 
         grid = np.linspace(0, 500, 251) if bifurcation_F is None else np.asarray(bifurcation_F, float)
@@ -123,7 +126,7 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
                 system.configure({**parameters, parameter: v, "Omega": bifurcation_omega})
                 bifs[v] = bifurcation(system, grid, "F", direction="both", omega=bifurcation_omega,
                                       n_transient=n_transient, n_periods=n_periods, progress=progress,
-                                      lyapunov=bifurcation_lyapunov)
+                                      lyapunov=bifurcation_lyapunov, workers=workers if scheduler is None else 1)
                 jumps[v] = {d: sweep_jumps(r, **(jump_settings or {})) for d, r in bifs[v].items()}
     if out_dir is not None:
 

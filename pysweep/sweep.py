@@ -14,6 +14,7 @@ previous run's ``end_state`` reproduces the single run bit for bit (every point 
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import time
@@ -21,12 +22,13 @@ import time
 import numpy as np
 import xarray as xr
 
-from pysweep.errors import FMICallError, InputError, UnknownNameError
+from pysweep.errors import FMICallError, InputError, PysweepError, UnknownNameError
+from pysweep.execution import check_execution, run_columns
 from pysweep.lyapunov import TwinRuns, floquet_spectrum, lyapunov_spectrum
 from pysweep.periodic import DEFAULT_PERIOD_ATOL, DEFAULT_PERIOD_GATE, DEFAULT_PERIOD_RTOL, PERIOD_CHECKS, stroboscopic_period
 from pysweep.results import PhaseResult, SweepResult, write_dataset
 from pysweep.sampling import find_extrema
-from pysweep.system import FMUSystem
+from pysweep.system import FMUSystem, worker_system
 
 FREQUENCY_NAMES = ("Omega", "omega")
 DEFAULT_N_TRANSIENT = 300
@@ -84,6 +86,77 @@ def _check_values(values):
     return v
 
 
+def point_spectrum(item: dict) -> dict:
+    """The twin-run spectrum of one sweep point (module-level: it is sent to worker processes):
+    ``lyapunov_spectrum`` from the point's transient state with the point's parameters, exactly
+    as the serial sweep computes it. A failure comes back as data."""
+    try:
+        system = worker_system(item["fmu"], item["fmu_sha256"], item["tolerance"], item["interface"],
+                               item["states"])
+        system.configure(item["parameters"], item["start_values"])
+        key = (id(system), item["n_twins"])
+        twins = _WORKER_TWINS.get(key)
+        if twins is None:
+            twins = _WORKER_TWINS[key] = TwinRuns(system, n_twins=item["n_twins"])
+        res = lyapunov_spectrum(twins, state=np.asarray(item["state"]), n_transient=0, omega=item["omega"],
+                                period=item["period"], **item["kw"])
+    except PysweepError as exc:
+        return {"exponents": None, "spread": None, "classification": "failed", "message": str(exc).splitlines()[0]}
+    return {"exponents": res.exponents, "spread": res.spread, "classification": res.classification,
+            "message": res.message}
+
+
+_WORKER_TWINS: dict = {}  # this process's TwinRuns per worker system and twin count
+
+
+class _DeferredSpectra:
+    """Twin-run spectra of sweep points collected while the sweeps run and computed afterwards on
+    ``workers`` processes (``pysweep.execution.run_columns``): a sweep hands its state from point
+    to point, but each point's spectrum starts from that point's transient state and depends on
+    nothing else, so the spectra are independent work items. Results equal the serial sweep's."""
+
+    def __init__(self, system: FMUSystem, workers):
+        self.system, self.workers = system, workers
+        self.items: list = []
+
+    def add(self, key, state, omega, period, kw) -> None:
+        s = self.system
+        self.items.append((len(self.items), dict(
+            key=key, fmu=str(s.fmu_path), fmu_sha256=s.file.sha256, tolerance=s.tolerance, interface=s.interface,
+            states=list(s.state_names), parameters=dict(s.parameters), start_values=s.start_values,
+            n_twins=kw.get("n_exponents"), state=np.asarray(state, float).tolist(), omega=omega, period=period,
+            kw=kw)))
+
+    def run(self, progress: bool = False) -> dict:
+        out = {}
+        keys = {i: item["key"] for i, item in self.items}
+        run_columns(point_spectrum, self.items, workers=self.workers, progress=progress,
+                    description="Lyapunov spectra", on_result=lambda i, value: out.__setitem__(keys[i], value))
+        return out
+
+
+def _fill_spectra(results: dict, computed: dict) -> dict:
+    """The sweeps with the deferred spectra written in (``computed``: (direction, index) -> result)."""
+    out = {}
+    for d, r in results.items():
+        exps, spread = r.exponents, r.lyapunov_spread
+        cls = None if r.lyapunov_class is None else r.lyapunov_class.astype(object)
+        for (dd, i), res in computed.items():
+            if dd != d:
+                continue
+            if exps is None and res["exponents"] is not None:
+                m = len(res["exponents"])
+                exps, spread = np.full((len(r.values), m), np.nan), np.full((len(r.values), m), np.nan)
+                cls = np.full(len(r.values), "", dtype=object)
+            if res["exponents"] is not None and exps is not None and len(res["exponents"]) == exps.shape[1]:
+                exps[i], spread[i] = res["exponents"], res["spread"]
+            if cls is not None:
+                cls[i] = res["classification"]
+        out[d] = dataclasses.replace(r, exponents=exps, lyapunov_spread=spread,
+                                     lyapunov_class=None if cls is None else cls.astype(str))
+    return out
+
+
 def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "forward",
           omega: float | None = None, omega_name: str | None = None, period: float | None = None,
           t_transient: float | None = None, n_transient: int = DEFAULT_N_TRANSIENT,
@@ -93,7 +166,7 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
           period_atol: float = DEFAULT_PERIOD_ATOL, period_check: str = "floquet",
           period_gate: float = DEFAULT_PERIOD_GATE, lyapunov: dict | None = None,
           checkpoint=None, checkpoint_every: float = 10.0, progress: bool = False,
-          on_point=None) -> SweepResult:
+          on_point=None, _deferred: _DeferredSpectra | None = None) -> SweepResult:
     """sweep(system, values, parameter="F", *, direction="forward", omega=None, omega_name=None,
     period=None, t_transient=None, n_transient=300, n_periods=100, samples_per_period=16,
     coordinates=None, initial_state=None, max_extrema=None, max_period=16, period_rtol=1e-3,
@@ -182,7 +255,7 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
     lyap = None
     if lyapunov is not None:
 
-        twins = TwinRuns(system, n_twins=lyapunov.get("n_exponents"))
+        twins = None if _deferred is not None else TwinRuns(system, n_twins=lyapunov.get("n_exponents"))
         lyap = dict(exponents=None, spread=None, cls=np.full(n, "", dtype=object))
     buf = np.empty((n_periods * m + 1, 2 * N))
     steps0 = system.n_steps
@@ -265,16 +338,21 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
                 method = kw.pop("method", "twin")
                 if method == "floquet" and orbit is not None and orbit.stable:
                     res = floquet_spectrum(orbit, n_exponents=kw.get("n_exponents"), tol=kw.get("tol"))
+                elif _deferred is not None:  # computed after the sweeps, on worker processes
+                    _deferred.add((direction, i), arrays["transient_state"][i], None if period else 2 * math.pi / T,
+                                  period, kw)
+                    res = None
                 else:
                     res = lyapunov_spectrum(twins, state=arrays["transient_state"][i], n_transient=0,
                                             omega=None if period else 2 * math.pi / T,
                                             period=period, **kw)
-                if lyap["exponents"] is None:
-                    lyap["exponents"] = np.full((n, res.exponents.size), np.nan)
-                    lyap["spread"] = np.full((n, res.exponents.size), np.nan)
-                lyap["exponents"][i] = res.exponents
-                lyap["spread"][i] = res.spread
-                lyap["cls"][i] = res.classification
+                if res is not None:
+                    if lyap["exponents"] is None:
+                        lyap["exponents"] = np.full((n, res.exponents.size), np.nan)
+                        lyap["spread"] = np.full((n, res.exponents.size), np.nan)
+                    lyap["exponents"][i] = res.exponents
+                    lyap["spread"][i] = res.spread
+                    lyap["cls"][i] = res.classification
             arrays["done"][i] = True
             arrays["wall_time"][i] = time.perf_counter() - t_start
             if bar is not None:
@@ -315,32 +393,44 @@ sweep = _leaves_parameters_as_found(_sweep)
 
 
 def bifurcation(system: FMUSystem, values, parameter: str = "F", *, direction: str = "both",
-                checkpoint=None, **kwargs) -> dict[str, SweepResult]:
-    """bifurcation(system, values, parameter="F", *, direction="both", checkpoint=None, **kwargs)
-    -> {"forward": SweepResult, "backward": SweepResult}
+                checkpoint=None, workers: int | None = 1, **kwargs) -> dict[str, SweepResult]:
+    """bifurcation(system, values, parameter="F", *, direction="both", checkpoint=None, workers=1,
+    **kwargs) -> {"forward": SweepResult, "backward": SweepResult}
 
     Forward and/or backward sweeps (``sweep`` keywords). With "both", the backward sweep starts
     from the forward sweep's end state and covers the same grid reversed. ``checkpoint`` paths get
     the direction inserted before the suffix when both are run (``out.forward.nc``).
+    ``workers``: with ``lyapunov``, the twin-run spectra of the points run on this many local
+    processes after the sweeps (1 = inline, serial; None = one per CPU); the sweeps themselves
+    hand their state on and stay serial. The results are the same either way.
     """
     from pathlib import Path
 
     if direction not in ("forward", "backward", "both"):
         raise InputError(f"direction {direction!r} is not forward, backward or both", value=direction,
                          rule="forward | backward | both", fix="--direction both")
+    check_execution(workers=workers)
+    deferred = _DeferredSpectra(system, workers) if workers != 1 and kwargs.get("lyapunov") is not None else None
     dirs = ("forward", "backward") if direction == "both" else (direction,)
     out: dict[str, SweepResult] = {}
+    paths = {}
     for d in dirs:
         cp = checkpoint
         if checkpoint is not None and len(dirs) > 1:
             p = Path(checkpoint)
             cp = p.with_name(f"{p.stem}.{d}{p.suffix}")
+        paths[d] = cp
         kw = dict(kwargs)
         if d == "backward" and "forward" in out:
             if not out["forward"].success:
                 break
             kw["initial_state"] = out["forward"].end_state
-        out[d] = sweep(system, values, parameter, direction=d, checkpoint=cp, **kw)
+        out[d] = sweep(system, values, parameter, direction=d, checkpoint=cp, _deferred=deferred, **kw)
+    if deferred is not None and deferred.items:
+        out = _fill_spectra(out, deferred.run(progress=bool(kwargs.get("progress"))))
+        for d, r in out.items():
+            if paths.get(d) is not None:
+                write_dataset(r.to_dataset(), paths[d])
     return out
 
 

@@ -76,6 +76,24 @@ class Snapshot:
     serialized: bytes | None = None
 
 
+@dataclass(frozen=True)
+class ReinitHandles:
+    """C-level handles of one co-simulation instance (``FMUSystem.reinit_handles``): the addresses
+    of fmi2Reset, SetupExperiment, SetReal, Enter/ExitInitializationMode, DoStep, GetReal; the
+    component; the value references ``vr`` and ``values`` that ``reinit`` sets (``n_parameters``
+    parameters and start values, then the N states); ``state_vr``; the tolerance (None: not
+    defined); ``fresh``: instantiated and not yet initialised (no reset before its first use)."""
+
+    functions: tuple
+    component: int
+    vr: np.ndarray
+    values: np.ndarray
+    n_parameters: int
+    state_vr: np.ndarray
+    tolerance: float | None
+    fresh: bool
+
+
 class FMUSystem:
     """FMUSystem(fmu, *, parameters=None, tolerance=1e-8, states=None, interface=None,
     instance_name=None)
@@ -251,6 +269,11 @@ class FMUSystem:
         effective at the next ``reinit``. Errors as ``configure``."""
         self.parameters = {**self.parameters, **self._checked(values)}
 
+    @property
+    def start_values(self) -> dict:
+        """The start values given to ``configure`` (other than parameters and states), a copy."""
+        return dict(self._starts)
+
     def parameter_value(self, name: str) -> float:
         """The value a parameter has at the next ``reinit`` (set value, else the FMU's start)."""
         if name in self.parameters:
@@ -275,13 +298,7 @@ class FMUSystem:
             if not np.isfinite(x).all():
                 raise InputError("state contains non-finite values", value=x.tolist(),
                                  rule="finite state", fix="the run diverged; check the parameters")
-        items = tuple(self.parameters.items()) + tuple(self._starts.items())
-        if items != self._pkey:  # rebuild the value-reference/value arrays only when they change
-            self._pkey = items
-            self._np = len(items)
-            vrs = [self.info.variables[n].vr for n, _ in items]
-            self._pvr = np.array(vrs + self.state_vr.tolist(), dtype=np.uint32)
-            self._pval = np.array([v for _, v in items] + [0.0] * self.n_states, dtype=float)
+        self._reinit_arrays()
         n_set = self._np
         if x is not None and not self._me:  # co-simulation: states are set as start values
             self._pval[n_set:] = x
@@ -304,6 +321,39 @@ class FMUSystem:
             else:
                 self._x[self._perm] = x
         self.n_reinits += 1
+
+    def _reinit_arrays(self) -> None:
+        """The value references and values ``reinit`` sets: parameters and start values, then N
+        slots for the state (co-simulation sets it with them)."""
+        items = tuple(self.parameters.items()) + tuple(self._starts.items())
+        if items != self._pkey:  # rebuild the value-reference/value arrays only when they change
+            self._pkey = items
+            self._np = len(items)
+            vrs = [self.info.variables[n].vr for n, _ in items]
+            self._pvr = np.array(vrs + self.state_vr.tolist(), dtype=np.uint32)
+            self._pval = np.array([v for _, v in items] + [0.0] * self.n_states, dtype=float)
+
+    def reinit_handles(self) -> ReinitHandles | None:
+        """What a compiled loop needs to ``reinit`` / ``advance`` / read ``state`` of this instance
+        with the same FMI calls and arguments (``pysweep.fmi.native.twin_loop``); None where there
+        is no such path (model exchange, FMI 3.0). ``native_done`` must follow such a loop."""
+        fns = getattr(self._inst, "raw_reinit_step_read", None)
+        if self._me or fns is None:
+            return None
+        self._reinit_arrays()
+        return ReinitHandles(functions=tuple(native_address(f) for f in fns), component=self._inst.c,
+                             vr=self._pvr, values=self._pval.copy(), n_parameters=self._np,
+                             state_vr=self.state_vr, tolerance=self.tolerance, fresh=self._fresh)
+
+    def native_done(self, t: float, n_intervals: int, touched: bool = True) -> None:
+        """Book-keeping after a compiled loop ran ``n_intervals`` reinit + step intervals on this
+        instance, ending at ``t`` (as if ``reinit`` and ``advance_to`` had run in Python);
+        ``touched``: the loop called into the instance (then the next ``reinit`` resets it)."""
+        if touched:
+            self._fresh = False
+        self.t = float(t)
+        self.n_steps += n_intervals
+        self.n_reinits += n_intervals
 
     def set_state(self, state, t: float | None = None) -> None:
         """set_state(state, t=None): ``reinit(state, t)`` at the current time unless ``t`` given."""
@@ -553,3 +603,29 @@ def open_system(fmu=None, *, model: str | None = None, parameters: dict | None =
     if fmu is None:
         fmu = build_fmu(model or "nondimensional").path
     return FMUSystem(fmu, parameters=parameters, tolerance=tolerance, interface=interface, states=states)
+
+
+# FMU instances of this process, reused across the columns it runs; keyed by the FMU file's
+# content hash (a file replaced in place gets a new instance) and the instance settings. Each work
+# item configures the full parameter set, and every point re-initialises from a reset, so a column
+# never depends on what this process ran before.
+_WORKER_SYSTEMS: dict = {}
+
+
+def worker_system(fmu: str, sha256: str, tolerance: float, interface=None, states=None) -> FMUSystem:
+    """worker_system(fmu, sha256, tolerance, interface=None, states=None) -> FMUSystem
+
+    This process's instance of ``fmu`` for work items (chart columns, sweep points) sent to
+    workers, made once and reused; refused if the file's content is no longer ``sha256``. Each
+    item configures the full parameter set and every run re-initialises from a reset, so an item
+    never depends on what ran before it in the process."""
+    key = (sha256, tolerance, interface, None if states is None else tuple(states))
+    system = _WORKER_SYSTEMS.get(key)
+    if system is None:
+        system = FMUSystem(fmu, tolerance=tolerance, interface=interface, states=states)
+        if system.file.sha256 != sha256:
+            system.close()
+            raise InputError(f"the FMU {fmu} changed while the analysis ran", value=fmu,
+                             rule="one FMU file per analysis", fix="re-run it")
+        _WORKER_SYSTEMS[key] = system
+    return system

@@ -175,3 +175,60 @@ def test_one_sigint_stops_every_worker_keeps_finished_columns_and_exits_130(fmus
     assert 1 <= done.sum() < 4, done  # interrupted half-way, finished columns kept
     classes = xr.open_zarr(store, mask_and_scale=False)["classification"].values
     assert (classes[:, done] >= 0).all()
+
+
+def _worker_pid(item):
+    time.sleep(0.05)
+    return os.getpid()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_worker_pool_block_reuses_one_pool_and_stops_it():
+    from pysweep.execution import run_columns, worker_pool
+
+    seen = []
+    with worker_pool(2):
+        for _ in range(3):
+            got = {}
+            run_columns(_worker_pid, [(i, i) for i in range(6)], workers=2, on_result=got.__setitem__)
+            seen.append(set(got.values()))
+        other = {}  # another worker count gets a pool of its own
+        run_columns(_worker_pid, [(i, i) for i in range(3)], workers=3, on_result=other.__setitem__)
+    pids = set().union(*seen)
+    assert len(pids) <= 2 and os.getpid() not in pids  # one pool of two workers served all three calls
+    assert not pids & set(other.values())
+    deadline = time.time() + 10
+    while any(_alive(p) for p in pids | set(other.values())) and time.time() < deadline:
+        time.sleep(0.1)
+    assert not any(_alive(p) for p in pids | set(other.values()))  # stopped with the block
+    after = {}
+    run_columns(_worker_pid, [(i, i) for i in range(4)], workers=2, on_result=after.__setitem__)
+    assert not set(after.values()) & pids  # outside the block each call has its own pool again
+
+
+def test_worker_pool_refuses_bad_counts():
+    from pysweep.execution import worker_pool
+
+    with pytest.raises(InputError, match="workers"):
+        with worker_pool(0):
+            pass
+
+
+def test_charts_in_a_worker_pool_block_equal_separate_pools(fmus, serial):
+    from pysweep.execution import worker_pool
+
+    with worker_pool(2):
+        a = lyapunov_chart(fmus["nondimensional"], **SMALL, workers=2)
+        b = lyapunov_chart(fmus["nondimensional"], **SMALL, parameters={"krnl2": 2.7e-8}, workers=2)
+        c = lyapunov_chart(fmus["nondimensional"], **SMALL, workers=2)
+    _assert_identical(_arrays(a.dataset), _arrays(serial.dataset))
+    _assert_identical(_arrays(c.dataset), _arrays(serial.dataset))
+    alone = lyapunov_chart(fmus["nondimensional"], **SMALL, parameters={"krnl2": 2.7e-8})
+    _assert_identical(_arrays(b.dataset), _arrays(alone.dataset))

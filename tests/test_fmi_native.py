@@ -39,3 +39,69 @@ def test_native_and_python_loops_are_bit_identical(fmus, parameters, monkeypatch
     assert np.array_equal(a, b) and ta == tb and ea == eb
     if parameters.get("zeta1", 0) < 0:
         assert ea is not None and ta < times[-1]  # the diverging run fails at the same point
+
+
+# -- the compiled twin-run (Benettin) loop: the same FMI calls per interval, QR by Gram–Schmidt -----
+def _spectrum(fmu, parameters, native: bool, monkeypatch, n_exponents=2, n_periods=300, n_transient=200):
+    from pysweep.lyapunov import lyapunov_spectrum
+
+    if not native:
+        monkeypatch.setenv("PYSWEEP_NO_NATIVE", "1")
+    with FMUSystem(fmu, parameters=parameters) as s:
+        s.reinit(None, 0.0)
+        s.advance_to(n_transient * 2 * np.pi / parameters.get("Omega", 1.6903), max_step=1000.0)
+        x = s.state
+        res = lyapunov_spectrum(s, state=x, n_transient=0, n_periods=n_periods, n_exponents=n_exponents)
+    monkeypatch.delenv("PYSWEEP_NO_NATIVE", raising=False)
+    return res
+
+
+def test_twin_loop_is_available_here():
+    from pysweep.fmi.native import twin_loop
+
+    assert twin_loop() is not None
+
+
+@pytest.mark.parametrize("F, cls", [(100.0, "periodic"), (300.0, "quasi-periodic")])
+@pytest.mark.parametrize("n_exponents", [2, None])
+def test_twin_loop_equals_the_python_loop(fmus, F, cls, n_exponents, monkeypatch):
+    p = {"F": F, "Omega": 1.6903}
+    a = _spectrum(fmus["nondimensional"], p, True, monkeypatch, n_exponents)
+    b = _spectrum(fmus["nondimensional"], p, False, monkeypatch, n_exponents)
+    assert a.classification == b.classification == cls
+    # the same integration, QR by Gram–Schmidt instead of Householder: equal to rounding, far inside
+    # the convergence spread (~1e-4 here)
+    assert np.max(np.abs(a.exponents - b.exponents)) < 1e-9
+    assert np.max(np.abs(a.history - b.history)) < 1e-9
+    assert (a.n_steps, a.n_reinits, a.n_intervals, a.status) == (b.n_steps, b.n_reinits, b.n_intervals, b.status)
+
+
+def test_twin_loop_on_a_chaotic_point_agrees_within_the_spread(fmus, monkeypatch):
+    p = {"F": 7900.0, "Omega": 1.6903}
+    a = _spectrum(fmus["nondimensional"], p, True, monkeypatch, None, 500)
+    b = _spectrum(fmus["nondimensional"], p, False, monkeypatch, None, 500)
+    assert a.classification == b.classification == "chaotic"
+    assert np.all(np.abs(a.exponents - b.exponents) <= np.maximum(a.spread, b.spread) + 1e-12)
+
+
+def test_twin_loop_failure_is_the_python_loop_failure(fmus, monkeypatch):
+    # negative damping: the runs grow until the FMU's solver gives up; the compiled loop hands the
+    # failing interval to the Python loop, so the status, message and intervals done are the same
+    p = {"F": 300.0, "Omega": 1.6903, "zeta1": -0.5}
+    a = _spectrum(fmus["nondimensional"], p, True, monkeypatch, 2, 3000, n_transient=1)
+    b = _spectrum(fmus["nondimensional"], p, False, monkeypatch, 2, 3000, n_transient=1)
+    assert not a.success and a.status == b.status == "failed"
+    assert a.message == b.message and a.n_intervals == b.n_intervals
+    assert a.n_steps == b.n_steps and a.n_reinits == b.n_reinits
+
+
+def test_twin_loop_leaves_the_instances_usable(fmus):
+    from pysweep.lyapunov import TwinRuns, lyapunov_spectrum
+
+    with FMUSystem(fmus["nondimensional"], parameters={"F": 100.0, "Omega": 1.6903}) as s:
+        twins = TwinRuns(s, n_twins=2)
+        first = lyapunov_spectrum(twins, state=s.default_state, n_transient=50, n_periods=100, n_exponents=2)
+        again = lyapunov_spectrum(twins, state=s.default_state, n_transient=50, n_periods=100, n_exponents=2)
+        fresh = lyapunov_spectrum(s, state=s.default_state, n_transient=50, n_periods=100, n_exponents=2)
+        twins.close()
+    assert np.array_equal(first.exponents, again.exponents) and np.array_equal(first.exponents, fresh.exponents)

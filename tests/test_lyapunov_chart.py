@@ -156,3 +156,18 @@ def test_failed_points_do_not_depend_on_the_number_of_workers(fmus):
     for k in FIELDS:
         np.testing.assert_array_equal(one.dataset[k].values, two.dataset[k].values, err_msg=k)
         np.testing.assert_array_equal(one.dataset[k].values[:, 1:], alone.dataset[k].values, err_msg=k)
+
+
+def test_an_equivalent_chart_is_reused_and_equals_a_computed_one(fmus):
+    nominal = lyapunov_chart(fmus["nondimensional"], **SMALL)
+    # krnl2 = 1.9e-8 is the FMU's own value: the same chart
+    same = lyapunov_chart(fmus["nondimensional"], **SMALL, parameters={"krnl2": 1.9e-8}, reuse=(nominal,))
+    assert same.reused and same.n_computed == 0
+    computed = lyapunov_chart(fmus["nondimensional"], **SMALL, parameters={"krnl2": 1.9e-8})
+    assert not computed.reused and computed.n_computed == len(SMALL["omegas"])
+    for f in FIELDS:
+        np.testing.assert_array_equal(same.dataset[f].values, computed.dataset[f].values, err_msg=f)
+    other = lyapunov_chart(fmus["nondimensional"], **SMALL, parameters={"krnl2": 2.7e-8}, reuse=(nominal,))
+    assert not other.reused and other.n_computed == len(SMALL["omegas"])
+    longer = lyapunov_chart(fmus["nondimensional"], **{**SMALL, "n_lyapunov": 120}, reuse=(nominal,))
+    assert not longer.reused  # other settings: computed

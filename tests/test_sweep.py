@@ -376,3 +376,36 @@ def test_sweep_leaves_the_callers_parameters_as_found(nvai):
     sweep(nvai, [10.0, 20.0], omega=1.6903, n_transient=5, n_periods=2)
     assert nvai.parameters == {"zeta1": 0.04}
     nvai.configure({})
+
+
+def test_spectra_on_workers_equal_the_serial_sweep(nvai, tmp_path):
+    # the twin-run spectra of a sweep's points run on worker processes after the sweeps; the
+    # arrays equal the inline serial computation bit for bit, also in the checkpoint written
+    F = np.linspace(150, 400, 8)  # periodic, quasi-periodic and chaotic points
+    lyap = {"n_periods": 100, "n_exponents": 2}
+    serial = bifurcation(nvai, F, omega=OMEGA, lyapunov=lyap, **FAST)
+    cp = tmp_path / "b.nc"
+    par = bifurcation(nvai, F, omega=OMEGA, lyapunov=lyap, workers=2, checkpoint=cp, **FAST)
+    for d in ("forward", "backward"):
+        a, b = serial[d], par[d]
+        np.testing.assert_array_equal(a.exponents, b.exponents)
+        np.testing.assert_array_equal(a.lyapunov_spread, b.lyapunov_spread)
+        assert list(a.lyapunov_class) == list(b.lyapunov_class)
+        np.testing.assert_array_equal(a.amplitude, b.amplitude)
+        with xr.open_dataset(tmp_path / f"b.{d}.nc") as ds:
+            np.testing.assert_array_equal(ds["exponents"].values, a.exponents)
+    assert {"periodic", "quasi-periodic"} <= set(serial["forward"].lyapunov_class)
+
+
+def test_spectra_on_workers_with_the_floquet_shortcut(nvai):
+    F = np.linspace(100, 300, 5)
+    lyap = {"n_periods": 100, "n_exponents": 2, "method": "floquet"}
+    serial = bifurcation(nvai, F, omega=OMEGA, lyapunov=lyap, direction="forward", **FAST)["forward"]
+    par = bifurcation(nvai, F, omega=OMEGA, lyapunov=lyap, direction="forward", workers=2, **FAST)["forward"]
+    np.testing.assert_array_equal(serial.exponents, par.exponents)
+    assert list(serial.lyapunov_class) == list(par.lyapunov_class)
+
+
+def test_bad_workers_are_refused_before_sweeping(nvai):
+    with pytest.raises(InputError, match="workers"):
+        bifurcation(nvai, [1.0, 2.0], omega=OMEGA, lyapunov={"n_periods": 10}, workers=0, **FAST)

@@ -189,6 +189,7 @@ class FMI2Instance(_Base):
         self.get_reals = lambda vr, n, out: getreal(c, vr, n, out)
         self.set_reals = lambda vr, n, val: setreal(c, vr, n, val)
         self.raw_get_reals = getreal
+        self.raw_reinit_step_read = None
         if self.me:
             settime = _proto(dll, "fmi2SetTime", _vp, _dbl)
             setx = _proto(dll, "fmi2SetContinuousStates", _vp, _vp, _sz)
@@ -207,6 +208,8 @@ class FMI2Instance(_Base):
             dostep = _proto(dll, "fmi2DoStep", _vp, _dbl, _dbl, _int)
             self.raw_do_step = dostep
             self.do_step = lambda t, h: dostep(c, t, h, 1)
+            # reinit + step + read, in the order of FMUSystem.reinit/advance/state (pysweep.fmi.native)
+            self.raw_reinit_step_read = (self._reset, self._setup, setreal, self._enter, self._exit, dostep, getreal)
 
     def reset(self) -> None:
         self.last_message = ""
@@ -272,6 +275,7 @@ class FMI3Instance(_Base):
         self.set_reals = lambda vr, n, val: setf(c, vr, n, val, n)
         self.raw_get_reals = None
         self.raw_do_step = None
+        self.raw_reinit_step_read = None
         if self.me:
             settime = _proto(dll, "fmi3SetTime", _vp, _dbl)
             setx = _proto(dll, "fmi3SetContinuousStates", _vp, _vp, _sz)

@@ -1,16 +1,26 @@
-"""Issue 5 benchmark: the Lyapunov chart (Fig. 7), both directions, 300 transient + 1000 exponent
-periods per point (the paper's settings), run with 1 and with 2 local worker processes in one run.
+"""Benchmark: the Lyapunov chart (Fig. 7), both directions, 300 transient + 50 recorded + 1000
+exponent periods per point (the paper's settings), on 2 worker processes, in one run:
 
-By default it times a sample of the 60 x 50 chart (--columns Ω columns of the full grid, all 50
-F values each) and extrapolates the full chart's wall time; --full runs the whole 60 x 50 chart
-with 2 workers. Also prints the per-point cost against a plain sweep point (300 + 50 periods, no
-Lyapunov spectrum) measured in the same run.
+1. fast path: the compiled twin-run loop (``pysweep.fmi.native``), Floquet exponents at verified
+   periodic points (``lyapunov_method="floquet"``, the default);
+2. reference path: the same chart with every loop driven from Python (``PYSWEEP_NO_NATIVE=1``);
+3. per-point SciPy baseline: ``solve_ivp`` (DOP853, rtol = atol = 1e-8) on the Python right-hand
+   side of the model (``tests.oracles``): 350 periods of trajectory per point and, at unsafe
+   points, 1000 periods of the variational equations (two exponents); timed on one point and
+   extrapolated with the chart's share of unsafe points.
 
-Run: .venv/bin/python benchmarks/bench_chart.py [--columns 4] [--full]
+By default it times ``--columns`` Ω columns of the 60 x 50 grid (all 50 F values each) and
+extrapolates to the full chart; ``--full`` runs the whole 60 x 50 chart on both paths (issue 14
+goal: ≤ 100 s for the fast path on 2 workers).
+
+Run: PYTHONPATH=. .venv/bin/python benchmarks/bench_chart.py [--columns 6] [--full]
 """
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -22,57 +32,73 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 SETTINGS = dict(n_transient=300, n_periods=50, n_lyapunov=1000)
 
 
+def _chart(fmu, omegas, F, native: bool):
+    from pysweep.lyapunov_chart import lyapunov_chart
+
+    if not native:
+        os.environ["PYSWEEP_NO_NATIVE"] = "1"
+    try:
+        t0 = time.perf_counter()
+        chart = lyapunov_chart(fmu, omegas=omegas, F_values=F, workers=2, **SETTINGS)
+        return time.perf_counter() - t0, chart
+    finally:
+        os.environ.pop("PYSWEEP_NO_NATIVE", None)
+
+
+def scipy_point(F, omega, unsafe: bool) -> float:
+    """Seconds for one chart point by SciPy: transient + recording, and the spectrum if unsafe."""
+    from scipy.integrate import solve_ivp
+
+    from benchmarks.bench_lyapunov import scipy_spectrum
+    from tests.oracles import NOMINAL, nvai_rhs
+
+    p = dict(NOMINAL, F=F, Omega=omega)
+    T = 2 * math.pi / omega
+    t0 = time.perf_counter()
+    sol = solve_ivp(lambda t, y: nvai_rhs(t, y, p), (0, 350 * T), np.zeros(6), method="DOP853", rtol=1e-8,
+                    atol=1e-8, t_eval=T * (300 + np.arange(0, 50 * 16 + 1) / 16))
+    t_traj = time.perf_counter() - t0
+    if not unsafe:
+        return t_traj
+    n = 50
+    t0 = time.perf_counter()
+    scipy_spectrum(sol.y[:, -1], p, omega, n, 2)
+    return t_traj + (time.perf_counter() - t0) * 1000 / n
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--columns", type=int, default=4)
+    ap.add_argument("--columns", type=int, default=6)
     ap.add_argument("--full", action="store_true")
     args = ap.parse_args()
     from pysweep.build import build_fmu
-    from pysweep.lyapunov_chart import lyapunov_chart
-    from pysweep.sweep import bifurcation
-    from pysweep.system import FMUSystem
 
     fmu = build_fmu("nondimensional").path
     omegas_full = np.linspace(1.4, 2.0, 60)
     F = np.linspace(0, 500, 50)
-    n_points_full = 2 * len(omegas_full) * len(F)
-
-    with FMUSystem(fmu) as system:  # the plain sweep cost per point, same grid, no spectra
-        system.set_parameters(Omega=1.6903)
-        t0 = time.perf_counter()
-        bifurcation(system, F, "F", direction="both", omega=1.6903, n_transient=300, n_periods=50)
-        sweep_point = (time.perf_counter() - t0) / (2 * len(F))
-
-    if args.full:
-        t0 = time.perf_counter()
-        chart = lyapunov_chart(fmu, omegas=omegas_full, F_values=F, workers=2, **SETTINGS)
-        wall = time.perf_counter() - t0
-        print(f"full 60 x 50 chart, both directions, 2 workers: {wall:.1f} s ({chart.message})")
-        print(f"  per point {2 * wall / n_points_full * 1e3:.1f} ms of worker time; "
-              f"plain sweep point {sweep_point * 1e3:.1f} ms")
-        return
-    omegas = omegas_full[np.linspace(0, 59, args.columns).round().astype(int)]
-    n_points = 2 * len(omegas) * len(F)
-    print(f"sample: {len(omegas)} Ω columns x {len(F)} F, both directions ({n_points} points), "
-          f"{SETTINGS['n_transient']} transient + {SETTINGS['n_lyapunov']} Lyapunov periods")
-    for method in ("floquet", "twin"):
-        times = {}
-        for workers in (1, 2):
-            t0 = time.perf_counter()
-            chart = lyapunov_chart(fmu, omegas=omegas, F_values=F, workers=workers, lyapunov_method=method,
-                                   **SETTINGS)
-            times[workers] = time.perf_counter() - t0
-            assert chart.success, chart.message
-        per_point = times[1] / n_points
-        eff = times[1] / (2 * times[2])
-        periodic = float((chart.dataset["classification"].values == 0).mean())
-        print(f" lyapunov_method={method} ({periodic:.0%} of the points periodic)")
-        print(f"  1 worker : {times[1]:7.1f} s   ({per_point * 1e3:.1f} ms per point)")
-        print(f"  2 workers: {times[2]:7.1f} s   (scaling efficiency {eff:.2f})")
-        print(f"  a chart point costs {per_point / sweep_point:.1f} plain sweep points "
-              f"({sweep_point * 1e3:.2f} ms: 300 + 50 periods, no spectrum)")
-        full = per_point * n_points_full / (2 * eff)
-        print(f"  extrapolated full 60 x 50 chart on 2 workers: {full:.0f} s (target 300 s)")
+    n_full = 2 * len(omegas_full) * len(F)
+    omegas = omegas_full if args.full else omegas_full[np.linspace(0, 59, args.columns).round().astype(int)]
+    scale = 1.0 if args.full else len(omegas_full) / len(omegas)
+    t_fast, fast = _chart(fmu, omegas, F, True)
+    t_ref, ref = _chart(fmu, omegas, F, False)
+    cf, cr = fast.dataset["classification"].values, ref.dataset["classification"].values
+    unsafe = float(np.isin(cf, (1, 2)).mean())
+    t_sp_safe, t_sp_unsafe = scipy_point(100.0, 1.6903, False), scipy_point(300.0, 1.6903, True)
+    t_sp = n_full * ((1 - unsafe) * t_sp_safe + unsafe * t_sp_unsafe) / 2  # two processes
+    lf, lr = fast.dataset["lambda_max"].values, ref.dataset["lambda_max"].values
+    both = np.isfinite(lf) & np.isfinite(lr)
+    summary = {
+        "grid": f"{len(omegas)} of 60 Omega columns x {len(F)} F, both directions" + ("" if args.full else
+                                                                                     ", extrapolated to 60 x 50"),
+        "fast_s": t_fast * scale, "reference_s": t_ref * scale, "scipy_per_point_s_extrapolated": t_sp,
+        "ratio_reference_over_fast": t_ref / t_fast, "ratio_scipy_over_fast": t_sp / (t_fast * scale),
+        "goal_s": 100, "unsafe_share": unsafe, "points": int(cf.size),
+        "classes_identical": bool(np.array_equal(cf, cr)), "n_class_differences": int(np.sum(cf != cr)),
+        "max_abs_lambda_max_difference": float(np.max(np.abs(lf[both] - lr[both]))) if both.any() else None,
+        "scipy_point_s": {"periodic": t_sp_safe, "unsafe": t_sp_unsafe},
+        "ms_per_point_fast": 2 * t_fast / cf.size * 1e3,
+    }
+    print(json.dumps(summary, indent=1))
 
 
 if __name__ == "__main__":

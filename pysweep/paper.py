@@ -167,6 +167,7 @@ class _Run:
     checks: list = field(default_factory=list)
     sources: dict = field(default_factory=dict)  # section key -> "computed" / "loaded from store ..."
     charts: dict = field(default_factory=dict)  # Lyapunov charts computed, reused by the studies when equal
+    profile: dict = field(default_factory=dict)  # seconds per sub-part (the parts' own timings)
 
     def figure(self, key, path, caption):
         self.figures.append(path)
@@ -214,6 +215,7 @@ def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: in
     wall = time.perf_counter() - t_all
     report, page = _write_report(run, checks, timings, wall, ref)
     summary = {"mode": mode, "numbers": run.numbers, "checks": [c.as_dict() for c in checks], "timings_s": timings,
+               "profile_s": run.profile,
                "sources": run.sources, "settings": run.s}
     doc.write_atomic(run.out / "summary.json", json.dumps(summary, indent=1, default=float))
     return PaperResult(run.out, report, page, tuple(run.figures), run.numbers, tuple(checks), wall, mode,
@@ -244,8 +246,10 @@ def _exposure(run):
     (``pysweep.optimise``, resumable store in ``data/``) and its best designs."""
     optimisation = None
     if run.mode == "full":
+        t0 = time.perf_counter()
         optimisation = optimise_absorber(store=run.out / "data" / "optimise.jsonl", fresh=run.fresh,
                                          workers=run.workers)
+        run.profile["exposure optimisation"] = round(time.perf_counter() - t0, 1)
     _, numbers = exposure_section(optimisation=optimisation)
     run.numbers["exposure"] = numbers
     run.sources["exposure"] = "computed in this run" + (
@@ -354,6 +358,7 @@ def _fig3(run):
         t0 = time.perf_counter()
         chart = stability_chart(mf, F=F, Omega=Om, n_harmonics=H)
         dt = time.perf_counter() - t0
+        run.profile[f"fig3 H={H}"] = round(dt, 1)
         write_dataset(chart.to_dataset(), out / "data" / f"fig3_stability_H{H}.nc")
         path = plot_stability_chart(chart, out / f"fig3_stability_H{H}.{run.fmt}",
                                     title=f"Fig. 3: dominant Floquet multiplier, H = {H}, {len(F)} x {len(Om)}")
@@ -408,9 +413,11 @@ def _fig45(fmu, run):
         for fig, F_max, n, n_lyap in (("fig4", 500.0, s["fig4_F"], s["fig4_lyap"]),
                                       ("fig5", 8000.0, s["fig5_F"], s["fig5_lyap"])):
             system.set_parameters(Omega=OMEGA_BIF)
+            t0 = time.perf_counter()
             res = bifurcation(system, np.linspace(0, F_max, n), "F", direction="both", omega=OMEGA_BIF,
                               n_transient=s["transient"], n_periods=s["periods"], workers=run.workers,
                               lyapunov={"n_periods": n_lyap, "method": LYAPUNOV_METHOD})
+            run.profile[fig] = round(time.perf_counter() - t0, 1)
             jumps = {d: sweep_jumps(r) for d, r in res.items()}
             write_dataset(sweeps_to_dataset(res), out / "data" / f"{fig}_bifurcation.nc")
             path = plot_bifurcation(res, out / f"{fig}_bifurcation.{run.fmt}", jumps=jumps,
@@ -492,6 +499,7 @@ def _fig7(fmu, run):
                "in F; black line: the onset (lowest unsafe F of each Ω).")
     run.sources["fig7"] = _source_of(chart)
     run.charts["fig7"] = chart
+    run.profile["fig7 chart"] = round(chart.wall_time, 1)
     summ = chart.summary()
     run.numbers["fig7"] = {d: {k: summ[d][k] for k in ("unsafe_area", "unsafe_cells", "min_onset_F")}
                            for d in ("forward", "backward")}
@@ -521,6 +529,7 @@ def _figs8_10(fmu, run):
     F_chart = np.linspace(0, 500, s["study_F"])
     dJ, dC, F_max = float(F_bif[1] - F_bif[0]), float(F_chart[1] - F_chart[0]), float(F_bif[-1])
     for fig, (name, values, om, critical) in zip(("fig8", "fig9", "fig10"), STUDIES):
+        t0 = time.perf_counter()
         study = parametric_study(name, values, fmu=fmu, omegas=np.linspace(1.4, 2.0, s["study_Omega"]),
                                  F_values=F_chart, bifurcation_omega=om, bifurcation_F=F_bif,
                                  n_transient=s["chart_transient"], n_periods=s["chart_periods"],
@@ -529,6 +538,12 @@ def _figs8_10(fmu, run):
                                  bifurcation_lyapunov={"n_periods": s["study_bif_lyap"], "n_exponents": 2,
                                                        "method": LYAPUNOV_METHOD},
                                  reuse=tuple(run.charts.values()))
+        t_study = time.perf_counter() - t0
+        for v in values:
+            c = study.charts[v]
+            run.profile[f"{fig} chart {name}={v:g}"] = 0.0 if c.reused else round(c.wall_time, 1)
+        run.profile[f"{fig} bifurcations and figures"] = round(
+            t_study - sum(0.0 if c.reused else c.wall_time for c in study.charts.values()), 1)
         for k, f in enumerate(study.figures):
             run.figure(fig, f, f"Fig. {fig[3:]} (i): unsafe cells of each {name} value (backward sweeps)" if k == 0 else
                        f"Fig. {fig[3:]}: bifurcation diagram at Ω = {om} for {name} = {values[k - 1]:g}, λ1 and λ2 below")

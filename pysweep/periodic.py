@@ -111,12 +111,22 @@ def periodic_orbit(system, x0, period: float, k: int = 1, *, t0: float = 0.0, sc
     t_end = t0 + k * float(period)
     n_runs = 0
 
-    def P(y):
+    many = getattr(system, "run_many", None)
+
+    def runs(Y):  # P at each row of Y: reinit, advance, state (from compiled code when possible)
         nonlocal n_runs
-        system.reinit(y, t0)
-        system.advance_to(t_end)
-        n_runs += 1
-        return system.state
+        n_runs += len(Y)
+        if many is not None:
+            return many(Y, t0, t_end)
+        out = np.empty_like(Y)
+        for r, y in enumerate(Y):
+            system.reinit(y, t0)
+            system.advance_to(t_end)
+            out[r] = system.state
+        return out
+
+    def P(y):
+        return runs(np.asarray(y, float)[None, :])[0]
 
     J = np.eye(N)
     converged, it, residual = False, 0, np.inf
@@ -126,11 +136,8 @@ def periodic_orbit(system, x0, period: float, k: int = 1, *, t0: float = 0.0, sc
             previous, residual = residual, float(np.max(np.abs(px - x) / s))
             if it >= 3 and residual > 0.5 * previous:
                 break  # not converging (no orbit nearby, or a fold where ∂P/∂x − I is singular)
-            for j in range(N):
-                h = max(d0 * s[j], h_min)
-                e = x.copy()
-                e[j] += h
-                J[:, j] = (P(e) - px) / h
+            steps = np.maximum(d0 * s, h_min)
+            J[:, :] = ((runs(x[None, :] + np.diag(steps)) - px) / steps[:, None]).T  # column j: (P(x + h_j e_j) - P(x)) / h_j
             if not np.all(np.isfinite(J)):
                 break
             dx = np.linalg.solve(J - np.eye(N), x - px)

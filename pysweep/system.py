@@ -36,7 +36,7 @@ from pysweep.build import build_fmu
 from pysweep.errors import FMICallError, InputError, PysweepError, UnknownNameError
 from pysweep.fmi import FMUFile, MEIntegrator, open_instance
 from pysweep.fmi.native import address as native_address
-from pysweep.fmi.native import record_loop
+from pysweep.fmi.native import record_loop, runs_loop
 
 CS, ME = "co-simulation", "model-exchange"
 
@@ -354,6 +354,35 @@ class FMUSystem:
         self.t = float(t)
         self.n_steps += n_intervals
         self.n_reinits += n_intervals
+
+    def run_many(self, states, t0: float, t1: float) -> np.ndarray:
+        """run_many(states (m, N), t0, t1) -> (m, N): for each row, ``reinit(row, t0)``,
+        ``advance_to(t1)``, ``state`` — the end states. The same FMI calls as that Python loop,
+        made from compiled code where possible (``pysweep.fmi.native.runs_loop``); a failing
+        run is repeated by the Python loop, which raises its error."""
+        X = np.ascontiguousarray(states, dtype=np.float64)
+        if X.ndim != 2 or X.shape[1] != self.n_states:
+            raise InputError(f"states have shape {X.shape}", value=X.shape, rule=f"(m, {self.n_states})",
+                             fix="one state per row")
+        out = np.empty_like(X)
+        start = 0
+        loop = runs_loop() if t1 > t0 and np.isfinite(X).all() else None
+        h = self.reinit_handles() if loop is not None else None
+        if h is not None and len(X):
+            vals = h.values.copy()
+            fns = np.array(h.functions, dtype=np.uintp)
+            done, which = ctypes.c_size_t(0), ctypes.c_int(0)
+            st = loop(fns.ctypes.data, h.component, len(X), 0 if h.tolerance is None else 1,
+                      0.0 if h.tolerance is None else h.tolerance, h.vr.ctypes.data, vals.ctypes.data,
+                      h.n_parameters, self.state_vr.ctypes.data, self.n_states, float(t0), float(t1),
+                      X.ctypes.data, out.ctypes.data, 1 if h.fresh else 0, ctypes.byref(done), ctypes.byref(which))
+            start = int(done.value)
+            self.native_done(t1, start, touched=start > 0 or st > 1)
+        for r in range(start, len(X)):
+            self.reinit(X[r], t0)
+            self.advance_to(t1)
+            out[r] = self.state
+        return out
 
     def set_state(self, state, t: float | None = None) -> None:
         """set_state(state, t=None): ``reinit(state, t)`` at the current time unless ``t`` given."""

@@ -105,3 +105,44 @@ def test_twin_loop_leaves_the_instances_usable(fmus):
         fresh = lyapunov_spectrum(s, state=s.default_state, n_transient=50, n_periods=100, n_exponents=2)
         twins.close()
     assert np.array_equal(first.exponents, again.exponents) and np.array_equal(first.exponents, fresh.exponents)
+
+
+@pytest.mark.parametrize("F", [100.0, 180.0])
+def test_shooting_runs_from_compiled_code_are_bit_identical(fmus, F, monkeypatch):
+    from pysweep.periodic import periodic_orbit
+
+    def orbit(native):
+        if not native:
+            monkeypatch.setenv("PYSWEEP_NO_NATIVE", "1")
+        with FMUSystem(fmus["nondimensional"], parameters={"F": F, "Omega": 1.6903}) as s:
+            s.reinit(None, 0.0)
+            s.advance_to(100 * 2 * np.pi / 1.6903, max_step=1000.0)
+            o = periodic_orbit(s, s.state, 2 * np.pi / 1.6903)
+            counts = (s.n_steps, s.n_reinits, s.t)
+        monkeypatch.delenv("PYSWEEP_NO_NATIVE", raising=False)
+        return o, counts
+
+    (a, ca), (b, cb) = orbit(True), orbit(False)
+    assert a.converged and b.converged
+    np.testing.assert_array_equal(a.state, b.state)
+    np.testing.assert_array_equal(a.multipliers, b.multipliers)
+    assert (a.iterations, a.residual, a.n_runs) == (b.iterations, b.residual, b.n_runs) and ca == cb
+
+
+def test_run_many_failure_is_the_python_failure(fmus, monkeypatch):
+    def attempt(native):
+        if not native:
+            monkeypatch.setenv("PYSWEEP_NO_NATIVE", "1")
+        with FMUSystem(fmus["nondimensional"], parameters={"F": 300.0, "zeta1": -5.0}) as s:
+            X = np.array([[0.0] * 6, [0.1, 0, 0, 0, 0, 0], [0.0] * 6])
+            try:
+                s.run_many(X, 0.0, 500.0)
+                err = None
+            except FMICallError as exc:
+                err = str(exc)
+            counts = (s.n_steps, s.n_reinits)
+        monkeypatch.delenv("PYSWEEP_NO_NATIVE", raising=False)
+        return err, counts
+
+    (ea, ca), (eb, cb) = attempt(True), attempt(False)
+    assert ea is not None and ea == eb and ca == cb

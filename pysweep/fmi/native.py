@@ -138,6 +138,41 @@ failed:
     *done = i - k0;
     return st;
 }
+
+/* m runs of one instance, run r from (t0, x_in + r N) to t1, each re-initialised as in
+ * pysweep_twins (fn, vals as there); the end states go to x_out + r N. Returns 0; or the status (> 1)
+ * of the failing FMI call with *done the runs completed and *which the call. */
+int pysweep_runs(void *const *fn, void *comp, size_t m, int tol_defined, double tol, const unsigned int *vr,
+                 double *vals, size_t np, const unsigned int *state_vr, size_t N, double t0, double t1,
+                 const double *x_in, double *x_out, int fresh, size_t *done, int *which)
+{
+    size_t r, l;
+    int st;
+    for (r = 0; r < m; r++) {
+        for (l = 0; l < N; l++) vals[np + l] = x_in[r * N + l];
+        if (!(fresh && r == 0)) {
+            st = ((comp_t)fn[0])(comp);
+            if (st > 1) { *which = 0; goto failed; }
+        }
+        st = ((setup_t)fn[1])(comp, tol_defined, tol, t0, 0, 0.0);
+        if (st > 1) { *which = 1; goto failed; }
+        st = ((set_real_t)fn[2])(comp, vr, np + N, vals);
+        if (st > 1) { *which = 2; goto failed; }
+        st = ((comp_t)fn[3])(comp);
+        if (st > 1) { *which = 3; goto failed; }
+        st = ((comp_t)fn[4])(comp);
+        if (st > 1) { *which = 4; goto failed; }
+        st = ((do_step_t)fn[5])(comp, t0, t1 - t0, 1);
+        if (st > 1) { *which = 5; goto failed; }
+        st = ((get_real_t)fn[6])(comp, state_vr, N, x_out + r * N);
+        if (st > 1) { *which = 6; goto failed; }
+    }
+    *done = m;
+    return 0;
+failed:
+    *done = r;
+    return st;
+}
 """
 FLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror"]
 LIBS = ["-lm"]
@@ -181,8 +216,12 @@ def _build() -> object | None:
     twins.restype = ctypes.c_int
     twins.argtypes = [_vp, _vp, _sz, ctypes.c_int, _dbl, _vp, _vp, _sz, _vp, _sz, ctypes.POINTER(_dbl), _dbl, _dbl,
                       _sz, _sz, _dbl, ctypes.c_int, _vp, _vp, _vp, _vp, _psz, ctypes.POINTER(ctypes.c_int), _psz]
-    record._keep = twins._keep = lib  # the library stays loaded as long as a function is referenced
-    return {"record": record, "twins": twins}
+    runs = lib.pysweep_runs
+    runs.restype = ctypes.c_int
+    runs.argtypes = [_vp, _vp, _sz, ctypes.c_int, _dbl, _vp, _vp, _sz, _vp, _sz, _dbl, _dbl, _vp, _vp, ctypes.c_int,
+                     _psz, ctypes.POINTER(ctypes.c_int)]
+    record._keep = twins._keep = runs._keep = lib  # the library stays loaded while a function is referenced
+    return {"record": record, "twins": twins, "runs": runs}
 
 
 def _loops() -> dict | None:
@@ -199,6 +238,13 @@ def record_loop():
     """The compiled ``pysweep_record`` function, or ``None`` (then use the Python loop)."""
     loops = _loops()
     return None if loops is None else loops["record"]
+
+
+def runs_loop():
+    """The compiled ``pysweep_runs`` function (m re-initialised runs of one instance over the same
+    interval, e.g. the forward differences of a shooting Jacobian), or ``None``."""
+    loops = _loops()
+    return None if loops is None else loops["runs"]
 
 
 def twin_loop():

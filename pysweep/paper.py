@@ -631,6 +631,10 @@ DIFFERENCES = """\
   60 × 50 Lyapunov charts, 251-point bifurcation diagrams).
 - **Classification.** Periodic / quasi-periodic / chaotic from the largest exponent of the 6-D part with a
   tolerance (`pysweep.lyapunov.DEFAULT_TOL`); the paper gives no threshold.
+- **Lyapunov exponents at periodic points.** The paper computes every exponent by twin runs. Where shooting
+  verified an asymptotically stable periodic orbit (Newton on the stroboscopic map, |μ| < 1) we give its exact
+  Floquet exponents ln|μ|/T instead (the values the twin runs converge to), in the charts and along the
+  bifurcation diagrams; twin runs everywhere else (`--lyapunov-method twin` uses them everywhere).
 """
 
 SECTIONS = (  # key, heading

@@ -80,6 +80,8 @@ def add_parser(sub) -> None:
     s.add_argument("--stability", default="monodromy", choices=["monodromy", "hill"],
                    help="Floquet multipliers by the monodromy matrix (default, the paper's) or Hill's "
                    "method (consistent with the HBM's folds; misses the Neimark-Sacker loss at H = 1)")
+    s.add_argument("--threads", type=positive_int, default=None,
+                   help="threads of the compiled batch loops (default: one per CPU; the chart does not depend on it)")
     add_output_arguments(s, "stability")
     s.set_defaults(func=run_stability)
 
@@ -162,7 +164,7 @@ def run_stability(args) -> int:
     fmu = _fmu_for_provenance(args)
     chart = stability_chart(mf, F=F, Omega=Omega, n_harmonics=args.n_harmonics,
                             parameters=_resolved(mf, sets, ("F", "Omega")), n_steps=args.n_steps,
-                            stability=args.stability, progress=show_progress(args))
+                            stability=args.stability, progress=show_progress(args), threads=args.threads)
     out = str(write_dataset(describe(chart.to_dataset(), fmu), args.out))
     fig = str(plot_stability_chart(chart, args.figure))
     summary = dict(chart.summary(), command="stability", out=out, figure=fig)

@@ -68,6 +68,11 @@ def _sweep_args(p) -> None:
     p.add_argument("--lyapunov", action="store_true", help="Lyapunov spectrum at every point")
     p.add_argument("--lyapunov-periods", type=positive_int, default=1000,
                    help="averaging periods per point (default 1000; 300 calls tori at F = 228-326 chaotic)")
+    p.add_argument("--lyapunov-method", default="floquet", choices=["floquet", "twin"],
+                   help="floquet: exact Floquet exponents where shooting verified a stable periodic orbit, "
+                   "twin runs elsewhere (default); twin: twin runs at every point")
+    p.add_argument("--workers", type=positive_int, default=1,
+                   help="local worker processes for the points' Lyapunov spectra (default 1)")
     p.add_argument("--period-check", default="floquet", choices=("floquet", "direct"),
                    help="stroboscopic period: repetition + Floquet check by shooting (floquet, default), "
                    "or repetition only (direct)")
@@ -172,7 +177,7 @@ def _prepare(args, *, required_grid: bool):
 
 def _run_sweeps(args):
     system, parameter, values, omega = _prepare(args, required_grid=True)
-    lyap = dict(n_periods=args.lyapunov_periods) if args.lyapunov else None
+    lyap = dict(n_periods=args.lyapunov_periods, method=args.lyapunov_method) if args.lyapunov else None
     p = Path(args.out)
     checkpoint = p.with_name(f"{p.stem}.partial{p.suffix}")
     t0 = time.perf_counter()
@@ -180,7 +185,7 @@ def _run_sweeps(args):
                       t_transient=args.t_transient, n_transient=args.n_transient, n_periods=args.n_periods,
                       samples_per_period=args.samples_per_period, coordinates=args.coordinate,
                       period_check=args.period_check, lyapunov=lyap, checkpoint=checkpoint,
-                      progress=show_progress(args))
+                      progress=show_progress(args), workers=args.workers)
     return system, parameter, omega, res, checkpoint, time.perf_counter() - t0
 
 

@@ -9,6 +9,7 @@ from the branch points, :mod:`pysweep.hbm.column_analysis`).
 """
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,7 +43,7 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
                        lam_scale: float | None = None, h0: float = 0.02, h_max: float = 0.05,
                        h_min: float = 1e-6, max_steps: int = 2000, max_iter: int = 8,
                        tol: float = 1e-8, n_steps: int = 48, stability: str = "monodromy",
-                       progress: bool = False, kernels=None) -> BatchBranches:
+                       progress: bool = False, kernels=None, threads: int = 1) -> BatchBranches:
     """``batch_continuation(problem, P (B, n_parameters), parameter, lam_max, ...,
     stability="monodromy")``: pseudo-arclength continuation of B independent HBM problems in
     ``parameter`` from the value in P (with X = 0, which must solve R there, e.g. F = 0) up to
@@ -54,7 +55,9 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
     :func:`pysweep.hbm.floquet.batched_monodromy`) or an object with the same two batch
     evaluations, ``full_derivatives(X, P) -> (R, dR/dX, dR/dparameter)`` and
     ``monodromy(X, P) -> Φ`` (e.g. :class:`pysweep.hbm.kernels.CompiledHBM`, generated C; with its
-    ``newton_step`` and ``tangent`` the corrector's linear algebra runs in C too)."""
+    ``newton_step`` and ``tangent`` the corrector's linear algebra runs in C too). ``threads``:
+    the multipliers (eigenvalues of the monodromy matrices) are computed in that many chunks on
+    threads (LAPACK releases the GIL; the values are those of one call)."""
     if stability not in ("monodromy", "hill"):
         raise InputError(f"stability = {stability!r}", value=stability,
                          rule="the chart's stability method is 'monodromy' or 'hill'",
@@ -96,6 +99,24 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
         t /= np.linalg.norm(t, axis=1, keepdims=True)
         return t * np.sign(np.sum(t * prev, axis=1))[:, None]
 
+    pool = ThreadPoolExecutor(threads) if threads > 1 else None
+
+    def eigvals(A):
+        if pool is None or len(A) < 2 * threads:
+            return np.linalg.eigvals(A)
+        return np.concatenate(list(pool.map(np.linalg.eigvals, np.array_split(A, threads))))
+
+    try:
+        return _continue(problem, P, c, B, N, lam_max, lam_scale, xs, F, tangent, monodromy, fused, kernels,
+                         eigvals, h0, h_max, h_min, max_steps, max_iter, tol, stability, progress)
+    finally:
+        if pool is not None:
+            pool.shutdown()
+
+
+def _continue(problem, P, c, B, N, lam_max, lam_scale, xs, F, tangent, monodromy, fused, kernels, eigvals,
+              h0, h_max, h_min, max_steps, max_iter, tol, stability, progress):
+    """The predictor-corrector loop of ``batch_continuation`` (its arguments, prepared)."""
     U = np.zeros((B, N + 1))
     U[:, N] = P[:, c] / lam_scale
     allidx = np.arange(B)
@@ -126,7 +147,7 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
             mu[idx] = np.exp(lam_h * (2 * np.pi / Om)[:, None])
         else:
             phi[idx] = monodromy(X[idx], Qk)
-            mu[idx] = np.linalg.eigvals(phi[idx])
+            mu[idx] = eigvals(phi[idx])
             phi_hist.append(phi)
         lam_hist.append(lam)
         X_hist.append(X)

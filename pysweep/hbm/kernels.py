@@ -22,8 +22,10 @@ steps) and does the pseudo-arclength Newton correction and the tangent (partial-
 every column in one call. So the fast path does the reference path's arithmetic in another
 order: results agree to rounding (tests/hbm/test_kernels.py; on the full 1000 × 500 H = 1 chart
 no class differs and |μ_dom| differs by ≤ 6e-13). The batch loops are OpenMP loops, one thread
-unless :meth:`CompiledHBM.set_threads` asks for more (elements are independent, so the result
-does not depend on the thread count; on a shared, loaded machine more threads were slower).
+unless :meth:`CompiledHBM.set_threads` asks for more (``stability_chart(threads=)``, default one
+per CPU in a main process); elements are independent, so the result does not depend on the thread
+count, and they are handed out in chunks, so that a thread sharing its core with other work takes
+fewer.
 
 Compiled with the FMU build's flags (:data:`pysweep.build.builder.CFLAGS`: -O2 -Wall -Wextra
 -Werror) plus ``-Wno-unused-parameter`` (CasADi's functions share one signature) and ``-fopenmp``
@@ -132,7 +134,7 @@ static int pysweep_res(const casadi_real **arg, casadi_real **res, casadi_int *i
 _DRIVER = r"""
 /* ---- pysweep batch driver (model independent): loops over the batch, OpenMP threads when
    compiled with -fopenmp; every batch element is independent, so results do not depend on the
-   number of threads ---- */
+   number of threads; chunks of 16 handed out dynamically, so a thread on a busy core takes fewer ---- */
 static int pysweep_threads = 1;
 
 int pysweep_set_threads(int n) {
@@ -161,7 +163,7 @@ int pysweep_res_batch(long long B, const double *X, const double *P, double *R, 
 #pragma omp atomic write
       status = 2;
     }
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, 16)
     for (b = 0; b < B; ++b) {
       if (!iw || !w) continue;
       arg[0] = X + b * PYSWEEP_SIZE;
@@ -203,7 +205,7 @@ int pysweep_mono_batch(long long B, const double *X, const double *P, const doub
 #pragma omp atomic write
       status = 2;
     }
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, 16)
     for (b = 0; b < B; ++b) {
       if (!ok) continue;
       arg[0] = X + b * PYSWEEP_SIZE;
@@ -315,7 +317,7 @@ int pysweep_newton_batch(long long B, const double *V, const double *U0, const d
 #pragma omp atomic write
       status = 2;
     }
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, 16)
     for (b = 0; b < B; ++b) {
       const double *v = V + b * PYSWEEP_NU, *u0 = U0 + b * PYSWEEP_NU, *t0 = T0 + b * PYSWEEP_NU;
       double *dv = DV + b * PYSWEEP_NU;
@@ -365,7 +367,7 @@ int pysweep_tangent_batch(long long B, const double *V, const double *PREV, cons
 #pragma omp atomic write
       status = 2;
     }
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, 16)
     for (b = 0; b < B; ++b) {
       const double *prev = PREV + b * PYSWEEP_NU;
       double *t = TAU + b * PYSWEEP_NU;

@@ -41,6 +41,8 @@ altogether (|μ| = 0.55 at Ω = 1.45, F = 210, converged 1.058). Use H ≥ 3 for
 """
 from __future__ import annotations
 
+import multiprocessing
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -72,6 +74,17 @@ def select_kernels(problem, parameter: str, n_steps: int, kernel: str = "auto"):
                          rule="kernel='compiled' needs a model with a CasADi graph and a C compiler",
                          fix="use kernel='auto' or 'numpy', or install gcc")
     return kern, note
+
+
+def default_threads() -> int:
+    """One thread per CPU this process may use, or 1 in a worker process (multiprocessing or a
+    Dask nanny), whose sibling workers use the other CPUs."""
+    if multiprocessing.parent_process() is not None:
+        return 1
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
 
 
 def _check_grid(values, name):
@@ -172,7 +185,7 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
                     parameters: dict | None = None, n_steps: int = 48, n_samples: int | None = None,
                     frequency: str = "Omega", amplitude_name: str = "F", h_max: float = 0.05,
                     stability: str = "monodromy", overshoot: float = 1.25,
-                    progress: bool = False, kernel: str = "auto") -> StabilityChart:
+                    progress: bool = False, kernel: str = "auto", threads: int | None = None) -> StabilityChart:
     """``stability_chart(model="nondimensional", F=np.linspace(0, 500, 1000), Omega=np.linspace(1.4, 2,
     500), n_harmonics=1, parameters=None, n_steps=48, h_max=0.05, stability="monodromy",
     overshoot=1.25, progress=False) -> StabilityChart``.
@@ -188,6 +201,9 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
     :mod:`pysweep.hbm.kernels`, when the model has a CasADi graph and a C compiler is present,
     else the NumPy path), "compiled" (the same, but an error when not possible) or "numpy" (the
     reference path). ``settings["kernel"]`` says which ran.
+    ``threads``: threads of the compiled batch loops and of the batched eigenvalues (default: one
+    per CPU in a main process, 1 in a worker process, whose siblings use the other CPUs). Every
+    column is computed alike whatever the count: the chart does not depend on it.
     """
 
     t_start = time.perf_counter()
@@ -212,10 +228,20 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
         raise InputError(f"overshoot = {overshoot!r}", value=overshoot, rule="overshoot ≥ 1",
                          fix="use overshoot=1.25 (default) or 1 (stop at max F)")
     F_end = float(F.max()) * float(overshoot) * (1 + 1e-9) + 1e-9
+    n_threads = default_threads() if threads is None else threads
+    if isinstance(n_threads, bool) or not isinstance(n_threads, (int, np.integer)) or n_threads < 1:
+        raise InputError(f"threads = {threads!r} is not a whole number >= 1", value=threads,
+                         rule="threads >= 1 (or None: one per CPU)", fix="threads=2")
     kernels, kernel_note = select_kernels(problem, amplitude_name, n_steps, kernel)
+    if kernels is not None:
+        n_threads = kernels.set_threads(int(n_threads))  # without OpenMP the C loops ignore it
     t_kernel = time.perf_counter() - t0
-    br = batch_continuation(problem, P, amplitude_name, F_end, n_steps=n_steps, h_max=h_max,
-                            stability=stability, progress=progress, kernels=kernels)
+    try:
+        br = batch_continuation(problem, P, amplitude_name, F_end, n_steps=n_steps, h_max=h_max,
+                                stability=stability, progress=progress, kernels=kernels, threads=int(n_threads))
+    finally:
+        if kernels is not None:
+            kernels.set_threads(1)
     t1 = time.perf_counter()
     nF, nO = len(F), len(Om)
     dom = np.full((nF, nO), np.nan)
@@ -244,7 +270,7 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
     settings = dict(n_harmonics=n_harmonics, n_samples=problem.n_samples, n_steps=n_steps, h_max=h_max,
                     F=[float(F.min()), float(F.max()), nF], Omega=[float(Om.min()), float(Om.max()), nO],
                     model=fns.name, stability=stability, overshoot=overshoot, method=method,
-                    equations=describe_equations(fns), kernel=kernel_note)
+                    equations=describe_equations(fns), kernel=kernel_note, threads=int(n_threads))
     return StabilityChart(F, Om, dom, nsol, nst, boundary, bif, sweep_b, sweep_code, first_jump,
                           br.status, problem.n_harmonics,
                           problem.n_samples, n_steps, ok, 0 if ok else 1, msg, time.perf_counter() - t_start,

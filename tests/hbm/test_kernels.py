@@ -153,3 +153,18 @@ def test_fmu_functions_use_the_reference_path(fmus):
     kern, note = compiled_hbm(HBMProblem(fm, 1), "F", 48)
     fm.close()
     assert kern is None and "CasADi graph" in note
+
+
+def test_chart_does_not_depend_on_the_thread_count(nvai):
+    grid = dict(F=np.linspace(0, 500, 60), Omega=np.linspace(1.4, 2.0, 9), n_harmonics=1)
+    one = stability_chart(nvai, threads=1, **grid)
+    two = stability_chart(nvai, threads=2, **grid)
+    assert one.settings["threads"] == 1 and two.settings["threads"] == 2
+    for name in ("dominant", "n_solutions", "n_stable", "boundary", "sweep_boundary", "first_jump"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(two, name), err_msg=name)
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1.5, True])
+def test_bad_thread_counts_are_refused(nvai, bad):
+    with pytest.raises(InputError, match="threads"):
+        stability_chart(nvai, threads=bad, F=np.linspace(0, 100, 5), Omega=[1.6])

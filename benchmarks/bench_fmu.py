@@ -3,8 +3,9 @@ tolerance 1e-8), one stroboscopic sample per period, three ways in one run:
 
   fmu    the CS FMU driven from Python (FMPy FMU2Slave: one doStep + getReal per period)
   c      the same compiled right-hand side and DP5(4) integrator driven by a small C program
-  scipy  scipy.integrate.solve_ivp(DOP853) on the same model functions (rumoca's casadi-ode
-         export evaluated with NumPy), with t_eval at the period ends
+  scipy  scipy.integrate.solve_ivp(DOP853) on the same model functions
+         (``pysweep.modelfunctions.ModelFunctions``: the compiled model's CasADi graph as NumPy),
+         with t_eval at the period ends
 
 Prints times and the ratios fmu/c (target <= 1.5) and scipy/fmu (target >= 50).
 Run: .venv/bin/python benchmarks/bench_fmu.py
@@ -30,9 +31,8 @@ def main() -> None:
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    from pysweep.build import MODELICA_DIR, build_fmu
-    from pysweep.build.compiler import compile_model
-    from pysweep.modelfunctions import _exec_casadi_module, evaluate_calculated
+    from pysweep.build import build_fmu
+    from pysweep.modelfunctions import ModelFunctions
 
     fmu = build_fmu("nondimensional").path
     md = read_model_description(str(fmu))
@@ -66,19 +66,12 @@ def main() -> None:
     t_c = min(r[0] for r in c_runs)
     x_c = c_runs[0][1]
 
-    model = compile_model(MODELICA_DIR / "NVAI/HIMHASNVAINondimensional.mo")
-    p = np.array(list(evaluate_calculated(model, {"F": F, "Omega": OMEGA}).values()))
-    rhs_fn = _exec_casadi_module(model.casadi_rhs_source, "bench").rhs
-    # a fair SciPy baseline: the same equations as a fast NumPy function (casadi call overhead
-    # would dominate otherwise); generated from the casadi expression graph once
-    import casadi as ca
+    mf = ModelFunctions.from_name("nondimensional")
+    p = mf.parameter_vector({"F": F, "Omega": OMEGA})
     from scipy.integrate import solve_ivp
 
-    t_sym, x_sym = ca.SX.sym("t"), ca.SX.sym("x", 6)
-    f = ca.Function("f", [t_sym, x_sym], [rhs_fn(t_sym, x_sym, ca.SX.zeros(0), p)])
-
     def rhs(t, x):
-        return np.asarray(f(t, x)).ravel()
+        return mf.rhs(t, x, p)
 
     n_scipy = 100  # periods actually run by SciPy (scaled to 1000 below; it is slow)
     t0 = time.perf_counter()

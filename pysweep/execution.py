@@ -612,9 +612,13 @@ def worker_pool(workers: int | None):
     configures its full parameter set and re-initialises from a reset), so results are those of
     separate pools."""
     check_execution(workers=workers)
+    n_workers = workers if workers is not None else (os.cpu_count() or 1)
+    if _SHARED.get("workers") == n_workers:  # nested in a block of the same size: that block's pool
+        yield
+        return
     previous = dict(_SHARED)
     _SHARED.clear()
-    _SHARED.update(workers=workers if workers is not None else (os.cpu_count() or 1), pool=None)
+    _SHARED.update(workers=n_workers, pool=None)
     try:
         yield
     finally:
@@ -623,6 +627,20 @@ def worker_pool(workers: int | None):
         _SHARED.update(previous)
         if pool is not None:
             pool.shutdown(wait=True)
+
+
+def submit(task: Callable, item, *, workers: int | None):
+    """Within a ``worker_pool(workers)`` block: start ``task(item)`` on the block's pool in the
+    background and return its Future (the result, or the task's exception, from
+    ``future.result()``); ``None`` outside such a block (then the caller runs the task itself).
+    Work submitted so runs alongside the ``run_columns`` calls of the block, keeping every worker
+    busy; ``task`` must be a module-level function."""
+    n_workers = workers if workers is not None else (os.cpu_count() or 1)
+    if workers == 1 or _SHARED.get("workers") != n_workers:
+        return None
+    if _SHARED.get("pool") is None:
+        _SHARED["pool"] = _new_pool(n_workers)
+    return _SHARED["pool"].submit(task, item)
 
 
 def _new_pool(workers: int) -> ProcessPoolExecutor:

@@ -3,6 +3,7 @@ value of a parameter, the Lyapunov chart (unsafe area, onset F) and, at a chosen
 bifurcation diagram in F with its detected jump points."""
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -10,11 +11,12 @@ import numpy as np
 
 from pysweep.build import build_fmu
 from pysweep.errors import InputError
+from pysweep.execution import check_execution, submit, worker_pool
 from pysweep.jumps import sweep_jumps
 from pysweep.lyapunov_chart import lyapunov_chart
 from pysweep.plots.charts import plot_study_charts
 from pysweep.plots.timedomain import plot_bifurcation
-from pysweep.sweep import bifurcation
+from pysweep.sweep import bifurcation, bifurcation_item, bifurcation_task
 from pysweep.system import FMUSystem
 
 
@@ -108,8 +110,30 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
     if fmu is None:
 
         fmu = build_fmu(model).path
-    parameters = dict(parameters or {})
+    check_execution(workers=workers, scheduler=scheduler, reach=False)
+    with worker_pool(workers) if scheduler is None and workers != 1 else contextlib.nullcontext():
+        return _study(parameter, values, fmu, omegas, F_values, dict(parameters or {}), bifurcation_omega,
+                      bifurcation_F, n_transient, n_periods, n_lyapunov, tolerance, n_exponents, lyapunov_method,
+                      workers, scheduler, fresh, store_dir, out_dir, figure_format, progress, direction,
+                      jump_settings, bifurcation_lyapunov, interface, states, reuse)
+
+
+def _study(parameter, values, fmu, omegas, F_values, parameters, bifurcation_omega, bifurcation_F, n_transient,
+           n_periods, n_lyapunov, tolerance, n_exponents, lyapunov_method, workers, scheduler, fresh, store_dir,
+           out_dir, figure_format, progress, direction, jump_settings, bifurcation_lyapunov, interface, states,
+           reuse) -> StudyResult:
     charts, bifs, jumps, figures = {}, {}, {}, []
+    grid = np.linspace(0, 500, 251) if bifurcation_F is None else np.asarray(bifurcation_F, float)
+    background = {}  # within a worker_pool block the diagrams run on its workers alongside the charts
+    if bifurcation_omega is not None and scheduler is None and workers != 1:
+        with FMUSystem(fmu, tolerance=tolerance, interface=interface, states=states) as probe:
+            for v in values:
+                probe.configure({**parameters, parameter: v, "Omega": bifurcation_omega})
+                item = bifurcation_item(probe, grid, "F", direction="both", omega=bifurcation_omega,
+                                        n_transient=n_transient, n_periods=n_periods, lyapunov=bifurcation_lyapunov)
+                future = submit(bifurcation_task, item, workers=workers)
+                if future is not None:
+                    background[v] = future
     for v in values:
         store = Path(store_dir) / f"{parameter}={v:g}.zarr" if store_dir else None
         charts[v] = lyapunov_chart(fmu, omegas=omegas, F_values=F_values, parameters={**parameters, parameter: v},
@@ -119,14 +143,15 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
                                    scheduler=scheduler, progress=progress, interface=interface, states=states,
                                    reuse=reuse)
     if bifurcation_omega is not None:
-
-        grid = np.linspace(0, 500, 251) if bifurcation_F is None else np.asarray(bifurcation_F, float)
         with FMUSystem(fmu, tolerance=tolerance, interface=interface, states=states) as system:
             for v in values:
-                system.configure({**parameters, parameter: v, "Omega": bifurcation_omega})
-                bifs[v] = bifurcation(system, grid, "F", direction="both", omega=bifurcation_omega,
-                                      n_transient=n_transient, n_periods=n_periods, progress=progress,
-                                      lyapunov=bifurcation_lyapunov, workers=workers if scheduler is None else 1)
+                if v in background:
+                    bifs[v] = background.pop(v).result()
+                else:
+                    system.configure({**parameters, parameter: v, "Omega": bifurcation_omega})
+                    bifs[v] = bifurcation(system, grid, "F", direction="both", omega=bifurcation_omega,
+                                          n_transient=n_transient, n_periods=n_periods, progress=progress,
+                                          lyapunov=bifurcation_lyapunov, workers=workers if scheduler is None else 1)
                 jumps[v] = {d: sweep_jumps(r, **(jump_settings or {})) for d, r in bifs[v].items()}
     if out_dir is not None:
 

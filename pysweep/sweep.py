@@ -109,6 +109,25 @@ def point_spectrum(item: dict) -> dict:
 _WORKER_TWINS: dict = {}  # this process's TwinRuns per worker system and twin count
 
 
+def bifurcation_task(item: dict) -> dict:
+    """A whole ``bifurcation`` on a worker process (module-level: it is sent there): the FMU of
+    ``item`` with the full parameter set ``item["parameters"]``, the grid ``item["values"]`` in
+    ``item["parameter"]``, the other keywords ``item["kwargs"]``; the spectra inline. Returns
+    {direction: SweepResult}, the arrays of the same call in the calling process."""
+    system = worker_system(item["fmu"], item["fmu_sha256"], item["tolerance"], item["interface"], item["states"])
+    system.configure(item["parameters"], item.get("start_values"))
+    return bifurcation(system, item["values"], item["parameter"], workers=1, **item["kwargs"])
+
+
+def bifurcation_item(system: FMUSystem, values, parameter: str = "F", **kwargs) -> dict:
+    """The work item of ``bifurcation_task`` for ``bifurcation(system, values, parameter, **kwargs)``
+    with the system's current parameters."""
+    return dict(fmu=str(system.fmu_path), fmu_sha256=system.file.sha256, tolerance=system.tolerance,
+                interface=system.interface, states=list(system.state_names), parameters=dict(system.parameters),
+                start_values=system.start_values, values=np.asarray(values, float), parameter=parameter,
+                kwargs=kwargs)
+
+
 class _DeferredSpectra:
     """Twin-run spectra of sweep points collected while the sweeps run and computed afterwards on
     ``workers`` processes (``pysweep.execution.run_columns``): a sweep hands its state from point

@@ -44,6 +44,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -249,10 +250,18 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
     nst = np.zeros((nF, nO), int)
     boundary, sweep_b, first_jump = (np.full(nO, np.nan) for _ in range(3))
     bif, sweep_code = np.zeros(nO, int), np.zeros(nO, int)
-    for j in range(nO):
+    def column(j):
         ok = np.isfinite(br.lam[:, j])
-        c = analyse_column(br.lam[ok, j], br.multipliers[ok, j], br.arclength[ok, j], F,
-                           None if br.monodromy is None else br.monodromy[ok, j])
+        return analyse_column(br.lam[ok, j], br.multipliers[ok, j], br.arclength[ok, j], F,
+                              None if br.monodromy is None else br.monodromy[ok, j])
+
+    # columns are independent; NumPy releases the GIL in its loops, so threads overlap part of the work
+    if n_threads > 1 and nO > 1:
+        with ThreadPoolExecutor(int(n_threads)) as pool:
+            analysed = list(pool.map(column, range(nO)))
+    else:
+        analysed = [column(j) for j in range(nO)]
+    for j, c in enumerate(analysed):
         dom[:, j], nsol[:, j], nst[:, j] = c.dominant, c.n_solutions, c.n_stable
         boundary[j], bif[j] = c.boundary, c.bifurcation
         sweep_b[j], sweep_code[j], first_jump[j] = c.sweep_boundary, c.sweep_bifurcation, c.first_jump

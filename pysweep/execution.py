@@ -13,6 +13,11 @@ variables, dimensions, shapes, dtypes, fill values, chunks, consolidated metadat
 marked done is read back and compared with the checksum written with it: a column that does not
 match is recomputed, a store whose structure does not match is refused.
 
+A ``worker_pool(n)`` block keeps one pool of n local processes for every ``run_columns`` call
+inside it (``pysweep paper`` runs a dozen charts and sweeps; a pool start costs ~2 s), and
+``submit`` starts work on it in the background, so that e.g. a study's bifurcation diagrams run
+next to its chart columns and no worker waits.
+
 One Ctrl-C (SIGINT) stops every worker within a few seconds: workers ignore SIGINT; the parent's
 handler sets a flag that the scheduling loop checks every 0.2 s; then the workers are terminated,
 the columns already written are kept (a column being written is finished first) and

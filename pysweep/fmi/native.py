@@ -59,6 +59,34 @@ typedef int (*comp_t)(void *);
 typedef int (*setup_t)(void *, int, double, double, int, double);
 typedef int (*set_real_t)(void *, const unsigned int *, size_t, const double *);
 
+/* FMUSystem.reinit + advance_to + state of one co-simulation instance: fmi2Reset (not for a fresh
+ * instance), SetupExperiment at t, SetReal of the parameters and the state (vals), Enter/Exit
+ * InitializationMode, DoStep to t1, GetReal of the state into out. Returns 0, or the status (> 1)
+ * of the failing call with *which its index in fn. */
+static int reinit_step_read(void *const *fn, void *c, int fresh, int tol_defined, double tol,
+                            const unsigned int *vr, const double *vals, size_t nvals, const unsigned int *state_vr,
+                            size_t N, double t, double t1, double *out, int *which)
+{
+    int st;
+    if (!fresh) {
+        st = ((comp_t)fn[0])(c);
+        if (st > 1) { *which = 0; return st; }
+    }
+    st = ((setup_t)fn[1])(c, tol_defined, tol, t, 0, 0.0);
+    if (st > 1) { *which = 1; return st; }
+    st = ((set_real_t)fn[2])(c, vr, nvals, vals);
+    if (st > 1) { *which = 2; return st; }
+    st = ((comp_t)fn[3])(c);
+    if (st > 1) { *which = 3; return st; }
+    st = ((comp_t)fn[4])(c);
+    if (st > 1) { *which = 4; return st; }
+    st = ((do_step_t)fn[5])(c, t, t1 - t, 1);
+    if (st > 1) { *which = 5; return st; }
+    st = ((get_real_t)fn[6])(c, state_vr, N, out);
+    if (st > 1) { *which = 6; return st; }
+    return 0;
+}
+
 /* Benettin's loop over the intervals k0 .. k1-1 for m = k + 1 runs (base, then k twins) of one FMU.
  * fn: fmi2Reset, fmi2SetupExperiment, fmi2SetReal, fmi2EnterInitializationMode,
  * fmi2ExitInitializationMode, fmi2DoStep, fmi2GetReal. comp: the m instances. vals: the np
@@ -89,22 +117,9 @@ int pysweep_twins(void *const *fn, void *const *comp, size_t m, int tol_defined,
             void *c = comp[r];
             for (l = 0; l < N; l++) vals[np + l] = r ? x[l] + delta * q[(r - 1) * N + l] : x[l];
             *run = r;
-            if (!(fresh && i == k0)) {
-                st = ((comp_t)fn[0])(c);
-                if (st > 1) { *which = 0; goto failed; }
-            }
-            st = ((setup_t)fn[1])(c, tol_defined, tol, *t, 0, 0.0);
-            if (st > 1) { *which = 1; goto failed; }
-            st = ((set_real_t)fn[2])(c, vr, np + N, vals);
-            if (st > 1) { *which = 2; goto failed; }
-            st = ((comp_t)fn[3])(c);
-            if (st > 1) { *which = 3; goto failed; }
-            st = ((comp_t)fn[4])(c);
-            if (st > 1) { *which = 4; goto failed; }
-            st = ((do_step_t)fn[5])(c, *t, t1 - *t, 1);
-            if (st > 1) { *which = 5; goto failed; }
-            st = ((get_real_t)fn[6])(c, state_vr, N, work + r * N);
-            if (st > 1) { *which = 6; goto failed; }
+            st = reinit_step_read(fn, c, fresh && i == k0, tol_defined, tol, vr, vals, np + N, state_vr, N, *t, t1,
+                                  work + r * N, which);
+            if (st) goto failed;
         }
         st = 0;
         for (j = 0; j < k; j++) {  /* separations, orthonormalised against the columns before */
@@ -150,22 +165,9 @@ int pysweep_runs(void *const *fn, void *comp, size_t m, int tol_defined, double 
     int st;
     for (r = 0; r < m; r++) {
         for (l = 0; l < N; l++) vals[np + l] = x_in[r * N + l];
-        if (!(fresh && r == 0)) {
-            st = ((comp_t)fn[0])(comp);
-            if (st > 1) { *which = 0; goto failed; }
-        }
-        st = ((setup_t)fn[1])(comp, tol_defined, tol, t0, 0, 0.0);
-        if (st > 1) { *which = 1; goto failed; }
-        st = ((set_real_t)fn[2])(comp, vr, np + N, vals);
-        if (st > 1) { *which = 2; goto failed; }
-        st = ((comp_t)fn[3])(comp);
-        if (st > 1) { *which = 3; goto failed; }
-        st = ((comp_t)fn[4])(comp);
-        if (st > 1) { *which = 4; goto failed; }
-        st = ((do_step_t)fn[5])(comp, t0, t1 - t0, 1);
-        if (st > 1) { *which = 5; goto failed; }
-        st = ((get_real_t)fn[6])(comp, state_vr, N, x_out + r * N);
-        if (st > 1) { *which = 6; goto failed; }
+        st = reinit_step_read(fn, comp, fresh && r == 0, tol_defined, tol, vr, vals, np + N, state_vr, N, t0, t1,
+                              x_out + r * N, which);
+        if (st) goto failed;
     }
     *done = m;
     return 0;

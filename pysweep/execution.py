@@ -624,14 +624,21 @@ def worker_pool(workers: int | None):
     previous = dict(_SHARED)
     _SHARED.clear()
     _SHARED.update(workers=n_workers, pool=None)
+    failed = False
     try:
         yield
+    except BaseException:
+        failed = True  # an error or Ctrl-C: background work (``submit``) is not waited for
+        raise
     finally:
         pool = _SHARED.get("pool")
         _SHARED.clear()
         _SHARED.update(previous)
         if pool is not None:
-            pool.shutdown(wait=True)
+            if failed:
+                _stop_pool(pool)
+            else:
+                pool.shutdown(wait=True)
 
 
 def submit(task: Callable, item, *, workers: int | None):

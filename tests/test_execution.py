@@ -232,3 +232,22 @@ def test_charts_in_a_worker_pool_block_equal_separate_pools(fmus, serial):
     _assert_identical(_arrays(c.dataset), _arrays(serial.dataset))
     alone = lyapunov_chart(fmus["nondimensional"], **SMALL, parameters={"krnl2": 2.7e-8})
     _assert_identical(_arrays(b.dataset), _arrays(alone.dataset))
+
+
+def _sleeper(item):
+    time.sleep(item)
+    return os.getpid()
+
+
+def test_an_error_in_a_worker_pool_block_does_not_wait_for_background_work():
+    from pysweep.execution import submit, worker_pool
+
+    t0 = time.time()
+    with pytest.raises(RuntimeError, match="boom"):
+        with worker_pool(2):
+            futures = [submit(_sleeper, 60, workers=2) for _ in range(2)]
+            assert all(f is not None for f in futures)
+            futures[0].running() or time.sleep(1)
+            raise RuntimeError("boom")
+    assert time.time() - t0 < 30  # the 60 s tasks were stopped, not awaited
+    assert submit(_sleeper, 1, workers=2) is None  # outside a block: the caller runs it itself

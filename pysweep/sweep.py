@@ -100,8 +100,10 @@ def point_spectrum(item: dict) -> dict:
             twins = _WORKER_TWINS[key] = TwinRuns(system, n_twins=item["n_twins"])
         res = lyapunov_spectrum(twins, state=np.asarray(item["state"]), n_transient=0, omega=item["omega"],
                                 period=item["period"], **item["kw"])
-    except PysweepError as exc:
-        return {"exponents": None, "spread": None, "classification": "failed", "message": str(exc).splitlines()[0]}
+    except PysweepError as exc:  # e.g. the FMU file changed: NaN exponents, as for a failed spectrum
+        m = (item["n_twins"] or len(item["states"])) + (0 if item["period"] else 1)
+        return {"exponents": np.full(m, np.nan), "spread": np.full(m, np.nan), "classification": "failed",
+                "message": str(exc).splitlines()[0]}
     return {"exponents": res.exponents, "spread": res.spread, "classification": res.classification,
             "message": res.message}
 
@@ -166,11 +168,11 @@ def _fill_spectra(results: dict, computed: dict) -> dict:
             if exps is None and res["exponents"] is not None:
                 m = len(res["exponents"])
                 exps, spread = np.full((len(r.values), m), np.nan), np.full((len(r.values), m), np.nan)
+            if cls is None:  # also when every spectrum failed: the class "failed" is kept
                 cls = np.full(len(r.values), "", dtype=object)
-            if res["exponents"] is not None and exps is not None and len(res["exponents"]) == exps.shape[1]:
+            if res["exponents"] is not None and len(res["exponents"]) == exps.shape[1]:
                 exps[i], spread[i] = res["exponents"], res["spread"]
-            if cls is not None:
-                cls[i] = res["classification"]
+            cls[i] = res["classification"]
         out[d] = dataclasses.replace(r, exponents=exps, lyapunov_spread=spread,
                                      lyapunov_class=None if cls is None else cls.astype(str))
     return out

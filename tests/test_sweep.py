@@ -409,3 +409,24 @@ def test_spectra_on_workers_with_the_floquet_shortcut(nvai):
 def test_bad_workers_are_refused_before_sweeping(nvai):
     with pytest.raises(InputError, match="workers"):
         bifurcation(nvai, [1.0, 2.0], omega=OMEGA, lyapunov={"n_periods": 10}, workers=0, **FAST)
+
+
+def test_a_point_spectrum_that_cannot_run_is_data(fmus, tmp_path):
+    """A worker that cannot load the point's FMU (here: the file changed) gives NaN exponents and
+    the class "failed" for that point, in the layout of a failed spectrum."""
+    import shutil
+
+    from pysweep.sweep import _fill_spectra, point_spectrum
+
+    fmu = tmp_path / "m.fmu"
+    shutil.copy(fmus["nondimensional"], fmu)
+    with FMUSystem(fmu) as s:
+        item = dict(key=("forward", 0), fmu=str(fmu), fmu_sha256="0" * 64, tolerance=s.tolerance,
+                    interface=s.interface, states=list(s.state_names), parameters={"F": 100.0}, start_values={},
+                    n_twins=2, state=[0.0] * 6, omega=OMEGA, period=None, kw={"n_periods": 10, "n_exponents": 2})
+        res = point_spectrum(item)
+        assert res["classification"] == "failed" and res["exponents"].shape == (3,)
+        assert np.isnan(res["exponents"]).all() and "changed" in res["message"]
+        base = sweep(s, [100.0], omega=OMEGA, **FAST)
+    filled = _fill_spectra({"forward": base}, {("forward", 0): res})["forward"]
+    assert filled.lyapunov_class.tolist() == ["failed"] and np.isnan(filled.exponents).all()

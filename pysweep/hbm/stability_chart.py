@@ -44,7 +44,6 @@ from __future__ import annotations
 import multiprocessing
 import os
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -255,13 +254,9 @@ def stability_chart(model="nondimensional", *, F=None, Omega=None, n_harmonics: 
         return analyse_column(br.lam[ok, j], br.multipliers[ok, j], br.arclength[ok, j], F,
                               None if br.monodromy is None else br.monodromy[ok, j])
 
-    # columns are independent; NumPy releases the GIL in its loops, so threads overlap part of the work
-    if n_threads > 1 and nO > 1:
-        with ThreadPoolExecutor(int(n_threads)) as pool:
-            analysed = list(pool.map(column, range(nO)))
-    else:
-        analysed = [column(j) for j in range(nO)]
-    for j, c in enumerate(analysed):
+    # serial: on threads the per-column NumPy work (small arrays) contends for the GIL and was slower
+    # (0.53-0.95 s serial vs 0.84-1.14 s on 2 threads for 100 columns, measured on a quiet machine)
+    for j, c in enumerate(column(j) for j in range(nO)):
         dom[:, j], nsol[:, j], nst[:, j] = c.dominant, c.n_solutions, c.n_stable
         boundary[j], bif[j] = c.boundary, c.bifurcation
         sweep_b[j], sweep_code[j], first_jump[j] = c.sweep_boundary, c.sweep_bifurcation, c.first_jump

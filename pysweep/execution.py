@@ -605,6 +605,10 @@ def _stop_resource_tracker() -> None:
             pass
 
 
+def _worker_count(workers: int | None) -> int:
+    return workers if workers is not None else (os.cpu_count() or 1)
+
+
 _SHARED: dict = {}  # the pool of the innermost ``worker_pool`` block: {"workers": n, "pool": executor or None}
 
 
@@ -617,7 +621,7 @@ def worker_pool(workers: int | None):
     configures its full parameter set and re-initialises from a reset), so results are those of
     separate pools."""
     check_execution(workers=workers)
-    n_workers = workers if workers is not None else (os.cpu_count() or 1)
+    n_workers = _worker_count(workers)
     if _SHARED.get("workers") == n_workers:  # nested in a block of the same size: that block's pool
         yield
         return
@@ -647,7 +651,7 @@ def submit(task: Callable, item, *, workers: int | None):
     ``future.result()``); ``None`` outside such a block (then the caller runs the task itself).
     Work submitted so runs alongside the ``run_columns`` calls of the block, keeping every worker
     busy; ``task`` must be a module-level function."""
-    n_workers = workers if workers is not None else (os.cpu_count() or 1)
+    n_workers = _worker_count(workers)
     if workers == 1 or _SHARED.get("workers") != n_workers:
         return None
     if _SHARED.get("pool") is None:
@@ -731,7 +735,7 @@ def run_columns(task: Callable, items: Iterable, *, workers: int | None = 1, sch
                 if previous is not None:
                     signal.signal(signal.SIGINT, previous)
         elif items:
-            n_workers = workers if workers is not None else (os.cpu_count() or 1)
+            n_workers = _worker_count(workers)
             shared = _SHARED.get("workers") == n_workers
             pool = _SHARED.get("pool") if shared else None
             if pool is None:

@@ -311,7 +311,7 @@ class _NativeIntervals:
         self.handles = handles
         self.fns = np.array(h.functions, dtype=np.uintp)
         self.comps = np.array([g.component for g in handles], dtype=np.uintp)
-        self.vr, self.values, self.np_ = h.vr, h.values.copy(), h.n_parameters
+        self.vr, self.values, self.np_ = h.vr, h.values, h.n_parameters  # values: a copy already
         self.state_vr = np.ascontiguousarray(h.state_vr, dtype=np.uint32)
         self.fresh = all(g.fresh for g in handles)
         if any(g.fresh for g in handles) and not self.fresh:

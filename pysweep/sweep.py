@@ -121,13 +121,17 @@ def bifurcation_task(item: dict) -> dict:
     return bifurcation(system, item["values"], item["parameter"], workers=1, **item["kwargs"])
 
 
+def _system_item(system: FMUSystem) -> dict:
+    """What a worker needs to rebuild ``system`` (``worker_system`` + ``configure``)."""
+    return dict(fmu=str(system.fmu_path), fmu_sha256=system.file.sha256, tolerance=system.tolerance,
+                interface=system.interface, states=list(system.state_names), parameters=dict(system.parameters),
+                start_values=system.start_values)
+
+
 def bifurcation_item(system: FMUSystem, values, parameter: str = "F", **kwargs) -> dict:
     """The work item of ``bifurcation_task`` for ``bifurcation(system, values, parameter, **kwargs)``
     with the system's current parameters."""
-    return dict(fmu=str(system.fmu_path), fmu_sha256=system.file.sha256, tolerance=system.tolerance,
-                interface=system.interface, states=list(system.state_names), parameters=dict(system.parameters),
-                start_values=system.start_values, values=np.asarray(values, float), parameter=parameter,
-                kwargs=kwargs)
+    return dict(_system_item(system), values=np.asarray(values, float), parameter=parameter, kwargs=kwargs)
 
 
 class _DeferredSpectra:
@@ -141,12 +145,9 @@ class _DeferredSpectra:
         self.items: list = []
 
     def add(self, key, state, omega, period, kw) -> None:
-        s = self.system
         self.items.append((len(self.items), dict(
-            key=key, fmu=str(s.fmu_path), fmu_sha256=s.file.sha256, tolerance=s.tolerance, interface=s.interface,
-            states=list(s.state_names), parameters=dict(s.parameters), start_values=s.start_values,
-            n_twins=kw.get("n_exponents"), state=np.asarray(state, float).tolist(), omega=omega, period=period,
-            kw=kw)))
+            _system_item(self.system), key=key, n_twins=kw.get("n_exponents"),
+            state=np.asarray(state, float).tolist(), omega=omega, period=period, kw=kw)))
 
     def run(self, progress: bool = False) -> dict:
         out = {}

@@ -369,7 +369,7 @@ class FMUSystem:
         loop = runs_loop() if t1 > t0 and np.isfinite(X).all() else None
         h = self.reinit_handles() if loop is not None else None
         if h is not None and len(X):
-            vals = h.values.copy()
+            vals = h.values  # already a copy
             fns = np.array(h.functions, dtype=np.uintp)
             done, which = ctypes.c_size_t(0), ctypes.c_int(0)
             st = loop(fns.ctypes.data, h.component, len(X), 0 if h.tolerance is None else 1,

@@ -255,6 +255,32 @@ def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | Non
     logs = logs[:k_done]
     if k_done == 0:
         return _failed(message or "no interval done", k_exp, forced, tol, x, twins, steps0, reinit0, t_wall)
+    settings = dict(omega=omega, period=None if forced else T, t_transient=t_transient, n_transient=n_tr,
+                    n_periods=n_periods, dt=dt, d0=d0, n_blocks=n_blocks, tol=tol, t0=t0, n_exponents=k_exp,
+                    tolerance=sysm.tolerance, **sysm.settings)
+    return spectrum_from_logs(logs, dt, n_blocks, tol, forced=forced, status=status, message=message,
+                              final_state=x, n_steps=twins.n_steps - steps0, n_reinits=twins.n_reinits - reinit0,
+                              t_wall=t_wall, settings=settings, fmu_path=str(sysm.fmu_path),
+                              parameters=dict(sysm.parameters))
+
+
+def spectrum_from_logs(logs, dt: float, n_blocks: int, tol: float, *, forced: bool, status: str, message: str,
+                       final_state, n_steps: int, n_reinits: int, t_wall: float, settings: dict,
+                       fmu_path=None, parameters=None) -> LyapunovResult:
+    """The spectrum from the ln R_ii of each renormalisation interval, ``logs`` (n, k), n >= 1 (twin
+    runs and the variational equations alike): the running estimate, the block estimates, the
+    spread over the last half of the blocks, the forcing-phase exponent 0 inserted (``forced``),
+    the class (``classify``) and "unconverged" when the spread of λ₁ exceeds ``tol``."""
+    k_done = logs.shape[0]
+    if k_done == 0:
+        nan = np.full(logs.shape[1] + (1 if forced else 0), np.nan)
+        return LyapunovResult(exponents=nan, state_exponents=np.full(logs.shape[1], np.nan), spread=nan.copy(),
+                              block_exponents=np.zeros((0, logs.shape[1])), history=np.zeros((0, logs.shape[1])),
+                              phase_index=None, classification="failed", tol=tol, t_average=0.0, n_intervals=0,
+                              final_state=np.asarray(final_state, float), n_steps=n_steps, n_reinits=n_reinits,
+                              wall_time=time.perf_counter() - t_wall, success=False, status="failed",
+                              message=message or "no interval done", settings=settings, fmu_path=fmu_path,
+                              parameters=dict(parameters or {}))
     cum = np.cumsum(logs, axis=0)
     history = cum / (dt * np.arange(1, k_done + 1))[:, None]
     lam = history[-1]
@@ -278,16 +304,12 @@ def lyapunov_spectrum(system, *, state=None, t0: float = 0.0, omega: float | Non
         status = "unconverged"
         message = (f"spread of the largest exponent over the last blocks {spread_sorted[0]:.2g} > tol {tol:g}; "
                    "average longer (n_periods)")
-    settings = dict(omega=omega, period=None if forced else T, t_transient=t_transient, n_transient=n_tr,
-                    n_periods=n_periods, dt=dt, d0=d0, n_blocks=n_blocks, tol=tol, t0=t0, n_exponents=k_exp,
-                    tolerance=sysm.tolerance, **sysm.settings)
     return LyapunovResult(exponents=exps, state_exponents=lam_sorted, spread=spread, block_exponents=blocks,
                           history=history, phase_index=phase_index, classification=cls, tol=tol,
-                          t_average=k_done * dt, n_intervals=k_done, final_state=x,
-                          n_steps=twins.n_steps - steps0, n_reinits=twins.n_reinits - reinit0,
-                          wall_time=time.perf_counter() - t_wall, success=status in ("ok", "unconverged"),
-                          status=status, message=message or "ok", settings=settings,
-                          fmu_path=str(sysm.fmu_path), parameters=dict(sysm.parameters))
+                          t_average=k_done * dt, n_intervals=k_done, final_state=np.asarray(final_state, float),
+                          n_steps=n_steps, n_reinits=n_reinits, wall_time=time.perf_counter() - t_wall,
+                          success=status in ("ok", "unconverged"), status=status, message=message or "ok",
+                          settings=settings, fmu_path=fmu_path, parameters=dict(parameters or {}))
 
 
 NATIVE_BLOCK = 200  # intervals per compiled call: Ctrl-C and the progress bar are seen between blocks

@@ -21,7 +21,7 @@ from pysweep.build import build_fmu
 from pysweep.errors import InputError, PysweepError, UnknownNameError
 from pysweep.execution import ColumnStore, check_execution, run_columns
 from pysweep.provenance import file_sha256, package_versions
-from pysweep.sweep import run_column
+from pysweep.sweep import LYAPUNOV_METHODS, run_column
 from pysweep.system import worker_system
 
 CLASSES = ("periodic", "quasi-periodic", "chaotic")
@@ -241,7 +241,10 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
         lyapunov_method: "floquet" (default): at points where shooting verified an asymptotically
             stable periodic orbit, its exact Floquet exponents ln|μ|/T; twin runs at every other
             point. "twin": twin runs at every point (the paper's method; ~3x the cost on the
-            nominal chart, same classes: tests/test_charts.py).
+            nominal chart, same classes: tests/test_charts.py). "variational": as "floquet", and
+            at the other points the variational equations compiled from the FMU's Modelica
+            sources where their class is clear, twin runs where it is near a threshold
+            (``pysweep.variational``; about 1.9x less work per such point).
         store: a Zarr path: columns are written as they complete; re-running resumes; a store of
             other settings is refused (``StoreMismatchError``); ``fresh=True`` starts over.
         workers: local processes (1 = serial; None = one per CPU). scheduler: a Dask address or
@@ -287,9 +290,9 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
         raise InputError(f"n_exponents = {n_exponents!r} is not in 1..{n_states}", value=n_exponents,
                          rule=f"1 <= n_exponents <= {n_states}", fix="n_exponents=2, or None for all")
     k = n_states if n_exponents is None else n_exponents
-    if lyapunov_method not in ("floquet", "twin"):
-        raise InputError(f"lyapunov_method {lyapunov_method!r} is not floquet or twin", value=lyapunov_method,
-                         rule="floquet | twin", fix="lyapunov_method='floquet'")
+    if lyapunov_method not in LYAPUNOV_METHODS:
+        raise InputError(f"lyapunov_method {lyapunov_method!r} is not one of {', '.join(LYAPUNOV_METHODS)}",
+                         value=lyapunov_method, rule=" | ".join(LYAPUNOV_METHODS), fix="lyapunov_method='floquet'")
     lyap = {"n_periods": int(n_lyapunov), "n_exponents": k, "method": lyapunov_method}
     if lyapunov_tol is not None:
         lyap["tol"] = float(lyapunov_tol)

@@ -41,9 +41,10 @@ from pysweep.sweep import bifurcation, phase_portrait, sweeps_to_dataset
 from pysweep.system import FMUSystem
 
 OMEGA_BIF = 1.6903  # the paper's Ω for Figs. 4-6
-# Lyapunov spectra along the bifurcation diagrams, as in the charts: at points where shooting verified
-# an asymptotically stable periodic orbit its exact Floquet exponents, twin runs elsewhere
-LYAPUNOV_METHOD = "floquet"
+# Lyapunov spectra in the charts and along the bifurcation diagrams: at points where shooting verified
+# an asymptotically stable periodic orbit its exact Floquet exponents; elsewhere the compiled
+# variational equations where their class is clear, twin runs where it is near a threshold
+LYAPUNOV_METHOD = "variational"
 
 MODES = {
     "quick": dict(
@@ -491,8 +492,8 @@ def _fig7(fmu, run):
     F_values = np.linspace(0, 500, s["chart_F"])
     chart = lyapunov_chart(fmu, omegas=np.linspace(1.4, 2.0, s["chart_Omega"]), F_values=F_values,
                            n_transient=s["chart_transient"], n_periods=s["chart_periods"], n_lyapunov=s["chart_lyap"],
-                           workers=run.workers, store=out / "data" / "fig7_chart.zarr", fresh=run.fresh,
-                           progress=run.progress)
+                           lyapunov_method=LYAPUNOV_METHOD, workers=run.workers,
+                           store=out / "data" / "fig7_chart.zarr", fresh=run.fresh, progress=run.progress)
     path = plot_lyapunov_chart(chart, out / f"fig7_lyapunov_chart.{run.fmt}",
                                title=f"Fig. 7: Lyapunov charts ({s['chart_Omega']} Ω x {s['chart_F']} F)")
     run.figure("fig7", path, "Fig. 7: class of every (Ω, F) cell after the forward (left) and backward (right) sweeps "
@@ -533,7 +534,8 @@ def _figs8_10(fmu, run):
         study = parametric_study(name, values, fmu=fmu, omegas=np.linspace(1.4, 2.0, s["study_Omega"]),
                                  F_values=F_chart, bifurcation_omega=om, bifurcation_F=F_bif,
                                  n_transient=s["chart_transient"], n_periods=s["chart_periods"],
-                                 n_lyapunov=s["chart_lyap"], workers=run.workers, store_dir=out / "data" / "stores",
+                                 n_lyapunov=s["chart_lyap"], lyapunov_method=LYAPUNOV_METHOD, workers=run.workers,
+                                 store_dir=out / "data" / "stores",
                                  out_dir=out, figure_format=run.fmt, progress=run.progress, fresh=run.fresh,
                                  bifurcation_lyapunov={"n_periods": s["study_bif_lyap"], "n_exponents": 2,
                                                        "method": LYAPUNOV_METHOD},
@@ -631,10 +633,14 @@ DIFFERENCES = """\
   60 × 50 Lyapunov charts, 251-point bifurcation diagrams).
 - **Classification.** Periodic / quasi-periodic / chaotic from the largest exponent of the 6-D part with a
   tolerance (`pysweep.lyapunov.DEFAULT_TOL`); the paper gives no threshold.
-- **Lyapunov exponents at periodic points.** The paper computes every exponent by twin runs. Where shooting
+- **How the Lyapunov exponents are computed.** The paper computes every exponent by twin runs. Where shooting
   verified an asymptotically stable periodic orbit (Newton on the stroboscopic map, |μ| < 1) we give its exact
   Floquet exponents ln|μ|/T instead (the values the twin runs converge to), in the charts and along the
-  bifurcation diagrams; twin runs everywhere else (`--lyapunov-method twin` uses them everywhere).
+  bifurcation diagrams. At the other points the variational equations (compiled from the FMU's own Modelica
+  sources, integrated by the FMU's Dormand–Prince method) give the exponents where λ₁ lies clearly away from
+  the class thresholds ±tol (`pysweep.variational.is_decisive`); near a threshold, twin runs give them. So
+  every class that could depend on the method is decided by twin runs. `--lyapunov-method twin` uses twin runs
+  everywhere, `floquet` Floquet exponents and twin runs.
 """
 
 SECTIONS = (  # key, heading

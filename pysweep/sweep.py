@@ -29,12 +29,17 @@ from pysweep.periodic import DEFAULT_PERIOD_ATOL, DEFAULT_PERIOD_GATE, DEFAULT_P
 from pysweep.results import PhaseResult, SweepResult, write_dataset
 from pysweep.sampling import find_extrema
 from pysweep.system import FMUSystem, worker_system
+from pysweep.variational import sweep_spectrum
 
 FREQUENCY_NAMES = ("Omega", "omega")
 DEFAULT_N_TRANSIENT = 300
 DEFAULT_N_PERIODS = 100
 DEFAULT_SAMPLES_PER_PERIOD = 16
 TRANSIENT_CHUNK = 1000  # periods per doStep of a transient (the FMU solver's step budget is per call)
+
+
+#: how a sweep point's spectrum is computed (``lyapunov={"method": ...}``; see ``_sweep``)
+LYAPUNOV_METHODS = ("floquet", "twin", "variational")
 
 
 def default_coordinate(system: FMUSystem) -> str:
@@ -98,8 +103,12 @@ def point_spectrum(item: dict) -> dict:
         twins = _WORKER_TWINS.get(key)
         if twins is None:
             twins = _WORKER_TWINS[key] = TwinRuns(system, n_twins=item["n_twins"])
-        res = lyapunov_spectrum(twins, state=np.asarray(item["state"]), n_transient=0, omega=item["omega"],
-                                period=item["period"], **item["kw"])
+        if item.get("method") == "variational":
+            res = sweep_spectrum(twins, state=np.asarray(item["state"]), omega=item["omega"], period=item["period"],
+                                 kw=item["kw"], derivative=item.get("derivative"))
+        else:
+            res = lyapunov_spectrum(twins, state=np.asarray(item["state"]), n_transient=0, omega=item["omega"],
+                                    period=item["period"], **item["kw"])
     except PysweepError as exc:  # e.g. the FMU file changed: NaN exponents, as for a failed spectrum
         m = (item["n_twins"] or len(item["states"])) + (0 if item["period"] else 1)
         return {"exponents": np.full(m, np.nan), "spread": np.full(m, np.nan), "classification": "failed",
@@ -144,10 +153,11 @@ class _DeferredSpectra:
         self.system, self.workers = system, workers
         self.items: list = []
 
-    def add(self, key, state, omega, period, kw) -> None:
+    def add(self, key, state, omega, period, kw, method: str = "twin", derivative=None) -> None:
         self.items.append((len(self.items), dict(
             _system_item(self.system), key=key, n_twins=kw.get("n_exponents"),
-            state=np.asarray(state, float).tolist(), omega=omega, period=period, kw=kw)))
+            state=np.asarray(state, float).tolist(), omega=omega, period=period, kw=kw, method=method,
+            derivative=derivative)))
 
     def run(self, progress: bool = False) -> dict:
         out = {}
@@ -216,7 +226,12 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
             floor atol·|hand-off state|, then a Floquet check of the orbit by shooting; "direct"
             skips the check). The check runs only for forced systems (not with ``period``).
         lyapunov: None, or keywords for ``lyapunov.lyapunov_spectrum`` (n_periods, dt, d0, tol):
-            a spectrum per point from the state after the transient, on twin instances.
+            a spectrum per point from the state after the transient, on twin instances; with
+            ``"method"`` one of ``LYAPUNOV_METHODS``: "twin" (default) twin runs at every point;
+            "floquet" the exact Floquet exponents where shooting verified a stable periodic orbit,
+            twin runs elsewhere; "variational" as "floquet", and elsewhere the variational
+            equations where their class is clear (``variational.sweep_spectrum``), twin runs
+            where it is not.
         checkpoint: a .nc/.zarr path; the points done are written (atomically) every
             ``checkpoint_every`` seconds, at the end and on interruption.
         progress: show a tqdm progress bar. on_point: callback(i, result_so_far_dict).
@@ -276,7 +291,10 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
         period=np.zeros(n, np.int64), multiplier=np.full(n, np.nan), wall_time=np.zeros(n))
     lyap = None
     if lyapunov is not None:
-
+        method = lyapunov.get("method", "twin")
+        if method not in LYAPUNOV_METHODS:
+            raise InputError(f"lyapunov method {method!r} is not one of {', '.join(LYAPUNOV_METHODS)}",
+                             value=method, rule=" | ".join(LYAPUNOV_METHODS), fix="lyapunov={'method': 'floquet'}")
         twins = None if _deferred is not None else TwinRuns(system, n_twins=lyapunov.get("n_exponents"))
         lyap = dict(exponents=None, spread=None, cls=np.full(n, "", dtype=object))
     buf = np.empty((n_periods * m + 1, 2 * N))
@@ -358,12 +376,16 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
 
                 kw = dict(lyapunov)
                 method = kw.pop("method", "twin")
-                if method == "floquet" and orbit is not None and orbit.stable:
+                if method in ("floquet", "variational") and orbit is not None and orbit.stable:
                     res = floquet_spectrum(orbit, n_exponents=kw.get("n_exponents"), tol=kw.get("tol"))
                 elif _deferred is not None:  # computed after the sweeps, on worker processes
                     _deferred.add((direction, i), arrays["transient_state"][i], None if period else 2 * math.pi / T,
-                                  period, kw)
+                                  period, kw, method, (ntr * T, buf[0, N:].tolist()))
                     res = None
+                elif method == "variational":
+                    res = sweep_spectrum(twins, state=arrays["transient_state"][i],
+                                         omega=None if period else 2 * math.pi / T, period=period, kw=kw,
+                                         derivative=(ntr * T, buf[0, N:].copy()))
                 else:
                     res = lyapunov_spectrum(twins, state=arrays["transient_state"][i], n_transient=0,
                                             omega=None if period else 2 * math.pi / T,

@@ -1,17 +1,20 @@
 """Benchmark: the Lyapunov chart (Fig. 7), both directions, 300 transient + 50 recorded + 1000
 exponent periods per point (the paper's settings), on 2 worker processes, in one run:
 
-1. fast path: the compiled twin-run loop (``pysweep.fmi.native``), Floquet exponents at verified
-   periodic points (``lyapunov_method="floquet"``, the default);
-2. reference path: the same chart with every loop driven from Python (``PYSWEEP_NO_NATIVE=1``);
-3. per-point SciPy baseline: ``solve_ivp`` (DOP853, rtol = atol = 1e-8) on the Python right-hand
+1. fast path: ``lyapunov_method="variational"`` — Floquet exponents at verified periodic points,
+   the compiled variational equations (``pysweep.variational``) where their class is clear, the
+   compiled twin-run loop near the class thresholds (the paper's setting);
+2. the default ``lyapunov_method="floquet"``: Floquet exponents at verified periodic points, the
+   compiled twin-run loop (``pysweep.fmi.native``) everywhere else;
+3. reference path: the "floquet" chart with every loop driven from Python (``PYSWEEP_NO_NATIVE=1``);
+4. per-point SciPy baseline: ``solve_ivp`` (DOP853, rtol = atol = 1e-8) on the Python right-hand
    side of the model (``tests.oracles``): 350 periods of trajectory per point and, at unsafe
    points, 1000 periods of the variational equations (two exponents); timed on one point and
    extrapolated with the chart's share of unsafe points.
 
 By default it times ``--columns`` Ω columns of the 60 x 50 grid (all 50 F values each) and
 extrapolates to the full chart; ``--full`` runs the whole 60 x 50 chart on both paths (issue 14
-goal: ≤ 100 s for the fast path on 2 workers).
+goal: ≤ 100 s on 2 workers).
 
 Run: PYTHONPATH=. .venv/bin/python benchmarks/bench_chart.py [--columns 6] [--full]
 """
@@ -32,14 +35,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 SETTINGS = dict(n_transient=300, n_periods=50, n_lyapunov=1000)
 
 
-def _chart(fmu, omegas, F, native: bool):
+def _chart(fmu, omegas, F, native: bool, method: str = "floquet"):
     from pysweep.lyapunov_chart import lyapunov_chart
 
     if not native:
         os.environ["PYSWEEP_NO_NATIVE"] = "1"
     try:
         t0 = time.perf_counter()
-        chart = lyapunov_chart(fmu, omegas=omegas, F_values=F, workers=2, **SETTINGS)
+        chart = lyapunov_chart(fmu, omegas=omegas, F_values=F, workers=2, lyapunov_method=method, **SETTINGS)
         return time.perf_counter() - t0, chart
     finally:
         os.environ.pop("PYSWEEP_NO_NATIVE", None)
@@ -79,9 +82,11 @@ def main() -> None:
     n_full = 2 * len(omegas_full) * len(F)
     omegas = omegas_full if args.full else omegas_full[np.linspace(0, 59, args.columns).round().astype(int)]
     scale = 1.0 if args.full else len(omegas_full) / len(omegas)
+    t_var, var = _chart(fmu, omegas, F, True, "variational")
     t_fast, fast = _chart(fmu, omegas, F, True)
     t_ref, ref = _chart(fmu, omegas, F, False)
     cf, cr = fast.dataset["classification"].values, ref.dataset["classification"].values
+    cv = var.dataset["classification"].values
     unsafe = float(np.isin(cf, (1, 2)).mean())
     t_sp_safe, t_sp_unsafe = scipy_point(100.0, 1.6903, False), scipy_point(300.0, 1.6903, True)
     t_sp = n_full * ((1 - unsafe) * t_sp_safe + unsafe * t_sp_unsafe) / 2  # two processes
@@ -90,13 +95,17 @@ def main() -> None:
     summary = {
         "grid": f"{len(omegas)} of 60 Omega columns x {len(F)} F, both directions" + ("" if args.full else
                                                                                      ", extrapolated to 60 x 50"),
-        "fast_s": t_fast * scale, "reference_s": t_ref * scale, "scipy_per_point_s_extrapolated": t_sp,
-        "ratio_reference_over_fast": t_ref / t_fast, "ratio_scipy_over_fast": t_sp / (t_fast * scale),
+        "variational_s": t_var * scale, "floquet_twin_s": t_fast * scale, "reference_s": t_ref * scale,
+        "scipy_per_point_s_extrapolated": t_sp,
+        "ratio_floquet_over_variational": t_fast / t_var, "ratio_reference_over_variational": t_ref / t_var,
+        "ratio_reference_over_floquet": t_ref / t_fast, "ratio_scipy_over_variational": t_sp / (t_var * scale),
         "goal_s": 100, "unsafe_share": unsafe, "points": int(cf.size),
-        "classes_identical": bool(np.array_equal(cf, cr)), "n_class_differences": int(np.sum(cf != cr)),
+        "classes_identical": bool(np.array_equal(cf, cr) and np.array_equal(cv, cr)),
+        "n_class_differences": {"floquet_vs_reference": int(np.sum(cf != cr)),
+                                "variational_vs_reference": int(np.sum(cv != cr))},
         "max_abs_lambda_max_difference": float(np.max(np.abs(lf[both] - lr[both]))) if both.any() else None,
         "scipy_point_s": {"periodic": t_sp_safe, "unsafe": t_sp_unsafe},
-        "ms_per_point_fast": 2 * t_fast / cf.size * 1e3,
+        "ms_per_point": {"variational": 2 * t_var / cf.size * 1e3, "floquet": 2 * t_fast / cf.size * 1e3},
     }
     print(json.dumps(summary, indent=1))
 

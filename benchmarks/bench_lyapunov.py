@@ -3,9 +3,12 @@
 
 1. fast path: twin runs with the compiled Benettin loop (``pysweep.fmi.native.twin_loop``);
 2. reference path: the same twin runs driven from Python (``PYSWEEP_NO_NATIVE=1``);
-3. a single trajectory of the same length (one doStep per period): the ideal ratio of 1. and 2.
+3. variational path: the same spectrum from the variational equations compiled from the FMU's
+   Modelica sources (``pysweep.variational``, the FMU's Dormand–Prince, one run of N(k+1) equations;
+   ``lyapunov_method="variational"`` uses it where the class is clear);
+4. a single trajectory of the same length (one doStep per period): the ideal ratio of 1. and 2.
    to it is the number of runs (k + 1), each re-initialised every period;
-4. SciPy baseline: the same spectrum from the variational equations (``solve_ivp`` DOP853,
+5. SciPy baseline: the same spectrum from the variational equations (``solve_ivp`` DOP853,
    rtol = atol = 1e-8, re-orthonormalised every period) on the Python right-hand side of the
    model (``tests.oracles``), timed over ``--scipy-periods`` periods and extrapolated.
 
@@ -70,6 +73,7 @@ def main():
     from pysweep.build import build_fmu
     from pysweep.lyapunov import TwinRuns, lyapunov_spectrum
     from pysweep.system import FMUSystem
+    from pysweep.variational import kernel_for, variational_spectrum
     from tests.oracles import NOMINAL
 
     omega, n_tr, n_avg = 1.6903, 300, 1000
@@ -90,6 +94,12 @@ def main():
             t_ref, ref = _best(run)
         finally:
             del os.environ["PYSWEEP_NO_NATIVE"]
+        binding, message = kernel_for(s.fmu_path, s.file.sha256, k)
+        if binding is None:
+            raise SystemExit(f"no variational kernel: {message}")
+        t_var, var = _best(lambda: variational_spectrum(s, binding, state=x_tr, omega=omega, n_periods=n_avg,
+                                                       n_exponents=k))
+        t_var += best_1 * n_tr / (n_tr + n_avg)  # the same transient as the twin runs'
         twins.close()
         p = dict(NOMINAL, F=300.0, Omega=omega)
         t0 = time.perf_counter()
@@ -99,6 +109,9 @@ def main():
             "fast_native_s": t_fast, "reference_python_s": t_ref, "scipy_variational_s_extrapolated": t_sp,
             "ratio_reference_over_fast": t_ref / t_fast, "ratio_scipy_over_fast": t_sp / t_fast,
             "ratio_fast_over_single_trajectory": t_fast / best_1, "ideal_ratio": k + 1,
+            "variational_s": t_var, "ratio_fast_over_variational": t_fast / t_var,
+            "exponents_variational": var.exponents.tolist(),
+            "max_abs_difference_variational": float(np.max(np.abs(fast.exponents - var.exponents))),
             "exponents_fast": fast.exponents.tolist(), "exponents_reference": ref.exponents.tolist(),
             "max_abs_difference": float(np.max(np.abs(fast.exponents - ref.exponents))),
             "spread": fast.spread.tolist(), "classification": [fast.classification, ref.classification],

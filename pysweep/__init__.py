@@ -6,7 +6,7 @@ The public API, re-exported here and imported on first use (so that ``import pys
 - time domain (any FMI 2.0/3.0 FMU, co-simulation or model exchange): ``FMUSystem``, ``open_system``,
   ``StroboscopicMap``, ``periodic_orbit``, ``stroboscopic_period``, ``bifurcation``, ``run_column``,
   ``phase_portrait``, ``find_extrema``, ``detect_jumps``, ``sweep_jumps``, ``lyapunov_spectrum``,
-  ``floquet_spectrum``, ``classify``, ``TwinRuns``
+  ``floquet_spectrum``, ``classify``, ``TwinRuns``, ``variational_spectrum``
 - harmonic balance: ``ModelFunctions``, ``FMUModelFunctions``, ``HBMProblem``,
   ``frequency_response``, ``force_response``, ``select_harmonics``, ``stability_chart``
 - charts and studies: ``lyapunov_chart``, ``parametric_study``, ``reproduce_paper``
@@ -31,7 +31,7 @@ _EXPORTS = {
     "bifurcation": "pysweep.sweep", "run_column": "pysweep.sweep", "phase_portrait": "pysweep.sweep",
     "find_extrema": "pysweep.sampling", "detect_jumps": "pysweep.jumps", "sweep_jumps": "pysweep.jumps",
     "lyapunov_spectrum": "pysweep.lyapunov", "floquet_spectrum": "pysweep.lyapunov",
-    "classify": "pysweep.lyapunov", "TwinRuns": "pysweep.lyapunov",
+    "classify": "pysweep.lyapunov", "TwinRuns": "pysweep.lyapunov", "variational_spectrum": "pysweep.variational",
     "ModelFunctions": "pysweep.modelfunctions", "FMUModelFunctions": "pysweep.modelfunctions",
     "HBMProblem": "pysweep.hbm.residual", "frequency_response": "pysweep.hbm.frf",
     "force_response": "pysweep.hbm.frf", "select_harmonics": "pysweep.hbm.frf", "frf_analysis": "pysweep.hbm.frf",

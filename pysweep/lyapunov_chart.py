@@ -23,6 +23,7 @@ from pysweep.execution import ColumnStore, check_execution, run_columns
 from pysweep.provenance import file_sha256, package_versions
 from pysweep.sweep import LYAPUNOV_METHODS, run_column
 from pysweep.system import worker_system
+from pysweep.variational import kernel_for
 
 CLASSES = ("periodic", "quasi-periodic", "chaotic")
 FAILED = -1
@@ -219,12 +220,13 @@ def _check_grid(name: str, values) -> np.ndarray:
 def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values, parameters: dict | None = None,
                    parameter: str = "F", omega_name: str = "Omega", n_transient: int = 300, n_periods: int = 50,
                    n_lyapunov: int = 1000, lyapunov_tol: float | None = None, tolerance: float = 1e-8,
-                   n_exponents: int | None = 2, lyapunov_method: str = "floquet", store=None, fresh: bool = False, workers: int | None = 1,
+                   n_exponents: int | None = 2, lyapunov_method: str = "variational", store=None,
+                   fresh: bool = False, workers: int | None = 1,
                    scheduler=None, progress: bool = False, extra_sweep: dict | None = None,
                    interface: str | None = None, states=None, reuse=()) -> ChartResult:
     """lyapunov_chart(fmu=None, *, model="nondimensional", omegas, F_values, parameters=None,
     parameter="F", omega_name="Omega", n_transient=300, n_periods=50, n_lyapunov=1000,
-    lyapunov_tol=None, tolerance=1e-8, n_exponents=2, lyapunov_method="floquet", store=None,
+    lyapunov_tol=None, tolerance=1e-8, n_exponents=2, lyapunov_method="variational", store=None,
     fresh=False, workers=1, scheduler=None, progress=False) -> ChartResult
 
     The safe/unsafe Lyapunov chart (Fig. 7) over ``omegas`` × ``F_values``, both sweep directions.
@@ -238,13 +240,15 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
         lyapunov_tol: classification tolerance on λ₁ (default: ``pysweep.lyapunov``'s).
         n_exponents: leading exponents per point (default 2: λ₁ decides the class and λ₂ shows the
             second zero of a torus; the phase exponent 0 is added); None = the full spectrum.
-        lyapunov_method: "floquet" (default): at points where shooting verified an asymptotically
-            stable periodic orbit, its exact Floquet exponents ln|μ|/T; twin runs at every other
-            point. "twin": twin runs at every point (the paper's method; ~3x the cost on the
-            nominal chart, same classes: tests/test_charts.py). "variational": as "floquet", and
-            at the other points the variational equations compiled from the FMU's Modelica
-            sources where their class is clear, twin runs where it is near a threshold
-            (``pysweep.variational``; about 1.9x less work per such point).
+        lyapunov_method: "variational" (default): at points where shooting verified an
+            asymptotically stable periodic orbit, its exact Floquet exponents ln|μ|/T; at the other
+            points the variational equations compiled from the FMU's Modelica sources where their
+            class is clear, twin runs where λ₁ is near a class threshold (``pysweep.variational``;
+            about 1.9x less work per such point; twin runs everywhere, with a note in the message,
+            for an FMU that carries no sources). "floquet": the Floquet exponents, twin runs at
+            every other point. "twin": twin runs at every point (the paper's method; ~3x the cost
+            of "floquet" on the nominal chart). All three give the same classes on the paper's ten
+            charts (``benchmarks/bench_paper.py --compare``).
         store: a Zarr path: columns are written as they complete; re-running resumes; a store of
             other settings is refused (``StoreMismatchError``); ``fresh=True`` starts over.
         workers: local processes (1 = serial; None = one per CPU). scheduler: a Dask address or
@@ -310,6 +314,10 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
                                status=0, message=chart.message, reused=True)
     template = _template(omegas, F_values, n_exp)
     template.attrs.update({"versions": str(package_versions()), "fmu_path": fmu})
+    if lyapunov_method == "variational":  # built here once (the workers reuse the cached library)
+        binding, why = kernel_for(fmu, fmu_sha256, k)
+        template.attrs["lyapunov_note"] = (why if binding is not None else
+                                           f"no variational kernel ({why}): twin runs at the non-periodic points")
     check_execution(workers=workers, scheduler=scheduler)  # before the store is created or deleted
     cstore = ColumnStore.open(store, template, settings, column_dim="Omega", fresh=fresh) if store else None
     try:
@@ -360,6 +368,8 @@ def _run_chart(cstore, store, omegas, F_values, n_exp, fmu, fmu_sha256, probe, s
                     for o, m in zip(omegas, row) if m]
     msg = "all columns computed" if ok else (
         f"{failed_points} points failed" + (f" ({'; '.join(failures[:4])})" if failures else ""))
+    if ds.attrs.get("lyapunov_note", "").startswith("no variational kernel"):
+        msg += f"; {ds.attrs['lyapunov_note']}"
     recomputed = getattr(cstore, "recomputed", None) if cstore else None
     if recomputed:
         msg += f"; {len(recomputed)} damaged stored columns were recomputed"

@@ -78,7 +78,7 @@ class StudyResult:
 def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimensional", omegas, F_values,
                      parameters: dict | None = None, bifurcation_omega: float | None = None,
                      bifurcation_F=None, n_transient: int = 300, n_periods: int = 50, n_lyapunov: int = 1000,
-                     tolerance: float = 1e-8, n_exponents: int | None = 2, lyapunov_method: str = "floquet",
+                     tolerance: float = 1e-8, n_exponents: int | None = 2, lyapunov_method: str = "variational",
                      workers: int | None = 1, scheduler=None, fresh: bool = False,
                      store_dir=None, out_dir=None, figure_format: str = "png", progress: bool = False,
                      direction: str = "backward", jump_settings: dict | None = None,

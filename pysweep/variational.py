@@ -372,13 +372,14 @@ class KernelBinding:
 VAR_BLOCK = 200  # intervals per compiled call: Ctrl-C is seen between blocks
 
 
-def variational_spectrum(system, binding: KernelBinding, *, state, t0: float = 0.0, omega: float,
+def variational_spectrum(system, binding: KernelBinding | None = None, *, state, t0: float = 0.0, omega: float,
                          n_periods: int = 1000, n_blocks: int = 10, tol: float | None = None,
                          n_exponents: int | None = None, derivative=None):
-    """variational_spectrum(system, binding, *, state, t0=0.0, omega, n_periods=1000, n_blocks=10,
+    """variational_spectrum(system, binding=None, *, state, t0=0.0, omega, n_periods=1000, n_blocks=10,
     tol=2e-3, n_exponents=None, derivative=None) -> LyapunovResult
 
-    The leading ``n_exponents`` (default the kernel's k) Lyapunov exponents of the forced FMU system
+    ``binding``: the FMU's model functions and kernel (default ``kernel_for`` the system's FMU and
+    ``n_exponents``, default all N). The leading ``n_exponents`` (default the kernel's k) Lyapunov exponents of the forced FMU system
     at ``state`` (N,), time ``t0``, from the variational equations (module docstring), renormalised
     every forcing period T = 2π/ω, averaged over ``n_periods`` periods (no transient: ``state`` is
     the point's transient state). The layout, spread, blocks and class are those of
@@ -389,11 +390,17 @@ def variational_spectrum(system, binding: KernelBinding, *, state, t0: float = 0
     Raises:
         KernelMismatch: the kernel's f differs from the FMU's der(x) at ``state`` (the kernel is
             not the FMU's model).
+        PysweepError: no kernel for this FMU (no Modelica sources in it, no C compiler), with why.
     """
     from pysweep.lyapunov import DEFAULT_TOL, spectrum_from_logs
 
     t_wall = time.perf_counter()
     tol = DEFAULT_TOL if tol is None else tol
+    if binding is None:
+        binding, why = kernel_for(system.fmu_path, system.file.sha256,
+                                 system.n_states if n_exponents is None else int(n_exponents))
+        if binding is None:
+            raise PysweepError(f"no variational kernel for {system.fmu_path}: {why}")
     kern = binding.kernel
     k = kern.n_exponents if n_exponents is None else int(n_exponents)
     if k != kern.n_exponents:

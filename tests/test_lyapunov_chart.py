@@ -26,6 +26,15 @@ def test_floquet_shortcut_matches_twin_runs(fmus):
     print("lambda_1 Floquet - twin: median", np.median(diff), "max", diff.max())
     assert np.median(diff) < 1e-3 and diff.max() < 5e-3
     np.testing.assert_array_equal(lf[~periodic], ls[~periodic])  # the same twin runs off the orbits
+    # the default method: the same Floquet exponents, and off the orbits the variational equations
+    # (or twin runs near a threshold): the same classes, exponents within their convergence spread
+    var = lyapunov_chart(fmus["nondimensional"], **GRID)
+    cv, lv = var.dataset["classification"].values, var.dataset["lambda_max"].values
+    np.testing.assert_array_equal(cv, cf)
+    np.testing.assert_array_equal(lv[periodic], lf[periodic])
+    spread = np.maximum(var.dataset["spread"].values[..., 0], fast.dataset["spread"].values[..., 0])[~periodic]
+    assert np.all(np.abs(lv[~periodic] - lf[~periodic]) <= 6 * spread + 1e-5)
+    assert "variational kernel" in var.dataset.attrs["lyapunov_note"]
 
 
 # --- a chart depends only on its inputs, never on what ran before in the process or worker -----

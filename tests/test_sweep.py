@@ -326,7 +326,7 @@ def test_cli_bifurcation_lyapunov_figure_shows_the_spectrum(fmus, tmp_path, caps
     cls = ds["lyapunov_class"].sel(direction="forward").values
     ds.close()
     res = bifurcation(FMUSystem(fmus["nondimensional"]), np.linspace(0, 300, 16), omega=OMEGA, n_transient=100,
-                      n_periods=20, lyapunov=dict(n_periods=200, method="floquet"))  # the CLI's default
+                      n_periods=20, lyapunov=dict(n_periods=200, method="variational"))  # the CLI's default
     np.testing.assert_array_equal(res["forward"].exponents, E)  # deterministic: the CLI figure's data
     fig = bifurcation_figure(res, show_poincare=True)
     top, low = fig.axes[0], fig.axes[2]

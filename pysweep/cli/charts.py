@@ -39,10 +39,10 @@ def _chart_arguments(p, command: str) -> None:
     p.add_argument("--n-lyapunov", type=positive_int, default=1000,
                    help="Lyapunov averaging periods per point (default 1000)")
     p.add_argument("--n-exponents", type=positive_int, default=2, help="leading Lyapunov exponents per point (default 2)")
-    p.add_argument("--lyapunov-method", default="floquet", choices=["floquet", "twin", "variational"],
-                   help="floquet: exact Floquet exponents where shooting verified a stable periodic orbit, "
-                   "twin runs elsewhere (default); twin: twin runs at every point; variational: as floquet, "
-                   "and the compiled variational equations where their class is clear")
+    p.add_argument("--lyapunov-method", default="variational", choices=["variational", "floquet", "twin"],
+                   help="variational (default): exact Floquet exponents where shooting verified a stable periodic "
+                   "orbit, the compiled variational equations where their class is clear, twin runs near a "
+                   "class threshold; floquet: Floquet exponents, twin runs elsewhere; twin: twin runs everywhere")
     p.add_argument("--workers", type=positive_int, default=1, help="local worker processes (default 1)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="a Dask scheduler address (tcp://host:port): run the columns there")

@@ -1,0 +1,164 @@
+"""The variational spectra (pysweep.variational) against analytic exponents, against the twin runs
+(the reference method) and in the sweeps' fast path (lyapunov method "variational")."""
+from __future__ import annotations
+
+import math
+import shutil
+import zipfile
+
+import numpy as np
+import pytest
+
+import pysweep.variational as variational
+from pysweep.errors import InputError
+from pysweep.lyapunov import TwinRuns, lyapunov_spectrum
+from pysweep.sweep import bifurcation, run_column
+from pysweep.system import FMUSystem
+from pysweep.variational import KernelMismatch, functions_of_fmu, is_decisive, kernel_for, variational_spectrum
+
+
+def _binding(system, k):
+    binding, message = kernel_for(system.fmu_path, system.file.sha256, k)
+    assert binding is not None, message
+    return binding
+
+
+def _transient_state(system, omega, n=300):
+    T = 2 * math.pi / omega
+    system.reinit(None, 0.0)
+    system.advance_to(n * T, max_step=1000 * T)
+    return system.state
+
+
+def test_linear_oscillator_exponents_are_minus_c_over_2m(fmus):
+    """m x'' + c x' + k x = F cos ωt: both exponents are -c/(2m) (underdamped), whatever F."""
+    with FMUSystem(fmus["linear"], parameters={"F": 1.0, "omega": 1.5}) as s:
+        res = variational_spectrum(s, _binding(s, 2), state=np.array([0.3, -0.2]), omega=1.5, n_periods=200)
+    assert res.success and res.settings["method"] == "variational"
+    lam = res.state_exponents
+    assert np.allclose(lam, -0.2 / 2, atol=2e-3)  # the Benettin average of a rotating pair
+    assert abs(lam.sum() + 0.2) < 1e-7  # the trace (volume contraction) is exact
+    assert res.classification == "periodic" and res.exponents[0] == 0.0  # the phase exponent
+
+
+@pytest.mark.parametrize("F, omega, cls", [(300.0, 1.6903, "quasi-periodic"), (400.0, 1.45, "periodic")])
+def test_variational_agrees_with_twin_runs_on_regular_points(fmus, F, omega, cls):
+    with FMUSystem(fmus["nondimensional"], parameters={"F": F, "Omega": omega}) as s:
+        x = _transient_state(s, omega)
+        twin = lyapunov_spectrum(TwinRuns(s, n_twins=2), state=x, n_transient=0, omega=omega, n_exponents=2)
+        var = variational_spectrum(s, _binding(s, 2), state=x, omega=omega, n_exponents=2)
+    assert twin.classification == var.classification == cls
+    # regular motion: the two methods integrate the same trajectory, far inside the spread
+    assert np.max(np.abs(twin.exponents - var.exponents)) < 1e-5
+    assert var.settings["n_rhs"] > 0 and var.n_intervals == 1000
+
+
+def test_variational_agrees_with_twin_runs_on_a_chaotic_point(fmus):
+    omega, F = 1.9593, 357.1428571428571
+    with FMUSystem(fmus["nondimensional"], parameters={"F": F, "Omega": omega}) as s:
+        x = _transient_state(s, omega)
+        twin = lyapunov_spectrum(TwinRuns(s, n_twins=2), state=x, n_transient=0, omega=omega, n_exponents=2)
+        var = variational_spectrum(s, _binding(s, 2), state=x, omega=omega, n_exponents=2)
+    assert twin.classification == var.classification == "chaotic"
+    spread = max(twin.spread[0], var.spread[0])
+    assert abs(twin.exponents[0] - var.exponents[0]) < 6 * spread  # measured: up to 5.5 spreads on 49 points
+
+
+def test_result_does_not_depend_on_the_block_size(fmus, monkeypatch):
+    with FMUSystem(fmus["nondimensional"], parameters={"F": 300.0, "Omega": 1.6903}) as s:
+        x = _transient_state(s, 1.6903, n=50)
+        b = _binding(s, 2)
+        a = variational_spectrum(s, b, state=x, omega=1.6903, n_periods=60)
+        monkeypatch.setattr(variational, "VAR_BLOCK", 7)
+        c = variational_spectrum(s, b, state=x, omega=1.6903, n_periods=60)
+        d = variational_spectrum(s, b, state=x, omega=1.6903, n_periods=60)  # twice in one process
+    assert np.array_equal(a.history, c.history) and np.array_equal(c.history, d.history)
+    assert np.array_equal(a.final_state, c.final_state)
+
+
+def test_a_kernel_of_other_equations_is_refused(fmus, monkeypatch):
+    with FMUSystem(fmus["nondimensional"], parameters={"F": 300.0, "Omega": 1.6903}) as s:
+        x = _transient_state(s, 1.6903, n=20)
+        b = _binding(s, 2)
+        wrong = b.parameter_vector(s)
+        wrong[list(b.functions.parameter_names).index("zeta1")] *= 1.5  # not the FMU's parameters
+        monkeypatch.setattr(type(b), "parameter_vector", lambda self, system: wrong)
+        with pytest.raises(KernelMismatch, match="differs from the FMU"):
+            variational_spectrum(s, b, state=x, omega=1.6903, n_periods=10)
+        # the sweeps' fast path then uses the twin runs
+        twins = TwinRuns(s, n_twins=2)
+        res = variational.sweep_spectrum(twins, state=x, omega=1.6903, period=None,
+                                         kw={"n_exponents": 2, "n_periods": 30})
+        ref = lyapunov_spectrum(twins, state=x, n_transient=0, omega=1.6903, n_exponents=2, n_periods=30)
+    assert res.settings.get("method") != "variational"
+    assert np.array_equal(res.exponents, ref.exponents)
+
+
+def test_an_fmu_without_modelica_sources_has_no_kernel(fmus, tmp_path):
+    src = fmus["duffing"]
+    bare = tmp_path / "bare.fmu"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(bare, "w") as zout:
+        for item in zin.infolist():
+            if not item.filename.startswith("documentation/modelica/"):
+                zout.writestr(item, zin.read(item.filename))
+    functions, message = functions_of_fmu(bare)
+    assert functions is None and "no Modelica sources" in message
+    copy = tmp_path / "copy.fmu"
+    shutil.copy(src, copy)
+    functions, message = functions_of_fmu(copy)
+    assert functions is not None and functions.state_names == ("x", "v"), message
+
+
+def _result(lam1, spread1, tol=2e-3, status="ok"):
+    from pysweep.lyapunov import spectrum_from_logs
+
+    res = spectrum_from_logs(np.array([[lam1 * 1.0, -0.1]]), 1.0, 1, tol, forced=True, status=status, message="",
+                             final_state=np.zeros(2), n_steps=0, n_reinits=0, t_wall=0.0, settings={})
+    import dataclasses
+
+    spread = res.spread.copy()
+    spread[1 if res.phase_index == 0 else 0] = spread1
+    return dataclasses.replace(res, spread=spread)
+
+
+@pytest.mark.parametrize("lam1, spread1, decisive", [
+    (0.0003, 5e-4, True),    # quasi-periodic, 1.7e-3 from +tol: more than 2 spreads
+    (0.0012, 5e-4, False),   # within 2 spreads of +tol
+    (-0.0019, 5e-5, False),  # within BAND_MIN·tol of -tol
+    (-0.05, 1e-4, True),     # clearly periodic
+    (0.03, 2e-3, True),      # chaotic, 14 spreads above +tol
+    (0.006, 1e-3, False),    # chaotic, only 4 spreads above +tol
+    (float("nan"), 0.0, False),
+])
+def test_decisive_band(lam1, spread1, decisive):
+    assert is_decisive(_result(lam1, spread1)) is decisive
+
+
+def test_sweep_variational_equals_floquet_classes_on_a_column(fmus):
+    """Small column with quasi-periodic, chaotic and periodic points: the classes are those of the
+    reference (floquet + twin runs); decisive points' exponents within their spread; the deferred
+    spectra on workers equal the inline ones."""
+    F = np.array([0.0, 150.0, 300.0, 337.0, 357.1428571428571, 460.0])
+    omega = 1.9593
+    with FMUSystem(fmus["nondimensional"], parameters={"Omega": omega}) as s:
+        kw = dict(n_transient=100, n_periods=10)
+        ref = run_column(s, F, omega, lyapunov={"method": "floquet", "n_exponents": 2, "n_periods": 400}, **kw)
+        fast = run_column(s, F, omega, lyapunov={"method": "variational", "n_exponents": 2, "n_periods": 400}, **kw)
+        pooled = bifurcation(s, F, "F", direction="both", omega=omega, workers=2,
+                             lyapunov={"method": "variational", "n_exponents": 2, "n_periods": 400}, **kw)
+        inline = bifurcation(s, F, "F", direction="both", omega=omega, workers=1,
+                             lyapunov={"method": "variational", "n_exponents": 2, "n_periods": 400}, **kw)
+    for d in ("forward", "backward"):
+        assert list(ref[d]["classification"]) == list(fast[d]["classification"])
+        diff = np.abs(ref[d]["exponents"] - fast[d]["exponents"])
+        spread = np.maximum(ref[d]["spread"], fast[d]["spread"])
+        assert np.all(diff <= 6 * spread + 1e-5)
+        assert np.array_equal(pooled[d].exponents, inline[d].exponents)
+        assert list(pooled[d].lyapunov_class) == list(inline[d].lyapunov_class)
+
+
+def test_an_unknown_lyapunov_method_is_one_clear_error(fmus):
+    with FMUSystem(fmus["nondimensional"]) as s:
+        with pytest.raises(InputError, match="not one of floquet, twin, variational"):
+            bifurcation(s, [100.0], "F", direction="forward", omega=1.6903, n_transient=1, n_periods=2,
+                        lyapunov={"method": "fast"})

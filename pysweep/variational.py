@@ -17,17 +17,20 @@ Where the code comes from (nothing is written by hand for a model):
   (:attr:`pysweep.modelfunctions.ModelFunctions.casadi_function`, exact AD derivatives), built
   from the Modelica sources that a pysweep FMU carries in ``documentation/modelica`` — the
   equations of the FMU itself;
-* the integrator is the FMU's own Dormand–Prince 5(4) (``fmu/fmi2/dopri5.c``, compiled here with
-  the augmented system as its model), with the FMU's tolerance (rtol = atol) and its step-size
-  control, applied to all N(k + 1) components; the controller carries on across intervals (only
-  the derivative cache is dropped when V is replaced), so the result does not depend on how the
+* the integrator is DOP853 (Dormand–Prince 8(5,3), Hairer, Nørsett & Wanner, Solving ODEs I,
+  Sec. II.10) — the method of pysweep's Model Exchange integrator (``pysweep.fmi.integrate``,
+  SciPy's ``DOP853``) — as a few lines of C: its coefficients are read from SciPy's tables when
+  the kernel is generated, its error norm and step-size rule are SciPy's; the FMU's tolerance
+  (rtol = atol) on all N(k + 1) components. The step size carries on across intervals (only the
+  cached derivative is dropped when V is replaced), so the result does not depend on how the
   intervals are split into calls.
 
-One run of N(k + 1) equations instead of k + 1 re-initialised runs of N: on the HIM–HAS–NVAI
-model at its charts' settings about 3x less work per spectrum (``benchmarks/bench_lyapunov.py``).
-The trajectory is integrated differently from the twin runs' (no restarts, error control on the
-tangent vectors too), so a chaotic point's exponents agree within their convergence spread, not to
-rounding (tests/test_variational.py).
+One run of N(k + 1) equations instead of k + 1 re-initialised runs of N, and at tolerance 1e-8
+DOP853 needs about half the right-hand sides of the FMU's Dormand–Prince 5(4): on the HIM–HAS–NVAI
+model at its charts' settings about 3x less time per spectrum than the compiled twin runs
+(``benchmarks/bench_lyapunov.py``). The trajectory is integrated differently from the twin runs'
+(another method, no restarts), so a chaotic point's exponents agree within their convergence
+spread, not to rounding; a regular point's agree to ~1e-6 (tests/test_variational.py).
 
 Guards (a kernel that cannot be trusted is never used silently):
 
@@ -37,8 +40,8 @@ Guards (a kernel that cannot be trusted is never used silently):
   same point: a difference beyond 1e-9 (relative to max(1, |der x|)) refuses the kernel for that
   FMU (``KernelMismatch``) and the caller uses twin runs.
 
-The shared library is cached in ``<FMU cache>/kernels/`` under the sha256 of its source, the
-integrator's source, the compiler and the flags, written atomically.
+The shared library is cached in ``<FMU cache>/kernels/`` under the sha256 of its source (tables
+included), the compiler and the flags, written atomically.
 """
 from __future__ import annotations
 
@@ -58,73 +61,169 @@ import numpy as np
 
 from pysweep.build.builder import CFLAGS, find_c_compiler
 from pysweep.build.cache import default_cache_dir
-from pysweep.build.resources import GLUE_DIR
 from pysweep.errors import PysweepError
 
-KERNEL_VERSION = 1  # bump when the generated code or the driver changes meaning
+KERNEL_VERSION = 2  # bump when the generated code or the driver changes meaning
 MATCH_RTOL = 1e-9  # kernel f vs the FMU's der(x): beyond this the kernel is refused
 # CasADi's functions leave parameters unused; the entry points must stay visible (the FMU build
 # hides every symbol but the FMI API); -O3 as the HBM kernels
 _FLAGS = [*CFLAGS, "-O3", "-Wno-unused-parameter", "-fvisibility=default"]
 
-_CONFIG = """#ifndef PYSWEEP_MODEL_CONFIG_H
-#define PYSWEEP_MODEL_CONFIG_H
-#define MODEL_IDENTIFIER pysweep_variational
-#define MODEL_GUID "variational"
-#define MODEL_N_STATES {ny}
-#define MODEL_N_PARAMS {n_p}
-#define MODEL_DEFAULT_TOLERANCE 1e-08
-#endif
-"""
-
 _DRIVER = r"""
-/* The augmented system y = [x; V] as the integrator's model (names mapped by model.h). */
-int model_derivatives(double t, const double *x, const double *p, double *dx)
+/* The augmented system y = [x; V]. */
+static int var_rhs(long *n_rhs, double t, const double *y, const double *p, double *dy)
 {
     const casadi_real *arg[3];
     casadi_real *res[1];
     casadi_real w[PYSWEEP_SZ_W + 1];
     casadi_int iw[PYSWEEP_SZ_IW + 1];
     double tt = t;
+    (*n_rhs)++;
     arg[0] = &tt;
-    arg[1] = x;
+    arg[1] = y;
     arg[2] = p;
-    res[0] = dx;
+    res[0] = dy;
     return pysweep_var_rhs(arg, res, iw, w, 0);
 }
 
-size_t pysweep_var_ctx_size(void) { return sizeof(dopri5_ctx); }
+/* DOP853 (Dormand-Prince 8(5,3)) with SciPy's step-size rule: the error norm of
+ * scipy.integrate.DOP853 (rtol = atol, scale = atol + rtol max(|y|, |y_new|), RMS over all
+ * components), factor 0.9 err^(-1/8) within [0.2, 10], no growth right after a rejection. The
+ * step size carries on across calls; the derivative at the start is cached (k_valid). */
+typedef struct {
+    double rtol, atol, h, f0[NY];
+    int k_valid, rejected;
+    long n_rhs, n_accept, n_reject;
+} var_ctx;
 
-void pysweep_var_init(void *ctx, double rtol) { dopri5_init((dopri5_ctx *)ctx, rtol, rtol); }
+/* One attempt of step h from (t, y): K[1..NS] and ynew; *err the error norm. Non-zero if a
+ * stage evaluation failed or the norm is not finite. */
+static int attempt(var_ctx *ctx, double t, const double *y, const double *p, double h, double K[NS + 1][NY],
+                   double *ynew, double *err)
+{
+    double yt[NY], n5 = 0.0, n3 = 0.0;
+    int s, j, i;
+    for (s = 1; s < NS; s++) {
+        for (i = 0; i < NY; i++) {
+            double acc = 0.0;
+            for (j = 0; j < s; j++) acc += K[j][i] * D8_A[s * NS + j];
+            yt[i] = y[i] + h * acc;
+        }
+        if (var_rhs(&ctx->n_rhs, t + D8_C[s] * h, yt, p, K[s])) return 1;
+    }
+    for (i = 0; i < NY; i++) {
+        double acc = 0.0;
+        for (j = 0; j < NS; j++) acc += K[j][i] * D8_B[j];
+        ynew[i] = y[i] + h * acc;
+    }
+    if (var_rhs(&ctx->n_rhs, t + h, ynew, p, K[NS])) return 1;
+    for (i = 0; i < NY; i++) {
+        double sc = ctx->atol + ctx->rtol * fmax(fabs(y[i]), fabs(ynew[i])), e5 = 0.0, e3 = 0.0;
+        for (j = 0; j <= NS; j++) {
+            e5 += K[j][i] * D8_E5[j];
+            e3 += K[j][i] * D8_E3[j];
+        }
+        e5 /= sc;
+        e3 /= sc;
+        n5 += e5 * e5;
+        n3 += e3 * e3;
+    }
+    *err = (n5 == 0.0 && n3 == 0.0) ? 0.0 : fabs(h) * n5 / sqrt((n5 + 0.01 * n3) * (double)NY);
+    return !isfinite(*err);
+}
+
+/* From t0 to exactly t1 (the last step clipped, or stretched by <= 1%, to land on it; such a step
+ * leaves the natural step size untouched). 0, or -2 (too many steps), -3 (step too small), -4
+ * (the derivative at the start failed). */
+static int integrate(var_ctx *ctx, double t0, double t1, double *y, const double *p)
+{
+    double K[NS + 1][NY], ynew[NY], t = t0, err;
+    long nstep = 0;
+    int i, failed;
+    if (!ctx->k_valid) {
+        if (var_rhs(&ctx->n_rhs, t, y, p, ctx->f0)) return -4;
+        ctx->k_valid = 1;
+    }
+    if (!(ctx->h > 0.0)) { /* first step: 1 % of the state's scale over its rate (Hairer's rule) */
+        double d0 = 0.0, d1 = 0.0;
+        for (i = 0; i < NY; i++) {
+            double sc = ctx->atol + ctx->rtol * fabs(y[i]);
+            d0 += (y[i] / sc) * (y[i] / sc);
+            d1 += (ctx->f0[i] / sc) * (ctx->f0[i] / sc);
+        }
+        ctx->h = (d0 < 1e-10 || d1 < 1e-10) ? 1e-6 : 0.01 * sqrt(d0 / d1);
+    }
+    while (t < t1) {
+        double h = ctx->h;
+        int last = 0;
+        if (++nstep > 1000000L) return -2;
+        if (t + 1.01 * h >= t1) {
+            h = t1 - t;
+            last = 1;
+        }
+        memcpy(K[0], ctx->f0, sizeof(K[0]));
+        err = 0.0;
+        failed = attempt(ctx, t, y, p, h, K, ynew, &err);
+        if (failed || err >= 1.0) { /* rejected (a failed evaluation as the largest shrink) */
+            ctx->h = h * (failed ? 0.2 : fmax(0.2, 0.9 * pow(err, -0.125)));
+            ctx->n_reject++;
+            ctx->rejected = 1;
+        } else {
+            double fac = err == 0.0 ? 10.0 : fmin(10.0, 0.9 * pow(err, -0.125));
+            if (ctx->rejected) fac = fmin(1.0, fac);
+            t = last ? t1 : t + h;
+            memcpy(y, ynew, sizeof(ynew));
+            memcpy(ctx->f0, K[NS], sizeof(ctx->f0));
+            ctx->n_accept++;
+            ctx->rejected = 0;
+            if (!last) ctx->h = h * fac;
+        }
+        if (ctx->h < 10.0 * DBL_EPSILON * fmax(1.0, fabs(t))) return -3;
+    }
+    return 0;
+}
+
+size_t pysweep_var_ctx_size(void) { return sizeof(var_ctx); }
+
+void pysweep_var_init(void *vctx, double rtol)
+{
+    var_ctx *ctx = (var_ctx *)vctx;
+    memset(ctx, 0, sizeof(*ctx));
+    ctx->rtol = rtol;
+    ctx->atol = rtol;
+}
 
 /* f(t, x) (the model alone, V = 0) into f: the check against the FMU's der(x). */
 int pysweep_var_f(const double *p, const double *x, double t, double *f)
 {
-    double y[MODEL_N_STATES], dy[MODEL_N_STATES];
+    double y[NY], dy[NY];
+    long n = 0;
     int i;
-    for (i = 0; i < MODEL_N_STATES; i++) y[i] = i < PYSWEEP_N ? x[i] : 0.0;
-    if (model_derivatives(t, y, p, dy) != 0) return 1;
+    for (i = 0; i < NY; i++) y[i] = i < PYSWEEP_N ? x[i] : 0.0;
+    if (var_rhs(&n, t, y, p, dy) != 0) return 1;
     for (i = 0; i < PYSWEEP_N; i++) f[i] = dy[i];
     return 0;
 }
 
 /* Intervals k0 .. k1-1 of length dt ending at t_base + (j+1) dt, from y = [x; V] (V column-major,
  * orthonormal columns) at *t; after each, V = Q R by modified Gram-Schmidt twice, logs[(j-k0) K + i]
- * = ln R_ii, V = Q. Returns 0, -1 (a non-finite or zero column) or the integrator's code; *done =
- * intervals completed, *t and y at the last completed one. */
+ * = ln R_ii, V = Q. Returns 0, -1 (a non-finite or zero column or state) or the integrator's code;
+ * *done = intervals completed, *t and y at the last completed one. */
 int pysweep_var_intervals(void *vctx, const double *p, double *y, double *t, double t_base, double dt,
                           long k0, long k1, double *logs, long *done)
 {
-    dopri5_ctx *ctx = (dopri5_ctx *)vctx;
-    double ys[MODEL_N_STATES];
+    var_ctx *ctx = (var_ctx *)vctx;
+    double ys[NY];
     long j;
     int c, b, pass, i, st;
     *done = 0;
     for (j = k0; j < k1; j++) {
-        double t1 = t_base + (double)(j + 1) * dt, reached;
+        double t1 = t_base + (double)(j + 1) * dt;
         memcpy(ys, y, sizeof(ys));
-        st = dopri5_integrate(ctx, *t, t1, ys, p, &reached);
-        if (st != DOPRI5_OK) return st;
+        st = integrate(ctx, *t, t1, ys, p);
+        if (st != 0) return st;
+        for (i = 0; i < PYSWEEP_N; i++)
+            if (!isfinite(ys[i])) return -1;
         for (c = 0; c < PYSWEEP_K; c++) {
             double *v = ys + PYSWEEP_N + c * PYSWEEP_N, nrm = 0.0;
             for (pass = 0; pass < 2; pass++)
@@ -140,11 +239,9 @@ int pysweep_var_intervals(void *vctx, const double *p, double *y, double *t, dou
             logs[(j - k0) * PYSWEEP_K + c] = log(nrm);
             for (i = 0; i < PYSWEEP_N; i++) v[i] /= nrm;
         }
-        for (i = 0; i < PYSWEEP_N; i++)
-            if (!isfinite(ys[i])) return -1;
         memcpy(y, ys, sizeof(ys));
         *t = t1;
-        dopri5_invalidate_cache(ctx); /* V changed: the step size carries on, the derivative does not */
+        ctx->k_valid = 0; /* V changed: the step size carries on, the derivative does not */
         (*done)++;
     }
     return 0;
@@ -152,12 +249,26 @@ int pysweep_var_intervals(void *vctx, const double *p, double *y, double *t, dou
 
 void pysweep_var_counters(const void *vctx, long *out)
 {
-    const dopri5_ctx *ctx = (const dopri5_ctx *)vctx;
+    const var_ctx *ctx = (const var_ctx *)vctx;
     out[0] = ctx->n_rhs;
     out[1] = ctx->n_accept;
     out[2] = ctx->n_reject;
 }
 """
+
+
+def _dop853_tables() -> str:
+    """Hairer's DOP853 coefficients as C arrays, read from SciPy's tables (not copied by hand)."""
+    from scipy.integrate._ivp import dop853_coefficients as c
+
+    S = int(c.N_STAGES)
+
+    def arr(name, a):
+        a = np.asarray(a, float).ravel()
+        return f"static const double {name}[{a.size}] = {{" + ", ".join(repr(float(x)) for x in a) + "};\n"
+
+    return (f"#define NS {S}\n" + arr("D8_C", c.C[:S]) + arr("D8_A", c.A[:S, :S]) + arr("D8_B", c.B)
+            + arr("D8_E3", c.E3) + arr("D8_E5", c.E5))
 
 
 class KernelMismatch(PysweepError):
@@ -182,7 +293,7 @@ def variational_function(functions, n_exponents: int):
 
 
 def generate_source(functions, n_exponents: int) -> str:
-    """The C source of the kernel (generated right-hand side + driver); dopri5.c is compiled with it."""
+    """The C source of the kernel: DOP853 tables, the generated right-hand side, the driver."""
     import casadi as ca
 
     fn = variational_function(functions, n_exponents)
@@ -191,11 +302,11 @@ def generate_source(functions, n_exponents: int) -> str:
         gen.add(fn)
         gen.generate(tmp + os.sep)
         body = Path(tmp, "pysweep_var.c").read_text()
-    N = functions.n_states
-    head = (f"/* pysweep variational kernel v{KERNEL_VERSION} */\n#include <math.h>\n#include <string.h>\n"
-            f"#include <stddef.h>\n#include \"dopri5.h\"\n#define PYSWEEP_N {N}\n#define PYSWEEP_K {int(n_exponents)}\n"
-            f"#define PYSWEEP_SZ_W {int(fn.sz_w())}\n#define PYSWEEP_SZ_IW {int(fn.sz_iw())}\n")
-    return head + body + _DRIVER
+    N, k = functions.n_states, int(n_exponents)
+    head = (f"/* pysweep variational kernel v{KERNEL_VERSION} */\n#include <float.h>\n#include <math.h>\n"
+            f"#include <string.h>\n#include <stddef.h>\n#define PYSWEEP_N {N}\n#define PYSWEEP_K {k}\n"
+            f"#define NY {N * (k + 1)}\n#define PYSWEEP_SZ_W {int(fn.sz_w())}\n#define PYSWEEP_SZ_IW {int(fn.sz_iw())}\n")
+    return head + _dop853_tables() + body + _DRIVER
 
 
 @dataclass(frozen=True)
@@ -260,14 +371,12 @@ def compile_kernel(functions, n_exponents: int, *, cache_dir=None, cc: str | Non
         return None, f"the C compiler {cc} does not run ({exc})"
     N, n_p = functions.n_states, len(functions.parameter_names)
     source = generate_source(functions, n_exponents)
-    config = _CONFIG.format(ny=N * (n_exponents + 1), n_p=n_p)
-    glue = "".join((GLUE_DIR / f).read_text() for f in ("dopri5.c", "dopri5.h", "model.h"))
-    digest = hashlib.sha256("\0".join([source, config, glue, version, " ".join(_FLAGS)]).encode()).hexdigest()
+    digest = hashlib.sha256("\0".join([source, version, " ".join(_FLAGS)]).encode()).hexdigest()
     target = Path(cache_dir or kernel_cache_dir()) / f"variational-{digest[:24]}.so"
     reused = target.is_file()
     if not reused:
         try:
-            _compile_with_config(source, config, cc, target)
+            _compile(source, cc, target)
         except (PysweepError, OSError) as exc:
             return None, str(exc)
     try:
@@ -286,15 +395,13 @@ def compile_kernel(functions, n_exponents: int, *, cache_dir=None, cc: str | Non
             f"compiled variational kernel {target.name} ({'reused' if reused else 'built'}; {cc})")
 
 
-def _compile_with_config(source: str, config: str, cc: str, target: Path) -> None:
+def _compile(source: str, cc: str, target: Path) -> None:
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="pysweep-vkernel-", dir=target.parent) as tmp:
-        Path(tmp, "model_config.h").write_text(config)
         src = Path(tmp) / "variational.c"
         src.write_text(source)
         so = Path(tmp) / target.name
-        cmd = [cc, *_FLAGS, "-I", tmp, "-I", str(GLUE_DIR), "-o", str(so), str(src), str(GLUE_DIR / "dopri5.c"), "-lm"]
-        r = subprocess.run(cmd, capture_output=True, text=True)
+        r = subprocess.run([cc, *_FLAGS, "-o", str(so), str(src), "-lm"], capture_output=True, text=True)
         if r.returncode != 0:
             raise PysweepError(f"compiling the variational kernel failed: {r.stderr.strip()[:2000]}")
         os.replace(so, target)  # atomic: concurrent builders write the same content
@@ -431,7 +538,8 @@ def variational_spectrum(system, binding: KernelBinding | None = None, *, state,
         if code:
             status = "failed"
             message = (f"non-finite tangent or state at t = {t:g}" if code == -1 else
-                       f"the variational integration failed at t = {t:g} (Dormand-Prince code {code})")
+                       f"the variational integration failed at t = {t:g} (DOP853 code {code}: -2 too many steps, "
+                       "-3 step size too small, -4 the derivative failed)")
             break
     n_rhs, n_acc, n_rej = kern.counters(ctx)
     settings = dict(method="variational", omega=float(omega), n_periods=int(n_periods), dt=T, n_blocks=n_blocks,
@@ -448,10 +556,11 @@ def variational_spectrum(system, binding: KernelBinding | None = None, *, state,
 
 #: the variational estimate decides a point's class only far from the thresholds ±tol: λ₁ farther
 #: than max(BAND_SPREADS · spread₁, BAND_MIN · tol) from both below +tol, or more than
-#: CHAOS_SPREADS · spread₁ above it. Measured against twin runs on 162 unsafe points of the
-#: nominal chart: a quasi-periodic point's λ₁ agrees to ≤ 2.4e-6 (far below its spread), a
-#: chaotic one's differs by about its spread, at most 5.5 spreads. Every other point gets the twin
-#: runs' spectrum (the reference method).
+#: CHAOS_SPREADS · spread₁ above it. Measured against twin runs on 147 unsafe points of four
+#: chaotic-rich columns of the nominal chart: a quasi-periodic point's λ₁ agrees to ≤ 2.4e-6 (far
+#: below its spread), a chaotic one's differs by about its spread (median 0.85), at most 5.8 of
+#: the variational estimate's spreads. Every other point gets the twin runs' spectrum (the
+#: reference method).
 BAND_SPREADS = 2.0
 BAND_MIN = 0.1
 CHAOS_SPREADS = 8.0

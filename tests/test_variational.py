@@ -61,7 +61,7 @@ def test_variational_agrees_with_twin_runs_on_a_chaotic_point(fmus):
         var = variational_spectrum(s, _binding(s, 2), state=x, omega=omega, n_exponents=2)
     assert twin.classification == var.classification == "chaotic"
     spread = max(twin.spread[0], var.spread[0])
-    assert abs(twin.exponents[0] - var.exponents[0]) < 6 * spread  # measured: up to 5.5 spreads on 49 points
+    assert abs(twin.exponents[0] - var.exponents[0]) < 6 * spread  # measured: up to 2.6 of these on 49 points
 
 
 def test_result_does_not_depend_on_the_block_size(fmus, monkeypatch):

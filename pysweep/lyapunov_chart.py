@@ -31,6 +31,9 @@ DIRECTIONS = ("forward", "backward")
 MESSAGE_LENGTH = 400  # characters of a failed column's message kept in the dataset/store
 
 
+METHOD_CODES = {"floquet": 0, "variational": 1, "twin": 2}  # the chart's lyapunov_method codes (-1: none)
+
+
 def class_code(name) -> int:
     """0 periodic, 1 quasi-periodic, 2 chaotic (hyperchaotic counts as chaotic), -1 anything else
     (failed)."""
@@ -71,7 +74,7 @@ def chart_column(item: dict) -> dict:
         out[d] = dict(code=codes, exponents=None if r["exponents"] is None else np.asarray(r["exponents"], float),
                       spread=None if r["spread"] is None else np.asarray(r["spread"], float),
                       amplitude=amp[:, 0] if amp.ndim > 1 else amp, period=np.asarray(r["period"]),
-                      status=r["status"], message=r.get("message", ""))
+                      status=r["status"], message=r.get("message", ""), method=r.get("method"))
     return out
 
 
@@ -83,7 +86,9 @@ class ChartResult:
         dataset: xarray Dataset, dims (direction: 2, Omega: nΩ, F: nF[, exponent: M]) with
             ``classification`` (int8: 0 periodic, 1 quasi-periodic, 2 chaotic, -1 failed),
             ``lambda_max``, ``exponents``, ``spread``, ``amplitude``, ``period``, ``column_done``,
-            ``failure`` (direction, Omega): the message of a failed sweep ("" if none).
+            ``failure`` (direction, Omega): the message of a failed sweep ("" if none),
+            ``lyapunov_method`` (int8: how each point's spectrum was computed, ``METHOD_CODES``:
+            0 Floquet, 1 variational, 2 twin runs, -1 none).
         store: the Zarr store path (or None).
         n_computed, n_resumed: columns computed in this call / found done in the store.
         reused: True when an equivalent chart passed as ``reuse`` was returned.
@@ -123,6 +128,9 @@ class ChartResult:
         om = self.dataset["Omega"].values
         out = {"success": self.success, "message": self.message, "n_computed": self.n_computed,
                "n_resumed": self.n_resumed, "wall_time_s": round(self.wall_time, 3)}
+        if "lyapunov_method" in self.dataset:
+            codes = self.dataset["lyapunov_method"].values
+            out["lyapunov_methods"] = {m: int((codes == c).sum()) for m, c in METHOD_CODES.items()}
         for d in DIRECTIONS:
             onset = self.onset(d)
             out[d] = {"unsafe_area": self.unsafe_area(d),
@@ -145,6 +153,8 @@ def _template(omegas, F_values, n_exp: int):
             "spread": (("direction", "Omega", "F", "exponent"), np.full(shape + (n_exp,), np.nan)),
             "amplitude": (("direction", "Omega", "F"), np.full(shape, np.nan)),
             "period": (("direction", "Omega", "F"), np.zeros(shape, np.int16)),
+            "lyapunov_method": (("direction", "Omega", "F"), np.full(shape, -1, np.int8),
+                                {"flag_values": "-1 0 1 2", "flag_meanings": "none floquet variational twin"}),
             # why a column's points failed (the FMU's message), "" where none did
             "failure": (("direction", "Omega"), np.full((2, nO), "", dtype=f"<U{MESSAGE_LENGTH}")),
         },
@@ -168,7 +178,8 @@ def _largest_state_exponent(exps: np.ndarray) -> np.ndarray:
 def _column_dataset(result: dict, omega: float, F_values, n_exp: int):
 
     nF = len(F_values)
-    arrays = {k: [] for k in ("classification", "lambda_max", "exponents", "spread", "amplitude", "period")}
+    arrays = {k: [] for k in ("classification", "lambda_max", "exponents", "spread", "amplitude", "period",
+                              "lyapunov_method")}
     for d in DIRECTIONS:
         r = result[d]
         exps = r["exponents"] if r.get("exponents") is not None else np.full((nF, n_exp), np.nan)
@@ -181,12 +192,16 @@ def _column_dataset(result: dict, omega: float, F_values, n_exp: int):
         arrays["spread"].append(spread)
         arrays["amplitude"].append(r["amplitude"])
         arrays["period"].append(np.asarray(r["period"], np.int16))
+        methods = r.get("method")
+        arrays["lyapunov_method"].append(np.full(nF, -1, np.int8) if methods is None else
+                                         np.array([METHOD_CODES.get(str(m), -1) for m in methods], np.int8))
     dims3 = ("direction", "Omega", "F")
     data = {k: (dims3, np.stack(v)[:, None, :].astype(t))
             for k, v, t in [("classification", arrays["classification"], np.int8),
                             ("lambda_max", arrays["lambda_max"], float),
                             ("amplitude", arrays["amplitude"], float),
-                            ("period", arrays["period"], np.int16)]}
+                            ("period", arrays["period"], np.int16),
+                            ("lyapunov_method", arrays["lyapunov_method"], np.int8)]}
     for k in ("exponents", "spread"):
         data[k] = (dims3 + ("exponent",), np.stack(arrays[k])[:, None, :, :].astype(float))
     failure = [(result[d].get("message") or "") if result[d]["status"] != "ok" else "" for d in DIRECTIONS]

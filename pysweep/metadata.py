@@ -56,6 +56,7 @@ DERIVED = {
     "block_exponents": ("Lyapunov exponents of each averaging block", "rate"),
     "history": ("running Lyapunov estimate after each renormalisation", "rate"),
     "lyapunov_class": ("class from the Lyapunov spectrum", "1"),
+    "lyapunov_method": ("how the point's Lyapunov spectrum was computed", "1"),
     "classification": ("class code of the point", "1"),
     "lambda_max": ("largest Lyapunov exponent of the states", "rate"),
     "trajectory": ("trajectory samples of the states and their time derivatives", "trajectory"),

@@ -637,10 +637,12 @@ DIFFERENCES = """\
   verified an asymptotically stable periodic orbit (Newton on the stroboscopic map, |μ| < 1) we give its exact
   Floquet exponents ln|μ|/T instead (the values the twin runs converge to), in the charts and along the
   bifurcation diagrams. At the other points the variational equations (compiled from the FMU's own Modelica
-  sources, integrated by the FMU's Dormand–Prince method) give the exponents where λ₁ lies clearly away from
-  the class thresholds ±tol (`pysweep.variational.is_decisive`); near a threshold, twin runs give them. So
-  every class that could depend on the method is decided by twin runs. `--lyapunov-method twin` uses twin runs
-  everywhere, `floquet` Floquet exponents and twin runs.
+  sources and checked against its der(x), integrated by DOP853) give the exponents where λ₁ lies clearly away
+  from the class thresholds ±tol (`pysweep.variational.is_decisive`; measured, the two methods' λ₁ differ by up
+  to ~6 spreads at chaotic points, ≤ 2.4e-6 at quasi-periodic ones); near a threshold twin runs give them.
+  Every chart point records its method (`lyapunov_method`). The classes of all ten charts were identical to a
+  run with twin runs at every non-periodic point. `--lyapunov-method twin` uses twin runs everywhere,
+  `floquet` Floquet exponents and twin runs.
 """
 
 SECTIONS = (  # key, heading

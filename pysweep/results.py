@@ -41,6 +41,8 @@ class SweepResult:
             was computed); > 1 where the record is still near an orbit that is unstable.
         exponents (n, N+1 or N) or None: Lyapunov spectra per point (``lyapunov=`` setting).
         lyapunov_class (n,) or None; lyapunov_spread like exponents.
+        lyapunov_method (n,) or None: how each point's spectrum was computed ("floquet",
+            "variational" or "twin"; "" where none was).
         wall_time (n,): seconds per point. n_steps: doStep calls in total.
     """
 
@@ -70,6 +72,7 @@ class SweepResult:
     exponents: np.ndarray | None = None
     lyapunov_spread: np.ndarray | None = None
     lyapunov_class: np.ndarray | None = None
+    lyapunov_method: np.ndarray | None = None
     multiplier: np.ndarray | None = None
 
     @property
@@ -113,6 +116,8 @@ class SweepResult:
             dv["exponents"] = (("point", "exponent"), self.exponents)
             dv["lyapunov_spread"] = (("point", "exponent"), self.lyapunov_spread)
             dv["lyapunov_class"] = (("point",), np.asarray(self.lyapunov_class, dtype=str))
+            if self.lyapunov_method is not None:
+                dv["lyapunov_method"] = (("point",), np.asarray(self.lyapunov_method, dtype=str))
             coords["exponent"] = np.arange(ne)
         attrs = provenance_attrs(self.settings, fmu_path=self.fmu_path, parameters=self.parameters)
         attrs.update(kind="sweep", parameter=self.parameter, direction=self.direction,

@@ -42,6 +42,12 @@ TRANSIENT_CHUNK = 1000  # periods per doStep of a transient (the FMU solver's st
 LYAPUNOV_METHODS = ("floquet", "twin", "variational")
 
 
+def spectrum_method(result) -> str:
+    """Which method gave a spectrum: "floquet", "variational" or "twin" (the record per point)."""
+    method = result.settings.get("method") if result.settings else None
+    return method if method in ("floquet", "variational") else "twin"
+
+
 def default_coordinate(system: FMUSystem) -> str:
     """The HIM–HAS–NVAI's hand-arm displacement ``xa`` if present, else the first state."""
     return "xa" if "xa" in system.state_names else system.state_names[0]
@@ -105,16 +111,16 @@ def point_spectrum(item: dict) -> dict:
             twins = _WORKER_TWINS[key] = TwinRuns(system, n_twins=item["n_twins"])
         if item.get("method") == "variational":
             res = sweep_spectrum(twins, state=np.asarray(item["state"]), omega=item["omega"], period=item["period"],
-                                 kw=item["kw"], derivative=item.get("derivative"))
+                                 kw=item["kw"])
         else:
             res = lyapunov_spectrum(twins, state=np.asarray(item["state"]), n_transient=0, omega=item["omega"],
                                     period=item["period"], **item["kw"])
     except PysweepError as exc:  # e.g. the FMU file changed: NaN exponents, as for a failed spectrum
         m = (item["n_twins"] or len(item["states"])) + (0 if item["period"] else 1)
         return {"exponents": np.full(m, np.nan), "spread": np.full(m, np.nan), "classification": "failed",
-                "message": str(exc).splitlines()[0]}
+                "message": str(exc).splitlines()[0], "method": ""}
     return {"exponents": res.exponents, "spread": res.spread, "classification": res.classification,
-            "message": res.message}
+            "message": res.message, "method": spectrum_method(res)}
 
 
 _WORKER_TWINS: dict = {}  # this process's TwinRuns per worker system and twin count
@@ -153,11 +159,10 @@ class _DeferredSpectra:
         self.system, self.workers = system, workers
         self.items: list = []
 
-    def add(self, key, state, omega, period, kw, method: str = "twin", derivative=None) -> None:
+    def add(self, key, state, omega, period, kw, method: str = "twin") -> None:
         self.items.append((len(self.items), dict(
             _system_item(self.system), key=key, n_twins=kw.get("n_exponents"),
-            state=np.asarray(state, float).tolist(), omega=omega, period=period, kw=kw, method=method,
-            derivative=derivative)))
+            state=np.asarray(state, float).tolist(), omega=omega, period=period, kw=kw, method=method)))
 
     def run(self, progress: bool = False) -> dict:
         out = {}
@@ -173,6 +178,8 @@ def _fill_spectra(results: dict, computed: dict) -> dict:
     for d, r in results.items():
         exps, spread = r.exponents, r.lyapunov_spread
         cls = None if r.lyapunov_class is None else r.lyapunov_class.astype(object)
+        method = (np.full(len(r.values), "", dtype=object) if r.lyapunov_method is None
+                  else r.lyapunov_method.astype(object))
         for (dd, i), res in computed.items():
             if dd != d:
                 continue
@@ -184,8 +191,10 @@ def _fill_spectra(results: dict, computed: dict) -> dict:
             if res["exponents"] is not None and len(res["exponents"]) == exps.shape[1]:
                 exps[i], spread[i] = res["exponents"], res["spread"]
             cls[i] = res["classification"]
+            method[i] = res.get("method", "")
         out[d] = dataclasses.replace(r, exponents=exps, lyapunov_spread=spread,
-                                     lyapunov_class=None if cls is None else cls.astype(str))
+                                     lyapunov_class=None if cls is None else cls.astype(str),
+                                     lyapunov_method=None if cls is None else method.astype(str))
     return out
 
 
@@ -296,7 +305,7 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
             raise InputError(f"lyapunov method {method!r} is not one of {', '.join(LYAPUNOV_METHODS)}",
                              value=method, rule=" | ".join(LYAPUNOV_METHODS), fix="lyapunov={'method': 'floquet'}")
         twins = None if _deferred is not None else TwinRuns(system, n_twins=lyapunov.get("n_exponents"))
-        lyap = dict(exponents=None, spread=None, cls=np.full(n, "", dtype=object))
+        lyap = dict(exponents=None, spread=None, cls=np.full(n, "", dtype=object), method=np.full(n, "", dtype=object))
     buf = np.empty((n_periods * m + 1, 2 * N))
     steps0 = system.n_steps
     status, message = "ok", f"{n} points"
@@ -306,7 +315,7 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
         extra = {}
         if lyap is not None and lyap["exponents"] is not None:
             extra = dict(exponents=lyap["exponents"].copy(), lyapunov_spread=lyap["spread"].copy(),
-                         lyapunov_class=lyap["cls"].astype(str))
+                         lyapunov_class=lyap["cls"].astype(str), lyapunov_method=lyap["method"].astype(str))
         return SweepResult(parameter=parameter, direction=direction, values=v.copy(), coordinates=coords,
                            state_names=tuple(system.state_names),
                            **{k: a.copy() for k, a in arrays.items()},
@@ -380,12 +389,11 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
                     res = floquet_spectrum(orbit, n_exponents=kw.get("n_exponents"), tol=kw.get("tol"))
                 elif _deferred is not None:  # computed after the sweeps, on worker processes
                     _deferred.add((direction, i), arrays["transient_state"][i], None if period else 2 * math.pi / T,
-                                  period, kw, method, (ntr * T, buf[0, N:].tolist()))
+                                  period, kw, method)
                     res = None
                 elif method == "variational":
                     res = sweep_spectrum(twins, state=arrays["transient_state"][i],
-                                         omega=None if period else 2 * math.pi / T, period=period, kw=kw,
-                                         derivative=(ntr * T, buf[0, N:].copy()))
+                                         omega=None if period else 2 * math.pi / T, period=period, kw=kw)
                 else:
                     res = lyapunov_spectrum(twins, state=arrays["transient_state"][i], n_transient=0,
                                             omega=None if period else 2 * math.pi / T,
@@ -397,6 +405,7 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
                     lyap["exponents"][i] = res.exponents
                     lyap["spread"][i] = res.spread
                     lyap["cls"][i] = res.classification
+                    lyap["method"][i] = spectrum_method(res)
             arrays["done"][i] = True
             arrays["wall_time"][i] = time.perf_counter() - t_start
             if bar is not None:
@@ -534,6 +543,7 @@ def sweeps_from_dataset(ds) -> dict[str, SweepResult]:
             exponents=arr("exponents") if has_lyap else None,
             lyapunov_spread=arr("lyapunov_spread") if has_lyap else None,
             lyapunov_class=arr("lyapunov_class").astype(str) if has_lyap else None,
+            lyapunov_method=arr("lyapunov_method").astype(str) if has_lyap and "lyapunov_method" in x else None,
             multiplier=arr("floquet_multiplier") if "floquet_multiplier" in x else None)
     return out
 
@@ -559,6 +569,7 @@ def run_column(system: FMUSystem, F_values, omega: float, *, parameter: str = "F
                       exponents=None if r.exponents is None else r.exponents[order],
                       spread=None if r.lyapunov_spread is None else r.lyapunov_spread[order],
                       classification=None if r.lyapunov_class is None else r.lyapunov_class[order],
+                      method=None if r.lyapunov_method is None else r.lyapunov_method[order],
                       multiplier=None if r.multiplier is None else r.multiplier[order],
                       done=r.done[order], status=r.status, message=r.message)
     return out

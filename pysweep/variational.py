@@ -49,25 +49,26 @@ import ctypes
 import hashlib
 import math
 import os
-import subprocess
+import re
 import tempfile
 import threading
 import time
 import zipfile
 from dataclasses import dataclass
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import numpy as np
 
-from pysweep.build.builder import CFLAGS, find_c_compiler
-from pysweep.build.cache import default_cache_dir
-from pysweep.errors import PysweepError
+from pysweep.build.builder import CFLAGS, compile_library, compiler_version, find_c_compiler
+from pysweep.build.cache import default_cache_dir, kernel_cache_dir
+from pysweep.errors import InputError, PysweepError, ToolchainError
 
 KERNEL_VERSION = 2  # bump when the generated code or the driver changes meaning
 MATCH_RTOL = 1e-9  # kernel f vs the FMU's der(x): beyond this the kernel is refused
-# CasADi's functions leave parameters unused; the entry points must stay visible (the FMU build
-# hides every symbol but the FMI API); -O3 as the HBM kernels
-_FLAGS = [*CFLAGS, "-O3", "-Wno-unused-parameter", "-fvisibility=default"]
+# CasADi's functions leave parameters unused; -O3 as the HBM kernels. The build's
+# -fvisibility=hidden stays: only the pysweep_var_* entry points are exported (PYSWEEP_EXPORT), so
+# that two kernels loaded into one process cannot interpose each other's generated functions
+_FLAGS = [*CFLAGS, "-O3", "-Wno-unused-parameter"]
 
 _DRIVER = r"""
 /* The augmented system y = [x; V]. */
@@ -183,9 +184,9 @@ static int integrate(var_ctx *ctx, double t0, double t1, double *y, const double
     return 0;
 }
 
-size_t pysweep_var_ctx_size(void) { return sizeof(var_ctx); }
+PYSWEEP_EXPORT size_t pysweep_var_ctx_size(void) { return sizeof(var_ctx); }
 
-void pysweep_var_init(void *vctx, double rtol)
+PYSWEEP_EXPORT void pysweep_var_init(void *vctx, double rtol)
 {
     var_ctx *ctx = (var_ctx *)vctx;
     memset(ctx, 0, sizeof(*ctx));
@@ -194,7 +195,7 @@ void pysweep_var_init(void *vctx, double rtol)
 }
 
 /* f(t, x) (the model alone, V = 0) into f: the check against the FMU's der(x). */
-int pysweep_var_f(const double *p, const double *x, double t, double *f)
+PYSWEEP_EXPORT int pysweep_var_f(const double *p, const double *x, double t, double *f)
 {
     double y[NY], dy[NY];
     long n = 0;
@@ -209,7 +210,7 @@ int pysweep_var_f(const double *p, const double *x, double t, double *f)
  * orthonormal columns) at *t; after each, V = Q R by modified Gram-Schmidt twice, logs[(j-k0) K + i]
  * = ln R_ii, V = Q. Returns 0, -1 (a non-finite or zero column or state) or the integrator's code;
  * *done = intervals completed, *t and y at the last completed one. */
-int pysweep_var_intervals(void *vctx, const double *p, double *y, double *t, double t_base, double dt,
+PYSWEEP_EXPORT int pysweep_var_intervals(void *vctx, const double *p, double *y, double *t, double t_base, double dt,
                           long k0, long k1, double *logs, long *done)
 {
     var_ctx *ctx = (var_ctx *)vctx;
@@ -247,7 +248,7 @@ int pysweep_var_intervals(void *vctx, const double *p, double *y, double *t, dou
     return 0;
 }
 
-void pysweep_var_counters(const void *vctx, long *out)
+PYSWEEP_EXPORT void pysweep_var_counters(const void *vctx, long *out)
 {
     const var_ctx *ctx = (const var_ctx *)vctx;
     out[0] = ctx->n_rhs;
@@ -273,10 +274,6 @@ def _dop853_tables() -> str:
 
 class KernelMismatch(PysweepError):
     """The compiled right-hand side differs from the FMU's ``der(x)``: the kernel is not used."""
-
-
-def kernel_cache_dir() -> Path:
-    return default_cache_dir() / "kernels"
 
 
 def variational_function(functions, n_exponents: int):
@@ -305,6 +302,7 @@ def generate_source(functions, n_exponents: int) -> str:
     N, k = functions.n_states, int(n_exponents)
     head = (f"/* pysweep variational kernel v{KERNEL_VERSION} */\n#include <float.h>\n#include <math.h>\n"
             f"#include <string.h>\n#include <stddef.h>\n#define PYSWEEP_N {N}\n#define PYSWEEP_K {k}\n"
+            "#define CASADI_SYMBOL_EXPORT\n#define PYSWEEP_EXPORT __attribute__((visibility(\"default\")))\n"
             f"#define NY {N * (k + 1)}\n#define PYSWEEP_SZ_W {int(fn.sz_w())}\n#define PYSWEEP_SZ_IW {int(fn.sz_iw())}\n")
     return head + _dop853_tables() + body + _DRIVER
 
@@ -358,17 +356,13 @@ def compile_kernel(functions, n_exponents: int, *, cache_dir=None, cc: str | Non
     """``-> (VariationalKernel | None, message)``: the kernel for ``functions`` (a ModelFunctions
     with a CasADi graph) and ``n_exponents`` tangent vectors, generated, compiled and cached on first
     use; ``None`` and the reason when that is not possible (the caller then uses twin runs)."""
-    from pysweep.errors import ToolchainError
-
     if getattr(functions, "casadi_function", None) is None:
         return None, "the model functions have no CasADi graph"
     try:
         cc = find_c_compiler(cc)
-        version = subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout
+        version = compiler_version(cc)
     except ToolchainError as exc:
-        return None, f"no C compiler ({exc.message})"
-    except (OSError, subprocess.CalledProcessError) as exc:
-        return None, f"the C compiler {cc} does not run ({exc})"
+        return None, exc.message
     N, n_p = functions.n_states, len(functions.parameter_names)
     source = generate_source(functions, n_exponents)
     digest = hashlib.sha256("\0".join([source, version, " ".join(_FLAGS)]).encode()).hexdigest()
@@ -376,7 +370,7 @@ def compile_kernel(functions, n_exponents: int, *, cache_dir=None, cc: str | Non
     reused = target.is_file()
     if not reused:
         try:
-            _compile(source, cc, target)
+            compile_library(source, cc, _FLAGS, target, "the variational kernel")
         except (PysweepError, OSError) as exc:
             return None, str(exc)
     try:
@@ -395,26 +389,20 @@ def compile_kernel(functions, n_exponents: int, *, cache_dir=None, cc: str | Non
             f"compiled variational kernel {target.name} ({'reused' if reused else 'built'}; {cc})")
 
 
-def _compile(source: str, cc: str, target: Path) -> None:
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="pysweep-vkernel-", dir=target.parent) as tmp:
-        src = Path(tmp) / "variational.c"
-        src.write_text(source)
-        so = Path(tmp) / target.name
-        r = subprocess.run([cc, *_FLAGS, "-o", str(so), str(src), "-lm"], capture_output=True, text=True)
-        if r.returncode != 0:
-            raise PysweepError(f"compiling the variational kernel failed: {r.stderr.strip()[:2000]}")
-        os.replace(so, target)  # atomic: concurrent builders write the same content
-
-
 # ----------------------------------------------------------------------------------------------
 # the model of an FMU: its own Modelica sources
 # ----------------------------------------------------------------------------------------------
 
+_CLASS_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*")
+
+
 def functions_of_fmu(fmu_path) -> tuple[object | None, str]:
     """``-> (ModelFunctions | None, message)``: the model functions compiled from the Modelica
     sources the FMU carries (``documentation/modelica``, class ``modelName``); None and the reason
-    if it carries none or they do not compile."""
+    if it carries none, its names are not plain (a class name, relative file names inside that
+    folder), or they do not compile."""
+    from fmpy import read_model_description
+
     from pysweep.build.compiler import compile_model
     from pysweep.modelfunctions import ModelFunctions
 
@@ -423,24 +411,25 @@ def functions_of_fmu(fmu_path) -> tuple[object | None, str]:
             names = [n for n in z.namelist() if n.startswith("documentation/modelica/") and n.endswith(".mo")]
             if not names:
                 return None, "the FMU carries no Modelica sources (documentation/modelica)"
-            from fmpy import read_model_description
-
             model = read_model_description(str(fmu_path)).modelName
+            if not _CLASS_NAME.fullmatch(model or ""):
+                return None, f"the FMU's modelName {model!r} is not a Modelica class name"
             parts = model.split(".")
             with tempfile.TemporaryDirectory(prefix="pysweep-fmu-mo-") as tmp:
-                root = Path(tmp, *parts[:1]) if len(parts) > 1 else Path(tmp)
+                base = Path(tmp).resolve()
+                root = base / parts[0] if len(parts) > 1 else base
                 for n in names:
-                    rel = Path(n).relative_to("documentation/modelica")
-                    if rel.is_absolute() or ".." in rel.parts:
+                    rel = PurePosixPath(n).relative_to("documentation/modelica")
+                    dest = (root / Path(*rel.parts)).resolve()
+                    if "\\" in n or any(q in ("", ".", "..") for q in rel.parts) or not dest.is_relative_to(base):
                         return None, f"the FMU's Modelica source name {n!r} is not a plain relative path"
-                    dest = root / rel
                     dest.parent.mkdir(parents=True, exist_ok=True)
                     dest.write_bytes(z.read(n))
                 mo = root.joinpath(*parts[1:-1], parts[-1] + ".mo") if len(parts) > 1 else root / (model + ".mo")
                 if not mo.is_file():
                     return None, f"the FMU's Modelica sources have no file for {model}"
                 return ModelFunctions.from_compiled(compile_model(mo, model)), f"model {model} from the FMU's sources"
-    except (OSError, zipfile.BadZipFile, PysweepError) as exc:
+    except (OSError, zipfile.BadZipFile, ValueError, PysweepError) as exc:
         return None, f"the FMU's Modelica sources do not compile ({str(exc).splitlines()[0]})"
 
 
@@ -450,7 +439,8 @@ _kernels_lock = threading.Lock()
 
 def kernel_for(fmu_path, fmu_sha256: str, n_exponents: int):
     """``-> (KernelBinding | None, message)``: the model functions and compiled kernel of the FMU
-    with this sha256 (one per process; a pure function of the FMU's bytes and k)."""
+    with this sha256 (one per process and cache folder: a pure function of the FMU's bytes, k and
+    the toolchain)."""
     key = (str(default_cache_dir()), fmu_sha256, int(n_exponents))
     with _kernels_lock:
         if key not in _kernels:
@@ -464,8 +454,21 @@ def kernel_for(fmu_path, fmu_sha256: str, n_exponents: int):
 
 @dataclass(frozen=True)
 class KernelBinding:
+    """The model functions of an FMU (from its sources) and their compiled kernel."""
+
     functions: object
     kernel: VariationalKernel
+
+    def mismatch(self, system) -> str | None:
+        """Why this binding cannot be the model of ``system`` (states or settable parameters differ),
+        or None."""
+        fn = self.functions
+        if tuple(fn.state_names) != tuple(system.state_names):
+            return f"the sources' states {tuple(fn.state_names)} are not the FMU's {tuple(system.state_names)}"
+        missing = [n for n in fn.settable_names if n not in system.parameter_names]
+        if missing:
+            return f"the sources' parameters {missing} are not the FMU's"
+        return None
 
     def parameter_vector(self, system) -> np.ndarray:
         """The model's parameter vector for the FMU system's current values (calculated entries are
@@ -477,59 +480,125 @@ class KernelBinding:
 
 
 VAR_BLOCK = 200  # intervals per compiled call: Ctrl-C is seen between blocks
+MIN_TOLERANCE = 1e-14  # as the FMU: a smaller tolerance is raised to this
 
 
-def variational_spectrum(system, binding: KernelBinding | None = None, *, state, t0: float = 0.0, omega: float,
-                         n_periods: int = 1000, n_blocks: int = 10, tol: float | None = None,
-                         n_exponents: int | None = None, derivative=None):
-    """variational_spectrum(system, binding=None, *, state, t0=0.0, omega, n_periods=1000, n_blocks=10,
-    tol=2e-3, n_exponents=None, derivative=None) -> LyapunovResult
+def check_points(state, t: float, period: float, m: int) -> list:
+    """The m points (state, time) at which a kernel is compared with the FMU before a spectrum:
+    the start point, then states moved by 5 % of max(1, |x_i|) in fixed directions at phases
+    j·T/m of the forcing (so that a difference hidden at one state or one forcing phase shows)."""
+    x = np.asarray(state, float)
+    i = np.arange(x.size)
+    pts = [(x.copy(), float(t))]
+    for j in range(1, m):
+        pts.append((x + 0.05 * np.maximum(1.0, np.abs(x)) * np.cos(1.7 * j + 2.3 * i), float(t) + j * period / m))
+    return pts
 
-    ``binding``: the FMU's model functions and kernel (default ``kernel_for`` the system's FMU and
-    ``n_exponents``, default all N). The leading ``n_exponents`` (default the kernel's k) Lyapunov exponents of the forced FMU system
-    at ``state`` (N,), time ``t0``, from the variational equations (module docstring), renormalised
-    every forcing period T = 2π/ω, averaged over ``n_periods`` periods (no transient: ``state`` is
-    the point's transient state). The layout, spread, blocks and class are those of
-    ``lyapunov.lyapunov_spectrum``; ``settings["method"] = "variational"``. ``derivative``: the
-    FMU's (t, der(x) (N,)) at ``state`` if the caller has it (a sweep records it); otherwise
-    ``system`` is re-initialised at ``state`` to read it.
+
+def verify(binding: KernelBinding, instances, points) -> None:
+    """Compare the kernel's f with the FMU's der(x) at ``points`` (one instance per point, each
+    re-initialised there; parameters as the instance's). Raises KernelMismatch on a difference
+    beyond MATCH_RTOL · max(1, |der x|), a failed evaluation or a binding of other names."""
+    from pysweep.errors import FMICallError
+
+    why = binding.mismatch(instances[0])
+    if why:
+        raise KernelMismatch(why)
+    N = binding.kernel.n_states
+    for inst, (x, t) in zip(instances, points):
+        p = binding.parameter_vector(inst)
+        try:
+            inst.reinit(x, t)
+            fmu_dx = inst.state_and_derivative()[N:]
+        except FMICallError as exc:
+            raise KernelMismatch(f"the FMU's der(x) could not be read for the check: {exc}") from exc
+        dx = binding.kernel.derivative(p, x, t)
+        scale = max(1.0, float(np.max(np.abs(fmu_dx))))
+        if not np.all(np.abs(dx - fmu_dx) <= MATCH_RTOL * scale):
+            raise KernelMismatch(f"the compiled model's der(x) differs from the FMU's at t = {t:g} by "
+                                 f"{float(np.nanmax(np.abs(dx - fmu_dx))):.3g} (relative to {scale:.3g})")
+
+
+def _frequency(system, omega):
+    names = [n for n in ("Omega", "omega") if n in system.parameter_names]
+    if not names:
+        raise InputError("the system has no forcing frequency parameter (Omega or omega)", value=None,
+                         rule="variational spectra are for periodically forced systems",
+                         fix="use lyapunov_spectrum (twin runs) with period=...")
+    own = float(system.parameter_value(names[0]))
+    if omega is not None and not math.isclose(float(omega), own, rel_tol=1e-12):
+        raise InputError(f"omega = {omega!r} is not the system's {names[0]} = {own!r}", value=omega,
+                         rule="the spectrum is of the system as configured",
+                         fix=f"set_parameters({names[0]}={omega!r}) first, or omit omega")
+    if not own > 0:
+        raise InputError(f"{names[0]} = {own!r} is not positive", value=own, rule=f"{names[0]} > 0",
+                         fix=f"set_parameters({names[0]}=1.6903)")
+    return own
+
+
+def variational_spectrum(system, binding: KernelBinding | None = None, *, state, t0: float = 0.0,
+                         omega: float | None = None, n_periods: int = 1000, n_blocks: int = 10,
+                         tol: float | None = None, n_exponents: int | None = None, check: bool = True):
+    """variational_spectrum(system, binding=None, *, state, t0=0.0, omega=None, n_periods=1000,
+    n_blocks=10, tol=2e-3, n_exponents=None, check=True) -> LyapunovResult
+
+    The leading ``n_exponents`` (default: the binding's k, else all N) Lyapunov exponents of the periodically forced FMU
+    system at ``state`` (N,), time ``t0``, from the variational equations (module docstring),
+    renormalised every forcing period T = 2π/Ω (Ω: the system's ``Omega``/``omega``; ``omega``, if
+    given, must equal it), averaged over ``n_periods`` periods from ``state`` (no transient). The
+    layout, spread, blocks and class are those of ``lyapunov.lyapunov_spectrum``;
+    ``settings["method"] = "variational"``.
+
+    Keywords:
+        binding: the FMU's model functions and kernel (default ``kernel_for`` the system's FMU).
+        check: compare the kernel with the FMU first (``verify`` at ``check_points``; the system
+            is re-initialised there), as every sweep does.
 
     Raises:
-        KernelMismatch: the kernel's f differs from the FMU's der(x) at ``state`` (the kernel is
-            not the FMU's model).
-        PysweepError: no kernel for this FMU (no Modelica sources in it, no C compiler), with why.
+        KernelMismatch: the kernel's f differs from the FMU's der(x) (it is not the FMU's model).
+        InputError: bad state, counts, tolerance or frequency. PysweepError: no kernel for this
+            FMU (no Modelica sources in it, no C compiler), with why.
     """
     from pysweep.lyapunov import DEFAULT_TOL, spectrum_from_logs
 
     t_wall = time.perf_counter()
     tol = DEFAULT_TOL if tol is None else tol
+    N = system.n_states
+    k = n_exponents if n_exponents is not None else (binding.kernel.n_exponents if binding is not None else N)
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= N:
+        raise InputError(f"n_exponents = {n_exponents!r} is not a whole number in 1..{N}", value=n_exponents,
+                         rule=f"1 <= n_exponents <= {N} (the number of states)", fix=f"n_exponents={N} or None")
+    for name, val in (("n_periods", n_periods), ("n_blocks", n_blocks)):
+        if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < 1:
+            raise InputError(f"{name} = {val!r} is not a whole number >= 1", value=val, rule=f"{name} >= 1",
+                             fix=f"e.g. {name}=1000")
+    if not tol > 0:
+        raise InputError(f"tol = {tol!r} is not positive", value=tol, rule="tol > 0", fix="tol=2e-3")
+    x = np.asarray(state, float).reshape(-1)
+    if x.shape != (N,) or not np.all(np.isfinite(x)):
+        raise InputError(f"state has shape {x.shape} or non-finite values; the FMU has {N} states", value=x.tolist(),
+                         rule=f"a finite vector of {N} values in state order", fix="pass the point's state")
+    if system.tolerance is None:
+        raise InputError("the system has no tolerance set", value=None, rule="variational spectra integrate at "
+                         "the system's tolerance", fix="FMUSystem(..., tolerance=1e-8)")
+    omega = _frequency(system, omega)
     if binding is None:
-        binding, why = kernel_for(system.fmu_path, system.file.sha256,
-                                 system.n_states if n_exponents is None else int(n_exponents))
+        binding, why = kernel_for(system.fmu_path, system.file.sha256, int(k))
         if binding is None:
             raise PysweepError(f"no variational kernel for {system.fmu_path}: {why}")
     kern = binding.kernel
-    k = kern.n_exponents if n_exponents is None else int(n_exponents)
-    if k != kern.n_exponents:
-        raise PysweepError(f"the kernel has {kern.n_exponents} tangent vectors, {k} exponents were asked")
-    N = kern.n_states
-    x = np.asarray(state, float).reshape(-1)
+    if kern.n_exponents != k or kern.n_states != N:
+        raise InputError(f"the kernel is for {kern.n_states} states and {kern.n_exponents} exponents, not {N} and {k}",
+                         value=k, rule="kernel_for(fmu, sha256, n_exponents)", fix=f"n_exponents={kern.n_exponents}")
+    T = 2 * math.pi / omega
+    if check:
+        verify(binding, [system] * (k + 1), check_points(x, t0, T, k + 1))
     p = binding.parameter_vector(system)
-    if derivative is None:
-        system.reinit(x, t0)
-        derivative = (t0, system.state_and_derivative()[N:])
-    t_check, fmu_dx = float(derivative[0]), np.asarray(derivative[1], float)
-    dx = kern.derivative(p, x, t_check)
-    scale = max(1.0, float(np.max(np.abs(fmu_dx))))
-    if not np.all(np.abs(dx - fmu_dx) <= MATCH_RTOL * scale):
-        raise KernelMismatch(f"the compiled model's der(x) differs from the FMU's at t = {t_check:g} by "
-                             f"{float(np.max(np.abs(dx - fmu_dx))):.3g} (relative to {scale:.3g}): twin runs are used")
-    T = 2 * math.pi / float(omega)
     n_int = int(n_periods)
     y = np.zeros(N * (k + 1))
     y[:N] = x
     y[N:] = np.eye(N)[:, :k].T.reshape(-1)  # columns of V contiguous (column-major)
-    ctx = kern.new_context(system.tolerance)
+    ctx = kern.new_context(max(float(system.tolerance), MIN_TOLERANCE))
     logs = np.zeros((n_int, k))
     t, done, status, message = float(t0), 0, "ok", ""
     while done < n_int:
@@ -537,15 +606,16 @@ def variational_spectrum(system, binding: KernelBinding | None = None, *, state,
         done += n
         if code:
             status = "failed"
-            message = (f"non-finite tangent or state at t = {t:g}" if code == -1 else
-                       f"the variational integration failed at t = {t:g} (DOP853 code {code}: -2 too many steps, "
-                       "-3 step size too small, -4 the derivative failed)")
+            message = {-1: f"non-finite tangent or state at t = {t:g}",
+                       -2: f"the variational integration took too many steps after t = {t:g}",
+                       -3: f"the variational integration's step size collapsed after t = {t:g}",
+                       -4: f"the right-hand side failed at t = {t:g}"}.get(code, f"kernel code {code} at t = {t:g}")
             break
     n_rhs, n_acc, n_rej = kern.counters(ctx)
-    settings = dict(method="variational", omega=float(omega), n_periods=int(n_periods), dt=T, n_blocks=n_blocks,
-                    tol=tol, t0=t0, n_exponents=k, tolerance=system.tolerance, n_rhs=n_rhs, n_accept=n_acc,
+    settings = dict(method="variational", omega=omega, n_periods=int(n_periods), dt=T, n_blocks=int(n_blocks),
+                    tol=tol, t0=t0, n_exponents=int(k), tolerance=system.tolerance, n_rhs=n_rhs, n_accept=n_acc,
                     n_reject=n_rej, kernel=kern.path.name)
-    return spectrum_from_logs(logs[:done], T, n_blocks, tol, forced=True, status=status, message=message,
+    return spectrum_from_logs(logs[:done], T, int(n_blocks), tol, forced=True, status=status, message=message,
                               final_state=y[:N].copy(), n_steps=n_acc, n_reinits=0, t_wall=t_wall, settings=settings,
                               fmu_path=str(system.fmu_path), parameters=dict(system.parameters))
 
@@ -556,61 +626,67 @@ def variational_spectrum(system, binding: KernelBinding | None = None, *, state,
 
 #: the variational estimate decides a point's class only far from the thresholds ±tol: λ₁ farther
 #: than max(BAND_SPREADS · spread₁, BAND_MIN · tol) from both below +tol, or more than
-#: CHAOS_SPREADS · spread₁ above it. Measured against twin runs on 147 unsafe points of four
-#: chaotic-rich columns of the nominal chart: a quasi-periodic point's λ₁ agrees to ≤ 2.4e-6 (far
-#: below its spread), a chaotic one's differs by about its spread (median 0.85), at most 5.8 of
-#: the variational estimate's spreads. Every other point gets the twin runs' spectrum (the
-#: reference method).
+#: max(CHAOS_SPREADS · spread₁, BAND_MIN · tol) above it (and then λ₂ as far from +tol, which
+#: tells hyperchaos). Measured against twin runs on 147 unsafe points of four chaotic-rich columns
+#: of the nominal chart: a quasi-periodic point's λ₁ agrees to ≤ 2.4e-6 (far below its spread),
+#: a chaotic one's differs by about its spread (median 0.85), at most 5.8 of the variational
+#: estimate's spreads. Every other point gets the twin runs' spectrum (the reference method). The
+#: band below +tol assumes regular motion there: a weakly chaotic point whose λ₁ estimate lies
+#: 2-6 spreads below +tol could be classed otherwise by twin runs (none of the 60 000 points of
+#: the paper's ten charts was).
 BAND_SPREADS = 2.0
 BAND_MIN = 0.1
 CHAOS_SPREADS = 8.0
+MIN_BLOCKS = 4  # fewer blocks give no convergence spread to judge by
 
 
 def is_decisive(result) -> bool:
-    """True if a variational ``result``'s class is kept (the bands above): finite and λ₁ far from
-    the thresholds."""
-    if not result.success or not np.all(np.isfinite(result.state_exponents)):
+    """True if a variational ``result``'s class is kept (the bands above): finite, at least
+    MIN_BLOCKS blocks, and λ₁ (and for a chaotic class λ₂) far from the thresholds."""
+    lam = np.asarray(result.state_exponents, float)
+    if not result.success or lam.size == 0 or not np.all(np.isfinite(lam)) or len(result.block_exponents) < MIN_BLOCKS:
         return False
-    lam1, tol = float(result.state_exponents[0]), float(result.tol)
-    spread1 = float(result.spread[1 if result.phase_index == 0 else 0])  # λ₁'s (the phase entry is 0)
-    if lam1 > tol:
-        return lam1 - tol > CHAOS_SPREADS * spread1
-    band = max(BAND_SPREADS * spread1, BAND_MIN * tol)
-    return lam1 < tol - band and abs(lam1 + tol) > band
+    tol = float(result.tol)
+    spreads = np.delete(np.asarray(result.spread, float), result.phase_index)  # in the order of lam
+    floor = BAND_MIN * tol
+    if lam[0] > tol:
+        if lam[0] - tol <= max(CHAOS_SPREADS * spreads[0], floor):
+            return False
+        return bool(lam.size < 2 or abs(lam[1] - tol) > max(CHAOS_SPREADS * spreads[1], floor))
+    band = max(BAND_SPREADS * spreads[0], floor)
+    return bool(lam[0] < tol - band and abs(lam[0] + tol) > band)
 
 
-def sweep_spectrum(twins, *, state, omega: float | None, period: float | None, kw: dict, derivative=None):
+_VARIATIONAL_KEYS = {"n_periods", "n_blocks", "tol", "n_exponents", "d0"}  # d0: twin runs' only
+
+
+def sweep_spectrum(twins, *, state, omega: float | None, period: float | None, kw: dict):
     """The spectrum of one sweep point by ``lyapunov_method="variational"``: the variational
-    equations (compiled from the FMU's own Modelica sources) where ``is_decisive``, else
+    equations (compiled from the FMU's own Modelica sources, checked against the FMU at
+    ``check_points`` on the twin instances) where ``is_decisive``, else
     ``lyapunov.lyapunov_spectrum`` on ``twins`` with the same keywords — as for an autonomous
-    system, a renormalisation interval other than one period, an FMU without sources or a kernel
-    that does not match the FMU. ``settings["method"]`` says which one gave the result.
-    ``derivative``: the FMU's (t, der(x)) at ``state`` (``variational_spectrum``); without it the
-    check re-initialises a separate instance, never the twins (their compiled loop needs them
-    untouched)."""
+    system, keywords the variational path does not take (``dt``, ``t0``, ...), an FMU without
+    sources or a kernel that does not match the FMU. ``settings["method"]`` says which one gave
+    the result ("variational", else the twin runs' settings)."""
     from pysweep.lyapunov import lyapunov_spectrum
 
-    twins.sync_parameters()
-    system = twins.base  # a clone with the point's parameters, only read here
-    usable = (period is None and omega is not None and kw.get("dt") is None and not kw.get("progress")
-              and kw.get("n_transient", 0) == 0 and kw.get("t_transient") is None)
-    k = kw.get("n_exponents") or system.n_states
+    system = twins.system
+    k = kw.get("n_exponents") or None
+    k = system.n_states if k is None else k
+    usable = (period is None and omega is not None and set(kw) <= _VARIATIONAL_KEYS
+              and isinstance(k, (int, np.integer)) and not isinstance(k, bool) and 1 <= k <= system.n_states
+              and len(twins.twins) >= k)
     if usable:
-        binding, _ = kernel_for(system.fmu_path, system.file.sha256, k)
-        if binding is not None and binding.kernel.n_states == system.n_states:
+        binding, _ = kernel_for(system.fmu_path, system.file.sha256, int(k))
+        if binding is not None:
+            twins.sync_parameters()
+            runs = [twins.base, *twins.twins[:k]]  # all touched, so the twin loop's compiled path stays open
             try:
-                if derivative is None:
-                    checker = twins.system.clone()
-                    try:
-                        checker.configure(system.parameters, system.start_values)
-                        checker.reinit(state, 0.0)
-                        derivative = (0.0, checker.state_and_derivative()[system.n_states:])
-                    finally:
-                        checker.close()
-                res = variational_spectrum(system, binding, state=state, t0=0.0, omega=omega,
+                verify(binding, runs, check_points(state, 0.0, 2 * math.pi / omega, len(runs)))
+                res = variational_spectrum(twins.base, binding, state=state, t0=0.0, omega=omega,
                                            n_periods=kw.get("n_periods", 1000), n_blocks=kw.get("n_blocks", 10),
-                                           tol=kw.get("tol"), n_exponents=k, derivative=derivative)
-            except KernelMismatch:
+                                           tol=kw.get("tol"), n_exponents=int(k), check=False)
+            except PysweepError:  # a mismatch or bad input: the twin runs decide (and report bad input)
                 res = None
             if res is not None and is_decisive(res):
                 return res

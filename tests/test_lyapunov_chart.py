@@ -31,9 +31,12 @@ def test_floquet_shortcut_matches_twin_runs(fmus):
     var = lyapunov_chart(fmus["nondimensional"], **GRID)
     cv, lv = var.dataset["classification"].values, var.dataset["lambda_max"].values
     np.testing.assert_array_equal(cv, cf)
-    np.testing.assert_array_equal(lv[periodic], lf[periodic])
-    spread = np.maximum(var.dataset["spread"].values[..., 0], fast.dataset["spread"].values[..., 0])[~periodic]
-    assert np.all(np.abs(lv[~periodic] - lf[~periodic]) <= 6 * spread + 1e-5)
+    floquet = var.dataset["lyapunov_method"].values == 0
+    assert np.array_equal(floquet, fast.dataset["lyapunov_method"].values == 0) and floquet.sum() >= 10
+    np.testing.assert_array_equal(lv[floquet], lf[floquet])
+    spread = np.maximum(var.dataset["spread"].values[..., 0], fast.dataset["spread"].values[..., 0])[~floquet]
+    assert np.all(np.abs(lv[~floquet] - lf[~floquet]) <= 6 * spread + 1e-5)
+    assert (var.dataset["lyapunov_method"].values == 1).sum() >= 3  # the variational path really ran
     assert "variational kernel" in var.dataset.attrs["lyapunov_note"]
 
 

@@ -94,6 +94,68 @@ def test_a_kernel_of_other_equations_is_refused(fmus, monkeypatch):
     assert np.array_equal(res.exponents, ref.exponents)
 
 
+def _rewritten(src, dst, edits):
+    """A copy of the FMU ``src`` at ``dst`` with ``edits`` (member name -> bytes -> bytes) applied."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            zout.writestr(item, edits.get(item.filename, lambda b: b)(data))
+    return dst
+
+
+def _duffing_twin_and_fast(fmu):
+    with FMUSystem(fmu, parameters={"F": 0.3, "Omega": 1.2}) as s:
+        x = _transient_state(s, 1.2, n=20)
+        twins = TwinRuns(s, n_twins=2)
+        kw = {"n_exponents": 2, "n_periods": 40}
+        fast = variational.sweep_spectrum(twins, state=x, omega=1.2, period=None, kw=kw)
+        ref = lyapunov_spectrum(twins, state=x, n_transient=0, omega=1.2, **kw)
+    return fast, ref
+
+
+def test_sources_that_differ_from_the_binary_are_caught_at_another_forcing_phase(fmus, tmp_path):
+    """The FMU's embedded equations changed by a term that vanishes at the start time (t = 0): the
+    check at the other check points sees it, and the twin runs (the FMU's own equations) decide."""
+    name = "documentation/modelica/Duffing.mo"
+    fmu = _rewritten(fmus["duffing"], tmp_path / "tampered.fmu",
+                     {name: lambda b: b.replace(b"- 2*zeta*v", b"- 2*zeta*v*(1 + 4*sin(Omega*time)^2)")})
+    with zipfile.ZipFile(fmu) as z:
+        assert b"4*sin(Omega*time)" in z.read(name)
+    fast, ref = _duffing_twin_and_fast(fmu)
+    assert fast.settings.get("method") != "variational"
+    assert np.array_equal(fast.exponents, ref.exponents)
+    # the untouched FMU: the variational path, and the same exponents as the twin runs
+    good, ref_good = _duffing_twin_and_fast(fmus["duffing"])
+    assert good.settings["method"] == "variational"
+    assert np.max(np.abs(good.exponents - ref_good.exponents)) < 1e-4
+
+
+def test_sources_with_other_parameters_fall_back_to_twin_runs(fmus, tmp_path):
+    name = "documentation/modelica/Duffing.mo"
+    fmu = _rewritten(fmus["duffing"], tmp_path / "extra.fmu",
+                     {name: lambda b: b.replace(b"equation", b"  parameter Real extra = 1;\nequation", 1)})
+    fast, ref = _duffing_twin_and_fast(fmu)
+    assert fast.settings.get("method") != "variational" and np.array_equal(fast.exponents, ref.exponents)
+
+
+def test_a_model_name_that_is_a_path_is_refused(fmus, tmp_path):
+    fmu = _rewritten(fmus["duffing"], tmp_path / "path.fmu", {"modelDescription.xml": lambda b: b.replace(
+        b'modelName="Oracles.Duffing"', f'modelName="{tmp_path}/evil/Oracles.Duffing"'.encode())})
+    functions, message = functions_of_fmu(fmu)
+    assert functions is None and "not a Modelica class name" in message
+    assert not (tmp_path / "evil").exists()
+
+
+def test_bad_input_to_variational_spectrum_is_one_clear_error(fmus):
+    with FMUSystem(fmus["duffing"], parameters={"Omega": 1.2}) as s:
+        b = _binding(s, 2)
+        for kwargs, text in (({"omega": 1.56}, "is not the system's Omega"), ({"n_periods": 0}, "n_periods"),
+                             ({"n_blocks": 0}, "n_blocks"), ({"n_exponents": 3}, "n_exponents"),
+                             ({"state": [0.0]}, "state has shape")):
+            with pytest.raises(InputError, match=text):
+                variational_spectrum(s, b, **{"state": [0.1, 0.0], **kwargs})
+
+
 def test_an_fmu_without_modelica_sources_has_no_kernel(fmus, tmp_path):
     src = fmus["duffing"]
     bare = tmp_path / "bare.fmu"
@@ -112,8 +174,8 @@ def test_an_fmu_without_modelica_sources_has_no_kernel(fmus, tmp_path):
 def _result(lam1, spread1, tol=2e-3, status="ok"):
     from pysweep.lyapunov import spectrum_from_logs
 
-    res = spectrum_from_logs(np.array([[lam1 * 1.0, -0.1]]), 1.0, 1, tol, forced=True, status=status, message="",
-                             final_state=np.zeros(2), n_steps=0, n_reinits=0, t_wall=0.0, settings={})
+    res = spectrum_from_logs(np.tile([lam1 * 1.0, -0.1], (10, 1)), 1.0, 10, tol, forced=True, status=status,
+                             message="", final_state=np.zeros(2), n_steps=0, n_reinits=0, t_wall=0.0, settings={})
     import dataclasses
 
     spread = res.spread.copy()
@@ -132,6 +194,22 @@ def _result(lam1, spread1, tol=2e-3, status="ok"):
 ])
 def test_decisive_band(lam1, spread1, decisive):
     assert is_decisive(_result(lam1, spread1)) is decisive
+
+
+def test_too_few_blocks_are_never_decisive():
+    import dataclasses
+
+    res = _result(0.05, 1e-4)
+    assert is_decisive(res) and not is_decisive(dataclasses.replace(res, block_exponents=res.block_exponents[:2]))
+
+
+def test_a_second_exponent_near_the_threshold_is_not_decisive():
+    import dataclasses
+
+    res = _result(0.05, 1e-4)
+    lam = res.state_exponents.copy()
+    lam[1] = 0.0021  # hyperchaotic or chaotic depends on it
+    assert not is_decisive(dataclasses.replace(res, state_exponents=lam))
 
 
 def test_sweep_variational_equals_floquet_classes_on_a_column(fmus):
@@ -162,3 +240,23 @@ def test_an_unknown_lyapunov_method_is_one_clear_error(fmus):
         with pytest.raises(InputError, match="not one of floquet, twin, variational"):
             bifurcation(s, [100.0], "F", direction="forward", omega=1.6903, n_transient=1, n_periods=2,
                         lyapunov={"method": "fast"})
+
+
+def test_every_point_records_its_method(fmus):
+    """The sweep and the chart say per point which method gave the spectrum."""
+    from pysweep.lyapunov_chart import METHOD_CODES, lyapunov_chart
+
+    F = np.array([100.0, 300.0, 357.1428571428571])
+    with FMUSystem(fmus["nondimensional"], parameters={"Omega": 1.9593}) as s:
+        res = bifurcation(s, F, "F", direction="forward", omega=1.9593, n_transient=100, n_periods=10,
+                          lyapunov={"method": "variational", "n_exponents": 2, "n_periods": 300})["forward"]
+        twin = bifurcation(s, F, "F", direction="forward", omega=1.9593, n_transient=100, n_periods=10,
+                           lyapunov={"method": "twin", "n_exponents": 2, "n_periods": 300})["forward"]
+    assert set(res.lyapunov_method) <= {"floquet", "variational", "twin"} and "floquet" in res.lyapunov_method
+    assert set(twin.lyapunov_method) == {"twin"}
+    assert list(res.to_dataset()["lyapunov_method"].values) == list(res.lyapunov_method)
+    chart = lyapunov_chart(fmus["nondimensional"], omegas=[1.9593], F_values=F, n_transient=100, n_periods=10,
+                           n_lyapunov=300)
+    codes = chart.dataset["lyapunov_method"].values
+    assert set(np.unique(codes)) <= set(METHOD_CODES.values()) and (codes >= 0).all()
+    assert sum(chart.summary()["lyapunov_methods"].values()) == codes.size

@@ -37,7 +37,7 @@ from pysweep.build.description import model_config_h, model_description_xml, mod
 from pysweep.build.fmi3 import FMI3_DIR, stage_documentation, stage_fmu3
 from pysweep.build.openmodelica import build_with_openmodelica
 from pysweep.build.resources import GLUE_DIR, MODELICA_DIR
-from pysweep.errors import BuildError, InputError, ModelicaError, ToolchainError, UnknownNameError
+from pysweep.errors import BuildError, InputError, ModelicaError, PysweepError, ToolchainError, UnknownNameError
 
 CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror"]
 GLUE_SOURCES = ("fmi2_glue.c", "dopri5.c")
@@ -92,11 +92,29 @@ def find_c_compiler(cc: str | None = None) -> str:
     return path
 
 
-def _compiler_version(cc: str) -> str:
+def compiler_version(cc: str) -> str:
+    """``cc --version`` (part of every build hash); ToolchainError if it does not run."""
     try:
         return subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError) as exc:
         raise ToolchainError(f"the C compiler {cc} does not run: {exc}", missing=cc) from exc
+
+
+
+def compile_library(source: str, cc: str, flags: list[str], target: Path, what: str) -> None:
+    """Compile one C ``source`` into the shared library ``target`` (``cc flags -o target src -lm``),
+    atomically: built in a temporary folder next to it and moved into place, so concurrent
+    builders of the same content never see a partial file. PysweepError with the compiler's
+    message (``what``: e.g. "the HBM kernels") if it fails."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="pysweep-cc-", dir=target.parent) as tmp:
+        src = Path(tmp) / "source.c"
+        src.write_text(source)
+        so = Path(tmp) / target.name
+        r = subprocess.run([cc, *flags, "-o", str(so), str(src), "-lm"], capture_output=True, text=True)
+        if r.returncode != 0:
+            raise PysweepError(f"compiling {what} failed: {r.stderr.strip()[:2000]}")
+        os.replace(so, target)
 
 
 def fmi2_header_dir() -> Path:
@@ -174,7 +192,7 @@ def build_hash(mo_path: Path, cc: str, model: str, fmi_version: int = 2) -> str:
         h.update(f.name.encode() + b"\0" + f.read_bytes())
     for f in sorted(Path(__file__).resolve().parent.glob("*.py")):
         h.update(f.name.encode() + b"\0" + f.read_bytes())
-    h.update(_compiler_version(cc).encode())
+    h.update(compiler_version(cc).encode())
     h.update(" ".join(CFLAGS).encode())
     h.update(RUMOCA_VERSION.encode())
     return h.hexdigest()

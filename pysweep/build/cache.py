@@ -31,6 +31,11 @@ class BuiltFMU:
     hash: str
 
 
+def kernel_cache_dir() -> Path:
+    """``<FMU cache>/kernels``: the compiled kernels generated from a model (HBM, variational)."""
+    return default_cache_dir() / "kernels"
+
+
 def default_cache_dir() -> Path:
     env = os.environ.get(CACHE_ENV)
     if env:

@@ -39,15 +39,14 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
-import subprocess
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from pysweep.build.builder import CFLAGS, find_c_compiler
-from pysweep.build.cache import default_cache_dir
+from pysweep.build.builder import CFLAGS, compile_library, compiler_version, find_c_compiler
+from pysweep.build.cache import kernel_cache_dir
 from pysweep.errors import PysweepError
 from pysweep.hbm.floquet import node_synthesis
 
@@ -399,11 +398,6 @@ int pysweep_tangent_batch(long long B, const double *V, const double *PREV, cons
 """
 
 
-def kernel_cache_dir() -> Path:
-    """``<FMU cache>/kernels`` (``$PYSWEEP_CACHE_DIR`` overrides the FMU cache, as for FMUs)."""
-    return default_cache_dir() / "kernels"
-
-
 def _casadi_functions(problem, parameter: str, n_steps: int):
     """The three SX functions (see the module docstring), built from the model's CasADi graph."""
     import casadi as ca
@@ -589,18 +583,6 @@ class CompiledHBM:
         return Phi
 
 
-def _compile(source: str, cc: str, flags: list[str], target: Path) -> None:
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="pysweep-kernel-", dir=target.parent) as tmp:
-        src = Path(tmp) / "kernels.c"
-        src.write_text(source)
-        so = Path(tmp) / target.name
-        r = subprocess.run([cc, *flags, "-o", str(so), str(src), "-lm"], capture_output=True, text=True)
-        if r.returncode != 0:
-            raise PysweepError(f"compiling the HBM kernels failed: {r.stderr.strip()[:2000]}")
-        os.replace(so, target)  # atomic: concurrent builders write the same content
-
-
 def compiled_hbm(problem, parameter: str, n_steps: int, *, cache_dir=None, cc: str | None = None):
     """``compiled_hbm(problem, parameter, n_steps) -> (CompiledHBM | None, message)``: the compiled
     kernels for ``problem`` (its functions must be a :class:`~pysweep.modelfunctions.ModelFunctions`
@@ -617,9 +599,9 @@ def compiled_hbm(problem, parameter: str, n_steps: int, *, cache_dir=None, cc: s
         return None, f"no C compiler ({exc.message}): NumPy reference path"
     source, S = generate_source(problem, parameter, n_steps)
     try:
-        version = subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError) as exc:
-        return None, f"the C compiler {cc} does not run ({exc}): NumPy reference path"
+        version = compiler_version(cc)
+    except ToolchainError as exc:
+        return None, f"{exc.message}: NumPy reference path"
     cache = Path(cache_dir) if cache_dir else kernel_cache_dir()
     errors = []
     for extra in (_OPENMP, ["-Wno-unknown-pragmas"]):
@@ -630,7 +612,7 @@ def compiled_hbm(problem, parameter: str, n_steps: int, *, cache_dir=None, cc: s
         if reused:
             break
         try:
-            _compile(source, cc, flags, target)
+            compile_library(source, cc, flags, target, "the HBM kernels")
             break
         except (PysweepError, OSError) as exc:
             errors.append(str(exc))

@@ -632,8 +632,15 @@ def variational_spectrum(system, binding: KernelBinding | None = None, *, state,
 #: a chaotic one's differs by about its spread (median 0.85), at most 5.8 of the variational
 #: estimate's spreads. Every other point gets the twin runs' spectrum (the reference method). The
 #: band below +tol assumes regular motion there: a weakly chaotic point whose λ₁ estimate lies
-#: 2-6 spreads below +tol could be classed otherwise by twin runs (none of the 60 000 points of
-#: the paper's ten charts was).
+#: 2-6 spreads below +tol could be classed otherwise by twin runs, and so can a point whose twin
+#: run leaves a chaotic transient that the variational run does not leave (or the reverse).
+#: A trajectory that changes its motion while it is averaged (transient chaos ending on a
+#: periodic orbit: seen once in the paper's ten charts, λ₁ 0.041 by twin runs, -0.012 by the
+#: variational equations, whose first block of 100 periods was 0.054) is not decided here: the
+#: first half of the average must fall in the class's region, a periodic class needs every block
+#: estimate of λ₁ below +tol, a quasi-periodic one below QP_BLOCK_MAX · tol (measured on 93
+#: quasi-periodic points: their largest block estimate ≤ 6.2 tol; chaotic blocks median 14 tol).
+QP_BLOCK_MAX = 8.0
 BAND_SPREADS = 2.0
 BAND_MIN = 0.1
 CHAOS_SPREADS = 8.0
@@ -649,6 +656,20 @@ def is_decisive(result) -> bool:
     tol = float(result.tol)
     spreads = np.delete(np.asarray(result.spread, float), result.phase_index)  # in the order of lam
     floor = BAND_MIN * tol
+    blocks = np.asarray(result.block_exponents, float)
+    first_half = blocks[: len(blocks) // 2, int(np.argmax(blocks.mean(axis=0)))].mean()  # λ₁'s column
+
+
+    def region(lam1):
+        return 1 if lam1 > tol else (-1 if lam1 < -tol else 0)
+
+    if region(first_half) != region(lam[0]):  # the motion changed during the average (e.g. transient chaos)
+        return False
+    lam1_blocks = blocks[:, int(np.argmax(blocks.mean(axis=0)))]
+    if region(lam[0]) < 0 and np.max(lam1_blocks) > tol:  # periodic, but a block looked chaotic
+        return False
+    if region(lam[0]) == 0 and np.max(lam1_blocks) > QP_BLOCK_MAX * tol:  # a torus with a chaotic-looking block
+        return False
     if lam[0] > tol:
         if lam[0] - tol <= max(CHAOS_SPREADS * spreads[0], floor):
             return False

@@ -260,3 +260,18 @@ def test_every_point_records_its_method(fmus):
     codes = chart.dataset["lyapunov_method"].values
     assert set(np.unique(codes)) <= set(METHOD_CODES.values()) and (codes >= 0).all()
     assert sum(chart.summary()["lyapunov_methods"].values()) == codes.size
+
+
+def test_a_motion_that_changes_while_averaged_is_not_decisive():
+    """Transient chaos ending on a periodic orbit (seen once in the paper's charts): the average is
+    clearly periodic, but the first block is chaotic, so the twin runs decide."""
+    from pysweep.lyapunov import spectrum_from_logs
+
+    logs = np.tile([-0.02, -0.03], (1000, 1))
+    logs[:100, 0] = 0.054
+    res = spectrum_from_logs(logs, 1.0, 10, 2e-3, forced=True, status="ok", message="", final_state=np.zeros(2),
+                             n_steps=0, n_reinits=0, t_wall=0.0, settings={})
+    assert res.classification == "periodic" and not is_decisive(res)
+    steady = spectrum_from_logs(np.tile([-0.02, -0.03], (1000, 1)), 1.0, 10, 2e-3, forced=True, status="ok",
+                                message="", final_state=np.zeros(2), n_steps=0, n_reinits=0, t_wall=0.0, settings={})
+    assert is_decisive(steady)

@@ -326,7 +326,8 @@ class _NativeIntervals:
         self.loop = twin_loop()
         handles = [r.reinit_handles() for r in runs] if self.loop is not None else []
         self.available = bool(handles) and all(h is not None for h in handles) and len(
-            {(h.functions, h.n_parameters, h.tolerance, h.vr.tobytes(), h.values.tobytes()) for h in handles}) == 1
+            {(h.functions, h.n_parameters, h.tolerance, h.vr.tobytes(), h.values[:h.n_parameters].tobytes())
+             for h in handles}) == 1  # the state slots are written per run by the loop
         if not self.available:
             return
         h = handles[0]

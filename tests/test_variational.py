@@ -275,3 +275,23 @@ def test_a_motion_that_changes_while_averaged_is_not_decisive():
     steady = spectrum_from_logs(np.tile([-0.02, -0.03], (1000, 1)), 1.0, 10, 2e-3, forced=True, status="ok",
                                 message="", final_state=np.zeros(2), n_steps=0, n_reinits=0, t_wall=0.0, settings={})
     assert is_decisive(steady)
+
+
+def test_the_twin_run_fallback_keeps_the_compiled_loop(fmus, tmp_path, monkeypatch):
+    """The check re-initialises the twin instances at different states; the twin runs that follow
+    (here after a mismatch) must still run in the compiled loop, not fall back to Python."""
+    import pysweep.lyapunov as lyapunov_module
+
+    seen = []
+    init = lyapunov_module._NativeIntervals.__init__
+
+    def spy(self, runs, N):
+        init(self, runs, N)
+        seen.append(self.available)
+
+    monkeypatch.setattr(lyapunov_module._NativeIntervals, "__init__", spy)
+    name = "documentation/modelica/Duffing.mo"
+    fmu = _rewritten(fmus["duffing"], tmp_path / "tampered.fmu",
+                     {name: lambda b: b.replace(b"- 2*zeta*v", b"- 2*zeta*v*(1 + 4*sin(Omega*time)^2)")})
+    fast, _ = _duffing_twin_and_fast(fmu)
+    assert fast.settings.get("method") != "variational" and seen and all(seen)

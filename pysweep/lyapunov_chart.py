@@ -259,7 +259,7 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
             asymptotically stable periodic orbit, its exact Floquet exponents ln|μ|/T; at the other
             points the variational equations compiled from the FMU's Modelica sources where their
             class is clear, twin runs where λ₁ is near a class threshold (``pysweep.variational``;
-            3-5x faster per such point; twin runs everywhere, with a note in the message,
+            2.5-5x faster per such point; twin runs everywhere, with a note in the message,
             for an FMU that carries no sources). "floquet": the Floquet exponents, twin runs at
             every other point. "twin": twin runs at every point (the paper's method; ~3x the cost
             of "floquet" on the nominal chart). All three give the same classes on the paper's ten

@@ -27,7 +27,7 @@ Where the code comes from (nothing is written by hand for a model):
 
 One run of N(k + 1) equations instead of k + 1 re-initialised runs of N, and at tolerance 1e-8
 DOP853 needs about half the right-hand sides of the FMU's Dormand–Prince 5(4): on the HIM–HAS–NVAI
-model at its charts' settings about 3x less time per spectrum than the compiled twin runs
+model at its charts' settings 2.5-3.3x less time per spectrum than the compiled twin runs (4.8x for all six exponents)
 (``benchmarks/bench_lyapunov.py``). The trajectory is integrated differently from the twin runs'
 (another method, no restarts), so a chaotic point's exponents agree within their convergence
 spread, not to rounding; a regular point's agree to ~1e-6 (tests/test_variational.py).

@@ -259,17 +259,18 @@ PYSWEEP_EXPORT void pysweep_var_counters(const void *vctx, long *out)
 
 
 def _dop853_tables() -> str:
-    """Hairer's DOP853 coefficients as C arrays, read from SciPy's tables (not copied by hand)."""
-    from scipy.integrate._ivp import dop853_coefficients as c
+    """Hairer's DOP853 coefficients as C arrays, read from the tables of SciPy's public
+    ``scipy.integrate.DOP853`` class (not copied by hand)."""
+    from scipy.integrate import DOP853 as method
 
-    S = int(c.N_STAGES)
+    S = int(method.n_stages)
 
     def arr(name, a):
         a = np.asarray(a, float).ravel()
         return f"static const double {name}[{a.size}] = {{" + ", ".join(repr(float(x)) for x in a) + "};\n"
 
-    return (f"#define NS {S}\n" + arr("D8_C", c.C[:S]) + arr("D8_A", c.A[:S, :S]) + arr("D8_B", c.B)
-            + arr("D8_E3", c.E3) + arr("D8_E5", c.E5))
+    return (f"#define NS {S}\n" + arr("D8_C", method.C[:S]) + arr("D8_A", method.A[:S, :S]) + arr("D8_B", method.B)
+            + arr("D8_E3", method.E3) + arr("D8_E5", method.E5))
 
 
 class KernelMismatch(PysweepError):
@@ -447,7 +448,10 @@ def kernel_for(fmu_path, fmu_sha256: str, n_exponents: int):
             functions, message = functions_of_fmu(fmu_path)
             kernel = None
             if functions is not None:
-                kernel, message = compile_kernel(functions, n_exponents)
+                try:
+                    kernel, message = compile_kernel(functions, n_exponents)
+                except (ImportError, AttributeError, ValueError, OSError) as exc:  # e.g. SciPy's tables moved
+                    kernel, message = None, f"the variational kernel could not be generated ({exc})"
             _kernels[key] = (None if kernel is None else KernelBinding(functions, kernel), message)
         return _kernels[key]
 

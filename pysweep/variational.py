@@ -501,7 +501,7 @@ def check_points(state, t: float, period: float, m: int) -> list:
 
 def verify(binding: KernelBinding, instances, points) -> None:
     """Compare the kernel's f with the FMU's der(x) at ``points`` (one instance per point, each
-    re-initialised there; parameters as the instance's). Raises KernelMismatch on a difference
+    re-initialised there; the instances have the same parameters). Raises KernelMismatch on a difference
     beyond MATCH_RTOL · max(1, |der x|), a failed evaluation or a binding of other names."""
     from pysweep.errors import FMICallError
 
@@ -509,8 +509,8 @@ def verify(binding: KernelBinding, instances, points) -> None:
     if why:
         raise KernelMismatch(why)
     N = binding.kernel.n_states
+    p = binding.parameter_vector(instances[0])  # the instances share their parameters
     for inst, (x, t) in zip(instances, points):
-        p = binding.parameter_vector(inst)
         try:
             inst.reinit(x, t)
             fmu_dx = inst.state_and_derivative()[N:]

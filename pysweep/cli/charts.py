@@ -5,6 +5,7 @@ from pathlib import Path
 
 from pysweep.cli.common import (
     add_fmi_arguments,
+    add_lyapunov_method_argument,
     add_model_arguments,
     add_output_arguments,
     check_outputs,
@@ -39,10 +40,7 @@ def _chart_arguments(p, command: str) -> None:
     p.add_argument("--n-lyapunov", type=positive_int, default=1000,
                    help="Lyapunov averaging periods per point (default 1000)")
     p.add_argument("--n-exponents", type=positive_int, default=2, help="leading Lyapunov exponents per point (default 2)")
-    p.add_argument("--lyapunov-method", default="variational", choices=["variational", "floquet", "twin"],
-                   help="variational (default): exact Floquet exponents where shooting verified a stable periodic "
-                   "orbit, the compiled variational equations where their class is clear, twin runs near a "
-                   "class threshold; floquet: Floquet exponents, twin runs elsewhere; twin: twin runs everywhere")
+    add_lyapunov_method_argument(p)
     p.add_argument("--workers", type=positive_int, default=1, help="local worker processes (default 1)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="a Dask scheduler address (tcp://host:port): run the columns there")

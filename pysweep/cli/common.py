@@ -201,6 +201,15 @@ def add_model_arguments(parser: argparse.ArgumentParser, *, fmu: bool = True) ->
                         help="set a parameter to one value (repeatable), e.g. --set F=300")
 
 
+def add_lyapunov_method_argument(parser: argparse.ArgumentParser) -> None:
+    """``--lyapunov-method``: how the points' spectra are computed (``pysweep.sweep.LYAPUNOV_METHODS``)."""
+    parser.add_argument("--lyapunov-method", default="variational", choices=["variational", "floquet", "twin"],
+                        help="variational (default): exact Floquet exponents where shooting verified a stable "
+                        "periodic orbit, the compiled variational equations where their class is clear, twin runs "
+                        "near a class threshold; floquet: Floquet exponents, twin runs elsewhere; twin: twin runs "
+                        "everywhere")
+
+
 def add_fmi_arguments(parser: argparse.ArgumentParser) -> None:
     """--interface, --states, --tolerance: how a time-domain command steps the FMU."""
     parser.add_argument("--interface", choices=tuple(INTERFACES), default=None,

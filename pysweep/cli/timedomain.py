@@ -11,6 +11,7 @@ import numpy as np
 
 from pysweep.cli.common import (
     add_fmi_arguments,
+    add_lyapunov_method_argument,
     add_model_arguments,
     add_output_arguments,
     check_outputs,
@@ -68,10 +69,7 @@ def _sweep_args(p) -> None:
     p.add_argument("--lyapunov", action="store_true", help="Lyapunov spectrum at every point")
     p.add_argument("--lyapunov-periods", type=positive_int, default=1000,
                    help="averaging periods per point (default 1000; 300 calls tori at F = 228-326 chaotic)")
-    p.add_argument("--lyapunov-method", default="variational", choices=["variational", "floquet", "twin"],
-                   help="variational (default): exact Floquet exponents where shooting verified a stable periodic "
-                   "orbit, the compiled variational equations where their class is clear, twin runs near a "
-                   "class threshold; floquet: Floquet exponents, twin runs elsewhere; twin: twin runs everywhere")
+    add_lyapunov_method_argument(p)
     p.add_argument("--workers", type=positive_int, default=1,
                    help="local worker processes for the points' Lyapunov spectra (default 1)")
     p.add_argument("--period-check", default="floquet", choices=("floquet", "direct"),

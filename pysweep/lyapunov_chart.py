@@ -20,6 +20,7 @@ import xarray as xr
 from pysweep.build import build_fmu
 from pysweep.errors import InputError, PysweepError, UnknownNameError
 from pysweep.execution import ColumnStore, check_execution, run_columns
+from pysweep.periodic import DEFAULT_TRANSIENT_RTOL
 from pysweep.provenance import file_sha256, package_versions
 from pysweep.sweep import LYAPUNOV_METHODS, run_column
 from pysweep.system import worker_system
@@ -74,6 +75,7 @@ def chart_column(item: dict) -> dict:
         out[d] = dict(code=codes, exponents=None if r["exponents"] is None else np.asarray(r["exponents"], float),
                       spread=None if r["spread"] is None else np.asarray(r["spread"], float),
                       amplitude=amp[:, 0] if amp.ndim > 1 else amp, period=np.asarray(r["period"]),
+                      transient_periods=None if r.get("transient_periods") is None else np.asarray(r["transient_periods"]),
                       status=r["status"], message=r.get("message", ""), method=r.get("method"))
     return out
 
@@ -88,7 +90,8 @@ class ChartResult:
             ``lambda_max``, ``exponents``, ``spread``, ``amplitude``, ``period``, ``column_done``,
             ``failure`` (direction, Omega): the message of a failed sweep ("" if none),
             ``lyapunov_method`` (int8: how each point's spectrum was computed, ``METHOD_CODES``:
-            0 Floquet, 1 variational, 2 twin runs, -1 none).
+            0 Floquet, 1 variational, 2 twin runs, -1 none), ``transient_periods`` (int32: the
+            transient periods each point ran, fewer than n_transient where it settled).
         store: the Zarr store path (or None).
         n_computed, n_resumed: columns computed in this call / found done in the store.
         reused: True when an equivalent chart passed as ``reuse`` was returned.
@@ -131,6 +134,10 @@ class ChartResult:
         if "lyapunov_method" in self.dataset:
             codes = self.dataset["lyapunov_method"].values
             out["lyapunov_methods"] = {m: int((codes == c).sum()) for m, c in METHOD_CODES.items()}
+        if "transient_periods" in self.dataset:
+            tp = self.dataset["transient_periods"].values
+            done = self.dataset["classification"].values >= 0
+            out["transient_periods_mean"] = round(float(tp[done].mean()), 1) if done.any() else None
         for d in DIRECTIONS:
             onset = self.onset(d)
             out[d] = {"unsafe_area": self.unsafe_area(d),
@@ -153,6 +160,7 @@ def _template(omegas, F_values, n_exp: int):
             "spread": (("direction", "Omega", "F", "exponent"), np.full(shape + (n_exp,), np.nan)),
             "amplitude": (("direction", "Omega", "F"), np.full(shape, np.nan)),
             "period": (("direction", "Omega", "F"), np.zeros(shape, np.int16)),
+            "transient_periods": (("direction", "Omega", "F"), np.zeros(shape, np.int32)),
             "lyapunov_method": (("direction", "Omega", "F"), np.full(shape, -1, np.int8),
                                 {"flag_values": "-1 0 1 2", "flag_meanings": "none floquet variational twin"}),
             # why a column's points failed (the FMU's message), "" where none did
@@ -179,7 +187,7 @@ def _column_dataset(result: dict, omega: float, F_values, n_exp: int):
 
     nF = len(F_values)
     arrays = {k: [] for k in ("classification", "lambda_max", "exponents", "spread", "amplitude", "period",
-                              "lyapunov_method")}
+                              "transient_periods", "lyapunov_method")}
     for d in DIRECTIONS:
         r = result[d]
         exps = r["exponents"] if r.get("exponents") is not None else np.full((nF, n_exp), np.nan)
@@ -192,6 +200,8 @@ def _column_dataset(result: dict, omega: float, F_values, n_exp: int):
         arrays["spread"].append(spread)
         arrays["amplitude"].append(r["amplitude"])
         arrays["period"].append(np.asarray(r["period"], np.int16))
+        tp = r.get("transient_periods")
+        arrays["transient_periods"].append(np.zeros(nF, np.int32) if tp is None else np.asarray(tp, np.int32))
         methods = r.get("method")
         arrays["lyapunov_method"].append(np.full(nF, -1, np.int8) if methods is None else
                                          np.array([METHOD_CODES.get(str(m), -1) for m in methods], np.int8))
@@ -201,6 +211,7 @@ def _column_dataset(result: dict, omega: float, F_values, n_exp: int):
                             ("lambda_max", arrays["lambda_max"], float),
                             ("amplitude", arrays["amplitude"], float),
                             ("period", arrays["period"], np.int16),
+                            ("transient_periods", arrays["transient_periods"], np.int32),
                             ("lyapunov_method", arrays["lyapunov_method"], np.int8)]}
     for k in ("exponents", "spread"):
         data[k] = (dims3 + ("exponent",), np.stack(arrays[k])[:, None, :, :].astype(float))
@@ -233,14 +244,15 @@ def _check_grid(name: str, values) -> np.ndarray:
 
 
 def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values, parameters: dict | None = None,
-                   parameter: str = "F", omega_name: str = "Omega", n_transient: int = 300, n_periods: int = 50,
+                   parameter: str = "F", omega_name: str = "Omega", n_transient: int = 300,
+                   transient_rtol: float | None = DEFAULT_TRANSIENT_RTOL, n_periods: int = 50,
                    n_lyapunov: int = 1000, lyapunov_tol: float | None = None, tolerance: float = 1e-8,
                    n_exponents: int | None = 2, lyapunov_method: str = "variational", store=None,
                    fresh: bool = False, workers: int | None = 1,
                    scheduler=None, progress: bool = False, extra_sweep: dict | None = None,
                    interface: str | None = None, states=None, reuse=()) -> ChartResult:
     """lyapunov_chart(fmu=None, *, model="nondimensional", omegas, F_values, parameters=None,
-    parameter="F", omega_name="Omega", n_transient=300, n_periods=50, n_lyapunov=1000,
+    parameter="F", omega_name="Omega", n_transient=300, transient_rtol=1e-9, n_periods=50, n_lyapunov=1000,
     lyapunov_tol=None, tolerance=1e-8, n_exponents=2, lyapunov_method="variational", store=None,
     fresh=False, workers=1, scheduler=None, progress=False) -> ChartResult
 
@@ -249,7 +261,10 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
     Keywords:
         fmu: an FMU path (default: the shipped ``model`` built on demand).
         parameters: other parameter values (e.g. ``{"krnl2": 2.7e-8}``), the same for every column.
-        n_transient: transient periods per sweep point (default 300, the paper's setting).
+        n_transient: transient periods per sweep point (default 300, the paper's setting), at most:
+        transient_rtol: a point's transient ends once its stroboscopic states repeat to this
+            relative tolerance (default 1e-9; 0 = every period; ``sweep``'s keyword). The chart
+            variable ``transient_periods`` holds the periods run.
         n_periods: recorded periods per point for the amplitude and the period (default 50).
         n_lyapunov: averaging periods of each point's spectrum (default 1000).
         lyapunov_tol: classification tolerance on λ₁ (default: ``pysweep.lyapunov``'s).
@@ -313,9 +328,16 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
         raise InputError(f"lyapunov_method {lyapunov_method!r} is not one of {', '.join(LYAPUNOV_METHODS)}",
                          value=lyapunov_method, rule=" | ".join(LYAPUNOV_METHODS), fix="lyapunov_method='floquet'")
     lyap = {"n_periods": int(n_lyapunov), "n_exponents": k, "method": lyapunov_method}
+    if lyapunov_method == "variational":
+        lyap["hyperchaos"] = False  # chaotic and hyperchaotic are one class here (code 2): λ₁ decides
     if lyapunov_tol is not None:
         lyap["tol"] = float(lyapunov_tol)
-    sweep_kw = {"n_transient": int(n_transient), "n_periods": int(n_periods), **(extra_sweep or {})}
+    rtol = 0.0 if transient_rtol is None else transient_rtol
+    if isinstance(rtol, bool) or not isinstance(rtol, (int, float, np.floating)) or not (0 <= rtol < np.inf):
+        raise InputError(f"transient_rtol = {transient_rtol!r} is not a number >= 0", value=transient_rtol,
+                         rule="0 <= transient_rtol < inf (0: every transient period)", fix="e.g. --transient-rtol 1e-9")
+    sweep_kw = {"n_transient": int(n_transient), "transient_rtol": float(rtol), "n_periods": int(n_periods),
+                **(extra_sweep or {})}
     n_exp = k + 1  # autonomous form: the forcing phase adds the exponent 0
     settings = {"omegas": [float(o) for o in omegas], "F_values": [float(f) for f in F_values],
                 "parameters": parameters, "parameter": parameter, "omega_name": omega_name,

@@ -21,7 +21,7 @@ import numpy as np
 
 from pysweep.build import build_fmu
 from pysweep.errors import InputError
-from pysweep.execution import worker_pool
+from pysweep.execution import submit, worker_pool
 from pysweep.exposure import exposure_section
 from pysweep.hbm.frf import frf_analysis
 from pysweep.hbm.stability_chart import stability_chart
@@ -37,7 +37,7 @@ from pysweep.report import document as doc
 from pysweep.report.verdict import RULES, Value, boolean, verdict
 from pysweep.results import write_dataset
 from pysweep.studies import parametric_study
-from pysweep.sweep import bifurcation, phase_portrait, sweeps_to_dataset
+from pysweep.sweep import bifurcation, bifurcation_item, bifurcation_task, phase_portrait, sweeps_to_dataset
 from pysweep.system import FMUSystem
 
 OMEGA_BIF = 1.6903  # the paper's Ω for Figs. 4-6
@@ -410,27 +410,45 @@ def _jump_entry(r, j, F_max):
 def _fig45(fmu, run):
 
     s, out = run.s, run.out
+    figs = (("fig4", 500.0, s["fig4_F"], s["fig4_lyap"]), ("fig5", 8000.0, s["fig5_F"], s["fig5_lyap"]))
+    results, background = {}, {}
     with FMUSystem(fmu) as system:
-        for fig, F_max, n, n_lyap in (("fig4", 500.0, s["fig4_F"], s["fig4_lyap"]),
-                                      ("fig5", 8000.0, s["fig5_F"], s["fig5_lyap"])):
-            system.set_parameters(Omega=OMEGA_BIF)
-            t0 = time.perf_counter()
-            res = bifurcation(system, np.linspace(0, F_max, n), "F", direction="both", omega=OMEGA_BIF,
-                              n_transient=s["transient"], n_periods=s["periods"], workers=run.workers,
-                              lyapunov={"n_periods": n_lyap, "method": LYAPUNOV_METHOD})
-            run.profile[fig] = round(time.perf_counter() - t0, 1)
-            jumps = {d: sweep_jumps(r) for d, r in res.items()}
-            write_dataset(sweeps_to_dataset(res), out / "data" / f"{fig}_bifurcation.nc")
-            path = plot_bifurcation(res, out / f"{fig}_bifurcation.{run.fmt}", jumps=jumps,
-                                    title=f"{fig[:3].title()}. {fig[3:]}: Ω = {OMEGA_BIF}, F ∈ [0, {F_max:g}], "
-                                    f"{n} points")
-            run.figure(fig, path, f"{fig[:3].title()}. {fig[3:]}: extrema of y_a along the forward and backward sweeps "
-                       "in F with the Lyapunov spectrum below; shading: quasi-periodic / chaotic; dashed: jumps up, "
-                       "dotted: jumps down.")
-            entry = {d: _jump_entry(r, jumps[d], F_max) for d, r in res.items()}
-            entry["dF"] = float(F_max / (n - 1))
-            run.numbers[fig] = entry
-            run.sources[fig] = "computed in this run"
+        system.set_parameters(Omega=OMEGA_BIF)
+
+        def keywords(n_lyap):
+            return dict(direction="both", omega=OMEGA_BIF, n_transient=s["transient"], n_periods=s["periods"],
+                        lyapunov={"n_periods": n_lyap, "method": LYAPUNOV_METHOD})
+
+        # Fig. 4 on a worker while Fig. 5's sweeps (sequential, one process) run here: the same arrays
+        t0 = time.perf_counter()
+        fig, F_max, n, n_lyap = figs[0]
+        future = submit(bifurcation_task, bifurcation_item(system, np.linspace(0, F_max, n), "F", **keywords(n_lyap)),
+                        workers=run.workers)
+        if future is not None:
+            background[fig] = future
+        for fig, F_max, n, n_lyap in figs:
+            if fig in background:
+                continue
+            t1 = time.perf_counter()
+            results[fig] = bifurcation(system, np.linspace(0, F_max, n), "F", workers=run.workers, **keywords(n_lyap))
+            run.profile[fig] = round(time.perf_counter() - t1, 1)
+        for fig, future in background.items():
+            results[fig] = future.result()
+            run.profile[f"{fig} (alongside the others)"] = round(time.perf_counter() - t0, 1)
+    for fig, F_max, n, _ in figs:
+        res = results[fig]
+        jumps = {d: sweep_jumps(r) for d, r in res.items()}
+        write_dataset(sweeps_to_dataset(res), out / "data" / f"{fig}_bifurcation.nc")
+        path = plot_bifurcation(res, out / f"{fig}_bifurcation.{run.fmt}", jumps=jumps,
+                                title=f"{fig[:3].title()}. {fig[3:]}: Ω = {OMEGA_BIF}, F ∈ [0, {F_max:g}], "
+                                f"{n} points")
+        run.figure(fig, path, f"{fig[:3].title()}. {fig[3:]}: extrema of y_a along the forward and backward sweeps "
+                   "in F with the Lyapunov spectrum below; shading: quasi-periodic / chaotic; dashed: jumps up, "
+                   "dotted: jumps down.")
+        entry = {d: _jump_entry(r, jumps[d], F_max) for d, r in res.items()}
+        entry["dF"] = float(F_max / (n - 1))
+        run.numbers[fig] = entry
+        run.sources[fig] = "computed in this run"
     f4 = run.numbers["fig4"]
     run.checks.append(_check("Fig. 4", "the periodic solution loses stability through quasi-periodic motion (two zero "
                              "exponents) within F ∈ [0, 500] at Ω = 1.6903",

@@ -12,6 +12,8 @@ object (any interface, any FMI version).
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from pysweep.errors import FMICallError, InputError
@@ -22,6 +24,9 @@ DEFAULT_PERIOD_RTOL = 1e-3
 DEFAULT_PERIOD_ATOL = 1e-6
 DEFAULT_PERIOD_GATE = 0.1
 PERIOD_CHECKS = ("floquet", "direct")
+DEFAULT_TRANSIENT_RTOL = 1e-9
+SETTLE_CHUNK = 16  # stroboscopic points per recording call of ``settle`` (the test runs after each)
+TRANSIENT_CHUNK = 1000  # periods per doStep of a transient (the FMU solver's step budget is per call)
 
 
 class StroboscopicMap:
@@ -52,6 +57,106 @@ class StroboscopicMap:
         self.system.record(times, out)
         self.k += n
         return out[:, : self.system.n_states].copy()
+
+
+def settled_period(points, *, max_period: int = 16, rtol: float = DEFAULT_TRANSIENT_RTOL) -> int:
+    """settled_period(points, *, max_period=16, rtol=1e-9) -> k
+
+    The smallest k ≤ max_period for which the last 3k + 1 of the stroboscopic ``points`` (n, N)
+    repeat with period k to ``rtol``: ‖P_j − P_{j−k}‖∞ ≤ rtol · max‖P‖∞ (over those points) for
+    each of the last 2k + 1 values of j, i.e. every phase of the orbit has repeated at least twice;
+    0 if none. A transient that has settled on a periodic attractor (or at rest) passes it once its
+    remaining decay is below rtol; a torus, chaos or a slowly decaying transient does not.
+    """
+    p = np.asarray(points, float)
+    n = len(p) - 1
+    K = min(int(max_period), n // 3)
+    if K < 1:
+        return 0
+    w = p[n - 3 * K:]  # the last 3K + 1 points; row i pairs with row i - k
+    if np.all(np.max(np.abs(w[-1] - w[-2 : -K - 2 : -1]), axis=1) > rtol * np.max(np.abs(w))):
+        return 0  # the last point repeats no earlier one even to the widest scale: the usual case, cheaply
+    rows, lag, last = _settle_indices(K)
+    dist = np.max(np.abs(w[rows] - w[lag]), axis=-1)  # (3K + 1, K): ‖P_i − P_{i−k}‖∞, 0 off the test rows
+    dist[~last] = 0.0
+    top = np.maximum.accumulate(np.max(np.abs(w), axis=1)[::-1])[::-1]  # max‖P‖∞ from row i on
+    ok = np.max(dist, axis=0) <= rtol * top[3 * K - 3 * np.arange(1, K + 1)]
+    return int(np.argmax(ok)) + 1 if ok.any() else 0
+
+
+@functools.lru_cache(maxsize=64)
+def _settle_indices(K: int):
+    """Index arrays of ``settled_period`` for windows of 3K + 1 points: rows (3K+1, K), their
+    partners i − k (clipped at 0), and the mask of the last 2k + 1 rows of each column k."""
+    i = np.arange(3 * K + 1)[:, None]
+    k = np.arange(1, K + 1)[None, :]
+    rows = np.broadcast_to(i, (3 * K + 1, K))
+    return rows, np.maximum(i - k, 0), i >= 3 * K - 2 * k
+
+
+def periodicity_gap(points, *, max_period: int = 16) -> float:
+    """periodicity_gap(points, *, max_period=16) -> min over k ≤ max_period of ‖P_n − P_{n−k}‖∞
+    / max‖P‖∞: how far the last stroboscopic point is from repeating an earlier one (0 at rest or
+    on a periodic orbit, O(0.1) on a torus or in chaos); inf with fewer than 2 points."""
+    p = np.asarray(points, float)
+    n = len(p) - 1
+    K = min(int(max_period), n)
+    if K < 1:
+        return float("inf")
+    top = float(np.max(np.abs(p[n - K:])))
+    d = float(np.min(np.max(np.abs(p[-1] - p[-2 : -K - 2 : -1]), axis=1)))
+    return 0.0 if d == 0 else (d / top if top > 0 else float("inf"))
+
+
+def settle(system, n_max: int, period: float, *, rtol: float = DEFAULT_TRANSIENT_RTOL, max_period: int = 16,
+           chunk: int = SETTLE_CHUNK) -> tuple[int, bool]:
+    """settle(system, n_max, period, *, rtol=1e-9, max_period=16, chunk=16) -> (n, settled)
+
+    A transient of at most ``n_max`` forcing periods from where the system is (time t0 =
+    ``system.t``) that ends once it has settled: at the first whole period n at which
+    ``settled_period`` of the stroboscopic points P_0 … P_n (P_0 the start state) is k > 0. The
+    points are recorded ``chunk`` periods per call and tested after each call, so n is at most
+    chunk − 1 periods past the first period that passes. The system is left at t0 + n·period.
+
+    A motion that is not expected to settle within n_max periods (a torus, chaos, a slow decay),
+    judged after every call from ``periodicity_gap`` (from the second call on: a gap that did not
+    shrink over the last call, or whose geometric rate over it would not reach rtol by n_max),
+    runs the rest of its n_max periods in one ``advance_to`` call; then (n_max, False).
+
+    Why: a sweep point on a stable periodic orbit typically settles within 30-100 of the 300
+    transient periods of the paper; the rest of its transient changes its state by less than rtol
+    (1e-9, far below every threshold the sweep applies: the period test's 1e-3, shooting's 1e-7).
+    What changes is the state handed to the next point, by about 1e-11 (relative): a point whose
+    outcome depends on that (a coexisting attractor reached through transient chaos) may end on the
+    other attractor, as it may under any rounding-level change (``benchmarks/bench_sensitivity.py``).
+    """
+    n_max = int(n_max)
+    if not (isinstance(rtol, (int, float, np.floating)) and rtol > 0 and np.isfinite(rtol)):
+        raise InputError(f"transient_rtol = {rtol!r} is not a number > 0", value=rtol,
+                         rule="0 < rtol < inf", fix=f"rtol={DEFAULT_TRANSIENT_RTOL}")
+    if n_max < 1:
+        return 0, True
+    N = system.n_states
+    t0 = system.t
+    points = np.empty((n_max + 1, N))
+    points[0] = system.state
+    buf = np.empty((chunk, 2 * N))
+    n, gaps = 0, []
+    while n < n_max:
+        m = min(chunk, n_max - n)
+        system.record(t0 + period * np.arange(n + 1, n + m + 1), buf[:m])
+        points[n + 1 : n + m + 1] = buf[:m, :N]
+        n += m
+        if settled_period(points[: n + 1], max_period=max_period, rtol=rtol):
+            return n, True
+        gaps.append(periodicity_gap(points[: n + 1], max_period=max_period))
+        if len(gaps) >= 2 and n < n_max:
+            g, g0 = gaps[-1], gaps[-2]
+            if not g < g0 or n + np.log(rtol / g) / (np.log(g / g0) / m) > n_max:
+                break  # not shrinking (a torus, chaos, a transient still wandering), or too slowly
+    if n < n_max:
+        system.advance_to(t0 + n_max * period, max_step=TRANSIENT_CHUNK * period)
+    return n_max, False
 
 
 def periodic_orbit(system, x0, period: float, k: int = 1, *, t0: float = 0.0, scale=None,

@@ -43,6 +43,8 @@ class SweepResult:
         lyapunov_class (n,) or None; lyapunov_spread like exponents.
         lyapunov_method (n,) or None: how each point's spectrum was computed ("floquet",
             "variational" or "twin"; "" where none was).
+        transient_periods (n,) or None: the transient periods run at each point (n_transient, or
+            fewer where the transient settled: the ``transient_rtol`` setting).
         wall_time (n,): seconds per point. n_steps: doStep calls in total.
     """
 
@@ -74,6 +76,7 @@ class SweepResult:
     lyapunov_class: np.ndarray | None = None
     lyapunov_method: np.ndarray | None = None
     multiplier: np.ndarray | None = None
+    transient_periods: np.ndarray | None = None
 
     @property
     def n_done(self) -> int:
@@ -109,6 +112,8 @@ class SweepResult:
                                    else np.full(n, np.nan)),
             "wall_time": (("point",), self.wall_time),
         }
+        if self.transient_periods is not None:
+            dv["transient_periods"] = (("point",), self.transient_periods)
         coords = {"point": np.arange(n), "coordinate": list(self.coordinates),
                   "state": list(self.state_names)}
         if self.exponents is not None:

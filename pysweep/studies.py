@@ -14,6 +14,7 @@ from pysweep.errors import InputError
 from pysweep.execution import check_execution, submit, worker_pool
 from pysweep.jumps import sweep_jumps
 from pysweep.lyapunov_chart import lyapunov_chart
+from pysweep.periodic import DEFAULT_TRANSIENT_RTOL
 from pysweep.plots.charts import plot_study_charts
 from pysweep.plots.timedomain import plot_bifurcation
 from pysweep.sweep import bifurcation, bifurcation_item, bifurcation_task
@@ -77,7 +78,8 @@ class StudyResult:
 
 def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimensional", omegas, F_values,
                      parameters: dict | None = None, bifurcation_omega: float | None = None,
-                     bifurcation_F=None, n_transient: int = 300, n_periods: int = 50, n_lyapunov: int = 1000,
+                     bifurcation_F=None, n_transient: int = 300, transient_rtol: float | None = DEFAULT_TRANSIENT_RTOL,
+                     n_periods: int = 50, n_lyapunov: int = 1000,
                      tolerance: float = 1e-8, n_exponents: int | None = 2, lyapunov_method: str = "variational",
                      workers: int | None = 1, scheduler=None, fresh: bool = False,
                      store_dir=None, out_dir=None, figure_format: str = "png", progress: bool = False,
@@ -85,7 +87,7 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
                      bifurcation_lyapunov: dict | None = None, interface: str | None = None,
                      states=None, reuse=()) -> StudyResult:
     """parametric_study(parameter, values, *, fmu=None, model="nondimensional", omegas, F_values,
-    parameters=None, bifurcation_omega=None, bifurcation_F=None, n_transient=300, n_periods=50,
+    parameters=None, bifurcation_omega=None, bifurcation_F=None, n_transient=300, transient_rtol=1e-9, n_periods=50,
     n_lyapunov=1000, tolerance=1e-8, workers=1, scheduler=None, fresh=False, store_dir=None,
     out_dir=None, figure_format="png", progress=False, direction="backward") -> StudyResult
 
@@ -96,7 +98,8 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
     area and onset F (``direction`` sweeps, the paper's choice: backward). ``interface`` and
     ``states`` as ``FMUSystem``. ``workers`` run the chart columns and the bifurcation diagrams'
     twin-run spectra. ``reuse``: charts already computed (``lyapunov_chart``'s ``reuse``: e.g. the
-    nominal chart, equal to the chart of a value that is the FMU's own).
+    nominal chart, equal to the chart of a value that is the FMU's own). ``n_transient`` and
+    ``transient_rtol`` (a point's transient ends once it has settled) apply to charts and diagrams.
     """
 
     if parameter in ("F", "Omega"):
@@ -113,13 +116,13 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
     check_execution(workers=workers, scheduler=scheduler, reach=False)
     with worker_pool(workers) if scheduler is None and workers != 1 else contextlib.nullcontext():
         return _study(parameter, values, fmu, omegas, F_values, dict(parameters or {}), bifurcation_omega,
-                      bifurcation_F, n_transient, n_periods, n_lyapunov, tolerance, n_exponents, lyapunov_method,
+                      bifurcation_F, n_transient, transient_rtol, n_periods, n_lyapunov, tolerance, n_exponents, lyapunov_method,
                       workers, scheduler, fresh, store_dir, out_dir, figure_format, progress, direction,
                       jump_settings, bifurcation_lyapunov, interface, states, reuse)
 
 
 def _study(parameter, values, fmu, omegas, F_values, parameters, bifurcation_omega, bifurcation_F, n_transient,
-           n_periods, n_lyapunov, tolerance, n_exponents, lyapunov_method, workers, scheduler, fresh, store_dir,
+           transient_rtol, n_periods, n_lyapunov, tolerance, n_exponents, lyapunov_method, workers, scheduler, fresh, store_dir,
            out_dir, figure_format, progress, direction, jump_settings, bifurcation_lyapunov, interface, states,
            reuse) -> StudyResult:
     charts, bifs, jumps, figures = {}, {}, {}, []
@@ -130,14 +133,16 @@ def _study(parameter, values, fmu, omegas, F_values, parameters, bifurcation_ome
             for v in values:
                 probe.configure({**parameters, parameter: v, "Omega": bifurcation_omega})
                 item = bifurcation_item(probe, grid, "F", direction="both", omega=bifurcation_omega,
-                                        n_transient=n_transient, n_periods=n_periods, lyapunov=bifurcation_lyapunov)
+                                        n_transient=n_transient, transient_rtol=transient_rtol, n_periods=n_periods,
+                                        lyapunov=bifurcation_lyapunov)
                 future = submit(bifurcation_task, item, workers=workers)
                 if future is not None:
                     background[v] = future
     for v in values:
         store = Path(store_dir) / f"{parameter}={v:g}.zarr" if store_dir else None
         charts[v] = lyapunov_chart(fmu, omegas=omegas, F_values=F_values, parameters={**parameters, parameter: v},
-                                   n_transient=n_transient, n_periods=n_periods, n_lyapunov=n_lyapunov,
+                                   n_transient=n_transient, transient_rtol=transient_rtol, n_periods=n_periods,
+                                   n_lyapunov=n_lyapunov,
                                    tolerance=tolerance, n_exponents=n_exponents, lyapunov_method=lyapunov_method,
                                    store=store, fresh=fresh, workers=workers,
                                    scheduler=scheduler, progress=progress, interface=interface, states=states,
@@ -150,7 +155,8 @@ def _study(parameter, values, fmu, omegas, F_values, parameters, bifurcation_ome
                 else:
                     system.configure({**parameters, parameter: v, "Omega": bifurcation_omega})
                     bifs[v] = bifurcation(system, grid, "F", direction="both", omega=bifurcation_omega,
-                                          n_transient=n_transient, n_periods=n_periods, progress=progress,
+                                          n_transient=n_transient, transient_rtol=transient_rtol,
+                                          n_periods=n_periods, progress=progress,
                                           lyapunov=bifurcation_lyapunov, workers=workers if scheduler is None else 1)
                 jumps[v] = {d: sweep_jumps(r, **(jump_settings or {})) for d, r in bifs[v].items()}
     if out_dir is not None:

@@ -25,7 +25,16 @@ import xarray as xr
 from pysweep.errors import FMICallError, InputError, PysweepError, UnknownNameError
 from pysweep.execution import check_execution, run_columns
 from pysweep.lyapunov import TwinRuns, floquet_spectrum, lyapunov_spectrum
-from pysweep.periodic import DEFAULT_PERIOD_ATOL, DEFAULT_PERIOD_GATE, DEFAULT_PERIOD_RTOL, PERIOD_CHECKS, stroboscopic_period
+from pysweep.periodic import (
+    DEFAULT_PERIOD_ATOL,
+    DEFAULT_PERIOD_GATE,
+    DEFAULT_PERIOD_RTOL,
+    DEFAULT_TRANSIENT_RTOL,
+    PERIOD_CHECKS,
+    TRANSIENT_CHUNK,
+    settle,
+    stroboscopic_period,
+)
 from pysweep.results import PhaseResult, SweepResult, write_dataset
 from pysweep.sampling import find_extrema
 from pysweep.system import FMUSystem, worker_system
@@ -35,7 +44,6 @@ FREQUENCY_NAMES = ("Omega", "omega")
 DEFAULT_N_TRANSIENT = 300
 DEFAULT_N_PERIODS = 100
 DEFAULT_SAMPLES_PER_PERIOD = 16
-TRANSIENT_CHUNK = 1000  # periods per doStep of a transient (the FMU solver's step budget is per call)
 
 
 #: how a sweep point's spectrum is computed (``lyapunov={"method": ...}``; see ``_sweep``)
@@ -201,6 +209,7 @@ def _fill_spectra(results: dict, computed: dict) -> dict:
 def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = "forward",
           omega: float | None = None, omega_name: str | None = None, period: float | None = None,
           t_transient: float | None = None, n_transient: int = DEFAULT_N_TRANSIENT,
+          transient_rtol: float | None = DEFAULT_TRANSIENT_RTOL,
           n_periods: int = DEFAULT_N_PERIODS, samples_per_period: int = DEFAULT_SAMPLES_PER_PERIOD,
           coordinates=None, initial_state=None, max_extrema: int | None = None,
           max_period: int = 16, period_rtol: float = DEFAULT_PERIOD_RTOL,
@@ -209,8 +218,8 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
           checkpoint=None, checkpoint_every: float = 10.0, progress: bool = False,
           on_point=None, _deferred: _DeferredSpectra | None = None) -> SweepResult:
     """sweep(system, values, parameter="F", *, direction="forward", omega=None, omega_name=None,
-    period=None, t_transient=None, n_transient=300, n_periods=100, samples_per_period=16,
-    coordinates=None, initial_state=None, max_extrema=None, max_period=16, period_rtol=1e-3,
+    period=None, t_transient=None, n_transient=300, transient_rtol=1e-9, n_periods=100,
+    samples_per_period=16, coordinates=None, initial_state=None, max_extrema=None, max_period=16, period_rtol=1e-3,
     period_atol=1e-6, period_check="floquet", period_gate=0.1, lyapunov=None, checkpoint=None,
     checkpoint_every=10.0, progress=False, on_point=None) -> SweepResult
 
@@ -223,7 +232,12 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
             swept parameter is the frequency itself, T follows it point by point.
         period: sampling period for autonomous systems (overrides omega).
         t_transient: transient time, rounded up to whole periods (default n_transient periods).
-        n_transient: transient periods discarded per point (default 300).
+        n_transient: transient periods discarded per point (default 300), at most: see transient_rtol.
+        transient_rtol: the transient of a point ends early, at a whole period, once its
+            stroboscopic states repeat with a period k ≤ max_period to this relative tolerance
+            (``periodic.settle``: every phase twice, ‖P_j − P_{j−k}‖∞ ≤ rtol·max‖P‖∞); the periods
+            run are ``transient_periods``. Default 1e-9; 0 or None: all n_transient periods in one
+            step (the reference path, as before this setting existed).
         n_periods: recorded periods per point (default 100).
         samples_per_period: communication points per period m (default 16; extrema are refined on
             a quintic Hermite interpolant between them).
@@ -240,7 +254,8 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
             "floquet" the exact Floquet exponents where shooting verified a stable periodic orbit,
             twin runs elsewhere; "variational" as "floquet", and elsewhere the variational
             equations where their class is clear (``variational.sweep_spectrum``), twin runs
-            where it is not.
+            where it is not; ``"hyperchaos": False`` counts chaotic and hyperchaotic as one class
+            there (a chart's), so that λ₂ need not be clear.
         checkpoint: a .nc/.zarr path; the points done are written (atomically) every
             ``checkpoint_every`` seconds, at the end and on interruption.
         progress: show a tqdm progress bar. on_point: callback(i, result_so_far_dict).
@@ -264,6 +279,12 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
     if t_transient is not None and not (t_transient >= 0):
         raise InputError(f"t_transient = {t_transient!r} is negative", value=t_transient,
                          rule="t_transient ≥ 0", fix="e.g. t_transient=1000")
+    if transient_rtol is not None and not (isinstance(transient_rtol, (int, float, np.floating))
+                                           and not isinstance(transient_rtol, bool)
+                                           and transient_rtol >= 0 and math.isfinite(transient_rtol)):
+        raise InputError(f"transient_rtol = {transient_rtol!r} is not a number ≥ 0", value=transient_rtol,
+                         rule="0 ≤ transient_rtol < inf (0 or None: every transient period is run)",
+                         fix=f"e.g. transient_rtol={DEFAULT_TRANSIENT_RTOL}")
     if period_check not in PERIOD_CHECKS:
         raise InputError(f"period_check {period_check!r} is not one of {PERIOD_CHECKS}", value=period_check,
                          rule="period_check = 'floquet' | 'direct'", fix="period_check='floquet'")
@@ -286,7 +307,7 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
                          f"{system.state_names}", fix="pass a previous sweep's end_state")
     settings = dict(parameter=parameter, values=v.tolist(), direction=direction, omega=omega,
                     omega_name=omega_name, period=period, t_transient=t_transient, n_transient=n_transient,
-                    n_periods=n_periods, samples_per_period=m, coordinates=list(coords),
+                    transient_rtol=transient_rtol, n_periods=n_periods, samples_per_period=m, coordinates=list(coords),
                     initial_state=x.tolist(), tolerance=system.tolerance, max_period=max_period,
                     period_rtol=period_rtol, period_atol=period_atol, period_check=period_check,
                     period_gate=period_gate, lyapunov=lyapunov, **system.settings)
@@ -297,7 +318,8 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
         maxima=np.full((n, len(coords), E), np.nan), minima=np.full((n, len(coords), E), np.nan),
         n_maxima=np.zeros((n, len(coords)), np.int64), n_minima=np.zeros((n, len(coords)), np.int64),
         poincare=np.full((n, n_periods, N), np.nan), amplitude=np.full((n, len(coords)), np.nan),
-        period=np.zeros(n, np.int64), multiplier=np.full(n, np.nan), wall_time=np.zeros(n))
+        period=np.zeros(n, np.int64), multiplier=np.full(n, np.nan), wall_time=np.zeros(n),
+        transient_periods=np.zeros(n, np.int64))
     lyap = None
     if lyapunov is not None:
         method = lyapunov.get("method", "twin")
@@ -344,8 +366,11 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
             x_start = x.copy()
             try:
                 system.reinit(x, 0.0)
-                if ntr:
+                if ntr and transient_rtol:
+                    ntr = settle(system, ntr, T, rtol=transient_rtol, max_period=max_period)[0]
+                elif ntr:
                     system.advance_to(ntr * T, max_step=TRANSIENT_CHUNK * T)
+                arrays["transient_periods"][i] = ntr
                 buf[0] = system.state_and_derivative()
                 times = T * (ntr + np.arange(1, n_periods * m + 1) / m)
                 system.record(times, buf[1:])
@@ -385,6 +410,8 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
 
                 kw = dict(lyapunov)
                 method = kw.pop("method", "twin")
+                if method != "variational":
+                    kw.pop("hyperchaos", None)  # the twin runs and Floquet exponents tell hyperchaos anyway
                 if method in ("floquet", "variational") and orbit is not None and orbit.stable:
                     res = floquet_spectrum(orbit, n_exponents=kw.get("n_exponents"), tol=kw.get("tol"))
                 elif _deferred is not None:  # computed after the sweeps, on worker processes
@@ -544,7 +571,8 @@ def sweeps_from_dataset(ds) -> dict[str, SweepResult]:
             lyapunov_spread=arr("lyapunov_spread") if has_lyap else None,
             lyapunov_class=arr("lyapunov_class").astype(str) if has_lyap else None,
             lyapunov_method=arr("lyapunov_method").astype(str) if has_lyap and "lyapunov_method" in x else None,
-            multiplier=arr("floquet_multiplier") if "floquet_multiplier" in x else None)
+            multiplier=arr("floquet_multiplier") if "floquet_multiplier" in x else None,
+            transient_periods=arr("transient_periods", np.int64) if "transient_periods" in x else None)
     return out
 
 
@@ -558,7 +586,7 @@ def run_column(system: FMUSystem, F_values, omega: float, *, parameter: str = "F
     ``{}`` = the ``lyapunov_spectrum`` defaults; pass None to skip). Each direction's dict holds
     arrays in ascending F: ``F`` (n,), ``amplitude`` (n, C), ``period`` (n,), ``exponents``
     (n, M), ``spread`` (n, M), ``classification`` (n,) str, ``multiplier`` (n,) (|μ|max by
-    shooting, ``stroboscopic_period``), ``done`` (n,), and ``status``.
+    shooting, ``stroboscopic_period``), ``transient_periods`` (n,), ``done`` (n,), and ``status``.
     """
     res = bifurcation(system, F_values, parameter, direction="both", omega=omega,
                       lyapunov={} if lyapunov is None else lyapunov, **kwargs)
@@ -571,6 +599,7 @@ def run_column(system: FMUSystem, F_values, omega: float, *, parameter: str = "F
                       classification=None if r.lyapunov_class is None else r.lyapunov_class[order],
                       method=None if r.lyapunov_method is None else r.lyapunov_method[order],
                       multiplier=None if r.multiplier is None else r.multiplier[order],
+                      transient_periods=None if r.transient_periods is None else r.transient_periods[order],
                       done=r.done[order], status=r.status, message=r.message)
     return out
 

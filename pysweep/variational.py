@@ -651,9 +651,10 @@ CHAOS_SPREADS = 8.0
 MIN_BLOCKS = 4  # fewer blocks give no convergence spread to judge by
 
 
-def is_decisive(result) -> bool:
+def is_decisive(result, *, hyperchaos: bool = True) -> bool:
     """True if a variational ``result``'s class is kept (the bands above): finite, at least
-    MIN_BLOCKS blocks, and λ₁ (and for a chaotic class λ₂) far from the thresholds."""
+    MIN_BLOCKS blocks, and λ₁ (and for a chaotic class λ₂, unless ``hyperchaos=False``: where
+    chaotic and hyperchaotic count as one class, as in a Lyapunov chart) far from the thresholds."""
     lam = np.asarray(result.state_exponents, float)
     if not result.success or lam.size == 0 or not np.all(np.isfinite(lam)) or len(result.block_exponents) < MIN_BLOCKS:
         return False
@@ -677,7 +678,7 @@ def is_decisive(result) -> bool:
     if lam[0] > tol:
         if lam[0] - tol <= max(CHAOS_SPREADS * spreads[0], floor):
             return False
-        return bool(lam.size < 2 or abs(lam[1] - tol) > max(CHAOS_SPREADS * spreads[1], floor))
+        return bool(not hyperchaos or lam.size < 2 or abs(lam[1] - tol) > max(CHAOS_SPREADS * spreads[1], floor))
     band = max(BAND_SPREADS * spreads[0], floor)
     return bool(lam[0] < tol - band and abs(lam[0] + tol) > band)
 
@@ -692,7 +693,13 @@ def sweep_spectrum(twins, *, state, omega: float | None, period: float | None, k
     ``lyapunov.lyapunov_spectrum`` on ``twins`` with the same keywords — as for an autonomous
     system, keywords the variational path does not take (``dt``, ``t0``, ...), an FMU without
     sources or a kernel that does not match the FMU. ``settings["method"]`` says which one gave
-    the result ("variational", else the twin runs' settings)."""
+    the result ("variational", else the twin runs' settings). ``kw["hyperchaos"]`` (default True)
+    False: chaotic and hyperchaotic are one class (a chart's), so λ₂ need not be decisive."""
+    kw = dict(kw)
+    hyperchaos = kw.pop("hyperchaos", True)
+    if not isinstance(hyperchaos, bool):
+        raise InputError(f"lyapunov hyperchaos = {hyperchaos!r} is not True or False", value=hyperchaos,
+                         rule="hyperchaos: bool", fix="lyapunov={'method': 'variational', 'hyperchaos': False}")
     from pysweep.lyapunov import lyapunov_spectrum
 
     system = twins.system
@@ -713,6 +720,6 @@ def sweep_spectrum(twins, *, state, omega: float | None, period: float | None, k
                                            tol=kw.get("tol"), n_exponents=int(k), check=False)
             except PysweepError:  # a mismatch or bad input: the twin runs decide (and report bad input)
                 res = None
-            if res is not None and is_decisive(res):
+            if res is not None and is_decisive(res, hyperchaos=hyperchaos):
                 return res
     return lyapunov_spectrum(twins, state=state, n_transient=0, omega=omega, period=period, **kw)

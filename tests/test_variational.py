@@ -210,6 +210,21 @@ def test_a_second_exponent_near_the_threshold_is_not_decisive():
     lam = res.state_exponents.copy()
     lam[1] = 0.0021  # hyperchaotic or chaotic depends on it
     assert not is_decisive(dataclasses.replace(res, state_exponents=lam))
+    # where chaotic and hyperchaotic are one class (a chart's), λ₁ alone decides
+    assert is_decisive(dataclasses.replace(res, state_exponents=lam), hyperchaos=False)
+    lam[0] = 0.0025  # ... but λ₁ must still be far above +tol (here 5 spreads)
+    assert not is_decisive(dataclasses.replace(res, state_exponents=lam), hyperchaos=False)
+
+
+def test_bad_hyperchaos_setting_is_one_input_error(fmus):
+    from pysweep.lyapunov import TwinRuns
+    from pysweep.system import FMUSystem
+    from pysweep.variational import sweep_spectrum
+
+    with FMUSystem(fmus["nondimensional"]) as s:
+        with pytest.raises(InputError, match="hyperchaos"):
+            sweep_spectrum(TwinRuns(s, n_twins=2), state=s.default_state, omega=1.6903, period=None,
+                           kw={"n_periods": 10, "n_exponents": 2, "hyperchaos": "no"})
 
 
 def test_sweep_variational_equals_floquet_classes_on_a_column(fmus):

@@ -8,6 +8,7 @@ from pysweep.cli.common import (
     add_lyapunov_method_argument,
     add_model_arguments,
     add_output_arguments,
+    add_transient_rtol_argument,
     check_outputs,
     check_writable,
     emit,
@@ -36,6 +37,7 @@ def _chart_arguments(p, command: str) -> None:
     p.add_argument("--F", default="0:500:50", metavar="GRID",
                    help="F grid start:stop:count or v1,v2,... (default 0:500:50)")
     p.add_argument("--n-transient", type=nonnegative_int, default=300, help="transient periods per point (default 300)")
+    add_transient_rtol_argument(p)
     p.add_argument("--n-periods", type=positive_int, default=50, help="recorded periods per point (default 50)")
     p.add_argument("--n-lyapunov", type=positive_int, default=1000,
                    help="Lyapunov averaging periods per point (default 1000)")
@@ -78,8 +80,9 @@ def _common(args) -> dict:
     omegas = parse_grid(args.Omega, "--Omega", positive=True)
     F_values = parse_grid(args.F, "--F")
     fmu = fmu_path(args)
-    return dict(fmu=fmu, omegas=omegas, F_values=F_values, n_transient=args.n_transient, n_periods=args.n_periods,
-                n_lyapunov=args.n_lyapunov, tolerance=args.tolerance, n_exponents=args.n_exponents,
+    return dict(fmu=fmu, omegas=omegas, F_values=F_values, n_transient=args.n_transient,
+                transient_rtol=args.transient_rtol, n_periods=args.n_periods, n_lyapunov=args.n_lyapunov,
+                tolerance=args.tolerance, n_exponents=args.n_exponents,
                 lyapunov_method=args.lyapunov_method, workers=args.workers, scheduler=args.scheduler,
                 fresh=args.fresh, progress=show_progress(args))
 

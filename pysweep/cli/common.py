@@ -92,7 +92,7 @@ def _positive(text):
 def _nonnegative(text):
     v = _number(text, "value")
     if not v >= 0:
-        raise InputError(f"{text!r} is negative", value=text, rule="a time span >= 0")
+        raise InputError(f"{text!r} is negative", value=text, rule="a number >= 0")
     return v
 
 
@@ -208,6 +208,14 @@ def add_lyapunov_method_argument(parser: argparse.ArgumentParser) -> None:
                         "periodic orbit, the compiled variational equations where their class is clear, twin runs "
                         "near a class threshold; floquet: Floquet exponents, twin runs elsewhere; twin: twin runs "
                         "everywhere")
+
+
+def add_transient_rtol_argument(parser: argparse.ArgumentParser) -> None:
+    """``--transient-rtol``: a sweep point's transient ends once it has settled (``sweep``'s keyword)."""
+    parser.add_argument("--transient-rtol", type=nonnegative_float, default=1e-9, metavar="RTOL",
+                        help="end a point's transient early, at a whole period, once its stroboscopic states "
+                        "repeat (period <= 16) to this relative tolerance (default 1e-9; 0: run every "
+                        "--n-transient period)")
 
 
 def add_fmi_arguments(parser: argparse.ArgumentParser) -> None:

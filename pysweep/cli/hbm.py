@@ -9,6 +9,7 @@ import numpy as np
 from pysweep.cli.common import (
     add_model_arguments,
     add_output_arguments,
+    add_transient_rtol_argument,
     check_outputs,
     emit,
     fmt,
@@ -63,6 +64,7 @@ def add_parser(sub) -> None:
     p.add_argument("--no-sweep", action="store_true", help="skip the time-domain FMU sweep overlay")
     p.add_argument("--n-transient", type=nonnegative_int, default=300,
                    help="transient periods per time-domain sweep point (default 300)")
+    add_transient_rtol_argument(p)
     p.add_argument("--n-periods", type=positive_int, default=20,
                    help="recorded periods per time-domain sweep point (default 20)")
     add_output_arguments(p, "frf")
@@ -119,6 +121,7 @@ def run_frf(args) -> int:
     res = frf_analysis(mf, F=F, omega_grid=grid, parameters=params, n_harmonics=args.n_harmonics,
                        compare_h1=args.compare_h1, state=args.state, stability=args.stability, fmu=str(fmu),
                        model=args.model, sweep=not args.no_sweep, n_transient=args.n_transient,
+                       transient_rtol=args.transient_rtol,
                        n_periods=args.n_periods, progress=show_progress(args))
     branches, sweeps, check = list(res.branches), res.sweeps, res.harmonics_check
     info = {}

@@ -14,6 +14,7 @@ from pysweep.cli.common import (
     add_lyapunov_method_argument,
     add_model_arguments,
     add_output_arguments,
+    add_transient_rtol_argument,
     check_outputs,
     emit,
     fmi_keywords,
@@ -66,6 +67,7 @@ def _sweep_args(p) -> None:
                    help="sweep direction; both: the backward sweep starts where the forward one ends (default)")
     p.add_argument("--coordinate", action="append", default=None,
                    help="state whose extrema are recorded (default xa or the first state; repeatable)")
+    add_transient_rtol_argument(p)
     p.add_argument("--lyapunov", action="store_true", help="Lyapunov spectrum at every point")
     p.add_argument("--lyapunov-periods", type=positive_int, default=1000,
                    help="averaging periods per point (default 1000; 300 calls tori at F = 228-326 chaotic)")
@@ -181,7 +183,8 @@ def _run_sweeps(args):
     checkpoint = p.with_name(f"{p.stem}.partial{p.suffix}")
     t0 = time.perf_counter()
     res = bifurcation(system, values, parameter, direction=args.direction, omega=omega,
-                      t_transient=args.t_transient, n_transient=args.n_transient, n_periods=args.n_periods,
+                      t_transient=args.t_transient, n_transient=args.n_transient,
+                      transient_rtol=args.transient_rtol, n_periods=args.n_periods,
                       samples_per_period=args.samples_per_period, coordinates=args.coordinate,
                       period_check=args.period_check, lyapunov=lyap, checkpoint=checkpoint,
                       progress=show_progress(args), workers=args.workers)

@@ -464,15 +464,16 @@ class FRFAnalysis:
 def frf_analysis(functions, *, F: float, omega_grid, parameters: dict | None = None, n_harmonics="auto",
                  compare_h1: bool = False, state: str | None = None, stability: str = "monodromy",
                  fmu=None, model: str = "nondimensional", sweep: bool = True, n_transient: int = 300,
-                 n_periods: int = 20, progress: bool = False) -> FRFAnalysis:
+                 transient_rtol: float | None = 1e-9, n_periods: int = 20, progress: bool = False) -> FRFAnalysis:
     """frf_analysis(functions, *, F, omega_grid, parameters=None, n_harmonics="auto", compare_h1=False,
     state=None, stability="monodromy", fmu=None, model="nondimensional", sweep=True, n_transient=300,
-    n_periods=20, progress=False) -> FRFAnalysis
+    transient_rtol=1e-9, n_periods=20, progress=False) -> FRFAnalysis
 
     Fig. 2 of Alabi et al. (2023): the HBM frequency response over [min, max] of ``omega_grid``
     at amplitude ``F``, with H from ``select_harmonics`` (4 points of the range) when
     ``n_harmonics="auto"``, optionally also H = 1, and time-domain FMU sweeps up and down in Ω over
-    ``omega_grid`` (state hand-off, ``n_transient`` + ``n_periods`` periods per point).
+    ``omega_grid`` (state hand-off, ``n_transient`` + ``n_periods`` periods per point; the transient
+    ends once settled to ``transient_rtol``, ``sweep``'s keyword).
     """
     params = dict(parameters or {})
     grid = np.asarray(omega_grid, float)
@@ -492,5 +493,5 @@ def frf_analysis(functions, *, F: float, omega_grid, parameters: dict | None = N
 
         with open_system(fmu, model=model, parameters=dict(params, F=F)) as system:
             sweeps = bifurcation(system, grid, "Omega", direction="both", n_transient=n_transient,
-                                 n_periods=n_periods, coordinates=[branches[0].state], progress=progress)
+                                 transient_rtol=transient_rtol, n_periods=n_periods, coordinates=[branches[0].state], progress=progress)
     return FRFAnalysis(tuple(branches), sweeps, check, float(F))

@@ -11,7 +11,10 @@ folder (``--compare``, e.g. a run of the previous code), the comparison the issu
 and both profiles side by side.
 
 Run: PYTHONPATH=. .venv/bin/python benchmarks/bench_paper.py [--mode full] [--out results/bench-paper]
-     [--compare results/paper-full-before] [--only-compare]
+     [--compare results/paper-full-before] [--only-compare] [--transient-rtol 0]
+
+``--transient-rtol 0`` runs the reference path of the sweeps (every transient period); a run with
+the default compared with one with 0 shows what ending settled transients early changes.
 """
 from __future__ import annotations
 
@@ -101,13 +104,16 @@ def main() -> None:
     ap.add_argument("--compare", help="another run's output folder")
     ap.add_argument("--only-compare", action="store_true", help="do not run; compare --out with --compare")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--transient-rtol", type=float, default=1e-9,
+                    help="the sweeps' transient_rtol (default 1e-9; 0: every transient period, the reference path)")
     args = ap.parse_args()
     out = Path(args.out)
     if not args.only_compare:
         from pysweep.paper import reproduce_paper
 
         t0 = time.perf_counter()
-        res = reproduce_paper(out, mode=args.mode, workers=args.workers, progress=False, fresh=True)
+        res = reproduce_paper(out, mode=args.mode, workers=args.workers, progress=False, fresh=True,
+                              transient_rtol=args.transient_rtol)
         wall = time.perf_counter() - t0
         summary = json.loads((out / "summary.json").read_text())
         print(json.dumps({"mode": args.mode, "wall_s": round(wall, 1), "goal_s": 600 if args.mode == "full" else None,

@@ -29,6 +29,7 @@ from pysweep.jumps import sweep_jumps
 from pysweep.lyapunov_chart import lyapunov_chart
 from pysweep.modelfunctions import ModelFunctions
 from pysweep.optimise import optimise_absorber
+from pysweep.periodic import DEFAULT_TRANSIENT_RTOL
 from pysweep.plots.charts import plot_lyapunov_chart
 from pysweep.plots.hbm import plot_frf, plot_stability_chart
 from pysweep.plots.style import UNSAFE_DEFINITION
@@ -162,6 +163,7 @@ class _Run:
     workers: int | None = 2
     progress: bool = True
     fresh: bool = False
+    transient_rtol: float = DEFAULT_TRANSIENT_RTOL
     figures: list = field(default_factory=list)
     captions: dict = field(default_factory=dict)  # figure path -> (section key, caption)
     numbers: dict = field(default_factory=dict)
@@ -177,9 +179,10 @@ class _Run:
 
 def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: int | None = 2,
                     fmt: str = "png", progress: bool = True, only: tuple | None = None,
-                    fresh: bool = False, reference=None) -> PaperResult:
+                    fresh: bool = False, reference=None,
+                    transient_rtol: float = DEFAULT_TRANSIENT_RTOL) -> PaperResult:
     """reproduce_paper(out_dir="results/paper", *, mode="quick", workers=2, fmt="png",
-    progress=True, only=None, fresh=False, reference=None) -> PaperResult
+    progress=True, only=None, fresh=False, reference=None, transient_rtol=1e-9) -> PaperResult
 
     Runs Figs. 2–10 of Alabi et al. (2023) on the nondimensional model (settings: ``MODES[mode]``)
     and writes ``out_dir/report.md`` and ``out_dir/report.html`` (self-contained) with the figures.
@@ -187,6 +190,8 @@ def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: in
     Lyapunov charts are stored in ``out_dir/data`` and resumed on a re-run with the same settings
     (the report says which were loaded); ``fresh`` starts over. ``reference``: the
     ``summary.json`` of another run (e.g. the full mode) whose verdicts the explanations quote.
+    ``transient_rtol``: the sweeps' (``pysweep.sweep``): a point's transient ends once settled;
+    0 runs all of every transient (the reference path).
     """
 
     if mode not in MODES:
@@ -197,7 +202,10 @@ def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: in
         raise InputError(f"unknown part(s) {sorted(bad)}", value=sorted(bad), rule=" | ".join(PARTS),
                          fix="--only frf phase")
     ref = _load_reference(reference)
-    run = _Run(Path(out_dir), MODES[mode], fmt, mode, workers, progress, fresh)
+    if isinstance(transient_rtol, bool) or not isinstance(transient_rtol, (int, float)) or not 0 <= transient_rtol < 1:
+        raise InputError(f"transient_rtol = {transient_rtol!r} is not a number in [0, 1)", value=transient_rtol,
+                         rule="0 <= transient_rtol < 1 (0: every transient period)", fix="--transient-rtol 1e-9")
+    run = _Run(Path(out_dir), MODES[mode], fmt, mode, workers, progress, fresh, float(transient_rtol))
     (run.out / "data").mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()
     fmu = build_fmu("nondimensional").path
@@ -217,7 +225,7 @@ def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: in
     report, page = _write_report(run, checks, timings, wall, ref)
     summary = {"mode": mode, "numbers": run.numbers, "checks": [c.as_dict() for c in checks], "timings_s": timings,
                "profile_s": run.profile,
-               "sources": run.sources, "settings": run.s}
+               "sources": run.sources, "settings": dict(run.s, transient_rtol=run.transient_rtol)}
     doc.write_atomic(run.out / "summary.json", json.dumps(summary, indent=1, default=float))
     return PaperResult(run.out, report, page, tuple(run.figures), run.numbers, tuple(checks), wall, mode,
                        timings=timings, sources=dict(run.sources))
@@ -321,6 +329,7 @@ def _fig2(fmu, run):
     F, lo, hi = 100.0, 0.5, 2.5  # wide enough to show the resonances, not only the studied band
     grid = np.linspace(lo, hi, s["frf_sweep"])
     res = frf_analysis(mf, F=F, omega_grid=grid, compare_h1=True, fmu=fmu, n_transient=s["frf_transient"],
+                       transient_rtol=run.transient_rtol,
                        n_periods=s["frf_periods"])
     branch, sweeps, check, H = res.branches[0], res.sweeps, res.harmonics_check, res.n_harmonics
     write_dataset(branch.to_dataset(), out / "data" / "fig2_frf.nc")
@@ -417,7 +426,7 @@ def _fig45(fmu, run):
 
         def keywords(n_lyap):
             return dict(direction="both", omega=OMEGA_BIF, n_transient=s["transient"], n_periods=s["periods"],
-                        lyapunov={"n_periods": n_lyap, "method": LYAPUNOV_METHOD})
+                        transient_rtol=run.transient_rtol, lyapunov={"n_periods": n_lyap, "method": LYAPUNOV_METHOD})
 
         # Fig. 4 on a worker while Fig. 5's sweeps (sequential, one process) run here: the same arrays
         t0 = time.perf_counter()
@@ -473,6 +482,7 @@ def _fig6(fmu, run):
         for F, want in expected.items():
             system.set_parameters(Omega=OMEGA_BIF, F=F)
             r = phase_portrait(system, F, OMEGA_BIF, approach="forward", n_transient=s["transient"],
+                               transient_rtol=run.transient_rtol,
                                n_periods=s["fig6_periods"] if want == "chaotic" else 200,  # a cloud needs many points
                                lyapunov={"n_periods": s["fig6_lyap"]})
             write_dataset(r.to_dataset(), out / "data" / f"fig6_phase_F{F:g}.nc")
@@ -509,7 +519,8 @@ def _fig7(fmu, run):
     s, out = run.s, run.out
     F_values = np.linspace(0, 500, s["chart_F"])
     chart = lyapunov_chart(fmu, omegas=np.linspace(1.4, 2.0, s["chart_Omega"]), F_values=F_values,
-                           n_transient=s["chart_transient"], n_periods=s["chart_periods"], n_lyapunov=s["chart_lyap"],
+                           n_transient=s["chart_transient"], transient_rtol=run.transient_rtol,
+                           n_periods=s["chart_periods"], n_lyapunov=s["chart_lyap"],
                            lyapunov_method=LYAPUNOV_METHOD, workers=run.workers,
                            store=out / "data" / "fig7_chart.zarr", fresh=run.fresh, progress=run.progress)
     path = plot_lyapunov_chart(chart, out / f"fig7_lyapunov_chart.{run.fmt}",
@@ -551,7 +562,8 @@ def _figs8_10(fmu, run):
         t0 = time.perf_counter()
         study = parametric_study(name, values, fmu=fmu, omegas=np.linspace(1.4, 2.0, s["study_Omega"]),
                                  F_values=F_chart, bifurcation_omega=om, bifurcation_F=F_bif,
-                                 n_transient=s["chart_transient"], n_periods=s["chart_periods"],
+                                 n_transient=s["chart_transient"], transient_rtol=run.transient_rtol,
+                                 n_periods=s["chart_periods"],
                                  n_lyapunov=s["chart_lyap"], lyapunov_method=LYAPUNOV_METHOD, workers=run.workers,
                                  store_dir=out / "data" / "stores",
                                  out_dir=out, figure_format=run.fmt, progress=run.progress, fresh=run.fresh,
@@ -661,6 +673,14 @@ DIFFERENCES = """\
   Every chart point records its method (`lyapunov_method`). The classes of all ten charts were identical to a
   run with twin runs at every non-periodic point. `--lyapunov-method twin` uses twin runs everywhere,
   `floquet` Floquet exponents and twin runs.
+- **Transients.** The paper discards 300 periods at every sweep point. Here a point's transient ends early
+  once its stroboscopic states repeat to 1e-9 (relative), which a point on a stable periodic orbit reaches in
+  40–100 periods (`transient_rtol`; each point records `transient_periods`). This changes the state handed to
+  the next point by about 1e-11. Where a sweep reaches one of two coexisting attractors through transient
+  chaos (in the paper's charts: Ω ≳ 1.86, F ≳ 300), such a change can select the other attractor. A
+  1e-12 change of the hand-off does the same to the full 300-period transients
+  (`benchmarks/bench_sensitivity.py`), so there the class of a point is not fixed by the settings alone.
+  `--transient-rtol 0` runs every period.
 """
 
 SECTIONS = (  # key, heading

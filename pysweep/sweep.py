@@ -606,19 +606,22 @@ def run_column(system: FMUSystem, F_values, omega: float, *, parameter: str = "F
 
 def _phase_portrait(system: FMUSystem, F: float | None = None, omega: float | None = None, *,
                    parameter: str = "F", approach: str = "forward", n_approach: int = 51,
-                   state=None, n_transient: int = DEFAULT_N_TRANSIENT, n_periods: int = 200,
+                   state=None, n_transient: int = DEFAULT_N_TRANSIENT,
+                   transient_rtol: float | None = DEFAULT_TRANSIENT_RTOL, n_periods: int = 200,
                    samples_per_period: int = 64, lyapunov: dict | None = None, max_period: int = 16,
                    period_rtol: float = DEFAULT_PERIOD_RTOL, period_atol: float = DEFAULT_PERIOD_ATOL,
                    period_check: str = "floquet"):
     """phase_portrait(system, F=None, omega=None, *, parameter="F", approach="forward",
-    n_approach=51, state=None, n_transient=300, n_periods=200, samples_per_period=64,
-    lyapunov=None, max_period=16, period_rtol=1e-3, period_atol=1e-6, period_check="floquet")
-    -> PhaseResult
+    n_approach=51, state=None, n_transient=300, transient_rtol=1e-9, n_periods=200,
+    samples_per_period=64, lyapunov=None, max_period=16, period_rtol=1e-3, period_atol=1e-6,
+    period_check="floquet") -> PhaseResult
 
     Phase portrait (trajectory samples) and stroboscopic Poincaré map at (F, Ω) after the transient
     (Alabi et al. 2023 Fig. 6). ``approach="forward"`` reaches F by a forward sweep from rest over
     ``n_approach`` points of [0, F] (the paper's Fig. 6 states), ``"rest"`` starts at rest at F,
-    or pass ``state``. With ``lyapunov`` (keywords of ``lyapunov_spectrum``, ``{}`` = defaults) the
+    or pass ``state``; the approach's points end settled transients early (``transient_rtol``, as
+    ``sweep``), the portrait's own point runs all ``n_transient`` periods. With ``lyapunov``
+    (keywords of ``lyapunov_spectrum``, ``{}`` = defaults) the
     class comes from the spectrum; otherwise from the Poincaré points ("periodic" with period k,
     else "not periodic"). Arrays: t (K,), trajectory (K, 2N), poincare (n_periods, N).
     """
@@ -633,7 +636,7 @@ def _phase_portrait(system: FMUSystem, F: float | None = None, omega: float | No
     if state is None:
         if approach == "forward":
             pre = sweep(system, np.linspace(0.0, F, max(2, int(n_approach))), parameter, omega=omega,
-                        n_transient=n_transient, n_periods=1)
+                        n_transient=n_transient, transient_rtol=transient_rtol, n_periods=1)
             if not pre.success:
                 return PhaseResult(np.zeros(0), np.zeros((0, 2 * system.n_states)), np.zeros((0, system.n_states)),
                                    tuple(system.state_names), 0, "failed", None, False, "failed", pre.message)

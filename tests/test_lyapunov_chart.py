@@ -183,3 +183,29 @@ def test_an_equivalent_chart_is_reused_and_equals_a_computed_one(fmus):
     assert not other.reused and other.n_computed == len(SMALL["omegas"])
     longer = lyapunov_chart(fmus["nondimensional"], **{**SMALL, "n_lyapunov": 120}, reuse=(nominal,))
     assert not longer.reused  # other settings: computed
+
+
+# --- settled transients: the fast path against the reference path (every transient period) ----
+
+def test_settled_transients_equal_the_full_transients_on_a_small_chart(fmus, tmp_path):
+    from pysweep.execution import StoreMismatchError
+
+    grid = dict(GRID, n_transient=300)
+    fast = lyapunov_chart(fmus["nondimensional"], **grid, store=tmp_path / "fast.zarr")
+    full = lyapunov_chart(fmus["nondimensional"], **grid, transient_rtol=0)
+    cf, cr = fast.dataset["classification"].values, full.dataset["classification"].values
+    np.testing.assert_array_equal(cf, cr)
+    tp = fast.dataset["transient_periods"].values
+    assert (full.dataset["transient_periods"].values == 300).all()
+    periodic = cf == 0
+    assert periodic.sum() >= 10 and (~periodic).sum() >= 3
+    assert np.median(tp[periodic]) < 150  # settled early where the motion is periodic ...
+    assert (tp[~periodic] == 300).all()  # ... and the whole transient elsewhere
+    np.testing.assert_allclose(fast.dataset["amplitude"].values[periodic], full.dataset["amplitude"].values[periodic],
+                               rtol=1e-7)
+    np.testing.assert_array_equal(fast.dataset["period"].values, full.dataset["period"].values)
+    lf, lr = fast.dataset["lambda_max"].values, full.dataset["lambda_max"].values
+    assert np.max(np.abs(lf[periodic] - lr[periodic])) < 1e-6  # Floquet exponents of the same orbits
+    assert fast.summary()["transient_periods_mean"] < 300
+    with pytest.raises(StoreMismatchError, match="transient_rtol"):  # a store of the other setting is refused
+        lyapunov_chart(fmus["nondimensional"], **grid, transient_rtol=0, store=tmp_path / "fast.zarr")

@@ -42,3 +42,7 @@ def test_bad_mode_and_part_are_clear_errors(tmp_path):
         reproduce_paper(tmp_path, mode="fast")
     with pytest.raises(InputError, match="unknown part"):
         reproduce_paper(tmp_path, only=("frf", "fig11"))
+    for bad in (-1.0, float("nan"), "1e-9"):
+        with pytest.raises(InputError, match="transient_rtol"):
+            reproduce_paper(tmp_path / "never", transient_rtol=bad)
+    assert not (tmp_path / "never").exists()  # refused before anything is written

@@ -4,7 +4,7 @@ from __future__ import annotations
 import contextlib
 import sys
 
-from pysweep.cli.common import check_outputs, emit, positive_int, show_progress
+from pysweep.cli.common import add_transient_rtol_argument, check_outputs, emit, positive_int, show_progress
 from pysweep.paper import reproduce_paper
 
 
@@ -24,6 +24,7 @@ def add_parser(sub) -> None:
     p.add_argument("--fresh", action="store_true", help="discard stored charts and start over")
     p.add_argument("--reference", default=None,
                    help="summary.json (or folder) of another run, e.g. the full mode, quoted where verdicts differ")
+    add_transient_rtol_argument(p)
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -35,7 +36,7 @@ def run(args) -> int:
     with contextlib.redirect_stdout(sys.stderr):
         result = reproduce_paper(args.out, mode=args.mode, workers=args.workers, fmt=args.format,
                                  only=tuple(args.only) if args.only else None, progress=show_progress(args),
-                                 fresh=args.fresh, reference=args.reference)
+                                 fresh=args.fresh, reference=args.reference, transient_rtol=args.transient_rtol)
     text = [f"[{c.outcome:>7}] {c.figure}: {c.statement} ({c.evidence})" for c in result.checks]
     emit(args, result.summary(), "\n".join(text + [f"report: {result.report} and {result.html} (self-contained)"]))
     return 0 if result.success else 1

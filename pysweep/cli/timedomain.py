@@ -45,6 +45,7 @@ def _common(p, command: str, *, periods: int = 100, spp: int = 16) -> None:
                    help="transient periods discarded per point (default 300)")
     p.add_argument("--t-transient", type=nonnegative_float, default=None,
                    help="transient time, rounded up to whole periods (overrides --n-transient)")
+    add_transient_rtol_argument(p)
     p.add_argument("--n-periods", type=positive_int, default=periods, help=f"recorded periods (default {periods})")
     p.add_argument("--samples-per-period", type=positive_int, default=spp,
                    help=f"communication points per forcing period (default {spp})")
@@ -67,7 +68,6 @@ def _sweep_args(p) -> None:
                    help="sweep direction; both: the backward sweep starts where the forward one ends (default)")
     p.add_argument("--coordinate", action="append", default=None,
                    help="state whose extrema are recorded (default xa or the first state; repeatable)")
-    add_transient_rtol_argument(p)
     p.add_argument("--lyapunov", action="store_true", help="Lyapunov spectrum at every point")
     p.add_argument("--lyapunov-periods", type=positive_int, default=1000,
                    help="averaging periods per point (default 1000; 300 calls tori at F = 228-326 chaotic)")
@@ -251,7 +251,7 @@ def _reach_state(args, system, omega):
     F = system.parameter_value("F") if "F" in system.parameter_names else None
     if args.approach == "forward" and F is not None and F > 0:
         pre = sweep(system, np.linspace(0, F, 51), "F", omega=omega, n_transient=args.n_transient,
-                    n_periods=1, progress=show_progress(args))
+                    transient_rtol=args.transient_rtol, n_periods=1, progress=show_progress(args))
         if not pre.success:
             raise InputError(f"the approach sweep failed: {pre.message}", value=F)
         system.set_parameters(F=F)
@@ -292,8 +292,8 @@ def cmd_phase(args):
         # a frequency is phase_portrait's omega (its approach sweeps the amplitude F, not Ω from 0)
         at = dict(F=None, omega=v, parameter="F") if parameter in FREQUENCY_NAMES else \
             dict(F=v, omega=omega, parameter=parameter or "F")
-        results.append(phase_portrait(system, **at, approach=args.approach,
-                                      n_transient=args.n_transient, n_periods=args.n_periods,
+        results.append(phase_portrait(system, **at, approach=args.approach, n_transient=args.n_transient,
+                                      transient_rtol=args.transient_rtol, n_periods=args.n_periods,
                                       samples_per_period=args.samples_per_period,
                                       lyapunov={"n_periods": args.lyapunov_periods} if args.lyapunov else None))
     p = Path(args.out)

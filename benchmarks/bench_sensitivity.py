@@ -71,7 +71,8 @@ def _chart(items, seed: int, eps: float, rtol: float, workers: int):
         outs = pool.map(_column, tasks, chunksize=1)
     wall = time.perf_counter() - t0
     codes = np.array([[o[d]["code"] for o in outs] for d in ("forward", "backward")])
-    periods = np.array([[o[d]["transient_periods"] for o in outs] for d in ("forward", "backward")])
+    n = len(items[0]["F_values"])
+    periods = np.array([[o[d].get("transient_periods", np.zeros(n)) for o in outs] for d in ("forward", "backward")])
     return codes, periods, wall
 
 
@@ -94,7 +95,7 @@ def main() -> int:
     params = json.loads(args.parameters)
     items = [dict(fmu=fmu, fmu_sha256=file_sha256(fmu), tolerance=1e-8, parameters=params, omega_name="Omega",
                   omega=float(o), F_values=F.tolist(), parameter="F",
-                  lyapunov={"n_periods": 1000, "n_exponents": 2, "method": "variational"},
+                  lyapunov={"n_periods": 1000, "n_exponents": 2, "method": "variational", "hyperchaos": False},
                   sweep={"n_transient": 300, "n_periods": 50}) for o in omegas]
     ref, ref_tp, t_ref = _chart(items, 0, 0.0, 0.0, args.workers)
     fast, fast_tp, t_fast = _chart(items, 0, 0.0, 1e-9, args.workers)

@@ -20,7 +20,7 @@ import xarray as xr
 from pysweep.build import build_fmu
 from pysweep.errors import InputError, PysweepError, UnknownNameError
 from pysweep.execution import ColumnStore, check_execution, run_columns
-from pysweep.periodic import DEFAULT_TRANSIENT_RTOL
+from pysweep.periodic import DEFAULT_TRANSIENT_RTOL, check_transient_rtol
 from pysweep.provenance import file_sha256, package_versions
 from pysweep.sweep import LYAPUNOV_METHODS, run_column
 from pysweep.system import worker_system
@@ -332,12 +332,9 @@ def lyapunov_chart(fmu=None, *, model: str = "nondimensional", omegas, F_values,
         lyap["hyperchaos"] = False  # chaotic and hyperchaotic are one class here (code 2): λ₁ decides
     if lyapunov_tol is not None:
         lyap["tol"] = float(lyapunov_tol)
-    rtol = 0.0 if transient_rtol is None else transient_rtol
-    if isinstance(rtol, bool) or not isinstance(rtol, (int, float, np.floating)) or not (0 <= rtol < np.inf):
-        raise InputError(f"transient_rtol = {transient_rtol!r} is not a number >= 0", value=transient_rtol,
-                         rule="0 <= transient_rtol < inf (0: every transient period)", fix="e.g. --transient-rtol 1e-9")
-    sweep_kw = {"n_transient": int(n_transient), "transient_rtol": float(rtol), "n_periods": int(n_periods),
+    sweep_kw = {"n_transient": int(n_transient), "transient_rtol": transient_rtol, "n_periods": int(n_periods),
                 **(extra_sweep or {})}
+    sweep_kw["transient_rtol"] = check_transient_rtol(sweep_kw["transient_rtol"])  # before any worker starts
     n_exp = k + 1  # autonomous form: the forcing phase adds the exponent 0
     settings = {"omegas": [float(o) for o in omegas], "F_values": [float(f) for f in F_values],
                 "parameters": parameters, "parameter": parameter, "omega_name": omega_name,

@@ -29,7 +29,7 @@ from pysweep.jumps import sweep_jumps
 from pysweep.lyapunov_chart import lyapunov_chart
 from pysweep.modelfunctions import ModelFunctions
 from pysweep.optimise import optimise_absorber
-from pysweep.periodic import DEFAULT_TRANSIENT_RTOL
+from pysweep.periodic import DEFAULT_TRANSIENT_RTOL, check_transient_rtol
 from pysweep.plots.charts import plot_lyapunov_chart
 from pysweep.plots.hbm import plot_frf, plot_stability_chart
 from pysweep.plots.style import UNSAFE_DEFINITION
@@ -202,9 +202,7 @@ def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: in
         raise InputError(f"unknown part(s) {sorted(bad)}", value=sorted(bad), rule=" | ".join(PARTS),
                          fix="--only frf phase")
     ref = _load_reference(reference)
-    if isinstance(transient_rtol, bool) or not isinstance(transient_rtol, (int, float)) or not 0 <= transient_rtol < 1:
-        raise InputError(f"transient_rtol = {transient_rtol!r} is not a number in [0, 1)", value=transient_rtol,
-                         rule="0 <= transient_rtol < 1 (0: every transient period)", fix="--transient-rtol 1e-9")
+    transient_rtol = check_transient_rtol(transient_rtol)
     run = _Run(Path(out_dir), MODES[mode], fmt, mode, workers, progress, fresh, float(transient_rtol))
     (run.out / "data").mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()

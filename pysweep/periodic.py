@@ -13,6 +13,7 @@ object (any interface, any FMI version).
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 
@@ -59,14 +60,17 @@ class StroboscopicMap:
         return out[:, : self.system.n_states].copy()
 
 
-def settled_period(points, *, max_period: int = 16, rtol: float = DEFAULT_TRANSIENT_RTOL) -> int:
-    """settled_period(points, *, max_period=16, rtol=1e-9) -> k
+def settled_period(points, *, max_period: int = 16, rtol: float = DEFAULT_TRANSIENT_RTOL,
+                   scale: float = 0.0) -> int:
+    """settled_period(points, *, max_period=16, rtol=1e-9, scale=0.0) -> k
 
     The smallest k ≤ max_period for which the last 3k + 1 of the stroboscopic ``points`` (n, N)
-    repeat with period k to ``rtol``: ‖P_j − P_{j−k}‖∞ ≤ rtol · max‖P‖∞ (over those points) for
-    each of the last 2k + 1 values of j, i.e. every phase of the orbit has repeated at least twice;
-    0 if none. A transient that has settled on a periodic attractor (or at rest) passes it once its
-    remaining decay is below rtol; a torus, chaos or a slowly decaying transient does not.
+    repeat with period k to ``rtol``: ‖P_j − P_{j−k}‖∞ ≤ rtol · max(max‖P‖∞ over those points,
+    ``scale``) for each of the last 2k + 1 values of j, i.e. every phase of the orbit has repeated
+    at least twice; 0 if none. ``scale`` is an absolute floor (``settle`` passes ‖P_0‖∞, the start
+    state's size, so that a decay to rest settles as its points shrink together). A transient that
+    has settled on a periodic attractor or at rest passes it once its remaining decay is below
+    rtol; a torus, chaos or a slowly decaying transient does not.
     """
     p = np.asarray(points, float)
     n = len(p) - 1
@@ -74,12 +78,12 @@ def settled_period(points, *, max_period: int = 16, rtol: float = DEFAULT_TRANSI
     if K < 1:
         return 0
     w = p[n - 3 * K:]  # the last 3K + 1 points; row i pairs with row i - k
-    if np.all(np.max(np.abs(w[-1] - w[-2 : -K - 2 : -1]), axis=1) > rtol * np.max(np.abs(w))):
+    if np.all(np.max(np.abs(w[-1] - w[-2 : -K - 2 : -1]), axis=1) > rtol * max(np.max(np.abs(w)), scale)):
         return 0  # the last point repeats no earlier one even to the widest scale: the usual case, cheaply
     rows, lag, last = _settle_indices(K)
     dist = np.max(np.abs(w[rows] - w[lag]), axis=-1)  # (3K + 1, K): ‖P_i − P_{i−k}‖∞, 0 off the test rows
     dist[~last] = 0.0
-    top = np.maximum.accumulate(np.max(np.abs(w), axis=1)[::-1])[::-1]  # max‖P‖∞ from row i on
+    top = np.maximum(np.maximum.accumulate(np.max(np.abs(w), axis=1)[::-1])[::-1], scale)  # max‖P‖∞ from row i on
     ok = np.max(dist, axis=0) <= rtol * top[3 * K - 3 * np.arange(1, K + 1)]
     return int(np.argmax(ok)) + 1 if ok.any() else 0
 
@@ -94,18 +98,35 @@ def _settle_indices(K: int):
     return rows, np.maximum(i - k, 0), i >= 3 * K - 2 * k
 
 
-def periodicity_gap(points, *, max_period: int = 16) -> float:
-    """periodicity_gap(points, *, max_period=16) -> min over k ≤ max_period of ‖P_n − P_{n−k}‖∞
-    / max‖P‖∞: how far the last stroboscopic point is from repeating an earlier one (0 at rest or
-    on a periodic orbit, O(0.1) on a torus or in chaos); inf with fewer than 2 points."""
+def periodicity_gap(points, *, max_period: int = 16, scale: float = 0.0) -> float:
+    """periodicity_gap(points, *, max_period=16, scale=0.0) -> min over k ≤ max_period of
+    ‖P_n − P_{n−k}‖∞ / max(max‖P‖∞, scale) over the last max_period + 1 points: how far the last
+    stroboscopic point is from repeating an earlier one (0 at rest or on a periodic orbit, O(0.1)
+    on a torus or in chaos); inf with fewer than 2 points or all of them (and scale) 0."""
     p = np.asarray(points, float)
     n = len(p) - 1
     K = min(int(max_period), n)
     if K < 1:
         return float("inf")
-    top = float(np.max(np.abs(p[n - K:])))
+    top = max(float(np.max(np.abs(p[n - K:]))), float(scale))
     d = float(np.min(np.max(np.abs(p[-1] - p[-2 : -K - 2 : -1]), axis=1)))
     return 0.0 if d == 0 else (d / top if top > 0 else float("inf"))
+
+
+MAX_TRANSIENT_RTOL = 1e-3  # looser than the period test (DEFAULT_PERIOD_RTOL) would call motion settled that is not
+
+
+def check_transient_rtol(value) -> float:
+    """The ``transient_rtol`` setting as a float (None → 0: every transient period), or one
+    InputError naming the value, the rule 0 ≤ rtol ≤ 1e-3 and the fix."""
+    v = 0.0 if value is None else value
+    ok = isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+    if not (ok and 0 <= float(v) <= MAX_TRANSIENT_RTOL):
+        raise InputError(f"transient_rtol = {value!r} is not a number in [0, {MAX_TRANSIENT_RTOL:g}]", value=value,
+                         rule=f"0 <= transient_rtol <= {MAX_TRANSIENT_RTOL:g} (0: every transient period; looser "
+                         "would call motion settled that the period test does not)",
+                         fix=f"transient_rtol={DEFAULT_TRANSIENT_RTOL:g}, or 0")
+    return float(v)
 
 
 def settle(system, n_max: int, period: float, *, rtol: float = DEFAULT_TRANSIENT_RTOL, max_period: int = 16,
@@ -120,26 +141,32 @@ def settle(system, n_max: int, period: float, *, rtol: float = DEFAULT_TRANSIENT
 
     A motion that is not expected to settle within n_max periods (a torus, chaos, a slow decay),
     judged after every call from ``periodicity_gap`` (from the second call on: a gap that did not
-    shrink over the last call, or whose geometric rate over it would not reach rtol by n_max),
-    runs the rest of its n_max periods in one ``advance_to`` call; then (n_max, False).
+    shrink over the last call, or whose geometric rate over it would not reach rtol by n_max:
+    usually after 32 or 48 periods), runs the rest of its n_max periods in one ``advance_to`` call;
+    then (n_max, False). Its first periods were stepped one by one, so its trajectory differs from
+    one ``advance_to`` over all n_max periods at the level of the integration tolerance (a torus:
+    ~1e-8 relative; chaos amplifies it to a different trajectory on the same attractor).
 
     Why: a sweep point on a stable periodic orbit typically settles within 30-100 of the 300
     transient periods of the paper; the rest of its transient changes its state by less than rtol
     (1e-9, far below every threshold the sweep applies: the period test's 1e-3, shooting's 1e-7).
-    What changes is the state handed to the next point, by about 1e-11 (relative): a point whose
-    outcome depends on that (a coexisting attractor reached through transient chaos) may end on the
-    other attractor, as it may under any rounding-level change (``benchmarks/bench_sensitivity.py``).
+    What changes is the state handed to the next point: by about 1e-11 (relative) where the point
+    settled, at the tolerance level where it did not. A point whose outcome depends on that (a
+    coexisting attractor reached through transient chaos) may end on the other attractor, as it does
+    under a 1e-12 change of its start state with every transient period run
+    (``benchmarks/bench_sensitivity.py``).
     """
     n_max = int(n_max)
-    if not (isinstance(rtol, (int, float, np.floating)) and rtol > 0 and np.isfinite(rtol)):
-        raise InputError(f"transient_rtol = {rtol!r} is not a number > 0", value=rtol,
-                         rule="0 < rtol < inf", fix=f"rtol={DEFAULT_TRANSIENT_RTOL}")
+    if not check_transient_rtol(rtol) > 0:
+        raise InputError("settle needs transient_rtol > 0", value=rtol, rule="0 < transient_rtol <= 1e-3",
+                         fix="run the transient with advance_to instead")
     if n_max < 1:
         return 0, True
     N = system.n_states
     t0 = system.t
     points = np.empty((n_max + 1, N))
     points[0] = system.state
+    scale = float(np.max(np.abs(points[0]))) if N else 0.0
     buf = np.empty((chunk, 2 * N))
     n, gaps = 0, []
     while n < n_max:
@@ -147,12 +174,14 @@ def settle(system, n_max: int, period: float, *, rtol: float = DEFAULT_TRANSIENT
         system.record(t0 + period * np.arange(n + 1, n + m + 1), buf[:m])
         points[n + 1 : n + m + 1] = buf[:m, :N]
         n += m
-        if settled_period(points[: n + 1], max_period=max_period, rtol=rtol):
+        if settled_period(points[: n + 1], max_period=max_period, rtol=rtol, scale=scale):
             return n, True
-        gaps.append(periodicity_gap(points[: n + 1], max_period=max_period))
+        gaps.append(periodicity_gap(points[: n + 1], max_period=max_period, scale=scale))
         if len(gaps) >= 2 and n < n_max:
             g, g0 = gaps[-1], gaps[-2]
-            if not g < g0 or n + np.log(rtol / g) / (np.log(g / g0) / m) > n_max:
+            if g == 0.0:  # the last point repeats exactly (e.g. stuck at rest): the next test decides
+                continue
+            if not g < g0 or n + math.log(rtol / g) / (math.log(g / g0) / m) > n_max:
                 break  # not shrinking (a torus, chaos, a transient still wandering), or too slowly
     if n < n_max:
         system.advance_to(t0 + n_max * period, max_step=TRANSIENT_CHUNK * period)

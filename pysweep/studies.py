@@ -14,7 +14,7 @@ from pysweep.errors import InputError
 from pysweep.execution import check_execution, submit, worker_pool
 from pysweep.jumps import sweep_jumps
 from pysweep.lyapunov_chart import lyapunov_chart
-from pysweep.periodic import DEFAULT_TRANSIENT_RTOL
+from pysweep.periodic import DEFAULT_TRANSIENT_RTOL, check_transient_rtol
 from pysweep.plots.charts import plot_study_charts
 from pysweep.plots.timedomain import plot_bifurcation
 from pysweep.sweep import bifurcation, bifurcation_item, bifurcation_task
@@ -106,6 +106,7 @@ def parametric_study(parameter: str, values, *, fmu=None, model: str = "nondimen
         raise InputError(f"{parameter} is an axis of the charts, it cannot be the studied parameter",
                          value=parameter, rule="study an absorber (or other) parameter, not F or Omega",
                          fix="e.g. --parameter krnl2")
+    transient_rtol = check_transient_rtol(transient_rtol)  # before any background work starts
     values = tuple(float(v) for v in np.atleast_1d(values))
     if not values:
         raise InputError("no values to study", value=values, rule="at least one value",

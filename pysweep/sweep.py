@@ -32,6 +32,7 @@ from pysweep.periodic import (
     DEFAULT_TRANSIENT_RTOL,
     PERIOD_CHECKS,
     TRANSIENT_CHUNK,
+    check_transient_rtol,
     settle,
     stroboscopic_period,
 )
@@ -279,12 +280,7 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
     if t_transient is not None and not (t_transient >= 0):
         raise InputError(f"t_transient = {t_transient!r} is negative", value=t_transient,
                          rule="t_transient ≥ 0", fix="e.g. t_transient=1000")
-    if transient_rtol is not None and not (isinstance(transient_rtol, (int, float, np.floating))
-                                           and not isinstance(transient_rtol, bool)
-                                           and transient_rtol >= 0 and math.isfinite(transient_rtol)):
-        raise InputError(f"transient_rtol = {transient_rtol!r} is not a number ≥ 0", value=transient_rtol,
-                         rule="0 ≤ transient_rtol < inf (0 or None: every transient period is run)",
-                         fix=f"e.g. transient_rtol={DEFAULT_TRANSIENT_RTOL}")
+    transient_rtol = check_transient_rtol(transient_rtol)
     if period_check not in PERIOD_CHECKS:
         raise InputError(f"period_check {period_check!r} is not one of {PERIOD_CHECKS}", value=period_check,
                          rule="period_check = 'floquet' | 'direct'", fix="period_check='floquet'")
@@ -323,6 +319,10 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
     lyap = None
     if lyapunov is not None:
         method = lyapunov.get("method", "twin")
+        if not isinstance(lyapunov.get("hyperchaos", True), bool):
+            raise InputError(f"lyapunov hyperchaos = {lyapunov['hyperchaos']!r} is not True or False",
+                             value=lyapunov["hyperchaos"], rule="hyperchaos: bool (False: chaotic and hyperchaotic "
+                             "are one class)", fix="lyapunov={'method': 'variational', 'hyperchaos': False}")
         if method not in LYAPUNOV_METHODS:
             raise InputError(f"lyapunov method {method!r} is not one of {', '.join(LYAPUNOV_METHODS)}",
                              value=method, rule=" | ".join(LYAPUNOV_METHODS), fix="lyapunov={'method': 'floquet'}")
@@ -619,8 +619,9 @@ def _phase_portrait(system: FMUSystem, F: float | None = None, omega: float | No
     Phase portrait (trajectory samples) and stroboscopic Poincaré map at (F, Ω) after the transient
     (Alabi et al. 2023 Fig. 6). ``approach="forward"`` reaches F by a forward sweep from rest over
     ``n_approach`` points of [0, F] (the paper's Fig. 6 states), ``"rest"`` starts at rest at F,
-    or pass ``state``; the approach's points end settled transients early (``transient_rtol``, as
-    ``sweep``), the portrait's own point runs all ``n_transient`` periods. With ``lyapunov``
+    or pass ``state``. The approach's points, the last of which is F itself, end settled transients
+    early (``transient_rtol``, as ``sweep``); with ``"rest"`` or ``state`` the point runs all
+    ``n_transient`` periods. With ``lyapunov``
     (keywords of ``lyapunov_spectrum``, ``{}`` = defaults) the
     class comes from the spectrum; otherwise from the Poincaré points ("periodic" with period k,
     else "not periodic"). Arrays: t (K,), trajectory (K, 2N), poincare (n_periods, N).
@@ -628,6 +629,7 @@ def _phase_portrait(system: FMUSystem, F: float | None = None, omega: float | No
 
     if F is None:
         F = system.parameter_value(parameter)
+    transient_rtol = check_transient_rtol(transient_rtol)
     T, omega_name = forcing_period(system, omega)
     if omega is not None and omega_name is not None:
         system.set_parameters(**{omega_name: omega})
@@ -667,9 +669,9 @@ def _phase_portrait(system: FMUSystem, F: float | None = None, omega: float | No
     else:
         cls = "periodic" if per else "not periodic"
     settings = dict(F=F, parameter=parameter, omega=omega, approach=approach, n_approach=n_approach,
-                    n_transient=n_transient, n_periods=n_periods, samples_per_period=m, lyapunov=lyapunov,
-                    period_rtol=period_rtol, period_atol=period_atol, period_check=period_check,
-                    **system.settings)
+                    n_transient=n_transient, transient_rtol=transient_rtol, n_periods=n_periods,
+                    samples_per_period=m, lyapunov=lyapunov, period_rtol=period_rtol, period_atol=period_atol,
+                    period_check=period_check, **system.settings)
     return PhaseResult(times, buf, pts, tuple(system.state_names), per, cls, lres, True, "ok",
                        f"{cls}, stroboscopic period {per}", settings, str(system.fmu_path),
                        dict(system.parameters), multiplier=mult)

@@ -190,7 +190,10 @@ def test_an_equivalent_chart_is_reused_and_equals_a_computed_one(fmus):
 def test_settled_transients_equal_the_full_transients_on_a_small_chart(fmus, tmp_path):
     from pysweep.execution import StoreMismatchError
 
-    grid = dict(GRID, n_transient=300)
+    # Ω ≤ 1.75: at Ω ≳ 1.86 a sweep can reach one of two coexisting attractors through transient chaos, and
+    # there the reference's own classes change under a 1e-12 change of the hand-off state
+    # (benchmarks/bench_sensitivity.py), so no two computations that differ in rounding can be compared
+    grid = dict(GRID, omegas=np.array([1.45, 1.6, 1.75]), n_transient=300)
     fast = lyapunov_chart(fmus["nondimensional"], **grid, store=tmp_path / "fast.zarr")
     full = lyapunov_chart(fmus["nondimensional"], **grid, transient_rtol=0)
     cf, cr = fast.dataset["classification"].values, full.dataset["classification"].values

@@ -10,11 +10,11 @@ import pytest
 from pysweep.errors import InputError
 from pysweep.lyapunov_chart import lyapunov_chart
 from pysweep.periodic import SETTLE_CHUNK, periodicity_gap, settle, settled_period
-from pysweep.sweep import sweep
+from pysweep.sweep import bifurcation, sweep
 from pysweep.system import FMUSystem
 
 
-def _by_definition(points, max_period, rtol):
+def _by_definition(points, max_period, rtol, scale=0.0):
     """The rule as its docstring states it, one k at a time."""
     p = np.asarray(points, float)
     n = len(p) - 1
@@ -22,7 +22,8 @@ def _by_definition(points, max_period, rtol):
         if 3 * k > n:
             break
         w = p[n - 3 * k:]
-        if all(np.max(np.abs(w[j] - w[j - k])) <= rtol * np.max(np.abs(w)) for j in range(k, 3 * k + 1)):
+        bound = rtol * max(np.max(np.abs(w)), scale)
+        if all(np.max(np.abs(w[j] - w[j - k])) <= bound for j in range(k, 3 * k + 1)):
             return k
     return 0
 
@@ -36,9 +37,10 @@ def test_settled_period_follows_its_definition():
         p = np.array([orbit[j % k0] for j in range(n)])
         noisy = np.arange(n)[:, None] < rng.integers(0, n + 1)  # a decaying start: noise on the first points
         p = p + noisy * rng.normal(size=p.shape) * 10.0 ** rng.uniform(-12, -6)
+        scale = float(rng.choice([0.0, 1.0, 1e3]))
         for max_period in (1, 3, 16):
-            k = settled_period(p, max_period=max_period, rtol=1e-9)
-            assert k == _by_definition(p, max_period, 1e-9)
+            k = settled_period(p, max_period=max_period, rtol=1e-9, scale=scale)
+            assert k == _by_definition(p, max_period, 1e-9, scale)
             found.add(k)
     assert {0, 1, 2, 3}.issubset(found)  # the cases are not all trivial
 
@@ -98,6 +100,61 @@ def nvai(fmus):
     s.close()
 
 
+def test_a_decay_to_rest_settles_against_the_start_state_scale(fmus):
+    omega, rtol = 1.5, 1e-9
+    exact = _linear_strobe(300, 0.0, omega)  # F = 0: x(0) = 1 decays to rest like e^{-0.1 t}
+    # relative to the points alone a decay never repeats; with the start state's size as the floor it does
+    assert not any(settled_period(exact[: n + 1], rtol=rtol) for n in range(3, 301))
+    n_exact = next(n for n in range(3, 301) if settled_period(exact[: n + 1], rtol=rtol, scale=1.0))
+    with FMUSystem(fmus["linear"], tolerance=1e-10) as s:
+        s.set_parameters(F=0.0, omega=omega)
+        s.reinit(None, 0.0)
+        n, settled = settle(s, 300, 2 * math.pi / omega, rtol=rtol)
+        assert settled and n_exact - 1 <= n <= n_exact + SETTLE_CHUNK and n < 150
+
+
+class _Stuck:
+    """A system whose state stops dead after a few periods (dry friction, a stop): the gap is exactly
+    0 before the whole window repeats."""
+
+    n_states, t = 2, 0.0
+
+    def __init__(self, stop):
+        self.stop = stop
+
+    @property
+    def state(self):
+        return self._at(self.t)
+
+    def _at(self, t):
+        k = int(round(t))
+        return np.array([0.0, 0.0]) if k >= self.stop else np.array([0.5 ** k, (-0.5) ** k])
+
+    def record(self, times, out):
+        for i, t in enumerate(times):
+            out[i, :2] = self._at(t)
+        self.t = float(times[-1])
+
+    def advance_to(self, t, max_step=None):
+        self.t = float(t)
+
+
+@pytest.mark.parametrize("stop", [14, 15, 30, 31])
+def test_a_state_that_stops_dead_settles_without_error(stop):
+    n, settled = settle(_Stuck(stop), 300, 1.0, rtol=1e-9)
+    assert settled and n <= stop + 2 * SETTLE_CHUNK
+
+
+def test_bad_transient_rtol_values():
+    from pysweep.periodic import check_transient_rtol
+
+    assert check_transient_rtol(None) == 0.0 and check_transient_rtol(np.int64(0)) == 0.0
+    assert check_transient_rtol(np.float32(1e-9)) == pytest.approx(1e-9)
+    for bad in (2.0, 1e-2, -1e-12, float("nan"), "1e-9", True, [1e-9]):
+        with pytest.raises(InputError, match="transient_rtol"):
+            check_transient_rtol(bad)
+
+
 def test_settled_sweep_equals_the_full_transient_where_it_settles(nvai):
     F = np.linspace(50, 200, 6)  # period 1 below the first jump at Ω = 1.6903
     kw = dict(omega=1.6903, n_transient=300, n_periods=20)
@@ -155,15 +212,23 @@ def test_transient_periods_round_trip_through_the_dataset(nvai):
     np.testing.assert_array_equal(back.transient_periods, res["forward"].transient_periods)
 
 
-@pytest.mark.parametrize("bad", [-1.0, float("nan"), float("inf"), "1e-9", True])
+@pytest.mark.parametrize("bad", [-1.0, float("nan"), float("inf"), "1e-9", True, 0.5])
 def test_bad_transient_rtol_is_one_input_error(nvai, bad):
     with pytest.raises(InputError, match="transient_rtol"):
         sweep(nvai, [10.0], omega=1.6903, n_transient=5, n_periods=2, transient_rtol=bad)
 
 
-@pytest.mark.parametrize("bad", [-1.0, float("nan"), "x"])
+def test_bad_hyperchaos_setting_is_refused_before_any_point(nvai):
+    for workers in (1, 2):
+        with pytest.raises(InputError, match="hyperchaos"):
+            bifurcation(nvai, [10.0, 20.0], omega=1.6903, n_transient=5, n_periods=2, workers=workers,
+                        lyapunov={"method": "variational", "hyperchaos": "no", "n_periods": 10})
+
+
+@pytest.mark.parametrize("bad", [-1.0, float("nan"), "x", 2.0])
 def test_bad_transient_rtol_of_a_chart_is_refused_before_any_work(fmus, bad, tmp_path):
-    with pytest.raises(InputError, match="transient_rtol"):
-        lyapunov_chart(fmus["nondimensional"], omegas=[1.6], F_values=[10.0], n_transient=5, n_periods=2,
-                       n_lyapunov=10, transient_rtol=bad, store=tmp_path / "c.zarr")
-    assert not (tmp_path / "c.zarr").exists()
+    for kw in (dict(transient_rtol=bad), dict(extra_sweep={"transient_rtol": bad})):
+        with pytest.raises(InputError, match="transient_rtol"):
+            lyapunov_chart(fmus["nondimensional"], omegas=[1.6], F_values=[10.0], n_transient=5, n_periods=2,
+                           n_lyapunov=10, store=tmp_path / "c.zarr", **kw)
+        assert not (tmp_path / "c.zarr").exists()

@@ -272,6 +272,7 @@ def cmd_lyapunov(args):
     fig = str(plot_lyapunov(r, args.figure, title=_figure_title(args, system, f"Lyapunov spectrum: {r.classification}",
                                                                 omega)))
     summary = dict(r.summary(), command="lyapunov", Omega=omega, out=out, figure=fig, parameters=system.parameters,
+                   approach=args.approach, approach_transient_rtol=args.transient_rtol if ntr == 0 else None,
                    interface=system.interface, interface_reason=system.interface_reason)
     spectrum = ", ".join(fmt(v, 3) for v in r.exponents)
     spread = ", ".join(fmt(v, 2) for v in r.spread)

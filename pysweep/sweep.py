@@ -236,9 +236,10 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
         n_transient: transient periods discarded per point (default 300), at most: see transient_rtol.
         transient_rtol: the transient of a point ends early, at a whole period, once its
             stroboscopic states repeat with a period k ≤ max_period to this relative tolerance
-            (``periodic.settle``: every phase twice, ‖P_j − P_{j−k}‖∞ ≤ rtol·max‖P‖∞); the periods
-            run are ``transient_periods``. Default 1e-9; 0 or None: all n_transient periods in one
-            step (the reference path, as before this setting existed).
+            (``periodic.settle``: every phase twice, ‖P_j − P_{j−k}‖∞ ≤ rtol·max(‖P‖∞, ‖x_start‖∞));
+            motion that does not settle is recognised within a few dozen periods and runs them all.
+            The periods run are ``transient_periods``. Default 1e-9, at most 1e-3; 0 or None: all
+            n_transient periods in one step (the reference path, as before this setting existed).
         n_periods: recorded periods per point (default 100).
         samples_per_period: communication points per period m (default 16; extrema are refined on
             a quintic Hermite interpolant between them).

@@ -203,7 +203,7 @@ def reproduce_paper(out_dir="results/paper", *, mode: str = "quick", workers: in
                          fix="--only frf phase")
     ref = _load_reference(reference)
     transient_rtol = check_transient_rtol(transient_rtol)
-    run = _Run(Path(out_dir), MODES[mode], fmt, mode, workers, progress, fresh, float(transient_rtol))
+    run = _Run(Path(out_dir), MODES[mode], fmt, mode, workers, progress, fresh, transient_rtol)
     (run.out / "data").mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()
     fmu = build_fmu("nondimensional").path

@@ -39,7 +39,7 @@ from pysweep.periodic import (
 from pysweep.results import PhaseResult, SweepResult, write_dataset
 from pysweep.sampling import find_extrema
 from pysweep.system import FMUSystem, worker_system
-from pysweep.variational import sweep_spectrum
+from pysweep.variational import check_hyperchaos, sweep_spectrum
 
 FREQUENCY_NAMES = ("Omega", "omega")
 DEFAULT_N_TRANSIENT = 300
@@ -320,10 +320,7 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
     lyap = None
     if lyapunov is not None:
         method = lyapunov.get("method", "twin")
-        if not isinstance(lyapunov.get("hyperchaos", True), bool):
-            raise InputError(f"lyapunov hyperchaos = {lyapunov['hyperchaos']!r} is not True or False",
-                             value=lyapunov["hyperchaos"], rule="hyperchaos: bool (False: chaotic and hyperchaotic "
-                             "are one class)", fix="lyapunov={'method': 'variational', 'hyperchaos': False}")
+        check_hyperchaos(lyapunov.get("hyperchaos", True))
         if method not in LYAPUNOV_METHODS:
             raise InputError(f"lyapunov method {method!r} is not one of {', '.join(LYAPUNOV_METHODS)}",
                              value=method, rule=" | ".join(LYAPUNOV_METHODS), fix="lyapunov={'method': 'floquet'}")

@@ -686,6 +686,16 @@ def is_decisive(result, *, hyperchaos: bool = True) -> bool:
 _VARIATIONAL_KEYS = {"n_periods", "n_blocks", "tol", "n_exponents", "d0"}  # d0: twin runs' only
 
 
+def check_hyperchaos(value) -> bool:
+    """The ``lyapunov["hyperchaos"]`` setting (True: chaotic and hyperchaotic are told apart; False:
+    one class, a chart's), or one InputError naming the value."""
+    if not isinstance(value, bool):
+        raise InputError(f"lyapunov hyperchaos = {value!r} is not True or False", value=value,
+                         rule="hyperchaos: bool (False: chaotic and hyperchaotic are one class)",
+                         fix="lyapunov={'method': 'variational', 'hyperchaos': False}")
+    return value
+
+
 def sweep_spectrum(twins, *, state, omega: float | None, period: float | None, kw: dict):
     """The spectrum of one sweep point by ``lyapunov_method="variational"``: the variational
     equations (compiled from the FMU's own Modelica sources, checked against the FMU at
@@ -696,10 +706,7 @@ def sweep_spectrum(twins, *, state, omega: float | None, period: float | None, k
     the result ("variational", else the twin runs' settings). ``kw["hyperchaos"]`` (default True)
     False: chaotic and hyperchaotic are one class (a chart's), so λ₂ need not be decisive."""
     kw = dict(kw)
-    hyperchaos = kw.pop("hyperchaos", True)
-    if not isinstance(hyperchaos, bool):
-        raise InputError(f"lyapunov hyperchaos = {hyperchaos!r} is not True or False", value=hyperchaos,
-                         rule="hyperchaos: bool", fix="lyapunov={'method': 'variational', 'hyperchaos': False}")
+    hyperchaos = check_hyperchaos(kw.pop("hyperchaos", True))
     from pysweep.lyapunov import lyapunov_spectrum
 
     system = twins.system

@@ -372,6 +372,8 @@ def _sweep(system: FMUSystem, values, parameter: str = "F", *, direction: str = 
                 buf[0] = system.state_and_derivative()
                 times = T * (ntr + np.arange(1, n_periods * m + 1) / m)
                 system.record(times, buf[1:])
+                if not system.has_derivatives:  # the FMU lists none: differences over all samples
+                    buf[:, N:] = np.gradient(buf[:, :N], np.concatenate([[ntr * T], times]), axis=0, edge_order=2)
             except (FMICallError, InputError) as exc:
                 status, message = "failed", f"point {i} ({parameter} = {v[i]:g}) failed: {exc}"
                 break

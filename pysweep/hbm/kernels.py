@@ -510,6 +510,24 @@ def generate_source(problem, parameter: str, n_steps: int) -> tuple[str, np.ndar
     return f"/* pysweep HBM kernels v{KERNEL_VERSION} */\n#include <math.h>\n#include <stdlib.h>\n" + head + body + assembly + _DRIVER, S
 
 
+_SOURCES: dict = {}  # (structure key) -> (functions, source, S): this process's generated sources
+
+
+def _generated_source(problem, parameter: str, n_steps: int) -> tuple[str, np.ndarray]:
+    """``generate_source`` once per model functions object and problem structure in a process: the
+    source does not depend on parameter values (they are inputs of the kernels), and generating
+    it costs ~0.1 s, a fifth of a coarse chart (the design search evaluates hundreds)."""
+    fns = problem.functions
+    key = (id(fns), problem.n_harmonics, problem.n_samples, problem.degree, problem.frequency, parameter, int(n_steps))
+    hit = _SOURCES.get(key)
+    if hit is not None and hit[0] is fns:  # the same (immutable) object, not a new one at a reused id
+        return hit[1], hit[2]
+    source, S = generate_source(problem, parameter, n_steps)
+    S.setflags(write=False)  # shared by every kernel object made from this source
+    _SOURCES[key] = (fns, source, S)
+    return source, S
+
+
 @dataclass(frozen=True)
 class CompiledHBM:
     """Batch kernels of one HBM problem (see the module docstring): ``full_derivatives(X (B, size),
@@ -597,7 +615,7 @@ def compiled_hbm(problem, parameter: str, n_steps: int, *, cache_dir=None, cc: s
         cc = find_c_compiler(cc)
     except ToolchainError as exc:
         return None, f"no C compiler ({exc.message}): NumPy reference path"
-    source, S = generate_source(problem, parameter, n_steps)
+    source, S = _generated_source(problem, parameter, n_steps)
     try:
         version = compiler_version(cc)
     except ToolchainError as exc:

@@ -168,3 +168,29 @@ def test_chart_does_not_depend_on_the_thread_count(nvai):
 def test_bad_thread_counts_are_refused(nvai, bad):
     with pytest.raises(InputError, match="threads"):
         stability_chart(nvai, threads=bad, F=np.linspace(0, 100, 5), Omega=[1.6])
+
+
+def test_generated_source_is_reused_per_structure_not_per_parameter_values(nvai, monkeypatch):
+    """The design search compiles one chart per design: the kernel source (parameters are kernel
+    inputs) is generated once per model functions object and problem structure in a process."""
+    from pysweep.hbm import kernels as kmod
+
+    calls = []
+    real = kmod.generate_source
+    monkeypatch.setattr(kmod, "generate_source", lambda *a: calls.append(a[1:]) or real(*a))
+    monkeypatch.setattr(kmod, "_SOURCES", {})
+    prob = HBMProblem(nvai, 1)
+    k1, note = compiled_hbm(prob, "F", 12)
+    if k1 is None:
+        pytest.skip(note)
+    k2, _ = compiled_hbm(HBMProblem(nvai, 1), "F", 12)  # a new problem of the same structure
+    assert calls == [("F", 12)] and k2.path == k1.path
+    compiled_hbm(prob, "F", 16)  # another structure: generated anew
+    compiled_hbm(HBMProblem(nvai, 2), "F", 12)
+    assert calls == [("F", 12), ("F", 16), ("F", 12)]
+    X, P = _points(nvai, prob, B=8)
+    P2 = P.copy()
+    P2[:, nvai.parameter_index("krnl2")] *= 2.0  # other parameter values, the same cached kernels
+    A, B = batched_monodromy(prob, X, P2, n_steps=12), k2.monodromy(X, P2)
+    assert np.max(np.abs(A - B)) <= 1e-12 * np.max(np.abs(A))
+    assert not k2.S.flags.writeable  # shared between kernel objects: read-only

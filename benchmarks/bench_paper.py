@@ -97,6 +97,26 @@ def compare(a_dir: Path, b_dir: Path) -> dict:
             "profile_s": [a.get("profile_s"), b.get("profile_s")]}
 
 
+def machine_probe_ms() -> float:
+    """Best of 5 of a fixed single-core job (300 forcing periods of the shipped FMU at Ω = 1.9,
+    F = 300): printed before and after a run, since these machines' speed drifts (the same job
+    measured 10.3 ms and 15.6 ms half an hour apart), so that two runs can be set side by side."""
+    import math
+
+    from pysweep.build import build_fmu
+    from pysweep.system import FMUSystem
+
+    with FMUSystem(build_fmu("nondimensional").path) as s:
+        s.set_parameters(Omega=1.9, F=300.0)
+        best = math.inf
+        for _ in range(5):
+            s.reinit(None, 0.0)
+            t0 = time.perf_counter()
+            s.advance_to(300 * 2 * math.pi / 1.9)
+            best = min(best, time.perf_counter() - t0)
+    return round(best * 1e3, 2)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--mode", default="full", choices=("quick", "full"))
@@ -111,12 +131,15 @@ def main() -> None:
     if not args.only_compare:
         from pysweep.paper import reproduce_paper
 
+        probe = [machine_probe_ms()]
         t0 = time.perf_counter()
         res = reproduce_paper(out, mode=args.mode, workers=args.workers, progress=False, fresh=True,
                               transient_rtol=args.transient_rtol)
         wall = time.perf_counter() - t0
+        probe.append(machine_probe_ms())
         summary = json.loads((out / "summary.json").read_text())
         print(json.dumps({"mode": args.mode, "wall_s": round(wall, 1), "goal_s": 600 if args.mode == "full" else None,
+                          "machine_probe_ms_before_after": probe,
                           "timings_s": summary["timings_s"], "profile_s": summary.get("profile_s"),
                           "verdicts": {o: sum(c.outcome == o for c in res.checks)
                                        for o in ("yes", "tie", "no", "missing")}}, indent=1))

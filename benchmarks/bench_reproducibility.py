@@ -36,6 +36,7 @@ import json
 import multiprocessing as mp
 import sys
 import time
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -91,6 +92,7 @@ def main() -> int:
     ap.add_argument("--eps", type=float, default=1e-12, help="relative perturbation (default 1e-12)")
     ap.add_argument("--area-seeds", type=int, default=2,
                     help="the first seeds re-run every differing column, for whole-chart areas (default 2)")
+    ap.add_argument("--charts", default=None, help="comma-separated chart names (default all: fig7, alpha=17.5, ...)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=None, help="also write the result here (JSON)")
     args = ap.parse_args()
@@ -102,7 +104,14 @@ def main() -> int:
     sha = file_sha256(fmu)
     ref_stores, fast_stores = _stores(args.reference), _stores(args.fast)
     charts = {}
-    for name in sorted(set(ref_stores) & set(fast_stores)):
+    names = sorted(set(ref_stores) & set(fast_stores))
+    if args.charts:
+        unknown = sorted(set(args.charts.split(",")) - set(names))
+        if unknown:
+            print(f"--charts {','.join(unknown)}: not in both runs (they have {', '.join(names)})", file=sys.stderr)
+            return 2
+        names = args.charts.split(",")
+    for name in names:
         ref, settings, omegas, F = _load(ref_stores[name])
         fast, fast_settings, _, _ = _load(fast_stores[name])
         if settings["fmu_sha256"] != sha:
@@ -148,7 +157,7 @@ def main() -> int:
                     for codes in c["seen"][i]:
                         got |= codes == c["fast"][:, i]
                     if s <= args.area_seeds or (diff & ~got).any():
-                        tasks.append(((name, i, s), item, [s, sorted(charts).index(name), i], args.eps))
+                        tasks.append(((name, i, s), item, [s, zlib.crc32(name.encode()), i], args.eps))
             if not tasks:
                 break
             for (name, i, _), codes in pool.imap_unordered(_column, tasks):

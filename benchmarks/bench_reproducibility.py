@@ -19,6 +19,10 @@ For each such column it also gives the unsafe area (Ω·F area of quasi-periodic
 ``ChartResult.unsafe_area``) of the whole chart with that column taken from each perturbed run: the
 spread the reference's own area has under rounding, beside the fast run's area.
 
+Exit status: 0 if every difference is reproduced, 1 if not (or if the sanity check fails), 2 for
+bad arguments (folders without chart stores, a reference run that is not the reference path,
+another FMU, other grids, an unknown ``--charts`` name).
+
 Sanity check: the first differing column of each chart is also re-run with ε = 0 and must equal
 the stored reference column bit for bit (else the comparison is not of like with like, and the
 script exits 1).
@@ -105,6 +109,10 @@ def main() -> int:
     ref_stores, fast_stores = _stores(args.reference), _stores(args.fast)
     charts = {}
     names = sorted(set(ref_stores) & set(fast_stores))
+    if not names:
+        print(f"no Lyapunov chart stores in both {args.reference} and {args.fast} (data/fig7_chart.zarr, "
+              "data/stores/*.zarr of a paper --full run)", file=sys.stderr)
+        return 2
     if args.charts:
         unknown = sorted(set(args.charts.split(",")) - set(names))
         if unknown:
@@ -215,7 +223,7 @@ def main() -> int:
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(text)
-    return 0
+    return 0 if all_ok else 1
 
 
 if __name__ == "__main__":

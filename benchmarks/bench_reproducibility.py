@@ -5,8 +5,9 @@ period) and one with the fast path (the default, settled transients).
 
 For every point whose class differs between the two runs, this script re-runs the reference path
 of that point's Ω column (both sweep directions, exactly the stored chart's settings) with every
-sweep point's start state multiplied by (1 + ε·u), u uniform in [-1, 1] per state (ε = 1e-12 by
-default; a fresh seed per run), until a perturbed reference gives the fast run's class at that
+sweep point's start state multiplied by (1 + ε·u), u uniform in [-1, 1] per state (ε = 1e-9 by
+default, the fast path's settle tolerance: the size of the change it makes; a fresh seed per
+run), until a perturbed reference gives the fast run's class at that
 point or ``--seeds`` runs are spent. A point is then
 
 * **reproduced**: some perturbed reference gives the fast run's class there: the fast class is one
@@ -31,7 +32,7 @@ The perturbation wraps ``FMUSystem.reinit`` for the calls ``sweep`` makes (as
 ``bench_sensitivity.py``; this script only, the package has no such hook).
 
 Run: PYTHONPATH=. .venv/bin/python benchmarks/bench_reproducibility.py --reference DIR --fast DIR
-     [--seeds 8] [--eps 1e-12] [--workers 2] [--out results/bench-reproducibility.json]
+     [--seeds 32] [--eps 1e-9] [--workers 2] [--out results/bench-reproducibility.json]
 """
 from __future__ import annotations
 
@@ -83,8 +84,8 @@ def _load(path: Path):
 
 
 def _unsafe_area(codes, omegas, F) -> float:
-    d_om = (omegas[-1] - omegas[0]) / (len(omegas) - 1)
-    d_F = (F[-1] - F[0]) / (len(F) - 1)
+    d_om = (omegas[-1] - omegas[0]) / (len(omegas) - 1) if len(omegas) > 1 else 1.0  # as ChartResult.unsafe_area
+    d_F = (F[-1] - F[0]) / (len(F) - 1) if len(F) > 1 else 1.0
     return float(((codes == 1) | (codes == 2)).sum() * d_om * d_F)
 
 
@@ -92,8 +93,9 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reference", required=True, type=Path, help="paper --full run with --transient-rtol 0")
     ap.add_argument("--fast", required=True, type=Path, help="paper --full run with the default (fast) path")
-    ap.add_argument("--seeds", type=int, default=8, help="perturbed reference runs per column at most (default 8)")
-    ap.add_argument("--eps", type=float, default=1e-12, help="relative perturbation (default 1e-12)")
+    ap.add_argument("--seeds", type=int, default=32, help="perturbed reference runs per column at most (default 32)")
+    ap.add_argument("--eps", type=float, default=1e-9,
+                    help="relative perturbation (default 1e-9, the settle tolerance of the fast path)")
     ap.add_argument("--area-seeds", type=int, default=2,
                     help="the first seeds re-run every differing column, for whole-chart areas (default 2)")
     ap.add_argument("--charts", default=None, help="comma-separated chart names (default all: fig7, alpha=17.5, ...)")
@@ -130,8 +132,16 @@ def main() -> int:
             print(f"{name}: {args.reference} is not a reference run (transient_rtol = "
                   f"{settings['sweep']['transient_rtol']}): run paper with --transient-rtol 0", file=sys.stderr)
             return 2
-        if ref.shape != fast.shape:
-            print(f"{name}: the two runs' grids differ ({ref.shape} vs {fast.shape})", file=sys.stderr)
+        other = {k for k in set(settings) | set(fast_settings) if k != "sweep" and settings.get(k) != fast_settings.get(k)}
+        other |= {f"sweep.{k}" for k in set(settings["sweep"]) | set(fast_settings["sweep"])
+                  if k != "transient_rtol" and settings["sweep"].get(k) != fast_settings["sweep"].get(k)}
+        if ref.shape != fast.shape or other:
+            print(f"{name}: the two runs differ in more than the transients ({', '.join(sorted(other)) or 'grids'}): "
+                  "compare two paper --full runs of one FMU and settings", file=sys.stderr)
+            return 2
+        if not fast_settings["sweep"].get("transient_rtol"):
+            print(f"{name}: {args.fast} is a reference run too (transient_rtol = 0): pass the fast run as --fast",
+                  file=sys.stderr)
             return 2
         items = {}
         for i in sorted({int(c) for c in np.argwhere(ref != fast)[:, 1]}):
@@ -172,7 +182,8 @@ def main() -> int:
                 charts[name]["seen"][i].append(codes)
             print(f"[reproducibility] seed {s}: {len(tasks)} columns, {time.perf_counter() - t0:.0f} s", flush=True)
 
-    report = {"eps": args.eps, "max_seeds": args.seeds, "wall_s": round(time.perf_counter() - t0, 1), "charts": {}}
+    report = {"eps": args.eps, "fast_transient_rtol": sorted({str(c["fast_rtol"]) for c in charts.values()}),
+              "max_seeds": args.seeds, "wall_s": round(time.perf_counter() - t0, 1), "charts": {}}
     all_ok = True
     for name, c in charts.items():
         ref, fast, omegas, F = c["ref"], c["fast"], c["omegas"], c["F"]

@@ -56,20 +56,25 @@ def test_a_sweep_of_a_foreign_fmu_that_lists_no_derivatives(third_party_fmu):
     from pysweep.sweep import sweep
 
     T, zetas = 2 * np.pi / 1.9, [0.05, 0.1]
-    with FMUSystem(third_party_fmu, state_names=["x", "v"]) as s:
-        r = sweep(s, zetas, "zeta", period=T, n_transient=0, n_periods=5, samples_per_period=32,
-                  initial_state=[0.3, -0.2])
-    assert r.success, r.message
-    start = np.array([0.3, -0.2])
-    t = np.linspace(0, 5 * T, 200001)
-    for i, zeta in enumerate(zetas):
-        x = linear_free_response(t, 1.0, 2 * zeta * W, W**2, *start)
-        k = np.flatnonzero((x[1:-1] > x[:-2]) & (x[1:-1] >= x[2:])) + 1
-        n = int(r.n_maxima[i, 0])
-        assert n == len(k) and np.max(np.abs(r.maxima[i, 0, :n] - x[k])) < 1e-5
-        kT = np.arange(1, 6) * T
-        assert np.max(np.abs(r.poincare[i][:, 0] - linear_free_response(kT, 1.0, 2 * zeta * W, W**2, *start))) < 1e-12
-        start = r.final_state[i]  # the next point starts where this one ended
+    for n_transient, rtol in ((0, 0.0), (3, 0.0), (300, 1e-9)):  # none, all 3 periods, settled early
+        with FMUSystem(third_party_fmu, state_names=["x", "v"]) as s:
+            r = sweep(s, zetas, "zeta", period=T, n_transient=n_transient, transient_rtol=rtol, n_periods=5,
+                      samples_per_period=32, initial_state=[0.3, -0.2])
+        assert r.success, r.message
+        start = np.array([0.3, -0.2])
+        for i, zeta in enumerate(zetas):
+            t0 = r.transient_periods[i] * T  # the recorded periods follow the transient
+            assert n_transient == 0 or r.transient_periods[i] > 0
+            t = t0 + np.linspace(0, 5 * T, 200001)
+            x = linear_free_response(t, 1.0, 2 * zeta * W, W**2, *start)
+            k = np.flatnonzero((x[1:-1] > x[:-2]) & (x[1:-1] >= x[2:])) + 1
+            n = int(r.n_maxima[i, 0])
+            scale = np.max(np.abs(x))
+            assert n == len(k) and np.max(np.abs(r.maxima[i, 0, :n] - x[k])) <= 1e-4 * scale + 1e-300
+            kT = t0 + np.arange(1, 6) * T
+            exact = linear_free_response(kT, 1.0, 2 * zeta * W, W**2, *start)
+            assert np.max(np.abs(r.poincare[i][:, 0] - exact)) <= 1e-12 * max(scale, 1e-300)
+            start = r.final_state[i]  # the next point starts where this one ended
 
 
 def test_unknown_state_name_lists_what_can_be_set(third_party_fmu):

@@ -511,6 +511,7 @@ def generate_source(problem, parameter: str, n_steps: int) -> tuple[str, np.ndar
 
 
 _SOURCES: dict = {}  # (structure key) -> (functions, source, S): this process's generated sources
+_SOURCES_MAX = 8  # sources of ~130 kB each; a caller that rebuilds its model functions evicts old ones
 
 
 def _generated_source(problem, parameter: str, n_steps: int) -> tuple[str, np.ndarray]:
@@ -519,12 +520,15 @@ def _generated_source(problem, parameter: str, n_steps: int) -> tuple[str, np.nd
     it costs ~0.1 s, a fifth of a coarse chart (the design search evaluates hundreds)."""
     fns = problem.functions
     key = (id(fns), problem.n_harmonics, problem.n_samples, problem.degree, problem.frequency, parameter, int(n_steps))
-    hit = _SOURCES.get(key)
+    hit = _SOURCES.pop(key, None)
     if hit is not None and hit[0] is fns:  # the same (immutable) object, not a new one at a reused id
+        _SOURCES[key] = hit  # most recently used last
         return hit[1], hit[2]
     source, S = generate_source(problem, parameter, n_steps)
     S.setflags(write=False)  # shared by every kernel object made from this source
     _SOURCES[key] = (fns, source, S)
+    while len(_SOURCES) > _SOURCES_MAX:
+        del _SOURCES[next(iter(_SOURCES))]  # the least recently used
     return source, S
 
 

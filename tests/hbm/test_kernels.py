@@ -187,7 +187,11 @@ def test_generated_source_is_reused_per_structure_not_per_parameter_values(nvai,
     assert calls == [("F", 12)] and k2.path == k1.path
     compiled_hbm(prob, "F", 16)  # another structure: generated anew
     compiled_hbm(HBMProblem(nvai, 2), "F", 12)
-    assert calls == [("F", 12), ("F", 16), ("F", 12)]
+    compiled_hbm(HBMProblem(nvai, 1, n_samples=9), "F", 12)
+    compiled_hbm(HBMProblem(nvai, 1, degree=5), "F", 12)
+    compiled_hbm(prob, "Omega", 12)  # another continuation parameter
+    assert calls == [("F", 12), ("F", 16), ("F", 12), ("F", 12), ("F", 12), ("Omega", 12)]
+    assert len(kmod._SOURCES) <= kmod._SOURCES_MAX
     X, P = _points(nvai, prob, B=8)
     P2 = P.copy()
     P2[:, nvai.parameter_index("krnl2")] *= 2.0  # other parameter values, the same cached kernels

@@ -7,3 +7,14 @@ def fmus():
     from pysweep.build import MODELS, build_fmu
 
     return {name: build_fmu(name).path for name in MODELS}
+
+
+@pytest.fixture(scope="module")
+def nvai(fmus):
+    """An ``FMUSystem`` of the shipped nondimensional model, one per test module (tests/hbm has its
+    own ``nvai``: the model functions)."""
+    from pysweep.system import FMUSystem
+
+    s = FMUSystem(fmus["nondimensional"])
+    yield s
+    s.close()

@@ -93,13 +93,6 @@ def test_settle_time_of_a_linear_oscillator_matches_the_analytic_decay(fmus):
             settle(s, 20, 2 * math.pi / omega, rtol=0)
 
 
-@pytest.fixture(scope="module")
-def nvai(fmus):
-    s = FMUSystem(fmus["nondimensional"])
-    yield s
-    s.close()
-
-
 def test_a_decay_to_rest_settles_against_the_start_state_scale(fmus):
     omega, rtol = 1.5, 1e-9
     exact = _linear_strobe(300, 0.0, omega)  # F = 0: x(0) = 1 decays to rest like e^{-0.1 t}

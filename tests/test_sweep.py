@@ -16,13 +16,6 @@ OMEGA = 1.6903
 FAST = dict(n_transient=100, n_periods=20)
 
 
-@pytest.fixture(scope="module")
-def nvai(fmus):
-    s = FMUSystem(fmus["nondimensional"])
-    yield s
-    s.close()
-
-
 def test_split_sweep_equals_single_run(nvai):
     F = np.linspace(150, 300, 16)  # crosses the first jump and into quasi-periodic motion
     one = sweep(nvai, F, omega=OMEGA, **FAST)

@@ -150,11 +150,11 @@ def settle(system, n_max: int, period: float, *, rtol: float = DEFAULT_TRANSIENT
     Why: a sweep point on a stable periodic orbit typically settles within 30-100 of the 300
     transient periods of the paper; the rest of its transient changes its state by less than rtol
     (1e-9, far below every threshold the sweep applies: the period test's 1e-3, shooting's 1e-7).
-    What changes is the state handed to the next point: by about 1e-11 (relative) where the point
-    settled, at the tolerance level where it did not. A point whose outcome depends on that (a
-    coexisting attractor reached through transient chaos) may end on the other attractor, as it does
-    under a 1e-12 change of its start state with every transient period run
-    (``benchmarks/bench_sensitivity.py``).
+    What changes is the state handed to the next point: by up to about rtol (relative) where the
+    point settled, at the integration tolerance's level where it did not. A point whose outcome
+    depends on that (a coexisting attractor reached through transient chaos) may end on the other
+    attractor, as it does under a 1e-9 change of its start state with every transient period run
+    (``benchmarks/bench_reproducibility.py``; ``bench_sensitivity.py`` for 1e-12).
     """
     n_max = int(n_max)
     if not check_transient_rtol(rtol) > 0:

@@ -56,23 +56,38 @@ with ``configure`` at every ``sync_parameters``, and its state when no start sta
 
     def __init__(self, system: FMUSystem, n_twins: int | None = None):
         self.system = system
-        self.base = system.clone()
-        self.twins = [system.clone() for _ in range(n_twins or system.n_states)]
+        self.n_twins = n_twins or system.n_states
+        # made on first use: a sweep whose points all have Floquet spectra needs no clones, and an
+        # FMU instantiation costs ~1 ms (most columns of a mostly periodic chart)
+        self._runs: list | None = None
+
+    def _clones(self) -> list:
+        if self._runs is None:
+            self._runs = [self.system.clone() for _ in range(self.n_twins + 1)]
+        return self._runs
+
+    @property
+    def base(self) -> FMUSystem:
+        return self._clones()[0]
+
+    @property
+    def twins(self) -> list:
+        return self._clones()[1:]
 
     def sync_parameters(self):
-        for s in (self.base, *self.twins):
+        for s in self._clones():
             s.configure(self.system.parameters, self.system.start_values)
 
     @property
     def n_steps(self):
-        return self.base.n_steps + sum(s.n_steps for s in self.twins)
+        return sum(s.n_steps for s in self._runs or ())
 
     @property
     def n_reinits(self):
-        return self.base.n_reinits + sum(s.n_reinits for s in self.twins)
+        return sum(s.n_reinits for s in self._runs or ())
 
     def close(self):
-        for s in (self.base, *self.twins):
+        for s in self._runs or ():
             s.close()
 
 

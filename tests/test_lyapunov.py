@@ -128,6 +128,26 @@ def test_classify_rule_and_bad_input(fmus):
     s.close()
 
 
+def test_twin_runs_instantiate_their_clones_on_first_use_only(fmus):
+    """A sweep makes a TwinRuns whether or not a point needs twin runs (most points of a chart have
+    Floquet spectra): the clones are made when first used, then kept; the spectrum is the same as
+    with clones made at once."""
+    s = FMUSystem(fmus["linear"])
+    tw = TwinRuns(s, n_twins=2)
+    assert tw._runs is None and tw.n_steps == 0 and tw.n_reinits == 0
+    tw.close()  # nothing to close yet
+    a = lyapunov_spectrum(tw, n_periods=20, n_transient=5)
+    runs = tw._runs
+    assert len(runs) == 3 and tw.base is runs[0] and tw.twins == runs[1:] and tw.n_steps > 0
+    b = lyapunov_spectrum(tw, n_periods=20, n_transient=5)
+    assert tw._runs is runs  # kept
+    c = lyapunov_spectrum(s, n_periods=20, n_transient=5, n_exponents=2)
+    np.testing.assert_array_equal(a.exponents, b.exponents)
+    np.testing.assert_array_equal(a.exponents, c.exponents)
+    tw.close()
+    s.close()
+
+
 def test_leading_exponents_equal_the_full_spectrum_head(fmus):
     """n_exponents=k gives the k leading exponents of the full spectrum (same twins' algebra on a
     k-column QR), at about (k+1)/(N+1) of the cost."""

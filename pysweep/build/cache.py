@@ -7,6 +7,7 @@ can be shared and deleted freely.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import tempfile
@@ -37,7 +38,13 @@ def kernel_cache_dir() -> Path:
 
 
 def default_cache_dir() -> Path:
-    env = os.environ.get(CACHE_ENV)
+    # asked for before every compiled record/twin loop call: platformdirs costs ~0.1 ms a call, so
+    # the answer is kept per value of the environment variables it depends on
+    return _cache_dir_for(os.environ.get(CACHE_ENV), os.environ.get("XDG_CACHE_HOME"), os.environ.get("HOME"))
+
+
+@functools.lru_cache(maxsize=8)
+def _cache_dir_for(env: str | None, xdg_cache_home: str | None, home: str | None) -> Path:
     if env:
         return Path(env).expanduser()
     return Path(platformdirs.user_cache_dir("pysweep", appauthor=False)) / "fmus"

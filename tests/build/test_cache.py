@@ -17,6 +17,26 @@ def test_default_is_the_user_cache_not_the_install(monkeypatch, tmp_path):
     assert cache.default_cache_dir() == tmp_path / "mine"
 
 
+def test_the_remembered_default_follows_the_environment(monkeypatch, tmp_path):
+    """default_cache_dir is kept per environment (it is asked for before every compiled loop call):
+    a changed HOME, XDG_CACHE_HOME or PYSWEEP_CACHE_DIR gives the new directory at once, and going
+    back gives the old one."""
+    monkeypatch.delenv(cache.CACHE_ENV, raising=False)
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+    monkeypatch.setenv("HOME", str(tmp_path / "h1"))
+    assert cache.default_cache_dir() == tmp_path / "h1" / ".cache" / "pysweep" / "fmus"
+    monkeypatch.setenv("HOME", str(tmp_path / "h2"))
+    assert cache.default_cache_dir() == tmp_path / "h2" / ".cache" / "pysweep" / "fmus"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "x"))
+    assert cache.default_cache_dir() == tmp_path / "x" / "pysweep" / "fmus"
+    monkeypatch.setenv(cache.CACHE_ENV, "~/mine")
+    assert cache.default_cache_dir() == tmp_path / "h2" / "mine"
+    monkeypatch.delenv(cache.CACHE_ENV)
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "h1"))
+    assert cache.default_cache_dir() == tmp_path / "h1" / ".cache" / "pysweep" / "fmus"
+
+
 @pytest.mark.skipif(os.geteuid() == 0, reason="root can write into read-only directories")
 def test_unwritable_cache_is_a_clear_error(tmp_path):
     ro = tmp_path / "ro"

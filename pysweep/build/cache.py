@@ -38,7 +38,7 @@ def kernel_cache_dir() -> Path:
 
 
 def default_cache_dir() -> Path:
-    # asked for before every compiled record/twin loop call: platformdirs costs ~0.1 ms a call, so
+    # asked for before every compiled record/twin loop call: platformdirs costs ~15 us a call, so
     # the answer is kept per value of the environment variables it depends on
     return _cache_dir_for(os.environ.get(CACHE_ENV), os.environ.get("XDG_CACHE_HOME"), os.environ.get("HOME"))
 

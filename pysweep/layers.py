@@ -25,7 +25,7 @@ LAYERS: tuple = (
      ("pysweep.fmi",)),
     ("results", "result types, one status convention, units and names", ("pysweep.metadata", "pysweep.results")),
     ("equations", "the model's equations as functions (generated, or an FMU's ME)",
-     ("pysweep.modelfunctions", "pysweep.fmufunctions")),
+     ("pysweep.modelfunctions", "pysweep.fmufunctions", "pysweep.composedfunctions")),
     ("runner", "work items on local processes or Dask, the column store", ("pysweep.execution",)),
     ("timedomain", "sweeps, sampling, periodicity, Lyapunov spectra",
      ("pysweep.timedomain", "pysweep.system", "pysweep.sampling", "pysweep.periodic", "pysweep.lyapunov",

@@ -5,7 +5,8 @@
 - grids ``start:stop:count`` (or ``v1,v2,...``) under the name of the swept variable (``--F``,
   ``--Omega``), single values through ``--set NAME=VALUE``; every number finite;
 - ``--interface co-simulation|model-exchange`` and ``--states NAME,...`` on the time-domain
-  commands, passed to the API only when given;
+  commands, passed to the API only when given; ``--ssp FILE`` there (and on ``frf``,
+  ``stability``, ``exposure``) instead of one FMU: a system of component FMUs;
 - ``--json`` (strict JSON: NaN/inf become null), ``--no-progress``; the CLI adds ``--quiet``,
   ``--verbose`` and ``--debug`` to every command (``pysweep.cli.make_parser``).
 """
@@ -232,8 +233,17 @@ def add_transient_rtol_argument(parser: argparse.ArgumentParser) -> None:
                         + ("--n-transient period)" if has_n_transient else "transient period in full)"))
 
 
+def add_ssp_argument(parser: argparse.ArgumentParser) -> None:
+    """--ssp: the system is an SSP of component FMUs (``pysweep compose``) instead of one FMU."""
+    parser.add_argument("--ssp", default=None, metavar="FILE.ssp",
+                        help="a system of connected component FMUs (an SSP file, e.g. from pysweep compose) instead "
+                        "of one FMU: the components' Model Exchange interfaces integrated as one ODE; parameters as "
+                        "Component.name or name alone where unambiguous")
+
+
 def add_fmi_arguments(parser: argparse.ArgumentParser) -> None:
-    """--interface, --states, --tolerance: how a time-domain command steps the FMU."""
+    """--interface, --states, --tolerance (and --ssp): how a time-domain command steps the FMU."""
+    add_ssp_argument(parser)
     parser.add_argument("--interface", choices=tuple(INTERFACES), default=None,
                         help="FMI interface that is stepped (default: co-simulation for pysweep FMUs, model exchange "
                         "with pysweep's integrator for others; the choice is stated in the result)")
@@ -348,8 +358,31 @@ def check_mo(path) -> Path:
     return p
 
 
+def check_ssp(path) -> Path:
+    """Refuse (InputError) an --ssp that pysweep cannot run, before any computation: missing, not an
+    SSP 1.0 file, or a system that breaks a rule (a missing FMU, unit-mismatched ports, an
+    unconnected input, an algebraic loop, ...; ``pysweep.fmi.ssp.check_system``)."""
+    p = Path(path)
+    if not p.is_file() or p.suffix.lower() != ".ssp":
+        what = "does not exist" if not p.exists() else "is not a file" if not p.is_file() else "does not end in .ssp"
+        raise InputError(f"--ssp {str(p)!r} {what}", value=str(p), rule="--ssp names an .ssp file",
+                         fix="write one with pysweep compose --out FILE.ssp")
+    from pysweep.fmi.composed import SSPFile
+
+    SSPFile.open(p)  # read and checked: the system's first broken rule, in one line
+    return p
+
+
 def fmu_path(args) -> Path:
-    """The FMU of a command: --fmu (checked) or the --model/--mo build (cached)."""
+    """The model file of a command: --ssp (checked), --fmu (checked) or the --model/--mo build
+    (cached)."""
+    if getattr(args, "ssp", None):
+        given = [f for f in ("fmu", "mo") if getattr(args, f, None)]
+        if given:
+            raise InputError(f"--ssp and --{given[0]} both name the system", value=args.ssp,
+                             rule="the system is one FMU (--fmu, --model/--mo) or one SSP (--ssp)",
+                             fix=f"drop --{given[0]} or --ssp")
+        return check_ssp(args.ssp)
     if getattr(args, "fmu", None):
         path = check_fmu(args.fmu)
     else:
@@ -361,6 +394,16 @@ def fmu_path(args) -> Path:
         path = Path(built.path)
         log.info("FMU of %s: %s (%s)", built.model, path, "reused" if built.reused else "built")
     return path
+
+
+def open_the_system(args, **keywords):
+    """The system of a time-domain command: the FMU of --fmu/--model/--mo (``FMUSystem``) or the
+    composed system of --ssp (``pysweep.fmi.composed``), with --set, --tolerance and the FMI
+    keywords the user gave (``pysweep.system.open_system``)."""
+    from pysweep.system import open_system
+
+    return open_system(fmu_path(args), parameters=parse_assignments(getattr(args, "set", None)),
+                       tolerance=getattr(args, "tolerance", 1e-8), **fmi_keywords(args, open_system), **keywords)
 
 
 def _accepts(fn, name: str) -> bool:

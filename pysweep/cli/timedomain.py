@@ -17,12 +17,11 @@ from pysweep.cli.common import (
     add_transient_rtol_argument,
     check_outputs,
     emit,
-    fmi_keywords,
     fmt,
-    fmu_path,
     interval,
     nonnegative_float,
     nonnegative_int,
+    open_the_system,
     parse_assignments,
     parse_grid,
     positive_float,
@@ -145,11 +144,8 @@ def _swept(args, *, required: bool):
     return name, parse_grid(text, label, positive=name in FREQUENCY_NAMES)
 
 
-def _open_system(args, path):
-    from pysweep.system import FMUSystem
-
-    system = FMUSystem(path, parameters=parse_assignments(args.set), tolerance=args.tolerance,
-                       **fmi_keywords(args, FMUSystem))
+def _open_system(args):
+    system = open_the_system(args)  # the FMU, or the composed system of --ssp
     if system.omega_name is None:  # declared by the FMU, or --forcing-frequency; else the usual names
         system.omega_name = fallback_frequency(system.parameter_names)
     return system
@@ -176,7 +172,7 @@ def _figure_title(args, system, what: str, omega, swept: str | None = None) -> s
     forcing += [f"Ω = {fmt(omega)}"] if omega is not None else []
     sets = ", ".join(f"{k} = {fmt(v)}" for k, v in parse_assignments(args.set).items()
                      if k not in ("F", "Omega", swept))
-    return (f"{system.model_description.modelName}: {what}" + "".join(f", {f}" for f in forcing)
+    return (f"{system.info.model_name}: {what}" + "".join(f", {f}" for f in forcing)
             + (f" ({sets})" if sets else ""))
 
 
@@ -186,7 +182,7 @@ def _prepare(args, *, required_grid: bool):
     parse_assignments(args.set)
     parameter, values = _swept(args, required=required_grid)
     _check_size(args, values, n_states=1)  # before the FMU: a lower bound
-    system = _open_system(args, fmu_path(args))
+    system = _open_system(args)
     if parameter is not None and parameter not in system.parameter_names:
         raise UnknownNameError(parameter, "parameter", list(system.parameter_names))
     omega = _omega(system, parameter)

@@ -63,3 +63,55 @@ class MEDerivatives:
         inst, self._inst = getattr(self, "_inst", None), None
         if inst is not None:
             inst.free()
+
+
+class ComposedDerivatives:
+    """ComposedDerivatives(composition, name="hbm"): the right-hand side of a composed system
+    (``pysweep.fmi.composition``) at given points, for the equations layer
+    (``pysweep.composedfunctions``): one Model Exchange instance per component,
+    ``initialize(i, vr, values)`` re-initialises component i with its values (from a reset, a
+    re-instantiation if the reset fails, unless fresh), ``at(t, x)`` is dx/dt of the whole system
+    (every unit's states, the copy schedule, every unit's derivatives)."""
+
+    def __init__(self, composition, name: str = "hbm"):
+        from pysweep.fmi.composition import CopySchedule
+
+        self.composition, self.name = composition, name
+        self.schedule = CopySchedule(composition)
+        self.n_states = composition.n_states
+        self.offsets = [u.offset for u in composition.units]
+        self._x = np.zeros(self.n_states)
+        self._dx = np.zeros(self.n_states)
+        self.instances = [None] * len(composition.units)
+        self.fresh = [True] * len(composition.units)
+        for i in range(len(composition.units)):
+            self._open(i)
+
+    def _open(self, i: int) -> None:
+        unit = self.composition.units[i]
+        if self.instances[i] is not None:
+            self.instances[i].free()
+        self.instances[i] = open_instance(unit.file, "model-exchange", f"{self.name}_{unit.name}")
+        self.fresh[i] = True
+
+    def initialize(self, i: int, vr: np.ndarray, values: np.ndarray) -> None:
+        if not self.fresh[i]:
+            try:
+                self.instances[i].reset()
+            except FMICallError:
+                self._open(i)
+        self.fresh[i] = False
+        self.instances[i].initialize(None, 0.0, vr.ctypes.data, values.ctypes.data, len(vr))
+
+    def at(self, t: float, x) -> np.ndarray:
+        from pysweep.fmi.composition import units_rhs
+
+        self._x[:] = x
+        units_rhs(self.instances, self.offsets, self.schedule, float(t), self._x, self._dx)
+        return self._dx.copy()
+
+    def close(self) -> None:
+        insts, self.instances = getattr(self, "instances", []), []
+        for inst in insts:
+            if inst is not None:
+                inst.free()

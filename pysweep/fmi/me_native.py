@@ -25,14 +25,16 @@ DOP853 interpolant (3 more stages) is in the C source for event location in C to
 (``pysweep_me_dense``, tested against scipy's ``Dop853DenseOutput``; today's event path,
 ``pysweep.fmi.me_events``, uses scipy's).
 
-``pysweep_me_points`` evaluates the right-hand side and its Jacobian at many points with the
-re-initialisations between parameter vectors (``pysweep.fmi.me_batch``, for the harmonic balance
-on FMUs).
+``pysweep_me_points`` (one FMU) and ``pysweep_me_points_units`` (several) evaluate the right-hand
+side and its Jacobian at many points with the re-initialisations between parameter vectors
+(``pysweep.fmi.me_batch``, for the harmonic balance on FMUs and on composed systems).
 
 The loop works on a list of FMU *units* (``pysweep_me_unit``: function pointers, component and a
-slice of one state vector), evaluated together by ``model_rhs``: one FMU today; several FMUs with
-an output→input copy schedule between setting the states and reading the derivatives is the seam
-for composed systems (see ``model_rhs`` in the C source).
+slice of one state vector), evaluated together by ``model_rhs``: every unit's time and states are
+set, then a composed system's *copy schedule* runs (``pysweep_me_copy``: GetReal of one unit's
+outputs, SetReal of another's inputs through the SSP connections' linear transformations, in the
+order of the feedthrough graph, made by ``pysweep.fmi.composition``), then every unit's
+derivatives are read. One FMU has an empty schedule.
 
 Without a C compiler, or with ``PYSWEEP_NO_NATIVE`` set, ``native_me_available()`` is False and
 the reference path runs.
@@ -80,23 +82,51 @@ typedef int (*set_states_fn)(void *, const double *, size_t);
 typedef int (*get_derivatives_fn)(void *, double *, size_t);
 typedef int (*completed2_fn)(void *, int, int *, int *);
 typedef int (*completed3_fn)(void *, _Bool, _Bool *, _Bool *);
+typedef int (*get_real2_fn)(void *, const unsigned int *, size_t, double *);
+typedef int (*get_float3_fn)(void *, const unsigned int *, size_t, double *, size_t);
+typedef int (*set_real2_fn)(void *, const unsigned int *, size_t, const double *);
+typedef int (*set_float3_fn)(void *, const unsigned int *, size_t, const double *, size_t);
 
-/* One FMU instance of the loop: its functions, its component, its slice of the state vector. */
+/* One FMU instance of the loop: its functions, its component, its slice of the state vector;
+ * get_real / set_real (fmi2GetReal / fmi2SetReal, fmi3GetFloat64 / fmi3SetFloat64) serve the copy
+ * schedule of a composed system. */
 typedef struct {
     void *set_time, *set_states, *get_derivatives, *completed_step;
     void *component;
     int fmi3;
     size_t offset, n;
+    void *get_real, *set_real;
 } pysweep_me_unit;
 
-/* What the loop integrates: the units, in evaluation order, and the length of the state vector. */
+/* One entry of a composed system's copy schedule (kind): read n outputs of a unit into the slots of
+ * the buffer (COPY_READ), take outputs that are states of their unit from the state vector
+ * (COPY_STATES: x[state[i]], the value GetReal would return), or write the inputs of a unit from the
+ * slots (COPY_WRITE), each value as factor * buffer[slot] + offset (SSP's linear transformation);
+ * values: n doubles of scratch. */
+typedef struct {
+    int kind;
+    size_t unit, n;
+    const unsigned int *vr;
+    const size_t *slot, *state;
+    const double *factor, *offset;
+    double *values;
+} pysweep_me_copy;
+
+enum { COPY_READ, COPY_WRITE, COPY_STATES };
+
+/* What the loop integrates: the units, the length of the state vector and the copy schedule (the
+ * outputs that feed inputs, in feedthrough order; none for one FMU) with its buffer. */
 typedef struct {
     const pysweep_me_unit *units;
     size_t n_units, n;
+    const pysweep_me_copy *copies;
+    size_t n_copies;
+    double *buffer;
 } pysweep_me_model;
 
 enum { ME_OK, ME_FMI, ME_TOO_SMALL, ME_H_MIN, ME_MAX_STEPS, ME_NONFINITE, ME_EVENT };
 enum { CALL_SET_TIME, CALL_SET_STATES, CALL_GET_DERIVATIVES, CALL_COMPLETED };
+enum { CALL_GET_OUTPUTS = 13, CALL_SET_INPUTS = 14 };
 
 /* The run's settings, the step-size memory (h; 0 = none) and the counters (in), and on failure the
  * reason, the FMI status, the call and unit, the time and the step size (out). */
@@ -116,9 +146,34 @@ static int fmi_failed(pysweep_me_control *ctl, int status, int call, size_t unit
     return -1;
 }
 
-/* dx = f(t, x) of all units. Composed systems: between setting every unit's time and states and
- * reading the derivatives, the output->input copy schedule (GetReal of one unit's outputs, SetReal
- * of another's inputs, in feedthrough order) goes here; with one unit there is nothing to copy. */
+/* The copy schedule of a composed system (pysweep.fmi.composition): outputs read and inputs
+ * written in feedthrough order, after every unit has its time and states. */
+static int copy_schedule(const pysweep_me_model *m, pysweep_me_control *ctl, double t, const double *x)
+{
+    size_t k, i;
+    int st;
+    for (k = 0; k < m->n_copies; k++) {
+        const pysweep_me_copy *c = m->copies + k;
+        const pysweep_me_unit *p = m->units + c->unit;
+        if (c->kind == COPY_STATES) {
+            for (i = 0; i < c->n; i++) m->buffer[c->slot[i]] = x[c->state[i]];
+        } else if (c->kind == COPY_READ) {
+            st = p->fmi3 ? ((get_float3_fn)p->get_real)(p->component, c->vr, c->n, c->values, c->n)
+                         : ((get_real2_fn)p->get_real)(p->component, c->vr, c->n, c->values);
+            if (st > 1) return fmi_failed(ctl, st, CALL_GET_OUTPUTS, c->unit, t);
+            for (i = 0; i < c->n; i++) m->buffer[c->slot[i]] = c->values[i];
+        } else {
+            for (i = 0; i < c->n; i++) c->values[i] = c->factor[i] * m->buffer[c->slot[i]] + c->offset[i];
+            st = p->fmi3 ? ((set_float3_fn)p->set_real)(p->component, c->vr, c->n, c->values, c->n)
+                         : ((set_real2_fn)p->set_real)(p->component, c->vr, c->n, c->values);
+            if (st > 1) return fmi_failed(ctl, st, CALL_SET_INPUTS, c->unit, t);
+        }
+    }
+    return 0;
+}
+
+/* dx = f(t, x) of all units: every unit's time and states, the copy schedule (none with one
+ * unit), then every unit's derivatives. */
 static int model_rhs(const pysweep_me_model *m, pysweep_me_control *ctl, double t, const double *x, double *dx)
 {
     size_t u;
@@ -130,6 +185,7 @@ static int model_rhs(const pysweep_me_model *m, pysweep_me_control *ctl, double 
         st = ((set_states_fn)p->set_states)(p->component, x + p->offset, p->n);
         if (st > 1) return fmi_failed(ctl, st, CALL_SET_STATES, u, t);
     }
+    if (m->n_copies && copy_schedule(m, ctl, t, x)) return -1;
     for (u = 0; u < m->n_units; u++) {
         const pysweep_me_unit *p = m->units + u;
         st = ((get_derivatives_fn)p->get_derivatives)(p->component, dx + p->offset, p->n);
@@ -412,8 +468,6 @@ typedef int (*dd3_fn)(void *, const unsigned int *, size_t, const unsigned int *
                       double *, size_t);
 typedef int (*comp_fn)(void *);
 typedef int (*setup2_fn)(void *, int, double, double, int, double);
-typedef int (*set_real2_fn)(void *, const unsigned int *, size_t, const double *);
-typedef int (*set_float3_fn)(void *, const unsigned int *, size_t, const double *, size_t);
 typedef int (*enter_init3_fn)(void *, _Bool, double, double, _Bool, double);
 typedef struct { int needed, terminate, nominals_changed, values_changed, next_defined; double next_time; } event_info2;
 typedef int (*new_discrete2_fn)(void *, event_info2 *);
@@ -425,21 +479,22 @@ typedef int (*update_discrete3_fn)(void *, _Bool *, _Bool *, _Bool *, _Bool *, _
  * EnterContinuousTimeMode): reset unless fresh, the values set before initialisation at t = 0 without a
  * tolerance, the event iteration, continuous-time mode. Returns 0, or -1 with ctl->call 5 + the index of
  * the failing call (status), or 12 when the FMU announces a time event or asks to terminate. */
-static int reinitialize(const pysweep_me_unit *u, pysweep_me_control *ctl, void *const *fn, int fresh,
+static int reinitialize(const pysweep_me_model *m, size_t unit, pysweep_me_control *ctl, void *const *fn, int fresh,
                         const unsigned int *vr, const double *values, size_t n_vr)
 {
+    const pysweep_me_unit *u = m->units + unit;
     void *c = u->component;
     int st, i;
-    if (!fresh && (st = ((comp_fn)fn[0])(c)) > 1) return fmi_failed(ctl, st, 5, 0, 0.0);
+    if (!fresh && (st = ((comp_fn)fn[0])(c)) > 1) return fmi_failed(ctl, st, 5, unit, 0.0);
     if (u->fmi3) {
-        if (n_vr && (st = ((set_float3_fn)fn[2])(c, vr, n_vr, values, n_vr)) > 1) return fmi_failed(ctl, st, 7, 0, 0.0);
-        if ((st = ((enter_init3_fn)fn[3])(c, 0, 0.0, 0.0, 0, 0.0)) > 1) return fmi_failed(ctl, st, 8, 0, 0.0);
+        if (n_vr && (st = ((set_float3_fn)fn[2])(c, vr, n_vr, values, n_vr)) > 1) return fmi_failed(ctl, st, 7, unit, 0.0);
+        if ((st = ((enter_init3_fn)fn[3])(c, 0, 0.0, 0.0, 0, 0.0)) > 1) return fmi_failed(ctl, st, 8, unit, 0.0);
     } else {
-        if ((st = ((setup2_fn)fn[1])(c, 0, 0.0, 0.0, 0, 0.0)) > 1) return fmi_failed(ctl, st, 6, 0, 0.0);
-        if (n_vr && (st = ((set_real2_fn)fn[2])(c, vr, n_vr, values)) > 1) return fmi_failed(ctl, st, 7, 0, 0.0);
-        if ((st = ((comp_fn)fn[3])(c)) > 1) return fmi_failed(ctl, st, 8, 0, 0.0);
+        if ((st = ((setup2_fn)fn[1])(c, 0, 0.0, 0.0, 0, 0.0)) > 1) return fmi_failed(ctl, st, 6, unit, 0.0);
+        if (n_vr && (st = ((set_real2_fn)fn[2])(c, vr, n_vr, values)) > 1) return fmi_failed(ctl, st, 7, unit, 0.0);
+        if ((st = ((comp_fn)fn[3])(c)) > 1) return fmi_failed(ctl, st, 8, unit, 0.0);
     }
-    if ((st = ((comp_fn)fn[4])(c)) > 1) return fmi_failed(ctl, st, 9, 0, 0.0);
+    if ((st = ((comp_fn)fn[4])(c)) > 1) return fmi_failed(ctl, st, 9, unit, 0.0);
     for (i = 0; i < 1000; i++) {
         int needed, stop;
         if (u->fmi3) {
@@ -454,30 +509,33 @@ static int reinitialize(const pysweep_me_unit *u, pysweep_me_control *ctl, void 
             needed = info.needed;
             stop = info.terminate || info.next_defined;
         }
-        if (st > 1) return fmi_failed(ctl, st, 10, 0, 0.0);
-        if (stop) return fmi_failed(ctl, 3, 12, 0, 0.0);
+        if (st > 1) return fmi_failed(ctl, st, 10, unit, 0.0);
+        if (stop) return fmi_failed(ctl, 3, 12, unit, 0.0);
         if (!needed) break;
     }
-    if (i == 1000) return fmi_failed(ctl, 3, 12, 0, 0.0);
-    if ((st = ((comp_fn)fn[6])(c)) > 1) return fmi_failed(ctl, st, 11, 0, 0.0);
+    if (i == 1000) return fmi_failed(ctl, 3, 12, unit, 0.0);
+    if ((st = ((comp_fn)fn[6])(c)) > 1) return fmi_failed(ctl, st, 11, unit, 0.0);
     return 0;
 }
 
-/* The right-hand side of one unit at n_points points (t[k], x + k n) into f + k n, the parameters of point k
- * being values + k n_vr (value references vr), and for jac 1 or 2 its Jacobian (row-major, J + k n n):
- * jac 1 by the FMU's directional derivatives (dd; the derivatives' value references unknowns, the states'
- * knowns; column j = d f / d x_j after f at the point), jac 2 by central differences of relative step
- * fd_step, h_j = fd_step max(1, |x_j|) (FMUModelFunctions._jac_point's arithmetic). The instance is
- * re-initialised (reinitialize) at every point whose values differ from the point before, and at the first
- * unless same_first (it holds them already). work: 3 n doubles. On failure returns -1 with *done the
- * points completed (ctl->call: 0-2 the derivatives, 4 GetDirectionalDerivative, 5-12 reinitialize). */
-int pysweep_me_points(const pysweep_me_model *m, pysweep_me_control *ctl, void *const *init_fn, int fresh,
-                      int same_first, const unsigned int *vr, size_t n_vr, const double *values, size_t n_points,
-                      const double *t, const double *x, double *f, double *J, int jac, void *dd,
-                      const unsigned int *unknowns, const unsigned int *knowns, double fd_step, double *work,
-                      size_t *done)
+/* The right-hand side at n_points points (t[k], x + k n) into f + k n, the parameters of point k being
+ * values + k n_vr (value references vr; unit u owns n_vr_unit[u] of them, one after another), and for
+ * jac 1 or 2 its Jacobian (row-major, J + k n n): jac 1 by the FMU's directional derivatives (one unit
+ * only; dd; the derivatives' value references unknowns, the states' knowns; column j = d f / d x_j after
+ * f at the point), jac 2 by central differences of relative step fd_step, h_j = fd_step max(1, |x_j|)
+ * (FMUModelFunctions._jac_point's arithmetic), through the copy schedule for a composed system. Unit u
+ * (its 7 initialisation functions init_fn + 7 u) is re-initialised (reinitialize) at every point whose
+ * values of that unit differ from the point before, and at the first unless same_first (it holds them
+ * already); fresh[u]: instantiated and not yet initialised (cleared here). work: 3 n doubles. On failure
+ * returns -1 with *done the points completed (ctl->call: 0-2 the derivatives, 4 GetDirectionalDerivative,
+ * 5-12 reinitialize, 13-14 the copy schedule; ctl->unit the unit). */
+int pysweep_me_points_units(const pysweep_me_model *m, pysweep_me_control *ctl, void *const *init_fn, int *fresh,
+                            int same_first, const unsigned int *vr, const size_t *n_vr_unit, size_t n_vr,
+                            const double *values, size_t n_points, const double *t, const double *x, double *f,
+                            double *J, int jac, void *dd, const unsigned int *unknowns, const unsigned int *knowns,
+                            double fd_step, double *work, size_t *done)
 {
-    size_t n = m->n, k, i, j;
+    size_t n = m->n, k, i, j, v, off;
     const pysweep_me_unit *u = m->units;
     double *xp = work, *fp = work + n, *fm = work + 2 * n, one = 1.0;
     int st;
@@ -487,10 +545,13 @@ int pysweep_me_points(const pysweep_me_model *m, pysweep_me_control *ctl, void *
         const double *xk = x + k * n, *pk = values + k * n_vr;
         double *Jk = J + k * n * n;
         *done = k;
-        if (k ? memcmp(pk, pk - n_vr, n_vr * sizeof(double)) != 0 : !same_first) {
-            if (reinitialize(u, ctl, init_fn, fresh, vr, pk, n_vr)) return -1;
-            fresh = 0;
-            ctl->n_steps++;
+        for (v = 0, off = 0; v < m->n_units; off += n_vr_unit[v], v++) {
+            const double *q = pk + off;
+            if (k ? memcmp(q, q - n_vr, n_vr_unit[v] * sizeof(double)) != 0 : !same_first) {
+                if (reinitialize(m, v, ctl, init_fn + 7 * v, fresh[v], vr + off, q, n_vr_unit[v])) return -1;
+                fresh[v] = 0;
+                ctl->n_steps++;
+            }
         }
         if (model_rhs(m, ctl, t[k], xk, f + k * n)) return -1;
         if (jac == 1) {
@@ -516,6 +577,17 @@ int pysweep_me_points(const pysweep_me_model *m, pysweep_me_control *ctl, void *
     return 0;
 }
 
+/* pysweep_me_points_units for one unit (its values n_vr, fresh the flag itself). */
+int pysweep_me_points(const pysweep_me_model *m, pysweep_me_control *ctl, void *const *init_fn, int fresh,
+                      int same_first, const unsigned int *vr, size_t n_vr, const double *values, size_t n_points,
+                      const double *t, const double *x, double *f, double *J, int jac, void *dd,
+                      const unsigned int *unknowns, const unsigned int *knowns, double fd_step, double *work,
+                      size_t *done)
+{
+    return pysweep_me_points_units(m, ctl, init_fn, &fresh, same_first, vr, &n_vr, n_vr, values, n_points, t, x, f,
+                                   J, jac, dd, unknowns, knowns, fd_step, work, done);
+}
+
 /* One step of size h from (t, y) with f = f(t, y) in K[0], for tests of the dense output:
  * y_new and the stages in K. */
 int pysweep_me_step(const pysweep_me_model *m, pysweep_me_control *ctl, double t, const double *y, double h,
@@ -531,7 +603,7 @@ WORK_ROWS = DOP853.n_stages + 1 + len(DOP853.C_EXTRA) + 6
 ME_OK, ME_FMI, ME_TOO_SMALL, ME_H_MIN, ME_MAX_STEPS, ME_NONFINITE, ME_EVENT = range(7)
 _CALLS = ("SetTime", "SetContinuousStates", "GetDerivatives", "CompletedIntegratorStep", "GetDirectionalDerivative",
           "Reset", "SetupExperiment", "SetReal", "EnterInitializationMode", "ExitInitializationMode",
-          "NewDiscreteStates", "EnterContinuousTimeMode", "initialisation")
+          "NewDiscreteStates", "EnterContinuousTimeMode", "initialisation", "GetReal", "SetReal")
 _TOO_SMALL = "Required step size is less than spacing between numbers."  # scipy's OdeSolver message
 
 
@@ -539,11 +611,20 @@ class Unit(ctypes.Structure):
     _fields_ = [("set_time", ctypes.c_void_p), ("set_states", ctypes.c_void_p),
                 ("get_derivatives", ctypes.c_void_p), ("completed_step", ctypes.c_void_p),
                 ("component", ctypes.c_void_p), ("fmi3", ctypes.c_int), ("offset", ctypes.c_size_t),
-                ("n", ctypes.c_size_t)]
+                ("n", ctypes.c_size_t), ("get_real", ctypes.c_void_p), ("set_real", ctypes.c_void_p)]
+
+
+class Copy(ctypes.Structure):
+    """One entry of the copy schedule (``pysweep_me_copy``; made by ``pysweep.fmi.composition``)."""
+
+    _fields_ = [("kind", ctypes.c_int), ("unit", ctypes.c_size_t), ("n", ctypes.c_size_t),
+                ("vr", ctypes.c_void_p), ("slot", ctypes.c_void_p), ("state", ctypes.c_void_p),
+                ("factor", ctypes.c_void_p), ("offset", ctypes.c_void_p), ("values", ctypes.c_void_p)]
 
 
 class Model(ctypes.Structure):
-    _fields_ = [("units", ctypes.POINTER(Unit)), ("n_units", ctypes.c_size_t), ("n", ctypes.c_size_t)]
+    _fields_ = [("units", ctypes.POINTER(Unit)), ("n_units", ctypes.c_size_t), ("n", ctypes.c_size_t),
+                ("copies", ctypes.POINTER(Copy)), ("n_copies", ctypes.c_size_t), ("buffer", ctypes.c_void_p)]
 
 
 class Control(ctypes.Structure):
@@ -570,7 +651,9 @@ def _build():
                   "pysweep_me_dense": [pm, pc, dbl, vp, vp, dbl, vp, vp, sz, vp, vp, vp],
                   "pysweep_me_step": [pm, pc, dbl, vp, dbl, vp, vp, vp],
                   "pysweep_me_points": [pm, pc, vp, ctypes.c_int, ctypes.c_int, vp, sz, vp, sz, vp, vp, vp, vp,
-                                        ctypes.c_int, vp, vp, vp, dbl, vp, ctypes.POINTER(sz)]}
+                                        ctypes.c_int, vp, vp, vp, dbl, vp, ctypes.POINTER(sz)],
+                  "pysweep_me_points_units": [pm, pc, vp, vp, ctypes.c_int, vp, vp, sz, vp, sz, vp, vp, vp, vp,
+                                              ctypes.c_int, vp, vp, vp, dbl, vp, ctypes.POINTER(sz)]}
     out = {}
     for name, args in signatures.items():
         fn = getattr(lib, name)
@@ -581,7 +664,8 @@ def _build():
 
 
 def me_loop() -> dict | None:
-    """The compiled functions (``advance``, ``record``, ``rhs``, ``dense``, ``step``, ``points``), or None (no compiler,
+    """The compiled functions (``advance``, ``record``, ``rhs``, ``dense``, ``step``, ``points``,
+    ``points_units``), or None (no compiler,
     or ``PYSWEEP_NO_NATIVE`` set: the reference path)."""
     if os.environ.get("PYSWEEP_NO_NATIVE"):
         return None
@@ -601,24 +685,29 @@ def fmu_unit(instance, offset: int = 0) -> Unit:
     pointers, as the reference path calls them."""
     settime, setx, getdx = instance.raw_me
     fmi3 = instance.fmi_version.startswith("3")
-    name = "fmi3CompletedIntegratorStep" if fmi3 else "fmi2CompletedIntegratorStep"
-    completed = getattr(instance._fmu.dll, name, None)
-    if completed is None:
-        raise PysweepError(f"the FMU does not export {name}", fix="the reference path runs")
-    return Unit(address(settime), address(setx), address(getdx), ctypes.cast(completed, ctypes.c_void_p).value,
-                instance.c, 1 if fmi3 else 0, offset, instance.n_states)
+    dll = instance._fmu.dll
+    names = (("fmi3CompletedIntegratorStep", "fmi3GetFloat64", "fmi3SetFloat64") if fmi3 else
+             ("fmi2CompletedIntegratorStep", "fmi2GetReal", "fmi2SetReal"))
+    found = [getattr(dll, name, None) for name in names]
+    missing = next((name for name, fn in zip(names, found) if fn is None), None)
+    if missing is not None:
+        raise PysweepError(f"the FMU does not export {missing}", fix="the reference path runs")
+    completed, get_real, set_real = (ctypes.cast(fn, ctypes.c_void_p).value for fn in found)
+    return Unit(address(settime), address(setx), address(getdx), completed, instance.c, 1 if fmi3 else 0, offset,
+                instance.n_states, get_real, set_real)
 
 
 class NativeMEIntegrator:
-    """NativeMEIntegrator(instance, tolerance, loop=None, *, instances=None): ``MEIntegrator``'s
-    interface (``rhs``, ``advance``, ``restart``, ``h``, ``n_rhs``) and ``record``, with the
-    integration in C (module docstring). ``instances``: several Model Exchange instances
+    """NativeMEIntegrator(instance, tolerance, loop=None, *, instances=None, schedule=None):
+    ``MEIntegrator``'s interface (``rhs``, ``advance``, ``restart``, ``h``, ``n_rhs``) and ``record``,
+    with the integration in C (module docstring). ``instances``: several Model Exchange instances
     integrated as one system, their states one after another in the state vector (the units of
-    the C loop; what a composed system adds is the output→input copies between them)."""
+    the C loop); ``schedule``: the output→input copies between them in feedthrough order (a
+    composed system's ``pysweep.fmi.composition.CopySchedule``), run inside every right-hand side."""
 
     name = "pysweep DOP853 (compiled, scipy's algorithm), rtol = atol = tolerance"
 
-    def __init__(self, instance, tolerance: float, loop: dict | None = None, *, instances=None):
+    def __init__(self, instance, tolerance: float, loop: dict | None = None, *, instances=None, schedule=None):
         self.loop = loop or me_loop()
         if self.loop is None:
             raise PysweepError("the compiled Model Exchange loop is not available",
@@ -629,6 +718,9 @@ class NativeMEIntegrator:
         self.n = n = int(offsets[-1])
         self._units = (Unit * len(self.instances))(*(fmu_unit(i, int(o)) for i, o in zip(self.instances, offsets)))
         self._model = Model(self._units, len(self.instances), n)
+        self.schedule = schedule  # a composed system's copy schedule (pysweep.fmi.composition.CopySchedule)
+        if schedule is not None:
+            schedule.attach(self._model)
         self._ctl = Control(rtol=self.tolerance, atol=self.tolerance, h_min_relative=H_MIN_RELATIVE,
                             max_steps=MAX_STEPS)
         self._work = np.zeros((WORK_ROWS + 1) * max(n, 1))

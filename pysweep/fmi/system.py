@@ -642,7 +642,13 @@ def open_system(fmu=None, *, model: str | None = None, parameters: dict | None =
                 forcing_frequency: str | None = None) -> FMUSystem:
     """open_system(fmu=None, *, model=None, parameters=None, tolerance=1e-8, interface=None,
     states=None, forcing_frequency=None): an FMUSystem of the given FMU file, or of a model built
-    with ``pysweep.build.build_fmu(model)`` (one of the two must be given)."""
+    with ``pysweep.build.build_fmu(model)`` (one of the two must be given); for an ``.ssp`` file
+    the composed system of its components (``pysweep.fmi.composed.open_composed``)."""
+    if fmu is not None and str(fmu).lower().endswith(".ssp"):
+        from pysweep.fmi.composed import open_composed
+
+        return open_composed(fmu, parameters=parameters, tolerance=tolerance, interface=interface, states=states,
+                             forcing_frequency=forcing_frequency)
     if fmu is None:
         if model is None:
             raise InputError("no FMU and no model given", value=None, rule="open_system(fmu) or open_system(model=...)",
@@ -667,6 +673,10 @@ def worker_system(fmu: str, sha256: str, tolerance: float, interface=None, state
     workers, made once and reused; refused if the file's content is no longer ``sha256``. Each
     item configures the full parameter set and every run re-initialises from a reset, so an item
     never depends on what ran before it in the process."""
+    if str(fmu).lower().endswith(".ssp"):  # a system of component FMUs (pysweep.fmi.composed)
+        from pysweep.fmi.composed import worker_composed
+
+        return worker_composed(fmu, sha256, tolerance, interface, states, forcing)
     key = (sha256, tolerance, interface, None if states is None else tuple(states), tuple(forcing))
     system = _WORKER_SYSTEMS.get(key)
     if system is None:
@@ -684,7 +694,8 @@ def worker_system(fmu: str, sha256: str, tolerance: float, interface=None, state
 class SystemSpec:
     """What another process needs to rebuild a configured FMU system (a picklable recipe):
     ``open()`` is this process's ``worker_system`` of the FMU with the full parameter set and the
-    start values applied."""
+    start values applied. ``fmu`` may be an ``.ssp``: the recipe of a composed system
+    (``pysweep.fmi.composed``), opened the same way."""
 
     fmu: str
     fmu_sha256: str

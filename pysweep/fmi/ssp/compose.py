@@ -21,7 +21,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from pysweep.errors import InputError
-from pysweep.fmi.ssp.interface import read_interface, require_co_simulation
+from pysweep.fmi.ssp.interface import read_interface, require_usable
 from pysweep.fmi.ssp.system import Component, Connection, ParameterSet, SystemDescription, check_system
 
 log = logging.getLogger(__name__)
@@ -117,7 +117,9 @@ def compose(*, form: str = "nondimensional", machine=None, hand_arm=None, absorb
         form: ``"nondimensional"`` (the scaled components, what the analyses run on) or
             ``"dimensional"`` (SI); the shipped components of that form are used for each role
             not given as a file.
-        machine, hand_arm, absorber: FMI 2.0 co-simulation FMUs to use instead (any tool's).
+        machine, hand_arm, absorber: FMUs to use instead (any tool's): FMI 2.0 co-simulation (what
+            FMPy's and libcosim's SSP runners execute) or Model Exchange (FMI 2.0 or 3.0: what
+            pysweep's composition integrates; such an SSP runs in pysweep only, with a warning).
         with_absorber: False leaves the absorber out.
         parameters: ``{"Component.name" or "name": value}`` over the parameter set.
         step_size: the macro step suggested to fixed-step masters (default: the machine's
@@ -125,7 +127,7 @@ def compose(*, form: str = "nondimensional", machine=None, hand_arm=None, absorb
         name: the system's name (default ``HIM-HAS-NVAI`` or ``HIM-HAS``).
 
     Raises:
-        InputError: a missing FMU, an FMU without FMI 2.0 co-simulation, an absorber file together
+        InputError: a missing FMU, an FMU with neither FMI 2.0 co-simulation nor Model Exchange, an absorber file together
             with ``with_absorber=False``, unit-mismatched ports, an open input, an algebraic loop,
             or an unknown or ambiguous parameter name.
     """
@@ -144,8 +146,11 @@ def compose(*, form: str = "nondimensional", machine=None, hand_arm=None, absorb
         role, classes = COMPONENTS[e]
         path = paths[e] or component_fmu(e, form, cache_dir=cache_dir)
         itf = read_interface(path)
-        require_co_simulation(itf, role)
+        not_for_masters = require_usable(itf, role)
         _check_role(itf, e, with_absorber)
+        if not_for_masters:
+            log.warning("%s: the SSP runs in pysweep's Model Exchange composition (--ssp), not in FMPy's or "
+                        "libcosim's SSP runners", not_for_masters)
         what = f"{role}: {classes[form]}" if paths[e] is None else f"{role}: {itf.model_name} ({itf.generation_tool or 'unknown tool'})"
         components.append(Component(e, f"resources/{e}.fmu", itf, what))
     connections = wire_by_name(components)

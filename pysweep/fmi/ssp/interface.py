@@ -124,6 +124,20 @@ def read_interface(path) -> FMUInterface:
     )
 
 
+def require_usable(interface: FMUInterface, role: str) -> str | None:
+    """A component of an SSP is FMI 2.0 co-simulation (what FMPy's and libcosim's SSP runners
+    execute) or has Model Exchange (what pysweep's composition integrates,
+    ``pysweep.fmi.composed``). Returns None, or why FMPy and libcosim cannot run it; raises
+    InputError when neither can."""
+    try:
+        require_co_simulation(interface, role)
+        return None
+    except InputError as exc:
+        if "model-exchange" not in interface.interfaces:
+            raise
+        return exc.message
+
+
 def require_co_simulation(interface: FMUInterface, role: str) -> None:
     """The SSP runners of FMPy and libcosim need FMI 2.0 co-simulation components."""
     if "co-simulation" not in interface.interfaces:

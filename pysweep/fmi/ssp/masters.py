@@ -61,6 +61,15 @@ def _check_times(stop_time: float, step_size: float) -> int:
     return n
 
 
+def _require_masters(system) -> None:
+    """FMPy's and libcosim's SSP runners execute FMI 2.0 co-simulation components only."""
+    from pysweep.fmi.ssp.interface import require_co_simulation
+
+    for c in system.components:
+        if c.interface is not None:
+            require_co_simulation(c.interface, c.name)
+
+
 def _fmpy_parameter_set(system):
     from fmpy.ssp.ssd import Parameter
     from fmpy.ssp.ssd import ParameterSet as FMPyParameterSet
@@ -78,6 +87,7 @@ def run_fmpy(ssp_path, *, stop_time: float, step_size: float, variables=None) ->
     n = _check_times(stop_time, step_size)
     with tempfile.TemporaryDirectory(prefix="pysweep-ssp-") as tmp:
         system = read_ssp(ssp_path, tmp)
+        _require_masters(system)
     # FMPy steps while time < stop_time with time += h: stop half a step early to get n steps
     rows = simulate_ssp(str(ssp_path), start_time=0.0, stop_time=(n - 0.5) * step_size, step_size=step_size,
                         parameter_set=_fmpy_parameter_set(system))
@@ -143,6 +153,8 @@ def run_libcosim(ssp_path, *, stop_time: float, step_size: float, variables, tim
         raise InputError(f"macro step {step_size} is not a whole number of nanoseconds", value=step_size,
                          rule="libcosim counts time in integer nanoseconds", fix="round the step to 1e-9")
     variables = list(variables)
+    with tempfile.TemporaryDirectory(prefix="pysweep-ssp-") as tmp:
+        _require_masters(read_ssp(ssp_path, tmp))
     with tempfile.TemporaryDirectory(prefix="pysweep-libcosim-") as tmp:
         out = Path(tmp) / "values.npy"
         args = {"ssp": str(Path(ssp_path).resolve()), "step_ns": step_ns, "n": n, "variables": variables,

@@ -147,11 +147,17 @@ def test_a_component_without_its_role_ports(capsys, tmp_path):
     assert "has no input xH (its inputs: u)" in err
 
 
-def test_an_fmi3_component_is_refused_with_the_reason(tmp_path):
+def test_an_fmi3_component_runs_in_pysweep_only_with_the_reason(tmp_path, caplog):
+    """An FMI 3.0 (or Model-Exchange-only) component makes an SSP that pysweep's composition runs;
+    FMPy's and libcosim's runners refuse it, saying why."""
     from pysweep.fmi.ssp import component_fmu
+    from pysweep.fmi.ssp.masters import run_fmpy, run_libcosim
 
-    with pytest.raises(InputError, match="SSP components are FMI 2.0 here"):
-        compose(absorber=component_fmu("Absorber", fmi_version=3))
+    path = write_ssp(compose(absorber=component_fmu("Absorber", fmi_version=3)), tmp_path / "fmi3.ssp")
+    assert "not in FMPy's or libcosim's SSP runners" in caplog.text
+    for run in (run_fmpy, run_libcosim):
+        with pytest.raises(InputError, match="SSP components are FMI 2.0 here"):
+            run(path, stop_time=1.0, step_size=0.1, variables=["Machine.xH"])
 
 
 def test_an_ssp_with_a_missing_fmu_is_reported(ssp_files, tmp_path):

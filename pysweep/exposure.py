@@ -76,7 +76,7 @@ from pysweep.modelfunctions import ModelFunctions
 from pysweep.plots.style import pyplot, save_figure
 from pysweep.provenance import provenance_attrs
 from pysweep.sweep import stroboscopic_period
-from pysweep.system import FMUSystem
+from pysweep.system import open_system  # an FMU, or an .ssp's composed system
 
 G = 9.81  # m/s², the g of x0 = g/ω1² (Table 1: x0 = 5.72e-5 m)
 #: The bodies whose a_hw is computed: the handle (the ISO 5349-1 measuring point, the headline) and
@@ -475,7 +475,7 @@ def _td_column(item) -> dict:
     final state to the next (module level: runs on the executor)."""
     fmu, parameters, freq_name, amp_name, Om, F_values, x0, sc_tuple, rec_tuple = item
     sc, rec = Scales(*sc_tuple), RecordSettings(*rec_tuple)
-    system = FMUSystem(fmu, parameters=dict(parameters, **{freq_name: float(Om)}), tolerance=rec.tolerance)
+    system = open_system(fmu, parameters=dict(parameters, **{freq_name: float(Om)}), tolerance=rec.tolerance)
     try:
         columns = [system.state_index(BODIES[b]) for b in BODIES]
         T = 2 * math.pi / Om
@@ -734,18 +734,32 @@ def filter_parameters(functions, parameters: dict | None) -> dict:
     return {k: v for k, v in (parameters or {}).items() if k in functions.settable_names}
 
 
+def _model_functions(name):
+    """A shipped model's generated functions, or an ``.ssp``'s composed system's
+    (``pysweep.composedfunctions``: the HBM on its derivatives, the time domain on its ME composition)."""
+    if str(name).lower().endswith(".ssp"):
+        from pysweep.composedfunctions import composed_functions
+
+        return composed_functions(name)
+    return ModelFunctions.from_name(name)
+
+
 def compare_absorber(*, F=None, Omega=None, parameters: dict | None = None, models=("nondimensional", "no-absorber"),
                      **kwargs) -> dict[str, ExposureMap]:
     """``{"absorber": ExposureMap, "no-absorber": ExposureMap}`` on the same grid; ``parameters``
-    are applied to each model that has them (a name neither model has is an error)."""
-    fns = {name: ModelFunctions.from_name(name) for name in models}
+    are applied to each model that has them (a name neither model has is an error). A model may be
+    an ``.ssp`` (e.g. the system with another team's absorber, ``pysweep compose --absorber``):
+    its handle is the machine component's xH, vH."""
+    fns = {name: _model_functions(name) for name in models}
     for k in parameters or {}:
         if not any(k in f.settable_names for f in fns.values()):
             raise UnknownNameError(k, "parameter", sorted(set().union(*(f.settable_names for f in fns.values()))))
     out = {}
     for label, name in zip(("absorber", "no-absorber"), models):
-        out[label] = exposure_map(name if kwargs.get("fmu") is None else fns[name], F=F, Omega=Omega,
-                                  parameters=filter_parameters(fns[name], parameters), **kwargs)
+        ssp = str(name).lower().endswith(".ssp")
+        out[label] = exposure_map(name if kwargs.get("fmu") is None and not ssp else fns[name], F=F, Omega=Omega,
+                                  parameters=filter_parameters(fns[name], parameters),
+                                  **(dict(kwargs, fmu=name) if ssp else kwargs))
     return out
 
 

@@ -16,7 +16,7 @@ from pysweep.fmi import FMUFile
 from pysweep.inputs import InputDriver
 from pysweep.provenance import provenance_attrs
 from pysweep.results import atomic_output, write_dataset
-from pysweep.system import FMUSystem
+from pysweep.system import FMUSystem, open_system
 
 
 @dataclass(frozen=True)
@@ -135,10 +135,14 @@ def simulate(
     if n_out > 10_000_000:
         raise InputError(f"{n_out} output points are too many", value=output_interval,
                          rule="at most 1e7 samples", fix="a larger --output-interval")
-    fmu = FMUFile(fmu_path)
-    if states is None and not fmu.info.states:  # a co-simulation FMU without declared derivatives
-        states = [n for n in start_values if n in fmu.info.startable] or None
-    system = FMUSystem(fmu, tolerance=tolerance, interface=_interface_of(fmi_type, interface), states=states)
+    if str(fmu_path).lower().endswith(".ssp"):  # a system of component FMUs (pysweep.fmi.composed)
+        system = open_system(fmu_path, tolerance=tolerance, interface=_interface_of(fmi_type, interface), states=states)
+        fmu = system.file
+    else:
+        fmu = FMUFile(fmu_path)
+        if states is None and not fmu.info.states:  # a co-simulation FMU without declared derivatives
+            states = [n for n in start_values if n in fmu.info.startable] or None
+        system = FMUSystem(fmu, tolerance=tolerance, interface=_interface_of(fmi_type, interface), states=states)
     try:
         variables = list(fmu.info.variables)
         for name in parameters:

@@ -19,7 +19,7 @@ from pysweep.periodic import DEFAULT_TRANSIENT_RTOL, check_transient_rtol
 from pysweep.plots.charts import plot_study_charts
 from pysweep.plots.timedomain import plot_bifurcation
 from pysweep.sweep import bifurcation, bifurcation_item, bifurcation_task
-from pysweep.system import FMUSystem
+from pysweep.system import open_system  # an FMU, or an .ssp's composed system
 
 
 @dataclass(frozen=True)
@@ -164,8 +164,8 @@ def _background_diagrams(parameter, values, fmu, s: StudySettings, grid) -> dict
     background = {}
     if s.bifurcation_omega is None or s.scheduler is not None or s.workers == 1:
         return background
-    with FMUSystem(fmu, tolerance=s.tolerance, interface=s.interface, states=s.states,
-                   forcing_frequency=s.forcing_frequency) as probe:
+    with open_system(fmu, tolerance=s.tolerance, interface=s.interface, states=s.states,
+                     forcing_frequency=s.forcing_frequency) as probe:
         for v in values:
             probe.configure({**s.parameters, parameter: v, defaults.FREQUENCY: s.bifurcation_omega})
             item = bifurcation_item(probe, grid, defaults.AMPLITUDE, **s.sweeps())
@@ -177,8 +177,8 @@ def _background_diagrams(parameter, values, fmu, s: StudySettings, grid) -> dict
 
 def _diagrams(parameter, values, fmu, s: StudySettings, grid, background: dict) -> tuple[dict, dict]:
     bifs, jumps = {}, {}
-    with FMUSystem(fmu, tolerance=s.tolerance, interface=s.interface, states=s.states,
-                   forcing_frequency=s.forcing_frequency) as system:
+    with open_system(fmu, tolerance=s.tolerance, interface=s.interface, states=s.states,
+                     forcing_frequency=s.forcing_frequency) as system:
         for v in values:
             if v in background:
                 bifs[v] = background.pop(v).result()

@@ -233,12 +233,12 @@ def add_transient_rtol_argument(parser: argparse.ArgumentParser) -> None:
                         + ("--n-transient period)" if has_n_transient else "transient period in full)"))
 
 
-def add_ssp_argument(parser: argparse.ArgumentParser) -> None:
+def add_ssp_argument(parser: argparse.ArgumentParser, help: str | None = None) -> None:
     """--ssp: the system is an SSP of component FMUs (``pysweep compose``) instead of one FMU."""
     parser.add_argument("--ssp", default=None, metavar="FILE.ssp",
-                        help="a system of connected component FMUs (an SSP file, e.g. from pysweep compose) instead "
-                        "of one FMU: the components' Model Exchange interfaces integrated as one ODE; parameters as "
-                        "Component.name or name alone where unambiguous")
+                        help=help or "a system of connected component FMUs (an SSP file, e.g. from pysweep compose) "
+                        "instead of one FMU: the components' Model Exchange interfaces integrated as one ODE; "
+                        "parameters as Component.name or name alone where unambiguous")
 
 
 def add_fmi_arguments(parser: argparse.ArgumentParser) -> None:

@@ -7,7 +7,9 @@ import numpy as np
 
 from pysweep.cli.common import (
     add_output_arguments,
+    add_ssp_argument,
     check_outputs,
+    check_ssp,
     emit,
     finite_float,
     grid_option,
@@ -45,6 +47,10 @@ def add_parser(sub) -> None:
                    help="HBM where the point is a verified stable periodic orbit and the time domain elsewhere "
                    "(auto, default), or one of them everywhere")
     p.add_argument("--no-baseline", action="store_true", help="only the model with the absorber")
+    add_ssp_argument(p, help="the system with the absorber as an SSP of component FMUs (e.g. pysweep compose "
+                     "--absorber another team's FMU): HBM on its derivatives, time domain on its Model Exchange "
+                     "composition, the handle being the machine's xH, vH; the baseline stays the shipped no-absorber "
+                     "model")
     p.add_argument("--workers", type=positive_int, default=1, help="processes for the time-domain columns")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address")
     add_output_arguments(p, "exposure")
@@ -93,7 +99,8 @@ def run_exposure(args) -> int:
     check_outputs(args)
     from pysweep.exposure import compare_absorber, comparison_dataset, plot_exposure, point_from_map, ratio
 
-    models = ("nondimensional",) if args.no_baseline else ("nondimensional", "no-absorber")
+    with_absorber = str(check_ssp(args.ssp)) if args.ssp else "nondimensional"
+    models = (with_absorber,) if args.no_baseline else (with_absorber, "no-absorber")
     maps = compare_absorber(F=F, Omega=Om, parameters=given, models=models, n_harmonics=args.n_harmonics,
                             method=args.method, workers=args.workers, scheduler=args.scheduler,
                             progress=grid and show_progress(args))

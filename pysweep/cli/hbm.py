@@ -8,6 +8,7 @@ from pysweep.cli.budget import add_budget_argument, check_budget, stability_char
 from pysweep.cli.common import (
     add_model_arguments,
     add_output_arguments,
+    add_ssp_argument,
     add_transient_rtol_argument,
     check_outputs,
     emit,
@@ -46,6 +47,7 @@ def add_parser(sub) -> None:
     p.add_argument("--fmu", default=None,
                    help="an FMU with Model Exchange: the harmonic balance runs on its derivatives and the "
                    "time-domain sweeps on the FMU (default: the equations generated from --model/--mo)")
+    add_ssp_argument(p)
     p.add_argument("--Omega", default="0.5:2.5:81", metavar="GRID",
                    help="Ω range start:stop:count; count = time-domain sweep points (default 0.5:2.5:81, "
                    "both resonances of Fig. 2); F is set by --set F=... (default 100)")
@@ -70,6 +72,7 @@ def add_parser(sub) -> None:
     s.add_argument("--fmu", default=None,
                    help="an FMU with Model Exchange: the chart is computed from its derivatives (slow: one "
                    "point at a time) instead of the equations generated from --model/--mo")
+    add_ssp_argument(s)
     s.add_argument("--F", default="0:500:1000", metavar="GRID", help="F grid start:stop:count (default 0:500:1000)")
     s.add_argument("--Omega", default="1.4:2.0:500", metavar="GRID", help="Ω grid start:stop:count (default 1.4:2.0:500; Ω > 0)")
     s.add_argument("--n-harmonics", type=positive_int, default=1, help="H (default 1, the paper's)")
@@ -85,9 +88,14 @@ def add_parser(sub) -> None:
 
 
 def _functions(args):
-    # --fmu: the harmonic balance runs on that FMU's Model Exchange interface (checked: exit 2)
+    # --fmu: the harmonic balance runs on that FMU's Model Exchange interface (checked: exit 2);
+    # --ssp: on the composed system's derivatives (pysweep.composedfunctions)
     from pysweep.modelfunctions import ModelFunctions, fmu_functions
 
+    if getattr(args, "ssp", None) is not None:
+        from pysweep.composedfunctions import composed_functions
+
+        return composed_functions(args.ssp)
     if args.fmu is not None:
         return fmu_functions(args.fmu)
     return ModelFunctions.from_name(args.model, args.mo)

@@ -59,9 +59,9 @@ def _recorded(args, fmu) -> list[str] | None:
     the API's default (the states)."""
     if not args.variables:
         return list(args.states) if args.states else None
-    from pysweep.fmi import FMUFile
+    from pysweep.fmi.check import read_info
 
-    states = list(args.states or FMUFile(fmu).info.states)
+    states = list(args.states or read_info(fmu).states)
     return states + [v for v in args.variables if v not in states]
 
 
@@ -82,13 +82,13 @@ def run(args) -> int:
     from pysweep.inputs import parse_inputs
 
     signals = parse_inputs(args.input)  # before the FMU is built: a bad signal fails fast
-    fmu = fmu_path(args)  # checked (--fmu) or built, before the analysis is imported
-    from pysweep.fmi import FMUFile
+    fmu = fmu_path(args)  # checked (--fmu, --ssp) or built, before the analysis is imported
+    from pysweep.fmi.check import read_info
     from pysweep.plots.timedomain import plot_simulation
     from pysweep.simulate import simulate
 
     output = _recorded(args, fmu)
-    n_columns = 1 + len(output if output is not None else FMUFile(fmu).info.states)
+    n_columns = 1 + len(output if output is not None else read_info(fmu).states)
     check_budget(args, table_bytes(_n_samples(args), n_columns, csv=csv), "the simulation")
     result = simulate(fmu, stop_time=args.stop_time, parameters=parameters, start_values=starts, output=output,
                       output_interval=args.output_interval, tolerance=args.tolerance,

@@ -35,7 +35,16 @@ import numpy as np
 from pysweep.build.cache import file_sha256
 from pysweep.dynamics.protocol import SystemBase
 from pysweep.errors import FMICallError, InputError, PysweepError, UnknownNameError
-from pysweep.fmi.composition import CS, ME, CopySchedule, compose_system, forcing_of, units_rhs
+from pysweep.fmi.composition import (
+    CS,
+    ME,
+    CopySchedule,
+    checked_parameters,
+    compose_system,
+    forcing_of,
+    units_rhs,
+    write_variables,
+)
 from pysweep.fmi.instance import open_instance
 from pysweep.fmi.integrate import MEIntegrator
 from pysweep.fmi.me_native import NativeMEIntegrator, me_loop
@@ -268,24 +277,6 @@ class ComposedSystem(SystemBase):
                 "copy_schedule": comp.schedule_text()}
 
     # ------------------------------------------------------------------ parameters
-    def _checked(self, values: dict) -> dict:
-        out: dict[str, float] = {}
-        given: dict[str, str] = {}
-        for name, value in values.items():
-            key = self.composition.parameter(name)
-            try:
-                v = float(value)
-            except (TypeError, ValueError):
-                v = float("nan")
-            if not np.isfinite(v):
-                raise InputError(f"parameter {name} = {value!r} is not finite", value=value,
-                                 rule="parameters are finite real numbers", fix=f"e.g. --set {name}=1.0")
-            if key in out and out[key] != v:
-                raise InputError(f"{given[key]} and {name} name the same parameter with two values", value=name,
-                                 rule="one value per parameter", fix=f"give {key} once")
-            out[key], given[key] = v, name
-        return out
-
     def configure(self, parameters: dict | None = None, start_values: dict | None = None) -> None:
         """configure(parameters, start_values=None): replace the parameter set given over the SSP's
         default set; effective at the next ``reinit``. A composed system takes no other start
@@ -294,10 +285,10 @@ class ComposedSystem(SystemBase):
             raise InputError(f"start values {sorted(start_values)} for a composed system", value=sorted(start_values),
                              rule="a composed system's start is its state (reinit(state))",
                              fix="give the states to reinit, or parameters to configure")
-        self.parameters = self._checked(dict(parameters or {}))
+        self.parameters = checked_parameters(self.composition, dict(parameters or {}))
 
     def set_parameters(self, **values: float) -> None:
-        self.parameters = {**self.parameters, **self._checked(values)}
+        self.parameters = {**self.parameters, **checked_parameters(self.composition, values)}
 
     @property
     def start_values(self) -> dict:
@@ -379,11 +370,7 @@ class ComposedSystem(SystemBase):
     def write(self, names, values) -> None:
         """write(names, values): set unconnected inputs (or other settable variables) of the
         components now."""
-        for name, value in zip(names, np.atleast_1d(np.asarray(values, dtype=float))):
-            i, local = self.composition.resolve(name)
-            inst, vr = self._insts[i], np.array([self.composition.units[i].info.variables[local].vr], dtype=np.uint32)
-            v = np.array([value])
-            inst.check("SetReal", inst.set_reals(vr.ctypes.data, 1, v.ctypes.data), f"{name} at t = {self.t:.17g}")
+        write_variables(self.composition, self._insts, names, values, self.t)
 
     # ------------------------------------------------------------------ stepping
     def _fail(self, exc: FMICallError):
@@ -480,7 +467,8 @@ class ComposedSystem(SystemBase):
 def open_composed(ssp, *, interface: str | None = None, **keywords):
     """The system of an SSP: ``ComposedSystem`` (Model Exchange) when every component has Model
     Exchange and ``interface`` is None or ``"model-exchange"``; the co-simulation master
-    (``pysweep.fmi.composed_cs.CoSimulatedSystem``, keywords ``macro_step``, ``extrapolation``)
+    (``pysweep.fmi.composed_cs.CoSimulatedSystem``, keywords ``macro_step``, ``extrapolation``,
+    ``input_derivatives``)
     when asked for or when a component has no Model Exchange."""
     file = ssp if isinstance(ssp, SSPFile) else SSPFile.open(ssp)
     if interface not in (None, ME, CS):
@@ -490,7 +478,7 @@ def open_composed(ssp, *, interface: str | None = None, **keywords):
         from pysweep.fmi.composed_cs import CoSimulatedSystem
 
         return CoSimulatedSystem(file, **keywords)
-    for k in ("macro_step", "extrapolation"):
+    for k in ("macro_step", "extrapolation", "input_derivatives"):
         keywords.pop(k, None)
     return ComposedSystem(file, **keywords)
 

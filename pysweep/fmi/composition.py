@@ -334,12 +334,50 @@ def forcing_of(composition: Composition) -> tuple[str | None, str | None]:
     return declared_frequency(descriptions), declared_amplitude(descriptions)
 
 
+def checked_parameters(composition: Composition, values: dict) -> dict:
+    """``{system name: float}`` of ``{any name of a parameter: value}`` (``Composition.parameter``).
+
+    Raises:
+        InputError: a non-finite value, or two names of one parameter with different values (and
+            the errors of ``Composition.parameter``).
+    """
+    out: dict[str, float] = {}
+    given: dict[str, str] = {}
+    for name, value in values.items():
+        key = composition.parameter(name)
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            v = float("nan")
+        if not np.isfinite(v):
+            raise InputError(f"parameter {name} = {value!r} is not finite", value=value,
+                             rule="parameters are finite real numbers", fix=f"e.g. --set {name}=1.0")
+        if key in out and out[key] != v:
+            raise InputError(f"{given[key]} and {name} name the same parameter with two values", value=name,
+                             rule="one value per parameter", fix=f"give {key} once")
+        out[key], given[key] = v, name
+    return out
+
+
+def write_variables(composition: Composition, instances, names, values, t: float) -> None:
+    """Set variables of the components (unconnected inputs, ...) by the system's names now."""
+    for name, value in zip(names, np.atleast_1d(np.asarray(values, dtype=float))):
+        i, local = composition.resolve(name)
+        inst = instances[i]
+        vr = np.array([composition.units[i].info.variables[local].vr], dtype=np.uint32)
+        v = np.array([value])
+        inst.check("SetReal", inst.set_reals(vr.ctypes.data, 1, v.ctypes.data), f"{name} at t = {t:.17g}")
+
+
 class CopySchedule:
     """The copy schedule of a composition at run time: the arrays the compiled loop reads
-    (``attach``), and the same copies from Python (``run``, the reference path)."""
+    (``attach``), and the same copies from Python (``run``, the reference path). With
+    ``from_states`` False the outputs that are states are read through ``GetReal`` too (a
+    co-simulation master has no state vector of its own)."""
 
-    def __init__(self, composition: Composition):
-        self.ops = composition.schedule
+    def __init__(self, composition: Composition, from_states: bool = True):
+        self.ops = tuple(op if from_states or op.kind != STATES else CopyOp(READ, op.unit, op.names, op.vr, op.slots)
+                         for op in composition.schedule)
         self.buffer = np.zeros(max(composition.n_slots, 1))
         self._arrays = []
         copies = []
@@ -357,6 +395,7 @@ class CopySchedule:
                                factor.ctypes.data, offset.ctypes.data, values.ctypes.data))
         self._copies = (Copy * max(len(copies), 1))(*copies)
         self.n = len(copies)
+        self._addresses = [(a[0].ctypes.data, a[-1].ctypes.data) for a in self._arrays]
 
     def attach(self, model) -> None:
         """Give the compiled loop's model (``pysweep.fmi.me_native.Model``) this schedule."""
@@ -364,20 +403,30 @@ class CopySchedule:
         model.n_copies = self.n
         model.buffer = self.buffer.ctypes.data
 
-    def run(self, instances, t: float, x: np.ndarray) -> None:
+    def write_ops(self) -> list:
+        return [op for op in self.ops if op.write]
+
+    def written(self) -> list:
+        """The values the last ``run`` wrote, one array per write entry (``write_ops``)."""
+        return [a[-1] for op, a in zip(self.ops, self._arrays) if op.write]
+
+    def run(self, instances, t: float, x: np.ndarray | None) -> None:
         """The copies from Python at (t, x), as the compiled loop makes them (the same FMI calls
         and arithmetic); raises the FMU's FMICallError."""
-        for op, (vr, slot, state, factor, offset, values) in zip(self.ops, self._arrays):
+        for op, (vr, slot, state, factor, offset, values), (vr_a, values_a) in zip(self.ops, self._arrays,
+                                                                                  self._addresses):
             inst = instances[op.unit]
             if op.kind == STATES:
                 self.buffer[slot] = x[state]
             elif op.write:
                 values[:] = factor * self.buffer[slot] + offset
-                inst.check("SetReal", inst.set_reals(vr.ctypes.data, len(vr), values.ctypes.data),
-                           f"inputs {', '.join(op.names)} at t = {t:.17g}")
+                st = inst.set_reals(vr_a, len(vr), values_a)
+                if st > 1:
+                    inst.check("SetReal", st, f"inputs {', '.join(op.names)} at t = {t:.17g}")
             else:
-                inst.check("GetReal", inst.get_reals(vr.ctypes.data, len(vr), values.ctypes.data),
-                           f"outputs {', '.join(op.names)} at t = {t:.17g}")
+                st = inst.get_reals(vr_a, len(vr), values_a)
+                if st > 1:
+                    inst.check("GetReal", st, f"outputs {', '.join(op.names)} at t = {t:.17g}")
                 self.buffer[slot] = values
 
 

@@ -145,9 +145,8 @@ def simulate(
         system = FMUSystem(fmu, tolerance=tolerance, interface=_interface_of(fmi_type, interface), states=states)
     try:
         variables = list(fmu.info.variables)
-        for name in parameters:
-            if name not in system.parameter_names:
-                raise UnknownNameError(name, "parameter", list(system.parameter_names))
+        for name in parameters:  # each refused as the system names its parameters (an SSP: Component.name too)
+            system.parameter_value(name)
         startable = list(system.state_names) + [n for n in fmu.info.startable if n not in system.state_names]
         for name in start_values:
             if name not in startable:

@@ -1,0 +1,99 @@
+"""The co-simulation master (``pysweep.fmi.composed_cs``) against the Model Exchange composition:
+the coupling error over the macro step h shrinks at the order the input extrapolation states (p = 0:
+first order, p = 1: second, p = 2: third), with input derivatives (FMI 2.0 canInterpolateInputs)
+and with the midpoint hold of components that cannot take them; FMPy's and libcosim's fixed-step
+masters (inputs held) beside them; a co-simulation-only component (PythonFMU) converges to an
+independent SciPy solution at second order."""
+import numpy as np
+import pytest
+
+from pysweep.fmi.composed import ComposedSystem, open_composed
+from pysweep.fmi.composed_cs import CoSimulatedSystem, extrapolation_derivatives
+from pysweep.fmi.ssp.masters import run_fmpy, run_libcosim
+from tests.oracles import NOMINAL, nvai_rhs, reference_solution
+
+STEPS = (0.04, 0.02, 0.01, 0.005)
+STOP = 40.0
+NAMES = ("xH", "xa", "xN")
+
+
+def _orders(errors):
+    e = np.asarray(errors)
+    return np.log2(e[:-1] / e[1:])
+
+
+def _cs_error(ssp, reference, h, **kw):
+    with CoSimulatedSystem(ssp, macro_step=h, parameters={"F": 100.0}, **kw) as s:
+        out = np.empty((len(reference[0]), 2 * s.n_states))
+        s.record(reference[0], out)
+        idx = [s.state_index(n) for n in NAMES]
+        return float(np.max(np.max(np.abs(out[:, idx] - reference[1]), axis=0) / np.max(np.abs(reference[1]), axis=0)))
+
+
+def test_extrapolation_derivatives_are_the_polynomials():
+    t = np.array([0.0, 0.1, 0.3])
+    u = np.array([[1.0], [1.5], [4.0]])  # u = 1 + 2 t + 25/3 t^2 ... any quadratic through the points
+    c = np.polyfit(t, u[:, 0], 2)
+    d1, d2 = extrapolation_derivatives(t, u, 2)
+    assert d1[0] == pytest.approx(np.polyval(np.polyder(c), 0.3)) and d2[0] == pytest.approx(2 * c[0])
+    assert extrapolation_derivatives(t, u, 1)[0][0] == pytest.approx((4.0 - 1.5) / 0.2)
+    assert extrapolation_derivatives(t, u, 0) == []
+
+
+def test_coupling_error_shrinks_at_the_stated_order(ssp_files):
+    """xH, xa, xN over 40 time units at F = 100, max difference from the ME composition relative
+    to the amplitude. The table is printed (README, "Co-simulation")."""
+    ssp = ssp_files[("nondimensional", True)]
+    times = np.arange(1, 401) * (STOP / 400)  # every macro step of the list lands on these points
+    with ComposedSystem(ssp, parameters={"F": 100.0}) as me:
+        out = np.empty((400, 12))
+        me.reinit()
+        me.record(times, out)
+        reference = (times, out[:, [me.state_index(n) for n in NAMES]])
+    columns = {"p=0": {}, "p=1": {}, "p=1 midpoint": {"input_derivatives": False}, "p=2": {}}
+    table = {}
+    for label, kw in columns.items():
+        p = int(label[2])
+        table[label] = [_cs_error(ssp, reference, h, extrapolation=p, **kw) for h in STEPS]
+    for name, run in (("FMPy", run_fmpy), ("libcosim", run_libcosim)):  # their Jacobi masters hold the inputs
+        errs = []
+        for h in STEPS:
+            r = run(ssp, stop_time=STOP, step_size=h, variables=[f"{c}.{n}" for c, n in
+                                                                 (("Machine", "xH"), ("HandArm", "xa"), ("Absorber", "xN"))])
+            vals = np.column_stack([np.interp(times, r.time, v) for v in r.values.values()])
+            errs.append(float(np.max(np.max(np.abs(vals - reference[1]), axis=0) / np.max(np.abs(reference[1]), axis=0))))
+        table[name] = errs
+    print("\ncoupling error against the ME composition (max over xH, xa, xN, relative to the amplitude)")
+    print("  h      " + "  ".join(f"{k:>12s}" for k in table))
+    for i, h in enumerate(STEPS):
+        print(f"  {h:<6g} " + "  ".join(f"{table[k][i]:12.2e}" for k in table))
+    print("  order  " + "  ".join(f"{_orders(table[k])[-1]:12.2f}" for k in table))
+    for label, order in (("p=0", 1), ("p=1", 2), ("p=1 midpoint", 2), ("p=2", 3), ("FMPy", 1), ("libcosim", 1)):
+        assert abs(_orders(table[label])[-2:] - order).max() < 0.2, (label, _orders(table[label]))
+    assert table["p=1"][-1] < 1e-4 < table["p=0"][-1]
+
+
+def test_a_co_simulation_only_absorber_converges_to_scipy_at_second_order(foreign_fmus, tmp_path):
+    """The PythonFMU Den Hartog TMD (no Model Exchange, cannot interpolate inputs: midpoint hold)
+    with the shipped machine and hand-arm system: the linear-TMD NVAI equations by SciPy."""
+    from pysweep.fmi.ssp import compose, write_ssp
+
+    path = write_ssp(compose(absorber=foreign_fmus["TunedMassDamper"]), tmp_path / "tmd-cs.ssp")
+    mu = 0.05
+    f_opt = 1 / (1 + mu)
+    zeta = (3 * mu / (8 * (1 + mu) ** 3)) ** 0.5
+    p = dict(NOMINAL, kr2=mu * f_opt ** 2, zeta3=zeta * mu * f_opt, alpha=1 / mu, krnl2=0.0)
+    times = np.arange(1, 201) * 0.1
+    ref = reference_solution(nvai_rhs, np.zeros(6), np.concatenate([[0.0], times]), p)[:, 1:].T
+    errs = []
+    for h in (0.02, 0.01, 0.005):
+        s = open_composed(path, macro_step=h, extrapolation=1)
+        try:
+            assert s.interface == "co-simulation" and s.settings["input_extrapolation"]["Absorber"].startswith("held at")
+            out = np.empty((len(times), 2 * s.n_states))  # xH, vH, xa, va (the PythonFMU declares no states)
+            s.record(times, out)
+        finally:
+            s.close()
+        errs.append(float(np.max(np.abs(out[:, :4] - ref[:, :4]) / np.max(np.abs(ref[:, :4]), axis=0))))
+    print(f"\nPythonFMU TMD, p = 1: errors {', '.join(f'{e:.2e}' for e in errs)}, orders {_orders(errs)}")
+    assert np.all(np.abs(_orders(errs) - 2) < 0.25)

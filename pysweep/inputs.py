@@ -14,7 +14,9 @@ t_k, before the outputs there are read, it sets u(t_k); an FMU whose co-simulati
 ``canInterpolateInputs``, or FMI 3.0 input variables declared as the inputs' derivatives) also
 gets the slope (u(t_k+1) − u(t_k))/(t_k+1 − t_k), so that it integrates the linear interpolant
 (second order in the step); otherwise the input is held over each step (first order), as every
-co-simulation master holds it. Model exchange holds it over each output interval too.
+co-simulation master holds it. Model exchange holds it over each output interval too, and so
+does a composed system (an SSP, ``pysweep.fmi.composed``), whose open inputs (the machine's
+``Fext``) are driven the same way.
 """
 from __future__ import annotations
 
@@ -247,9 +249,9 @@ class InputDriver:
         """How the FMU takes the inputs' slopes: ``"fmi2"`` (``canInterpolateInputs``), an array of
         value references of FMI 3.0 input variables declared as the driven inputs' derivatives,
         or None (the inputs are held over each step)."""
-        if getattr(system, "interface", None) != "co-simulation":
+        md = getattr(system, "model_description", None)  # a composed system (an SSP) has none: held
+        if getattr(system, "interface", None) != "co-simulation" or md is None:
             return None
-        md = system.model_description
         if system.fmi_version.startswith("2"):
             return "fmi2" if md.coSimulation is not None and md.coSimulation.canInterpolateInputs else None
         by_base = {v.derivative.name: v.name for v in md.modelVariables

@@ -253,3 +253,19 @@ def test_components_without_model_exchange_take_the_co_simulation_master(foreign
 
 def test_the_ssp_file_is_read_once_per_content(nvai_ssp):
     assert SSPFile.open(nvai_ssp) is SSPFile.open(str(nvai_ssp))
+
+
+def test_a_chart_on_a_dask_cluster_equals_the_serial_chart(nvai_ssp):
+    """The composed system travels to Dask workers as the recipe of its .ssp (a SystemSpec)."""
+    pytest.importorskip("distributed")
+    from distributed import LocalCluster
+
+    from pysweep.lyapunov_chart import lyapunov_chart
+
+    kw = dict(omegas=np.linspace(1.5, 1.9, 2), F_values=np.linspace(100, 300, 3), n_lyapunov=100, n_transient=100,
+              lyapunov_method="floquet")
+    serial = lyapunov_chart(str(nvai_ssp), **kw)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        dask = lyapunov_chart(str(nvai_ssp), scheduler=cluster.scheduler_address, **kw)
+    for name in ("classification", "lambda_max", "amplitude", "period"):
+        assert np.array_equal(serial.dataset[name].values, dask.dataset[name].values, equal_nan=True), name

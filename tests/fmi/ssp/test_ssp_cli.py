@@ -203,3 +203,23 @@ def test_a_foreign_me_absorber_through_compose_chart_and_exposure(tmd_fmu, capsy
         assert summary["absorber"]["method"] == method and summary["no-absorber"]["success"]
     assert a_hw["hbm"] == pytest.approx(a_hw["time-domain"], rel=0.01)  # within the record's uncertainty
     assert summary["ratio_with_without"] != 1.0
+
+
+def test_study_runs_on_an_ssp(ssp_files, capsys, tmp_path):
+    rc, text, err = _run(capsys, ["study", "--ssp", str(ssp_files[("nondimensional", True)]), "--vary",
+                                  "krnl2=1.9e-8,2.7e-8", "--Omega", "1.6:1.7:2", "--F", "100:200:2", "--n-transient", "50",
+                                  "--n-lyapunov", "50", "--n-periods", "10", "--bifurcation-Omega", "1.65",
+                                  "--bifurcation-F", "0:200:3", "--out", str(tmp_path / "study"), "--json"])
+    assert rc == 0, err
+    assert json.loads(text)["success"]
+
+
+def test_simulate_on_the_co_simulation_master(ssp_files, capsys, tmp_path):
+    """--interface co-simulation: the master with the SSP's macro step (0.01) and order-1 extrapolation;
+    an open input is driven the same way."""
+    out = tmp_path / "cs.csv"
+    rc, text, err = _run(capsys, ["simulate", "--ssp", str(ssp_files[("nondimensional", True)]), "--interface",
+                                  "co-simulation", "--input", "Fext=10*sin(t)", "--stop-time", "20", "--json",
+                                  "--out", str(out)])
+    assert rc == 0, err
+    assert json.loads(text)["interface"] == "co-simulation" and np.loadtxt(out, delimiter=",", skiprows=1).shape[0] > 100

@@ -35,4 +35,4 @@ def tmd_me_fmu(out_dir: Path) -> Path:
     dae.eq(dae.der(x), v)
     dae.eq(dae.der(v), force / m)
     dae.eq(FN, force)
-    return _pack(dae, Path(out_dir), "TMDcasadi")
+    return _pack(dae, Path(out_dir).resolve(), "TMDcasadi")

@@ -138,7 +138,81 @@ class ComposedReference(MEIntegrator):
 REFERENCE = "pysweep DOP853 (scipy), rtol = atol = tolerance, on the composed right-hand side"
 
 
-class ComposedSystem(SystemBase):
+class ComposedBase(SystemBase):
+    """What the composed systems (``ComposedSystem``, and the co-simulation master
+    ``pysweep.fmi.composed_cs.CoSimulatedSystem``) share: the SSP file and its composition, the
+    forcing parameters, the parameters by the system's names, a unit's instance and values, writing
+    open inputs, closing."""
+
+    interface: str = ME
+    _counter = 0
+
+    def _open_file(self, ssp) -> None:
+        self.file = ssp if isinstance(ssp, SSPFile) else SSPFile.open(ssp)
+        self.composition = self.file.composition
+        self.info, self.fmu_path, self.fmi_version = self.file.info, self.file.path, self.file.info.fmi_version
+        self._insts = [None] * len(self.composition.units)
+        self._fresh = [True] * len(self.composition.units)
+
+    def _forcing(self, frequency, amplitude) -> tuple:
+        declared = forcing_of(self.composition)
+        out = []
+        for given, own in zip((frequency, amplitude), declared):
+            if given is not None:
+                given = self.composition.parameter(given)
+            out.append(given if given is not None else own)
+        return tuple(out)
+
+    def _instantiate(self, i: int) -> None:
+        unit = self.composition.units[i]
+        if self._insts[i] is not None:
+            self._insts[i].free()
+        ComposedBase._counter += 1
+        self._insts[i] = open_instance(unit.file, self.interface, f"{unit.name}_{ComposedBase._counter}")
+        self._fresh[i] = True
+
+    # ------------------------------------------------------------------ parameters
+    def configure(self, parameters: dict | None = None, start_values: dict | None = None) -> None:
+        """configure(parameters, start_values=None): replace the parameter set given over the SSP's
+        default set; effective at the next ``reinit``. A composed system takes no other start
+        values (its states are the ``reinit`` state)."""
+        if start_values:
+            raise InputError(f"start values {sorted(start_values)} for a composed system", value=sorted(start_values),
+                             rule="a composed system's start is its state (reinit(state))",
+                             fix="give the states to reinit, or parameters to configure")
+        self.parameters = checked_parameters(self.composition, dict(parameters or {}))
+
+    def set_parameters(self, **values: float) -> None:
+        self.parameters = {**self.parameters, **checked_parameters(self.composition, values)}
+
+    @property
+    def start_values(self) -> dict:
+        return {}
+
+    def parameter_value(self, name: str) -> float:
+        key = self.composition.parameter(name)
+        return self.parameters.get(key, self.composition.defaults[key])
+
+    def _unit_values(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        unit = self.composition.units[i]
+        names = list(unit.values)
+        vr = np.array([unit.info.variables[n].vr for n in names], dtype=np.uint32)
+        vals = np.array([self.parameters.get(unit.settable[n], unit.values[n]) for n in names], dtype=float)
+        return vr, vals
+
+    def write(self, names, values) -> None:
+        """write(names, values): set unconnected inputs (or other settable variables) of the
+        components now."""
+        write_variables(self.composition, self._insts, names, values, self.t)
+
+    def close(self) -> None:
+        insts, self._insts = getattr(self, "_insts", None) or [], []
+        for inst in insts:
+            if inst is not None:
+                inst.free()
+
+
+class ComposedSystem(ComposedBase):
     """ComposedSystem(ssp, *, parameters=None, tolerance=1e-8, states=None,
     forcing_frequency=None, forcing_amplitude=None, instance_name=None)
 
@@ -165,16 +239,12 @@ class ComposedSystem(SystemBase):
     """
 
     interface = ME
-    _counter = 0
 
     def __init__(self, ssp, *, parameters: dict | None = None, tolerance: float = 1e-8, states=None,
                  forcing_frequency: str | None = None, forcing_amplitude: str | None = None,
                  instance_name: str | None = None, interface: str | None = None):
-        self.file = ssp if isinstance(ssp, SSPFile) else SSPFile.open(ssp)
-        self.composition = comp = self.file.composition
-        self.info = self.file.info
-        self.fmu_path = self.file.path
-        self.fmi_version = self.info.fmi_version
+        self._open_file(ssp)
+        comp = self.composition
         if interface not in (None, ME):
             raise InputError(f"ComposedSystem integrates Model Exchange interfaces, not {interface!r}",
                              value=interface, rule="interface='model-exchange' (or open_composed(..., interface=...))",
@@ -196,13 +266,10 @@ class ComposedSystem(SystemBase):
         self.omega_name, self.amplitude_name = self._forcing(forcing_frequency, forcing_amplitude)
         self.parameters: dict[str, float] = {}
         self.configure(parameters or {})
-        ComposedSystem._counter += 1
-        self.instance_name = instance_name or f"{comp.name}_{ComposedSystem._counter}"
+        self.instance_name = instance_name or comp.name
         self.t = 0.0
         self.n_steps = self.n_reinits = self.n_reinstantiations = 0
         self._schedule = CopySchedule(comp)
-        self._insts = [None] * len(comp.units)
-        self._fresh = [True] * len(comp.units)
         for i in range(len(comp.units)):
             self._instantiate(i)
         self._make_integrator()
@@ -233,23 +300,6 @@ class ComposedSystem(SystemBase):
         self._x = np.zeros(comp.n_states)
         self._velocity_map = None
 
-    def _forcing(self, frequency, amplitude) -> tuple:
-        declared = forcing_of(self.composition)
-        out = []
-        for given, own in zip((frequency, amplitude), declared):
-            if given is not None:
-                given = self.composition.parameter(given)
-            out.append(given if given is not None else own)
-        return tuple(out)
-
-    def _instantiate(self, i: int) -> None:
-        unit = self.composition.units[i]
-        if self._insts[i] is not None:
-            self._insts[i].free()
-        ComposedSystem._counter += 1
-        self._insts[i] = open_instance(unit.file, ME, f"{unit.name}_{ComposedSystem._counter}")
-        self._fresh[i] = True
-
     def _make_integrator(self) -> None:
         """The compiled loop over the units with the copy schedule, else the reference path."""
         loop = None if os.environ.get("PYSWEEP_NO_NATIVE") else me_loop()
@@ -275,35 +325,6 @@ class ComposedSystem(SystemBase):
                 "system": comp.name, "components": {u.name: u.file.path.name for u in comp.units},
                 "connections": [f"{c.start} -> {c.end}" for c in comp.description.connections],
                 "copy_schedule": comp.schedule_text()}
-
-    # ------------------------------------------------------------------ parameters
-    def configure(self, parameters: dict | None = None, start_values: dict | None = None) -> None:
-        """configure(parameters, start_values=None): replace the parameter set given over the SSP's
-        default set; effective at the next ``reinit``. A composed system takes no other start
-        values (its states are the ``reinit`` state)."""
-        if start_values:
-            raise InputError(f"start values {sorted(start_values)} for a composed system", value=sorted(start_values),
-                             rule="a composed system's start is its state (reinit(state))",
-                             fix="give the states to reinit, or parameters to configure")
-        self.parameters = checked_parameters(self.composition, dict(parameters or {}))
-
-    def set_parameters(self, **values: float) -> None:
-        self.parameters = {**self.parameters, **checked_parameters(self.composition, values)}
-
-    @property
-    def start_values(self) -> dict:
-        return {}
-
-    def parameter_value(self, name: str) -> float:
-        key = self.composition.parameter(name)
-        return self.parameters.get(key, self.composition.defaults[key])
-
-    def _unit_values(self, i: int) -> tuple[np.ndarray, np.ndarray]:
-        unit = self.composition.units[i]
-        names = list(unit.values)
-        vr = np.array([unit.info.variables[n].vr for n in names], dtype=np.uint32)
-        vals = np.array([self.parameters.get(unit.settable[n], unit.values[n]) for n in names], dtype=float)
-        return vr, vals
 
     # ------------------------------------------------------------------ state
     def reinit(self, state=None, t: float = 0.0) -> None:
@@ -366,11 +387,6 @@ class ComposedSystem(SystemBase):
         for k, (i, local) in enumerate(where):
             out[k] = self._insts[i].read([self.composition.units[i].info.variables[local].vr])[0]
         return out
-
-    def write(self, names, values) -> None:
-        """write(names, values): set unconnected inputs (or other settable variables) of the
-        components now."""
-        write_variables(self.composition, self._insts, names, values, self.t)
 
     # ------------------------------------------------------------------ stepping
     def _fail(self, exc: FMICallError):
@@ -452,12 +468,6 @@ class ComposedSystem(SystemBase):
         return ComposedSystem(self.file, parameters=self.parameters, tolerance=self.tolerance,
                               states=list(self.state_names), forcing_frequency=self.omega_name,
                               forcing_amplitude=self.amplitude_name)
-
-    def close(self) -> None:
-        insts, self._insts = getattr(self, "_insts", None) or [], []
-        for inst in insts:
-            if inst is not None:
-                inst.free()
 
     def __repr__(self) -> str:
         return (f"ComposedSystem({self.fmu_path.name}, {', '.join(u.name for u in self.composition.units)}, "

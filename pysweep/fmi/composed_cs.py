@@ -33,10 +33,10 @@ import math
 
 import numpy as np
 
-from pysweep.dynamics.protocol import SystemBase
 from pysweep.errors import FMICallError, InputError, UnknownNameError
-from pysweep.fmi.composition import CS, CopySchedule, checked_parameters, forcing_of, write_variables
-from pysweep.fmi.instance import _proto, open_instance
+from pysweep.fmi.composed import ComposedBase
+from pysweep.fmi.composition import CS, CopySchedule
+from pysweep.fmi.instance import _proto
 
 EXTRAPOLATION_ORDERS = (0, 1, 2)
 
@@ -57,7 +57,7 @@ def extrapolation_derivatives(times, values, order: int) -> list[np.ndarray]:
     return [d1 + second * (t[-1] - t[-2]), 2 * second]
 
 
-class CoSimulatedSystem(SystemBase):
+class CoSimulatedSystem(ComposedBase):
     """CoSimulatedSystem(ssp, *, parameters=None, tolerance=1e-8, macro_step=None, extrapolation=1,
     input_derivatives=True, states=None, forcing_frequency=None, forcing_amplitude=None)
 
@@ -74,17 +74,13 @@ class CoSimulatedSystem(SystemBase):
     """
 
     interface = CS
-    _counter = 0
 
     def __init__(self, ssp, *, parameters: dict | None = None, tolerance: float = 1e-8, macro_step=None,
                  extrapolation: int = 1, input_derivatives: bool = True, states=None,
                  forcing_frequency: str | None = None, forcing_amplitude: str | None = None,
                  instance_name: str | None = None, interface: str | None = None):
-        from pysweep.fmi.composed import SSPFile
-
-        self.file = ssp if isinstance(ssp, SSPFile) else SSPFile.open(ssp)
-        comp = self.composition = self.file.composition
-        self.info, self.fmu_path, self.fmi_version = self.file.info, self.file.path, self.file.info.fmi_version
+        self._open_file(ssp)
+        comp = self.composition
         missing = [u.name for u in comp.units if CS not in u.info.identifiers]
         if missing:
             raise InputError(f"component {missing[0]} has no co-simulation interface", value=missing[0],
@@ -115,8 +111,6 @@ class CoSimulatedSystem(SystemBase):
         self.configure(parameters or {})
         self.schedule = CopySchedule(comp, from_states=False)
         self.t, self.n_steps, self.n_reinits, self.n_macro_steps = 0.0, 0, 0, 0
-        self._insts = [None] * len(comp.units)
-        self._fresh = [True] * len(comp.units)
         for i in range(len(comp.units)):
             self._instantiate(i)
         self._history: list = []
@@ -127,19 +121,6 @@ class CoSimulatedSystem(SystemBase):
         i, local = self.composition.owner[name]
         v = self.composition.units[i].info.variables[local].start
         return 0.0 if v is None else float(v)
-
-    def _forcing(self, frequency, amplitude) -> tuple:
-        declared = forcing_of(self.composition)
-        return tuple(self.composition.parameter(g) if g is not None else own
-                     for g, own in zip((frequency, amplitude), declared))
-
-    def _instantiate(self, i: int) -> None:
-        unit = self.composition.units[i]
-        if self._insts[i] is not None:
-            self._insts[i].free()
-        CoSimulatedSystem._counter += 1
-        self._insts[i] = open_instance(unit.file, CS, f"{unit.name}_cs_{CoSimulatedSystem._counter}")
-        self._fresh[i] = True
 
     def _interpolates(self, i: int) -> bool:
         md = self.composition.units[i].file.model_description
@@ -177,25 +158,6 @@ class CoSimulatedSystem(SystemBase):
                 f"master" if missing else "requested: the co-simulation master") + (
                 f" (macro step {self.macro_step:g}, input extrapolation of order {self.extrapolation})")
 
-    # ------------------------------------------------------------------ parameters
-    def configure(self, parameters: dict | None = None, start_values: dict | None = None) -> None:
-        if start_values:
-            raise InputError(f"start values {sorted(start_values)} for a composed system", value=sorted(start_values),
-                             rule="a composed system's start is its state (reinit(state))",
-                             fix="give the states to reinit, or parameters to configure")
-        self.parameters = checked_parameters(self.composition, dict(parameters or {}))
-
-    def set_parameters(self, **values) -> None:
-        self.parameters = {**self.parameters, **checked_parameters(self.composition, values)}
-
-    @property
-    def start_values(self) -> dict:
-        return {}
-
-    def parameter_value(self, name: str) -> float:
-        key = self.composition.parameter(name)
-        return self.parameters.get(key, self.composition.defaults[key])
-
     # ------------------------------------------------------------------ state
     def reinit(self, state=None, t: float = 0.0) -> None:
         """reinit(state=None, t=0.0): every component reset (re-instantiated if that fails), its
@@ -220,11 +182,9 @@ class CoSimulatedSystem(SystemBase):
                 except FMICallError:
                     self._instantiate(i)
             self._fresh[i] = False
-            names = list(unit.values)
-            vals = [self.parameters.get(unit.settable[n], unit.values[n]) for n in names]
-            vr = [unit.info.variables[n].vr for n in names] + [unit.info.variables[s].vr for s in unit.states]
-            vals += xs[unit.offset:unit.offset + unit.n_states].tolist()
-            vr_a, val_a = np.array(vr, dtype=np.uint32), np.array(vals, dtype=float)
+            vr, vals = self._unit_values(i)  # the parameters, then the states as start values
+            vr_a = np.concatenate([vr, [unit.info.variables[s].vr for s in unit.states]]).astype(np.uint32)
+            val_a = np.concatenate([vals, xs[unit.offset:unit.offset + unit.n_states]])
             self._insts[i].initialize(self.tolerance, float(t), vr_a.ctypes.data, val_a.ctypes.data, len(vr_a))
         self.t = float(t)
         self._history = []
@@ -324,20 +284,11 @@ class CoSimulatedSystem(SystemBase):
             out[k] = self._insts[i].read([self.composition.units[i].info.variables[local].vr])[0]
         return out
 
-    def write(self, names, values) -> None:
-        write_variables(self.composition, self._insts, names, values, self.t)
-
     def clone(self) -> CoSimulatedSystem:
         return CoSimulatedSystem(self.file, parameters=self.parameters, tolerance=self.tolerance,
                                  macro_step=self.macro_step, extrapolation=self.extrapolation,
-                                 input_derivatives=self.input_derivatives, states=list(self.state_names), forcing_frequency=self.omega_name,
-                                 forcing_amplitude=self.amplitude_name)
-
-    def close(self) -> None:
-        insts, self._insts = getattr(self, "_insts", None) or [], []
-        for inst in insts:
-            if inst is not None:
-                inst.free()
+                                 input_derivatives=self.input_derivatives, states=list(self.state_names),
+                                 forcing_frequency=self.omega_name, forcing_amplitude=self.amplitude_name)
 
     def __repr__(self) -> str:
         return (f"CoSimulatedSystem({self.fmu_path.name}, h = {self.macro_step:g}, order {self.extrapolation}, "

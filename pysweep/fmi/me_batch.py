@@ -101,24 +101,15 @@ def points_evaluator(me) -> PointsEvaluator | None:
     return None if loop is None else PointsEvaluator(me, loop)
 
 
-class UnitsEvaluator:
+class UnitsEvaluator(PointsEvaluator):
     """UnitsEvaluator(derivatives, loop): ``PointsEvaluator.evaluate`` for a composed system
     (``pysweep.fmi.derivatives.ComposedDerivatives``): its units and copy schedule in
     ``pysweep_me_points_units``, each unit re-initialised where its own values change; the
     Jacobian by central differences through the copy schedule (``DIFFERENCES``) or none."""
 
     def __init__(self, derivatives, loop: dict):
-        self.cd, self.loop = derivatives, loop
-        self.n = derivatives.n_states
-        self._ctl = Control()
-        self._insts = None
-        self._work = np.zeros(3 * max(self.n, 1))
-        self._done = ctypes.c_size_t(0)
-        self.n_inits = 0
-
-    @property
-    def n_rhs(self) -> int:
-        return self._ctl.n_rhs
+        super().__init__(derivatives, loop)
+        self.cd, self._insts = derivatives, None
 
     def _model(self):
         insts = list(self.cd.instances)

@@ -115,13 +115,14 @@ def test_fmpy_records_the_end_of_each_step(ssp_files):
     assert np.all(on_time < late)
 
 
-def test_libcosim_crash_is_a_reported_failure(tmp_path):
-    """libcosimpy 0.0.6 segfaults on FMI 3.0 components: run_libcosim reports it."""
+def test_libcosim_crash_is_a_reported_failure(tmp_path, monkeypatch):
+    """libcosimpy 0.0.6 segfaults on FMI 3.0 components: run_libcosim refuses them up front, and a
+    crash of the child (reached here by skipping that check) is reported, not fatal."""
     import shutil
     import zipfile
 
-    from pysweep.errors import PysweepError
-    from pysweep.fmi.ssp import component_fmu
+    from pysweep.errors import InputError, PysweepError
+    from pysweep.fmi.ssp import component_fmu, masters
 
     good = compose(with_absorber=False)
     ssp = write_ssp(good, tmp_path / "ok.ssp")
@@ -133,5 +134,8 @@ def test_libcosim_crash_is_a_reported_failure(tmp_path):
                 data = component_fmu("HandArm", fmi_version=3).read_bytes()
             dst.writestr(item, data)
     shutil.rmtree(tmp_path / "unused", ignore_errors=True)
+    with pytest.raises(InputError, match="SSP components are FMI 2.0 here"):
+        run_libcosim(bad, stop_time=0.1, step_size=0.01, variables=["Machine.xH"])
+    monkeypatch.setattr(masters, "_require_masters", lambda system: None)
     with pytest.raises(PysweepError, match="libcosim failed on fmi3.ssp"):
         run_libcosim(bad, stop_time=0.1, step_size=0.01, variables=["Machine.xH"])

@@ -27,7 +27,6 @@ import os
 import shutil
 import tempfile
 import threading
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -51,11 +50,6 @@ from pysweep.fmi.me_native import NativeMEIntegrator, me_loop
 
 _LOCK = threading.Lock()
 _OPENED: dict[str, SSPFile] = {}
-
-
-def is_ssp(path) -> bool:
-    """True for a path that names an SSP file (by its suffix)."""
-    return str(path).lower().endswith(".ssp")
 
 
 class SSPFile:
@@ -488,20 +482,16 @@ def open_composed(ssp, *, interface: str | None = None, **keywords):
         from pysweep.fmi.composed_cs import CoSimulatedSystem
 
         return CoSimulatedSystem(file, **keywords)
-    for k in ("macro_step", "extrapolation", "input_derivatives"):
-        keywords.pop(k, None)
-    return ComposedSystem(file, **keywords)
+    given = [k for k in ("macro_step", "extrapolation", "input_derivatives") if keywords.get(k) is not None]
+    if given:
+        raise InputError(f"{given[0]} is a setting of the co-simulation master, not of the Model Exchange composition",
+                         value=given[0], rule="macro_step, extrapolation, input_derivatives go with "
+                         "interface='co-simulation'", fix="pass interface='co-simulation', or drop them")
+    return ComposedSystem(file, **{k: v for k, v in keywords.items()
+                                   if k not in ("macro_step", "extrapolation", "input_derivatives")})
 
 
-@dataclass(frozen=True)
-class _Key:
-    sha256: str
-    tolerance: float
-    interface: str | None
-    states: tuple | None
-    forcing: tuple
-
-
+# composed systems of this process, reused across work items (as pysweep.fmi.system's FMU instances)
 _WORKER: dict = {}
 
 
@@ -509,7 +499,7 @@ def worker_composed(ssp: str, sha256: str, tolerance: float, interface=None, sta
                     forcing: tuple = (None, None)):
     """This process's system of the SSP ``ssp`` for work items (as ``pysweep.fmi.system.worker_system``
     for an FMU), made once and reused; refused if the file's content is no longer ``sha256``."""
-    key = _Key(sha256, tolerance, interface, None if states is None else tuple(states), tuple(forcing))
+    key = (sha256, tolerance, interface, None if states is None else tuple(states), tuple(forcing))
     system = _WORKER.get(key)
     if system is None:
         system = open_composed(ssp, interface=interface, tolerance=tolerance, states=states,

@@ -15,9 +15,13 @@ The scheme, stated (every result's ``settings`` carries it):
   follows the polynomial through its values at the last p + 1 communication points, extrapolated.
   A component that can interpolate inputs (FMI 2.0 ``canInterpolateInputs``, pysweep's own glue
   included) gets its derivatives, ``fmi2SetRealInputDerivatives`` of order 1 (and 2 for p = 2),
-  and integrates the polynomial; any other component (FMI 3.0 here: pysweep's master does not
-  use intermediate update) holds the polynomial's value at the step's midpoint t_k + h/2, which
-  integrates a linear input exactly on average. p = 0 holds u(t_k) (what FMPy's and libcosim's
+  and integrates the polynomial; an FMI 3.0 component that provides intermediate update for its
+  connected inputs (``providesIntermediateUpdate``, the inputs ``intermediateUpdate="true"``, as
+  pysweep's FMI 3.0 glue declares them) is instantiated with the callback and given the
+  polynomial's value before each of its right-hand sides inside ``fmi3DoStep`` (the same
+  coupling error, called from Python: about twice the cost per macro step); any other component
+  holds the polynomial's value at the step's midpoint t_k + h/2, which integrates a linear input
+  exactly on average. p = 0 holds u(t_k) (what FMPy's and libcosim's
   fixed-step masters do): the coupling error is O(h). With p ≥ 1 it is O(h²) (the first step,
   with no history, holds; measured: ``tests/fmi/ssp/test_composed_cs.py``).
 
@@ -29,7 +33,9 @@ state pysweep cannot set: such a system runs from its start values (``reinit()``
 from __future__ import annotations
 
 import ctypes
+import functools
 import math
+import zipfile
 
 import numpy as np
 
@@ -55,6 +61,54 @@ def extrapolation_derivatives(times, values, order: int) -> list[np.ndarray]:
     second = (d1 - d0) / (t[-1] - t[-3])  # f[t0, t1, t2]
     # p(t) = u2 + d1 (t - t2) + second (t - t2)(t - t1): p'(t2) = d1 + second (t2 - t1), p'' = 2 second
     return [d1 + second * (t[-1] - t[-2]), 2 * second]
+
+
+class IntermediateInputs:
+    """FMI 3.0 intermediate update of one component: inside ``fmi3DoStep``, before each evaluation
+    of its right-hand side at t, the FMU calls back and its connected inputs are set to the master's
+    extrapolation polynomial at t (``fmi3SetFloat64``). A failure inside the callback (which cannot
+    raise through the FMU) is kept and raised after the step."""
+
+    def __init__(self, vr):
+        self.vr = np.ascontiguousarray(vr, dtype=np.uint32)
+        self.values = np.zeros(len(self.vr))
+        self.inst = self.t0 = self.u0 = None
+        self.derivatives: list = []
+        self.status = 0
+        self.callback = fmi3_intermediate_update_callback(self._call)
+
+    def keywords(self) -> dict:
+        return {"intermediateUpdate": self.callback, "requiredIntermediateVariables": [int(v) for v in self.vr]}
+
+    def _call(self, env, t, set_requested, get_allowed, finished, can_return_early, early_return, early_time):
+        if not set_requested or self.u0 is None or self.inst is None:
+            return
+        tau = t - self.t0
+        u = self.u0 + (self.derivatives[0] * tau if self.derivatives else 0.0)
+        if len(self.derivatives) > 1:
+            u = u + 0.5 * self.derivatives[1] * tau * tau
+        self.values[:] = u
+        st = self.inst.set_reals(self.vr.ctypes.data, len(self.vr), self.values.ctypes.data)
+        self.status = max(self.status, st)
+
+
+@functools.lru_cache(maxsize=64)
+def intermediate_inputs(path) -> frozenset:
+    """The variables an FMI 3.0 FMU declares ``intermediateUpdate="true"`` (FMPy's reader skips the
+    attribute), read from its modelDescription.xml."""
+    from xml.etree import ElementTree as ET
+
+    with zipfile.ZipFile(path) as zf:
+        root = ET.fromstring(zf.read("modelDescription.xml"))
+    variables = root.find("ModelVariables")
+    return frozenset(v.get("name") for v in (variables if variables is not None else ())
+                     if v.get("intermediateUpdate") == "true")
+
+
+def fmi3_intermediate_update_callback(fn):
+    from fmpy.fmi3 import fmi3IntermediateUpdateCallback
+
+    return fmi3IntermediateUpdateCallback(fn)
 
 
 class CoSimulatedSystem(ComposedBase):
@@ -111,6 +165,7 @@ class CoSimulatedSystem(ComposedBase):
         self.configure(parameters or {})
         self.schedule = CopySchedule(comp, from_states=False)
         self.t, self.n_steps, self.n_reinits, self.n_macro_steps = 0.0, 0, 0, 0
+        self._intermediate = [None] * len(comp.units)
         for i in range(len(comp.units)):
             self._instantiate(i)
         self._history: list = []
@@ -122,10 +177,41 @@ class CoSimulatedSystem(ComposedBase):
         v = self.composition.units[i].info.variables[local].start
         return 0.0 if v is None else float(v)
 
+    def _mode(self, i: int) -> str:
+        """How unit i's inputs follow the extrapolation: "derivatives" (FMI 2.0 canInterpolateInputs),
+        "intermediate" (FMI 3.0 intermediate update, its connected inputs declared for it) or
+        "midpoint" (held at the polynomial's midpoint value)."""
+        unit = self.composition.units[i]
+        cs = unit.file.model_description.coSimulation
+        if not self.input_derivatives or cs is None:
+            return "midpoint"
+        if unit.info.fmi_version.startswith("2"):
+            return "derivatives" if cs.canInterpolateInputs else "midpoint"
+        fed = [n for op in self.schedule.write_ops() if op.unit == i for n in op.names]
+        ok = bool(getattr(cs, "providesIntermediateUpdate", False)) and set(fed) <= intermediate_inputs(unit.file.path)
+        return "intermediate" if ok and fed else "midpoint"
+
     def _interpolates(self, i: int) -> bool:
-        md = self.composition.units[i].file.model_description
-        return (self.input_derivatives and self._insts[i].fmi_version.startswith("2") and md.coSimulation is not None
-                and bool(md.coSimulation.canInterpolateInputs))
+        return self._mode(i) == "derivatives"
+
+    def _instantiate(self, i: int) -> None:
+        """As ComposedBase's, and an FMI 3.0 unit that takes intermediate updates gets its callback."""
+        if self._mode(i) != "intermediate":
+            self._intermediate[i] = None
+            super()._instantiate(i)
+            return
+        from pysweep.fmi.instance import FMI3Instance
+
+        unit = self.composition.units[i]
+        if self._insts[i] is not None:
+            self._insts[i].free()
+        hook = IntermediateInputs([v for op in self.schedule.write_ops() if op.unit == i for v in op.vr])
+        inst = FMI3Instance.__new__(FMI3Instance)
+        inst.instantiate_keywords = hook.keywords()
+        ComposedBase._counter += 1
+        inst.__init__(unit.file, CS, f"{unit.name}_{ComposedBase._counter}")
+        hook.inst = inst
+        self._insts[i], self._intermediate[i], self._fresh[i] = inst, hook, True
 
     @property
     def _input_derivatives(self) -> list:
@@ -140,8 +226,10 @@ class CoSimulatedSystem(ComposedBase):
     @property
     def settings(self) -> dict:
         comp = self.composition
-        how = {u.name: ("input derivatives (fmi2SetRealInputDerivatives)" if self._interpolates(i) else
-                        "held at the extrapolated midpoint value") for i, u in enumerate(comp.units)}
+        words = {"derivatives": "input derivatives (fmi2SetRealInputDerivatives)",
+                 "intermediate": "the polynomial at each right-hand side (FMI 3.0 intermediate update)",
+                 "midpoint": "held at the extrapolated midpoint value"}
+        how = {u.name: words[self._mode(i)] for i, u in enumerate(comp.units)}
         return {"interface": CS, "interface_reason": self.interface_reason, "states": list(self.state_names),
                 "fmi_version": self.fmi_version, "integrator": "each component's own (doStep)",
                 "master": "fixed-step Jacobi, exchange in feedthrough order at every communication point",
@@ -207,8 +295,10 @@ class CoSimulatedSystem(ComposedBase):
         for k, (op, vr, orders) in enumerate(self._write_arrays()):
             values = [rows[k] for _, rows in self._history]
             derivs = extrapolation_derivatives(times, values, order)
-            inst, setter = self._insts[op.unit], setters[op.unit]
-            if setter is not None:
+            inst, setter, hook = self._insts[op.unit], setters[op.unit], self._intermediate[op.unit]
+            if hook is not None:  # FMI 3.0: the FMU asks for the inputs inside doStep
+                hook.t0, hook.u0, hook.derivatives = self.t, np.array(values[-1]), derivs
+            elif setter is not None:
                 for o, d in enumerate(derivs, start=1):
                     arr = np.ascontiguousarray(d, dtype=float)
                     st = setter(inst.c, vr.ctypes.data, len(vr), orders[o - 1].ctypes.data, arr.ctypes.data)
@@ -229,10 +319,15 @@ class CoSimulatedSystem(ComposedBase):
         return self._writes
 
     def _step(self, h: float) -> None:
+        for hook in self._intermediate:  # a step without history holds the inputs
+            if hook is not None:
+                hook.u0 = None
         self._extrapolate(h)
         t = self.t
-        for inst in self._insts:
+        for inst, hook in zip(self._insts, self._intermediate):
             st = inst.do_step(t, h)
+            if hook is not None and hook.status > 1:
+                st, hook.status = hook.status, 0
             if st > 1:
                 raise FMICallError("DoStep", st, f"{inst.error('DoStep', st).message} from t = {t:.17g}, step {h:.17g} "
                                    f"({self.fmu_path.name}, parameters {self.parameters})")

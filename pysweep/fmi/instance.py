@@ -264,6 +264,9 @@ class FMI3Instance(_Base):
 
     fmi_version = "3.0"
     _get_name = "fmi3GetFloat64"
+    # more keywords of fmpy's instantiate (co-simulation: intermediateUpdate and
+    # requiredIntermediateVariables, set by pysweep.fmi.composed_cs's master)
+    instantiate_keywords: dict = {}
 
     def _make(self):
         f = self.file
@@ -271,7 +274,8 @@ class FMI3Instance(_Base):
         with self._translate("fmi3Instantiate"):
             self._fmu = cls(guid=f.info.token, unzipDirectory=f.unzip_dir,
                             modelIdentifier=f.info.identifiers[self.interface], instanceName=self.name)
-            self._fmu.instantiate(logMessage=lambda env, st, cat, msg: self._log(st, cat, msg))
+            self._fmu.instantiate(logMessage=lambda env, st, cat, msg: self._log(st, cat, msg),
+                                  **self.instantiate_keywords)
         dll, c = self._fmu.dll, self._fmu.component
         self.c = c
         self._reset = _proto(dll, "fmi3Reset", _vp)

@@ -97,3 +97,36 @@ def test_a_co_simulation_only_absorber_converges_to_scipy_at_second_order(foreig
         errs.append(float(np.max(np.abs(out[:, :4] - ref[:, :4]) / np.max(np.abs(ref[:, :4]), axis=0))))
     print(f"\nPythonFMU TMD, p = 1: errors {', '.join(f'{e:.2e}' for e in errs)}, orders {_orders(errs)}")
     assert np.all(np.abs(_orders(errs) - 2) < 0.25)
+
+
+def test_fmi3_components_take_the_polynomial_by_intermediate_update(ssp_files, tmp_path):
+    """pysweep's FMI 3.0 components (providesIntermediateUpdate, their inputs intermediateUpdate):
+    inside fmi3DoStep they are called back before each right-hand side and given the extrapolation
+    polynomial at that time. Second order, and the coupling error of the FMI 2.0 components that take
+    the same polynomial as input derivatives."""
+    import logging
+
+    from pysweep.fmi.ssp import component_fmu, compose, write_ssp
+
+    logging.getLogger("pysweep.fmi.ssp.compose").setLevel(logging.ERROR)  # FMI 3.0: pysweep's masters only
+    try:
+        fmi3 = write_ssp(compose(**{role: component_fmu(e, fmi_version=3) for role, e in
+                                    (("machine", "Machine"), ("hand_arm", "HandArm"), ("absorber", "Absorber"))}),
+                         tmp_path / "fmi3.ssp")
+    finally:
+        logging.getLogger("pysweep.fmi.ssp.compose").setLevel(logging.NOTSET)
+    times = np.arange(1, 401) * (STOP / 400)
+    with ComposedSystem(ssp_files[("nondimensional", True)], parameters={"F": 100.0}) as me:
+        out = np.empty((400, 12))
+        me.reinit()
+        me.record(times, out)
+        reference = (times, out[:, [me.state_index(n) for n in NAMES]])
+    with CoSimulatedSystem(fmi3, macro_step=0.01) as s:
+        assert set(s.settings["input_extrapolation"].values()) == {
+            "the polynomial at each right-hand side (FMI 3.0 intermediate update)"}
+    steps = (0.02, 0.01, 0.005)
+    e3 = [_cs_error(fmi3, reference, h, extrapolation=1) for h in steps]
+    e2 = [_cs_error(ssp_files[("nondimensional", True)], reference, h, extrapolation=1) for h in steps]
+    print(f"\nFMI 3.0 intermediate update, p = 1: {', '.join(f'{e:.2e}' for e in e3)} (FMI 2.0 input derivatives: "
+          f"{', '.join(f'{e:.2e}' for e in e2)})")
+    assert np.all(np.abs(_orders(e3) - 2) < 0.1) and np.allclose(e3, e2, rtol=1e-3)

@@ -496,14 +496,15 @@ _WORKER: dict = {}
 
 
 def worker_composed(ssp: str, sha256: str, tolerance: float, interface=None, states=None,
-                    forcing: tuple = (None, None)):
+                    forcing: tuple = (None, None), options: tuple = ()):
     """This process's system of the SSP ``ssp`` for work items (as ``pysweep.fmi.system.worker_system``
-    for an FMU), made once and reused; refused if the file's content is no longer ``sha256``."""
-    key = (sha256, tolerance, interface, None if states is None else tuple(states), tuple(forcing))
+    for an FMU), made once and reused; refused if the file's content is no longer ``sha256``.
+    ``options``: (name, value) pairs of the co-simulation master's settings."""
+    key = (sha256, tolerance, interface, None if states is None else tuple(states), tuple(forcing), tuple(options))
     system = _WORKER.get(key)
     if system is None:
         system = open_composed(ssp, interface=interface, tolerance=tolerance, states=states,
-                               forcing_frequency=forcing[0], forcing_amplitude=forcing[1])
+                               forcing_frequency=forcing[0], forcing_amplitude=forcing[1], **dict(options))
         if system.file.sha256 != sha256:
             system.close()
             raise InputError(f"the SSP {ssp} changed while the analysis ran", value=ssp,

@@ -177,6 +177,12 @@ class CoSimulatedSystem(ComposedBase):
         v = self.composition.units[i].info.variables[local].start
         return 0.0 if v is None else float(v)
 
+    @property
+    def recipe_options(self) -> dict:
+        """The settings a worker process needs to open the same master (``SystemSpec.options``)."""
+        return {"macro_step": self.macro_step, "extrapolation": self.extrapolation,
+                "input_derivatives": self.input_derivatives}
+
     def _mode(self, i: int) -> str:
         """How unit i's inputs follow the extrapolation: "derivatives" (FMI 2.0 canInterpolateInputs),
         "intermediate" (FMI 3.0 intermediate update, its connected inputs declared for it) or

@@ -666,7 +666,7 @@ _WORKER_SYSTEMS: dict = {}
 
 
 def worker_system(fmu: str, sha256: str, tolerance: float, interface=None, states=None,
-                  forcing: tuple = (None, None)) -> FMUSystem:
+                  forcing: tuple = (None, None), options: tuple = ()) -> FMUSystem:
     """worker_system(fmu, sha256, tolerance, interface=None, states=None) -> FMUSystem
 
     This process's instance of ``fmu`` for work items (chart columns, sweep points) sent to
@@ -676,7 +676,7 @@ def worker_system(fmu: str, sha256: str, tolerance: float, interface=None, state
     if str(fmu).lower().endswith(".ssp"):  # a system of component FMUs (pysweep.fmi.composed)
         from pysweep.fmi.composed import worker_composed
 
-        return worker_composed(fmu, sha256, tolerance, interface, states, forcing)
+        return worker_composed(fmu, sha256, tolerance, interface, states, forcing, options)
     key = (sha256, tolerance, interface, None if states is None else tuple(states), tuple(forcing))
     system = _WORKER_SYSTEMS.get(key)
     if system is None:
@@ -695,7 +695,8 @@ class SystemSpec:
     """What another process needs to rebuild a configured FMU system (a picklable recipe):
     ``open()`` is this process's ``worker_system`` of the FMU with the full parameter set and the
     start values applied. ``fmu`` may be an ``.ssp``: the recipe of a composed system
-    (``pysweep.fmi.composed``), opened the same way."""
+    (``pysweep.fmi.composed``), opened the same way, with ``options`` the settings of its
+    co-simulation master (``recipe_options``: macro step, extrapolation order)."""
 
     fmu: str
     fmu_sha256: str
@@ -705,15 +706,17 @@ class SystemSpec:
     parameters: dict
     start_values: dict
     forcing: tuple = (None, None)  # the forcing-frequency and amplitude parameters
+    options: tuple = ()  # (name, value) pairs of a composed system's own settings (its recipe_options)
 
     @classmethod
     def of(cls, system: FMUSystem) -> SystemSpec:
         return cls(str(system.fmu_path), system.file.sha256, system.tolerance, system.interface,
                    tuple(system.state_names), dict(system.parameters), system.start_values,
-                   (system.omega_name, system.amplitude_name))
+                   (system.omega_name, system.amplitude_name),
+                   tuple(sorted(getattr(system, "recipe_options", {}).items())))
 
     def open(self) -> FMUSystem:
         system = worker_system(self.fmu, self.fmu_sha256, self.tolerance, self.interface,
-                               None if self.states is None else list(self.states), self.forcing)
+                               None if self.states is None else list(self.states), self.forcing, self.options)
         system.configure(self.parameters, self.start_values)
         return system

@@ -130,3 +130,24 @@ def test_fmi3_components_take_the_polynomial_by_intermediate_update(ssp_files, t
     print(f"\nFMI 3.0 intermediate update, p = 1: {', '.join(f'{e:.2e}' for e in e3)} (FMI 2.0 input derivatives: "
           f"{', '.join(f'{e:.2e}' for e in e2)})")
     assert np.all(np.abs(_orders(e3) - 2) < 0.1) and np.allclose(e3, e2, rtol=1e-3)
+
+
+def test_the_worker_recipe_carries_the_masters_settings(ssp_files):
+    import pickle
+    import subprocess
+    import sys
+
+    from pysweep.system import SystemSpec
+
+    with CoSimulatedSystem(ssp_files[("nondimensional", True)], macro_step=0.005, extrapolation=2,
+                           parameters={"F": 50.0}) as s:
+        spec = SystemSpec.of(s)
+        s.reinit()
+        s.advance_to(3.0)
+        here = s.state
+    assert dict(spec.options) == {"macro_step": 0.005, "extrapolation": 2, "input_derivatives": True}
+    code = ("import pickle, sys; s = pickle.loads(sys.stdin.buffer.read()).open(); s.reinit(); s.advance_to(3.0); "
+            "sys.stdout.write(repr((s.macro_step, s.extrapolation, s.state.tolist())))")
+    proc = subprocess.run([sys.executable, "-c", code], input=pickle.dumps(spec), capture_output=True, check=True)
+    h, p, state = eval(proc.stdout.decode())  # noqa: S307 (our own repr of numbers)
+    assert (h, p) == (0.005, 2) and np.array_equal(np.array(state), here)

@@ -43,7 +43,7 @@ ROLE_PORTS = {"Machine": (("Fha",), ("xH", "vH")), "HandArm": (("xH", "vH"), ("F
 EXTERNAL_INPUTS = ("Fext",)
 #: the machine's input from the absorber, 0 without one
 ABSORBER_FORCE = "FN"
-#: the monolithic model each composition equals (phase 2 compares them through Model Exchange)
+#: the monolithic model each composition equals (tests/fmi/ssp/test_composed.py compares them through Model Exchange)
 MONOLITHIC = {("nondimensional", True): "nondimensional", ("dimensional", True): "dimensional",
               ("nondimensional", False): "no-absorber", ("dimensional", False): "no-absorber-dimensional"}
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from pysweep.errors import FMICallError
-from pysweep.fmi.composed import SSPFile
+from pysweep.fmi.composed_base import SSPFile
 from pysweep.fmi.composition import forcing_of
 from pysweep.fmi.derivatives import ComposedDerivatives
 from pysweep.fmi.me_batch import units_evaluator

@@ -367,7 +367,7 @@ def check_ssp(path) -> Path:
         what = "does not exist" if not p.exists() else "is not a file" if not p.is_file() else "does not end in .ssp"
         raise InputError(f"--ssp {str(p)!r} {what}", value=str(p), rule="--ssp names an .ssp file",
                          fix="write one with pysweep compose --out FILE.ssp")
-    from pysweep.fmi.composed import SSPFile
+    from pysweep.fmi.composed_base import SSPFile
 
     SSPFile.open(p)  # read and checked: the system's first broken rule, in one line
     return p

@@ -35,10 +35,10 @@ RULE = "an FMI 2.0/3.0 .fmu file (a zip with modelDescription.xml and binaries/)
 def read_info(path) -> ModelInfo:
     """read_info(path) -> ModelInfo of the FMU at ``path`` (not validated against the schema;
     cached per resolved path and modification time). Errors are fmpy's (see ``check_fmu``). For an
-    ``.ssp``: the ``ModelInfo`` of its composed system (``pysweep.fmi.composed``)."""
+    ``.ssp``: the ``ModelInfo`` of its composed system (``pysweep.fmi.composed_base``)."""
     p = Path(path).resolve()
     if p.suffix.lower() == ".ssp":
-        from pysweep.fmi.composed import read_composed_info
+        from pysweep.fmi.composed_base import read_composed_info
 
         return read_composed_info(p)
     return _info(str(p), p.stat().st_mtime_ns)

@@ -40,7 +40,7 @@ import zipfile
 import numpy as np
 
 from pysweep.errors import FMICallError, InputError, UnknownNameError
-from pysweep.fmi.composed import ComposedBase
+from pysweep.fmi.composed_base import ComposedBase
 from pysweep.fmi.composition import CS, CopySchedule
 from pysweep.fmi.instance import _proto
 

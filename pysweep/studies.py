@@ -21,7 +21,7 @@ from pysweep.periodic import DEFAULT_TRANSIENT_RTOL, check_transient_rtol
 from pysweep.plots.charts import plot_study_charts
 from pysweep.plots.timedomain import plot_bifurcation
 from pysweep.sweep import bifurcation, bifurcation_item
-from pysweep.system import FMUSystem
+from pysweep.system import open_system  # an FMU, or an .ssp's composed system
 from pysweep.timedomain.graph import bifurcation_in_graph
 
 
@@ -179,8 +179,8 @@ def _background_diagrams(parameter, values, fmu, s: StudySettings, grid) -> dict
     background = {}
     if s.bifurcation_omega is None or current_graph() is None:
         return background
-    with FMUSystem(fmu, tolerance=s.tolerance, interface=s.interface, states=s.states,
-                   forcing_frequency=s.forcing_frequency) as probe:
+    with open_system(fmu, tolerance=s.tolerance, interface=s.interface, states=s.states,
+                     forcing_frequency=s.forcing_frequency) as probe:
         for v in values:
             probe.configure({**s.parameters, parameter: v, defaults.FREQUENCY: s.bifurcation_omega})
             item = bifurcation_item(probe, grid, defaults.AMPLITUDE, **s.sweeps())
@@ -190,8 +190,8 @@ def _background_diagrams(parameter, values, fmu, s: StudySettings, grid) -> dict
 
 def _diagrams(parameter, values, fmu, s: StudySettings, grid, background: dict) -> tuple[dict, dict]:
     bifs, jumps = {}, {}
-    with FMUSystem(fmu, tolerance=s.tolerance, interface=s.interface, states=s.states,
-                   forcing_frequency=s.forcing_frequency) as system:
+    with open_system(fmu, tolerance=s.tolerance, interface=s.interface, states=s.states,
+                     forcing_frequency=s.forcing_frequency) as system:
         for v in values:
             if v in background:
                 bifs[v] = background.pop(v).result()

@@ -19,14 +19,12 @@ HEAVY = ("numpy", "scipy", "matplotlib", "xarray", "fmpy", "casadi", "zarr", "h5
          "pysweep.results", "pysweep.plots", "pysweep.lyapunov_chart", "pysweep.execution", "pysweep.simulate")
 # an argument error may parse a grid with numpy, but nothing above it
 HEAVY_FOR_AN_ERROR = tuple(m for m in HEAVY if m != "numpy")
-# these command modules import their analysis at module level (owned elsewhere; see the README's
-# "Start-up"): their own --help is not yet light
-NOT_YET_LAZY: set[str] = set()
 
 
-def _loaded_after(argv: list[str]) -> tuple[int, list[str], str]:
-    """(exit code, modules loaded, stderr) of ``pysweep ARGV`` in a fresh interpreter."""
-    code = (f"import json, sys\nfrom pysweep.cli import main\nrc = main({argv!r})\n"
+def _loaded_after(argv: list[str], prelude: str = "") -> tuple[int, list[str], str]:
+    """(exit code, modules loaded, stderr) of ``pysweep ARGV`` in a fresh interpreter (``prelude``
+    run first)."""
+    code = (f"import json, sys\n{prelude}\nfrom pysweep.cli import main\nrc = main({argv!r})\n"
             "sys.stdout.write('\\n@@' + json.dumps([rc, sorted(sys.modules)]))\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert "@@" in proc.stdout, proc.stderr[-2000:]
@@ -47,12 +45,12 @@ def test_version_and_help_load_no_numerical_library(argv):
 
 
 def test_the_check_itself_sees_a_heavy_import():
-    # the oracle of the tests above: a command whose module is not lazy does load the stack
-    rc, modules, _ = _loaded_after(["exposure", "--help"])
-    assert rc == 0 and "numpy" in modules
+    # the oracle of the tests above: an analysis imported before the command does show up
+    rc, modules, _ = _loaded_after(["exposure", "--help"], prelude="import pysweep.exposure")
+    assert rc == 0 and "numpy" in _heavy(modules)
 
 
-LAZY_COMMANDS = sorted(c for m, cs in COMMANDS.items() if m not in NOT_YET_LAZY for c in cs)
+LAZY_COMMANDS = sorted(c for cs in COMMANDS.values() for c in cs)
 
 
 @pytest.mark.parametrize("command", LAZY_COMMANDS)

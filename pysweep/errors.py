@@ -67,9 +67,9 @@ class UnknownNameError(PysweepError, KeyError):
         import difflib
 
         close = difflib.get_close_matches(name, valid, n=3)
-        hint = f" Did you mean {', '.join(close)}?" if close else ""
+        hint = f" (did you mean {', '.join(close)}?)" if close else ""
         super().__init__(
-            f"unknown {kind} name {name!r}.{hint}",
+            f"unknown {kind} name {name!r}{hint}",
             value=name,
             rule=f"valid {kind} names: {', '.join(valid)}",
             fix=f"use one of the valid {kind} names",

@@ -63,6 +63,7 @@ import json
 import math
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import xarray as xr
@@ -75,7 +76,7 @@ from pysweep.hbm.floquet import batched_monodromy
 from pysweep.hbm.residual import HBMProblem
 from pysweep.modelfunctions import ModelFunctions
 from pysweep.plots.style import pyplot, save_figure
-from pysweep.provenance import provenance_attrs
+from pysweep.provenance import file_sha256, provenance_attrs
 from pysweep.sweep import stroboscopic_period
 from pysweep.system import open_system  # an FMU, or an .ssp's composed system
 
@@ -211,7 +212,7 @@ class ExposureMap:
         attrs = provenance_attrs(self.settings, parameters=self.parameters)
         attrs.update(kind="exposure_map", model=self.model, n_harmonics=self.n_harmonics, hours=hours,
                      axis_factor=axis_factor, success=int(self.success), status=self.status,
-                     message=self.message, wall_time=self.wall_time, method_codes=str(METHOD_CODES),
+                     message=self.message, wall_time=self.wall_time, method_codes=json.dumps(METHOD_CODES),
                      measuring_point=BODY_NAMES["handle"])
         ds = xr.Dataset(data, coords={"F": self.F, "Omega": self.Omega}, attrs=attrs)
         for name in ds.data_vars:
@@ -278,6 +279,10 @@ def _functions(model):
 
 
 def _model_name(model) -> str:
+    """A shipped model's name; a model file (FMU, SSP) by its file name and sha256, never the
+    writer's directories (results are exchanged)."""
+    if isinstance(model, str) and Path(model).is_file():
+        return f"{Path(model).name} (sha256 {file_sha256(model)})"
     return model if isinstance(model, str) else getattr(model, "name", "model")
 
 
@@ -782,6 +787,9 @@ def comparison_dataset(maps: dict[str, ExposureMap], *, hours: float = 8.0, axis
             ds[name] = (("F", "Omega"), ratio(maps, body), _variable_attrs(name))
     ds.attrs["kind"] = "exposure_comparison"
     ds.attrs["models"] = json.dumps({k: m.model for k, m in maps.items()}, sort_keys=True)
+    # each variant's own settings and parameters (concat drops the attributes in which they differ)
+    ds.attrs["variants"] = json.dumps({k: {"settings": m.settings, "parameters": m.parameters}
+                                       for k, m in maps.items()}, sort_keys=True, default=str)
     return ds
 
 

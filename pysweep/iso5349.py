@@ -10,7 +10,11 @@ body the hand holds: for the HIM–HAS–NVAI model the machine body H (the hand
 moves with it), states ``xH, vH``. The hand-arm mass ``xa`` is inside the operator's arm: no
 accelerometer is put there, and its motion is already filtered by the skin and the arm; its a_hw
 is a different (smaller) quantity, reported by ``pysweep.exposure`` only as a secondary one.
-(No clause numbers are quoted here: they were not checked against the standard's text.)
+(The requirement is ISO 5349-1:2001's on the location of measurement: "on the vibrating surface as
+close as possible to the centre of the gripping zone", as quoted from its identical adoption
+AS ISO 5349.1:2013, where it stands among the requirements that characterise the exposure, after the
+coordinate systems and before the daily exposure duration. Its subclause number is not quoted: it
+was not checked against the standard itself.)
 
 Frequency weighting (ISO 5349-1 Annex A, filter definitions of ISO 8041): the product of a
 band-limiting high-pass and low-pass (2nd-order Butterworth) and the acceleration–velocity
@@ -52,9 +56,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from pysweep.errors import InputError
+
+# scipy.signal is imported by the two filter functions: the argument checks here stay light (the CLI
+# calls them before it imports an analysis)
 
 # ISO 8041 exact parameters of W_h (ISO 5349-1's table rounds f1..f4 to 5 figures).
 F1 = 10 ** 0.8          # Hz, band-limiting high-pass corner (6.3096)
@@ -123,6 +129,8 @@ def _check_fs(fs) -> float:
 def wh_sos(fs: float) -> np.ndarray:
     """``wh_sos(fs) -> sos (3, 6)``: the digital W_h filter at sampling rate ``fs`` (Hz) by the
     bilinear transform of :func:`wh_zpk` (``scipy.signal.bilinear_zpk``, ``zpk2sos``)."""
+    from scipy import signal
+
     fs = _check_fs(fs)
     z, p, k = wh_zpk()
     zd, pd, kd = signal.bilinear_zpk(z, p, k, fs)
@@ -140,6 +148,8 @@ def settling_time(tol: float = 1e-6) -> float:
 def weighted_signal(a, fs: float) -> np.ndarray:
     """``weighted_signal(a (n,), fs) -> (n,)``: the W_h-weighted time history (filter started at
     rest; its transient lasts :func:`settling_time`)."""
+    from scipy import signal
+
     return signal.sosfilt(wh_sos(fs), np.asarray(a, float))
 
 

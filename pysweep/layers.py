@@ -26,7 +26,7 @@ LAYERS: tuple = (
     ("results", "result types, one status convention, units and names", ("pysweep.metadata", "pysweep.results")),
     ("equations", "the model's equations as functions (generated, or an FMU's ME)",
      ("pysweep.modelfunctions", "pysweep.fmufunctions", "pysweep.composedfunctions")),
-    ("runner", "work items on local processes or Dask, the column store", ("pysweep.execution",)),
+    ("runner", "work items on local processes or Dask, the column store", ("pysweep.execution", "pysweep.execution_check")),
     ("timedomain", "sweeps, sampling, periodicity, Lyapunov spectra",
      ("pysweep.timedomain", "pysweep.system", "pysweep.sampling", "pysweep.periodic", "pysweep.lyapunov",
       "pysweep.variational", "pysweep.sweep", "pysweep.jumps", "pysweep.inputs")),

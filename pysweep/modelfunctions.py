@@ -36,6 +36,7 @@ from pysweep.errors import InputError, PysweepError
 from pysweep.fmi.check import read_info
 from pysweep.fmufunctions import FMUModelFunctions
 from pysweep.fmufunctions import ParameterLayout as _ParameterLayout
+from pysweep.provenance import file_sha256
 
 # rumoca's casadi-ode text is never executed: pysweep.build.safe_codegen checks the model's names
 # and interprets the text with an arithmetic whitelist (casadi_ode_function); calculated
@@ -295,6 +296,8 @@ def describe_equations(functions) -> str:
     if path is not None:
         jac = ("fmi2GetDirectionalDerivative" if getattr(functions, "provides_directional", False)
                else "central differences")
-        return (f"FMU {path} (model {functions.name}): Model Exchange fmi2GetDerivatives; Jacobian by "
+        # the file's name and hash, never the writer's absolute path (results are exchanged)
+        return (f"FMU {Path(path).name} (sha256 {file_sha256(path)}, model {functions.name}): Model Exchange "
+                "fmi2GetDerivatives; Jacobian by "
                 f"{jac}; time and parameter derivatives by central differences")
     return f"model functions {type(functions).__name__} ({getattr(functions, 'name', '?')})"

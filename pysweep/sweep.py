@@ -546,7 +546,8 @@ def _phase_portrait(system: FMUSystem, F: float | None = None, omega: float | No
                     samples_per_period=m, lyapunov=lyapunov, period_rtol=period_rtol, period_atol=period_atol,
                     period_check=period_check, **system.settings)
     return PhaseResult(times, buf, pts, tuple(system.state_names), per, cls, lres, True, Status.OK,
-                       f"{cls}, stroboscopic period {per}", settings, source_of(system),
+                       f"{cls}, " + (f"repeats every {per} forcing period{'s' if per > 1 else ''}" if per
+                                     else "its Poincaré points do not repeat"), settings, source_of(system),
                        dict(system.parameters), multiplier=mult)
 
 

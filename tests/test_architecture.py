@@ -10,6 +10,7 @@ counts, function-level ones included).
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -184,6 +185,8 @@ def test_readme_shows_the_current_picture_of_the_layers():
     from pysweep.layers import mermaid
 
     readme = (PACKAGE.parent / "README.md").read_text()
-    block = "```mermaid\n" + mermaid() + "\n```"
-    assert block in readme, ("README's architecture picture is out of date: replace it with the output of "
-                             "`python -m pysweep.layers`")
+    blocks = re.findall(r"^```mermaid\n(.*?)^```$", readme, flags=re.S | re.M)
+    assert len(blocks) == 1 and blocks[0] == mermaid() + "\n", (
+        "README's architecture picture is out of date (or its fences are broken): replace it with the output "
+        "of `python -m pysweep.layers`")
+    assert readme.count("```") % 2 == 0, "README has an unbalanced code fence"

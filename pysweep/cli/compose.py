@@ -34,10 +34,11 @@ def run(args) -> int:
     from pathlib import Path
 
     from pysweep.cli.common import check_writable
-    from pysweep.fmi.ssp import compose, write_ssp
 
     parameters = parse_assignments(args.set)
     out = check_writable(args.out, "--out", suffixes=(".ssp",))
+    from pysweep.fmi.ssp import compose, write_ssp  # after the arguments are checked
+
     system = compose(form=args.form, machine=args.machine, hand_arm=args.hand_arm, absorber=args.absorber,
                      with_absorber=not args.no_absorber, parameters=parameters, step_size=args.step_size,
                      cache_dir=args.cache_dir)

@@ -74,8 +74,6 @@ def _axis(args, name: str, given: dict):
 def _operating_grid(args, given: dict):
     import numpy as np
 
-    from pysweep.exposure import NOMINAL
-
     if (args.force_N is None) != (args.f_hz is None):
         raise InputError("--force-N and --f-hz go together", value=[args.force_N, args.f_hz],
                          rule="a physical operating point is a force amplitude (N) and a frequency (Hz)",
@@ -86,6 +84,8 @@ def _operating_grid(args, given: dict):
                              rule="the operating point is given once", fix="drop --F/--Omega/--set F=/--set Omega=")
         if not args.f_hz > 0:
             raise InputError(f"--f-hz {args.f_hz}", value=args.f_hz, rule="frequency > 0 Hz", fix="e.g. --f-hz 110")
+        from pysweep.exposure import NOMINAL
+
         return (np.array([float(NOMINAL.F_of(args.force_N, args.f_hz))]),
                 np.array([float(NOMINAL.Omega_of(args.f_hz))]))
     return _axis(args, "F", given), _axis(args, "Omega", given)
@@ -94,17 +94,18 @@ def _operating_grid(args, given: dict):
 def run_exposure(args) -> int:
     import numpy as np
 
-    from pysweep.execution import check_execution
-    from pysweep.iso5349 import check_hours, format_duration, vibration_total_value
-    from pysweep.results import write_dataset
+    from pysweep.iso5349 import check_hours, format_duration, vibration_total_value  # light: numpy only
 
     given = parse_assignments(args.set)
     F, Om = _operating_grid(args, given)
     check_hours(args.hours)
     vibration_total_value(1.0, args.axis_factor)  # checks the factor
-    check_execution(workers=args.workers, scheduler=args.scheduler)
     grid = F.size * Om.size > 1  # a single point has no map to draw: its figure is not written
     check_outputs(args)
+    from pysweep.execution import check_execution
+    from pysweep.results import write_dataset
+
+    check_execution(workers=args.workers, scheduler=args.scheduler)
     from pysweep.exposure import compare_absorber, comparison_dataset, plot_exposure, point_from_map, ratio
 
     with_absorber = str(check_ssp(args.ssp)) if args.ssp else "nondimensional"

@@ -97,12 +97,16 @@ def run_optimise(args) -> int:
     check_writable(out, "--out", directory=True)
     check_writable(store, "--store", suffixes=(".jsonl",))
     check_writable(figure, "--figure", suffixes=(".png", ".svg", ".pdf"))
-    from pysweep.optimise import DesignSettings, optimise_absorber, plot_front
+    from pysweep.design_settings import DesignSettings, check_run  # light: the arguments first
 
     s = DesignSettings(F=(float(F[0]), float(F[-1]), len(F)), Omega=(float(Om[0]), float(Om[-1]), len(Om)),
                        n_harmonics=args.n_harmonics, operating_point=_operating_point(args.operating_point),
                        mass_budget=args.mass_budget, onset_F_max=args.onset_F_max, bounds=_bounds(args.bound))
     objectives = tuple(o.strip() for o in args.objectives.split(",") if o.strip())
+    check_run(s, objectives=objectives, seed=args.seed, maxiter=args.maxiter, popsize=args.popsize,
+              pareto=not args.no_pareto, pareto_generations=args.generations, pareto_population=args.population,
+              workers=args.workers, scheduler=args.scheduler, evaluation_budget=args.evaluation_budget)
+    from pysweep.optimise import optimise_absorber, plot_front
     res = optimise_absorber(s, store=store, fresh=args.fresh, objectives=objectives,
                             pareto=not args.no_pareto, seed=args.seed, maxiter=args.maxiter, popsize=args.popsize,
                             pareto_generations=args.generations, pareto_population=args.population,

@@ -173,10 +173,13 @@ def _figure_title(args, system, what: str, omega, swept: str | None = None) -> s
     then every other --set."""
     if getattr(args, "title", None):
         return args.title
-    forcing = [f"F = {fmt(system.parameter_value('F'))}"] if "F" in system.parameter_names and swept != "F" else []
-    forcing += [f"Ω = {fmt(omega)}"] if omega is not None else []
+    amplitude = system.amplitude_name or ("F" if "F" in system.parameter_names else None)
+    frequency = "Ω" if system.omega_name in (None, "Omega") else system.omega_name
+    forcing = ([f"{amplitude} = {fmt(system.parameter_value(amplitude))}"]
+               if amplitude is not None and swept != amplitude else [])
+    forcing += [f"{frequency} = {fmt(omega)}"] if omega is not None else []
     sets = ", ".join(f"{k} = {fmt(v)}" for k, v in parse_assignments(args.set).items()
-                     if k not in ("F", "Omega", swept))
+                     if k not in ("F", "Omega", amplitude, system.omega_name, swept))
     return (f"{system.info.model_name}: {what}" + "".join(f", {f}" for f in forcing)
             + (f" ({sets})" if sets else ""))
 
@@ -188,11 +191,21 @@ def _prepare(args, *, required_grid: bool):
     parameter, values = _swept(args, required=required_grid)
     _check_size(args, values, n_states=1)  # before the FMU: a lower bound
     system = _open_system(args)
+    parameter = _declared_axis(system, parameter)
     if parameter is not None and parameter not in system.parameter_names:
         raise UnknownNameError(parameter, "parameter", list(system.parameter_names))
     omega = _omega(system, parameter)
     _check_size(args, values, n_states=len(system.state_names), omega=omega)
     return system, parameter, values, omega
+
+
+def _declared_axis(system, parameter: str | None) -> str | None:
+    """--F and --Omega name the forcing amplitude and frequency, as on ``chart`` and ``stability``:
+    an FMU without a parameter called F (Omega) sweeps the one it declares as such."""
+    declared = {"F": system.amplitude_name, "Omega": system.omega_name}.get(parameter)
+    if parameter in ("F", "Omega") and parameter not in system.parameter_names and declared is not None:
+        return declared
+    return parameter
 
 
 def _check_size(args, values, *, n_states: int, omega=None) -> None:

@@ -128,10 +128,11 @@ def _probe_instance(p: Path, md, what: str) -> None:
                            instanceName="probe")
             instance.instantiate(**instantiate)
         except Exception as exc:  # OSError of a bad ELF, fmpy's bare Exception of a NULL instance
-            why = "; ".join(re.sub(r"\s*%[-#0-9.]*l*[sdgfeiuxc]", "", m) for m in messages if m)
+            # a printf argument the callback cannot see reads "…" (deleting it lost the words it held)
+            why = "; ".join(re.sub(r"%[-#0-9.]*l*[sdgfeiuxc]", "…", m) for m in messages if m)
+            if why or "GUID" in str(exc) or "instantiationToken" in str(exc):
+                why = (why or str(exc).splitlines()[0]) + f"; modelDescription.xml's {token} is {md.guid}"
             why = why or (str(exc).splitlines()[0] if str(exc) else repr(exc))
-            if "GUID" in why or "instantiationToken" in why:
-                why += f"; modelDescription.xml has {md.guid}"
             raise InputError(f"{what} {str(p)!r} cannot be instantiated ({why})",
                              value=str(p), rule=f"the FMU's binary loads and accepts its modelDescription.xml's {token}",
                              fix="rebuild the FMU (pysweep build --force)") from None

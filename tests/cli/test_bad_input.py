@@ -82,7 +82,7 @@ CASES = [
     ("simulate --fmu inputs/badxml.fmu", "modelDescription"),
     ("simulate --fmu inputs/nobinary.fmu", "no binary"),
     ("simulate --fmu inputs/brokenbin.fmu", "cannot be instantiated"),
-    ("simulate --fmu inputs/guid.fmu", "GUID"),
+    ("simulate --fmu inputs/guid.fmu", "GUID is {00000000-0000-0000-0000-000000000000}"),
     ("bifurcation --fmu inputs/guid.fmu", "GUID"),
     ("lyapunov --fmu inputs/brokenbin.fmu", "cannot be instantiated"),
     ("chart --fmu inputs/nobinary.fmu", "no binary"),

@@ -46,6 +46,12 @@ def written(tmp_path_factory, fmus):
         "simulate.nc": ["simulate", "--stop-time", "5"],
         "phase.nc": ["phase", "--F", "100", "--n-transient", "20", "--n-periods", "8"],
     }
+    fmu = str(fmus["nondimensional"])
+    runs.update({  # an FMU of the user's: its path must stay out of the file too
+        "frf_fmu.nc": ["frf", "--fmu", fmu, "--Omega", "1.5:1.8:4", "--no-sweep", "--n-harmonics", "3"],
+        "stability_fmu.nc": ["stability", "--fmu", fmu, "--F", "0:300:6", "--Omega", "1.5:1.8:3"],
+        "exposure.nc": ["exposure", "--set", "F=100", "--set", "Omega=1.6903"],
+    })
     for name, argv in runs.items():
         assert main(argv + ["--out", str(root / name), "--no-progress"]) == 0, name
     chart = root / "chart"
@@ -81,7 +87,8 @@ def test_the_checker_finds_what_the_writer_avoids(written, tmp_path):
 
 def _attributes(root: Path) -> dict[str, dict]:
     out = {name: dict(xr.open_dataset(root / name).attrs) for name in
-           ("bifurcation.nc", "stability.nc", "frf.nc", "lyapunov.nc", "simulate.nc", "phase.nc")}
+           ("bifurcation.nc", "stability.nc", "frf.nc", "lyapunov.nc", "simulate.nc", "phase.nc", "frf_fmu.nc",
+            "stability_fmu.nc", "exposure.nc")}
     out["chart.zarr"] = dict(xr.open_zarr(root / "chart" / "chart.zarr").attrs)
     return out
 
@@ -91,7 +98,8 @@ def test_global_attributes_are_flat_or_json_and_name_the_fmu_without_its_path(wr
     for name, attrs in _attributes(root).items():
         assert attrs.get("Conventions") == "CF-1.10" or name == "chart.zarr", name
         assert "fmu_path" not in attrs, name
-        assert attrs["fmu_sha256"] == file_sha256(fmu) and attrs.get("fmu_name", fmu.name) == fmu.name, name
+        if name != "exposure.nc":  # computed from the Modelica source (HBM) and its FMU (time domain)
+            assert attrs["fmu_sha256"] == file_sha256(fmu) and attrs.get("fmu_name", fmu.name) == fmu.name, name
         for key, value in attrs.items():
             assert isinstance(value, (str, int, float, np.integer, np.floating)), (name, key, type(value))
             text = str(value)

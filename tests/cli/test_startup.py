@@ -75,6 +75,14 @@ BAD_ARGUMENTS = [
     ["lyapunov", "--set", "F=inf"],
     ["phase", "--F", "1,x"],
     ["study", "--vary", "krnl2"],
+    ["exposure", "--hours", "1e308"],
+    ["exposure", "--set", "Omega=-1"],
+    ["exposure", "--axis-factor", "9"],
+    ["optimise", "--popsize", "0"],
+    ["optimise", "--seed", "-1"],
+    ["optimise", "--population", "1e9"],
+    ["optimise", "--bound", "zeta3=0.03:0.004"],
+    ["compose", "--set", "F=inf"],
 ]
 
 

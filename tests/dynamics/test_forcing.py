@@ -107,3 +107,19 @@ def test_cli_forcing_frequency(fmus_w, tmp_path, monkeypatch):
 
     with xr.open_dataset(ds_path) as ds:
         assert np.all(ds["stroboscopic_period"].values == 1)
+
+
+def test_cli_F_and_Omega_sweep_the_declared_forcing(fmus_w, tmp_path, monkeypatch, capsys):
+    # one flag vocabulary: --F/--Omega name the forcing amplitude/frequency on every command, as on chart
+    from pysweep.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    common = ["--n-transient", "20", "--n-periods", "4", "--json", "--no-progress"]
+    for flag, grid, declared in (("--F", "0.1,0.3", "A"), ("--Omega", "1.1,1.3", "w")):
+        capsys.readouterr()
+        assert main(["bifurcation", "--fmu", str(fmus_w["declared"]), flag, grid, *common]) == 0
+        assert json.loads(capsys.readouterr().out)["parameter"] == declared
+    # without a declaration there is nothing to name: the unknown name is refused in one line
+    assert main(["bifurcation", "--fmu", str(fmus_w["silent"]), "--F", "0.1,0.3", *common]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "unknown parameter name 'F';" in err

@@ -35,7 +35,7 @@ LAYERS: tuple = (
     ("plots", "figures", ("pysweep.plots",)),
     ("app", "the application: defaults, studies, exposure, design, paper, report, simulate",
      ("pysweep.app", "pysweep.studies", "pysweep.iso5349", "pysweep.exposure", "pysweep.optimise",
-      "pysweep.paper", "pysweep.paper_claims", "pysweep.report", "pysweep.simulate", "pysweep.design_store",
+      "pysweep.paper", "pysweep.paper_claims", "pysweep.report", "pysweep.simulate", "pysweep.design_store", "pysweep.design_settings",
       "pysweep.layers", "pysweep.figures")),
     ("cli", "the command line: parsing only", ("pysweep.cli", "pysweep.__main__")),
 )

@@ -86,7 +86,8 @@ def test_pysweep_paper_reports_each_stage_on_stderr(tmp_path, monkeypatch, capsy
     import pysweep.paper as paper
     from pysweep.cli import main
 
-    monkeypatch.setattr(paper, "_run_parts", lambda run, parts, fmu, timed: timed("fig2_frf", lambda: None))
+    for runner in ("_run_parts", "_run_parts_together"):  # serial (--workers 1) and one task graph (default)
+        monkeypatch.setattr(paper, runner, lambda run, parts, fmu, timed: timed("fig2_frf", lambda: None))
     assert main(["paper", "--only", "frf", "--out", str(tmp_path / "p")]) == 0
     out, err = capsys.readouterr()
     assert "pysweep paper: fig2_frf done in 0.0 s" in err.splitlines() and "fig2_frf done" not in out

@@ -161,12 +161,19 @@ def test_pysweep_sweep_and_lyapunov_spectrum_equal_fmi2(fmus, fmus3):
     for v, fmu in (("2", fmus["nondimensional"]), ("3", fmus3["nondimensional"])):
         s = _fmu_system_or_skip(fmu) if v == "3" else FMUSystem(fmu)
         sw = sweep(s, np.linspace(0.0, 300.0, 4), "F", n_transient=30, n_periods=10)
-        ly = lyapunov_spectrum(type(s)(fmu, parameters={"F": 300.0}), n_transient=20, n_periods=60, n_blocks=3)
-        res[v] = (sw, ly)
-    (s2, l2), (s3, l3) = res["2"], res["3"]
+        # 60 periods exactly (max_periods: no lengthening by the uncertainty rule)
+        ly = lyapunov_spectrum(type(s)(fmu, parameters={"F": 300.0}), n_transient=20, n_periods=60, max_periods=60,
+                               n_blocks=3)
+        long = lyapunov_spectrum(type(s)(fmu, parameters={"F": 300.0}), n_transient=20, n_periods=60, n_blocks=3)
+        res[v] = (sw, ly, long)
+    (s2, l2, L2), (s3, l3, L3) = res["2"], res["3"]
     for a, b in ((s2.final_state, s3.final_state), (s2.amplitude, s3.amplitude), (l2.exponents, l3.exponents)):
         a, b = np.asarray(a, float), np.asarray(b, float)
         assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(a)))
+    # lengthened to 1920 periods by the uncertainty rule the twin runs' re-initialisations (13 511)
+    # part at rounding level between the two glues (measured 3.6e-9; plain runs stay bit-identical)
+    assert L2.settings["n_periods_averaged"] == L3.settings["n_periods_averaged"] > 60
+    assert np.max(np.abs(np.asarray(L2.exponents) - L3.exponents)) <= 1e-8
 
 
 def test_build_command_takes_the_fmi_version(capsys):

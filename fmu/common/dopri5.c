@@ -25,7 +25,7 @@ static const double SAFE = 0.9;
 static const double FACMIN = 0.2;  /* hnew >= FACMIN * h */
 static const double FACMAX = 10.0; /* hnew <= FACMAX * h */
 static const double BETA = 0.04;   /* Lund stabilisation */
-#define LOG_ERROLD_MIN (-9.210340371976184) /* log(1e-4): lower bound of errold */
+#define LOG_ERROLD_MIN DOPRI5_LOG_ERROLD_MIN
 
 /* fmax/fmin are library calls without -ffast-math; operands here are finite */
 #define MAX(a, b) ((a) > (b) ? (a) : (b))
@@ -39,19 +39,6 @@ void dopri5_init(dopri5_ctx *ctx, double rtol, double atol)
     ctx->hmax = 0.0;
     ctx->max_steps = DOPRI5_MAX_STEPS;
     dopri5_restart(ctx);
-}
-
-void dopri5_restart(dopri5_ctx *ctx)
-{
-    ctx->h = 0.0;
-    ctx->log_errold = LOG_ERROLD_MIN;
-    dopri5_invalidate_cache(ctx);
-}
-
-void dopri5_invalidate_cache(dopri5_ctx *ctx)
-{
-    ctx->k1_valid = 0;
-    ctx->t_k1 = 0.0;
 }
 
 void dopri5_reset_statistics(dopri5_ctx *ctx)

@@ -88,13 +88,25 @@ typedef struct {
 /* Initialise all fields: tolerances, no remembered step, empty cache, zero statistics. */
 void dopri5_init(dopri5_ctx *ctx, double rtol, double atol);
 
-/* Forget the step size and the FSAL cache (call after x, p or t changed externally);
- * tolerances and statistics are kept. */
-void dopri5_restart(dopri5_ctx *ctx);
+#define DOPRI5_LOG_ERROLD_MIN (-9.210340371976184) /* log(1e-4): lower bound of errold */
 
 /* Forget only the FSAL cache (call after something changed that the derivative depends on
- * but that does not call for a new initial step size). */
-void dopri5_invalidate_cache(dopri5_ctx *ctx);
+ * but that does not call for a new initial step size). Inline: Model Exchange calls it at
+ * every right-hand side. */
+static inline void dopri5_invalidate_cache(dopri5_ctx *ctx)
+{
+    ctx->k1_valid = 0;
+    ctx->t_k1 = 0.0;
+}
+
+/* Forget the step size and the FSAL cache (call after x, p or t changed externally);
+ * tolerances and statistics are kept. */
+static inline void dopri5_restart(dopri5_ctx *ctx)
+{
+    ctx->h = 0.0;
+    ctx->log_errold = DOPRI5_LOG_ERROLD_MIN;
+    dopri5_invalidate_cache(ctx);
+}
 
 void dopri5_reset_statistics(dopri5_ctx *ctx);
 

@@ -494,6 +494,7 @@ int core_init(glue_instance *inst, int fmi_version, int type, const char *name, 
 {
     size_t len = strlen(name);
     const char *bad;
+    int i;
     inst->fmi_version = fmi_version;
     inst->name = (char *)inst->alloc(len + 1, 1);
     if (!inst->name) {
@@ -505,6 +506,10 @@ int core_init(glue_instance *inst, int fmi_version, int type, const char *name, 
     inst->log_mask = logging_on ? LOG_MASK_ALL : LOG_MASK_DEFAULT;
     reset_core(&inst->s);
     inst->dx_valid = 0;
+    inst->inputs_settable = 1;
+    for (i = FIRST_INPUT; i < NP; i++)
+        if (!model_parameter_is_input(i) || !model_parameter_is_settable(i))
+            inst->inputs_settable = 0;
     bad = first_non_finite(inst->s.x, inst->s.p);
     if (bad || !(inst->s.rtol >= MIN_TOLERANCE && inst->s.rtol <= MAX_TOLERANCE)) {
         inst->release(inst->name);
@@ -652,6 +657,29 @@ void core_reset(glue_instance *inst)
 /* ------------------------------------------------------------------------------------ */
 /* getters and setters                                                                    */
 
+/* The short path of core_get_real for a call that reads only outputs (a master's read of the
+ * outputs that feed inputs): the same evaluation as the general path, without classifying every
+ * value reference twice. 1 if it was taken (the values written); 0 (nothing done) for any other
+ * call, or if the model cannot be evaluated: the general path then reports it. */
+static int get_outputs_only(glue_instance *inst, const uint32_t vr[], size_t nvr, double value[],
+                            double y[])
+{
+#if NY > 0
+    const uint32_t first = (uint32_t)(2 * NX + NP);
+    size_t k;
+    for (k = 0; k < nvr; k++)
+        if (vr[k] - first >= (uint32_t)NY) return 0;
+    if (update_derivatives(inst) != 0 ||
+        model_outputs(inst->s.time, inst->s.x, inst->s.p, inst->dx, y) != 0)
+        return 0;
+    for (k = 0; k < nvr; k++) value[k] = y[vr[k] - first];
+    return 1;
+#else
+    (void)inst; (void)vr; (void)nvr; (void)value; (void)y;
+    return 0;
+#endif
+}
+
 int core_get_real(glue_instance *inst, const char *fn, const uint32_t vr[], size_t nvr,
                   double value[])
 {
@@ -661,6 +689,7 @@ int core_get_real(glue_instance *inst, const char *fn, const uint32_t vr[], size
     if (nvr == 0) return CORE_OK;
     if (core_null_arg(inst, fn, "vr[]", vr) || core_null_arg(inst, fn, "value[]", value))
         return CORE_ERROR;
+    if (get_outputs_only(inst, vr, nvr, value, y)) return CORE_OK;
     for (k = 0; k < nvr; k++) {
         int kind = vr_kind(inst, vr[k], &idx);
         if (kind == VR_INVALID) return core_fail(inst, fn, "invalid value reference %u", vr[k]);
@@ -736,8 +765,40 @@ static int check_set(glue_instance *inst, const char *fn, uint32_t vr, double va
     }
 }
 
-int core_set_real(glue_instance *inst, const char *fn, const uint32_t vr[], size_t nvr,
-                  const double value[])
+/* The short path of core_set_real for a call that sets only inputs, all finite (what a master
+ * does at every right-hand side or communication point): inputs are not parameters, no
+ * calculated parameter or start value depends on them, so only the values are written and, if
+ * one changed, the derivatives invalidated, as the general path does for such a call. 1 if it
+ * was taken; 0 (nothing changed) for any other call, which the general path checks and reports. */
+static int set_inputs_only(glue_instance *inst, const uint32_t vr[], size_t nvr,
+                           const double value[])
+{
+#if NU > 0
+    const uint32_t first = (uint32_t)(2 * NX + FIRST_INPUT);
+    size_t k;
+    int changed = 0;
+    if (!inst->inputs_settable) return 0;
+    for (k = 0; k < nvr; k++)
+        if (vr[k] - first >= (uint32_t)NU || !isfinite(value[k])) return 0;
+    for (k = 0; k < nvr; k++) {
+        double *u = &inst->s.p[FIRST_INPUT + (int)(vr[k] - first)];
+        if (*u != value[k]) changed = 1;
+        *u = value[k];
+    }
+    if (changed) {
+        inst->dx_valid = 0;
+        dopri5_invalidate_cache(&inst->s.ode);
+    }
+    return 1;
+#else
+    (void)inst; (void)vr; (void)nvr; (void)value;
+    return 0;
+#endif
+}
+
+/* core_set_real's general path: any values, checked and applied to copies first */
+static int set_real_checked(glue_instance *inst, const char *fn, const uint32_t vr[], size_t nvr,
+                            const double value[])
 {
     const int before_init_end = ST_INSTANTIATED | ST_INIT;
     double x_new[MODEL_STATES_ALLOC], p_new[MODEL_PARAMS_ALLOC];
@@ -745,9 +806,6 @@ int core_set_real(glue_instance *inst, const char *fn, const uint32_t vr[], size
     const char *bad;
     size_t k;
     int idx, any_state = 0, any_param = 0, any_input = 0, i;
-    if (nvr == 0) return CORE_OK;
-    if (core_null_arg(inst, fn, "vr[]", vr) || core_null_arg(inst, fn, "value[]", value))
-        return CORE_ERROR;
 
     /* validate everything first, so that a failing call changes nothing */
     for (k = 0; k < nvr; k++) {
@@ -805,6 +863,16 @@ int core_set_real(glue_instance *inst, const char *fn, const uint32_t vr[], size
         dopri5_invalidate_cache(&inst->s.ode);
     }
     return CORE_OK;
+}
+
+int core_set_real(glue_instance *inst, const char *fn, const uint32_t vr[], size_t nvr,
+                  const double value[])
+{
+    if (nvr == 0) return CORE_OK;
+    if (core_null_arg(inst, fn, "vr[]", vr) || core_null_arg(inst, fn, "value[]", value))
+        return CORE_ERROR;
+    if (set_inputs_only(inst, vr, nvr, value)) return CORE_OK;
+    return set_real_checked(inst, fn, vr, nvr, value);
 }
 
 int core_no_variables(glue_instance *inst, const char *fn, const char *type,

@@ -136,6 +136,9 @@ struct glue_instance {
     /* cache of f(time, x, p), invalidated whenever time, x or p change */
     int dx_valid;
     double dx[MODEL_STATES_ALLOC];
+    /* 1 if every input is settable (the model's tables, checked once at instantiation): then a
+     * call that sets only inputs takes core_set_real's short path */
+    int inputs_settable;
     /* during a DoStep with input derivatives: the inputs and the time the polynomial starts at */
     double u_base[INPUTS_ALLOC];
     double t_base;

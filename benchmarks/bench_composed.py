@@ -58,7 +58,11 @@ def _sweep(make, values, kw, env=None):
             s.advance_to(1e-3)  # instances made, compiled loops built and loaded before the clock starts
             s.reinit()
             r, cpu, wall = _timed(lambda: bifurcation(s, values, "F", omega=OMEGA, direction="forward", **kw)["forward"])
-            return r, {"cpu_s": round(cpu, 3), "wall_s": round(wall, 3), "integrator": s.settings.get("integrator")}
+            # the Model Exchange integrator's right-hand sides (its counter; none through co-simulation): the
+            # composed system and the monolithic FMU take the same steps, so the ratio is the cost of one
+            n_rhs = getattr(getattr(s, "_ode", None), "n_rhs", None)
+            return r, {"cpu_s": round(cpu, 3), "wall_s": round(wall, 3), "integrator": s.settings.get("integrator"),
+                       "rhs_evaluations": n_rhs, "ns_cpu_per_rhs": round(1e9 * cpu / n_rhs, 1) if n_rhs else None}
     finally:
         os.environ.pop("PYSWEEP_NO_NATIVE", None)
 

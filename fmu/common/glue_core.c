@@ -796,7 +796,11 @@ static int set_inputs_only(glue_instance *inst, const uint32_t vr[], size_t nvr,
 #endif
 }
 
-/* core_set_real's general path: any values, checked and applied to copies first */
+/* core_set_real's general path: any values, checked and applied to copies first (not inlined:
+ * its copies of the arrays would make every call, the short path's too, set up their frame) */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
 static int set_real_checked(glue_instance *inst, const char *fn, const uint32_t vr[], size_t nvr,
                             const double value[])
 {

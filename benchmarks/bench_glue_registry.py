@@ -103,7 +103,7 @@ def main() -> None:
                               ("getreal", 10, "fmi2GetReal, 6 states + 4 outputs"), ("dostep", 0, "fmi2DoStep(1e-3)")):
         counts = {k: _instructions(exe, lib, guid, what, n_vr, args.calls, work) for k, lib in libs.items()}
         a, b = counts["with registry"], counts["without registry"]
-        print(f"  {label:36s} {a:9.1f} with, {b:9.1f} without: +{a - b:.1f} ({100 * (a - b) / b:+.1f} %)")
+        print(f"  {label:36s} {a:9.1f} with, {b:9.1f} without: {a - b:+.1f} ({100 * (a - b) / b:+.1f} %)")
     shutil.rmtree(work)
 
 

@@ -126,6 +126,19 @@ class SystemBase:
     n_reinits = 0
     _velocity_map = None
 
+    def advance_to(self, t_end: float, max_step: float | None = None) -> None:
+        """advance_to(t_end, max_step=None): to exactly ``t_end`` (no-op if t_end <= t) by the
+        implementation's ``advance(dt)``, in one step or in equal steps of at most ``max_step``
+        (long transients: each step stays within the solver's step budget)."""
+        t0 = self.t
+        if not t_end > t0:
+            return
+        n = 1 if max_step is None else max(1, int(np.ceil((t_end - t0) / max_step - 1e-9)))
+        for k in range(1, n + 1):
+            target = t_end if k == n else t0 + (t_end - t0) * k / n
+            self.advance(target - self.t)
+            self.t = float(target)
+
     @property
     def n_states(self) -> int:
         return len(self.state_names)

@@ -266,16 +266,6 @@ class ComposedSystem(ComposedBase):
         self.t = t + dt
         self.n_steps += 1
 
-    def advance_to(self, t_end: float, max_step: float | None = None) -> None:
-        t0 = self.t
-        if not t_end > t0:
-            return
-        n = 1 if max_step is None else max(1, int(np.ceil((t_end - t0) / max_step - 1e-9)))
-        for k in range(1, n + 1):
-            target = t_end if k == n else t0 + (t_end - t0) * k / n
-            self.advance(target - self.t)
-            self.t = float(target)
-
     def record(self, times, out: np.ndarray) -> None:
         """record(times, out): as ``FMUSystem.record``: ``[x (N), dx/dt (N)]`` at each time."""
         times = np.asarray(times, dtype=float)

@@ -458,19 +458,6 @@ class FMUSystem(SystemBase):
         self.t = t + dt
         self.n_steps += 1
 
-    def advance_to(self, t_end: float, max_step: float | None = None) -> None:
-        """advance_to(t_end, max_step=None): to exactly ``t_end`` (no-op if t_end <= t), in one step,
-        or in equal steps of at most ``max_step`` (long transients: each ``doStep`` stays within
-        the FMU solver's step budget)."""
-        t0 = self.t
-        if not t_end > t0:
-            return
-        n = 1 if max_step is None else max(1, int(np.ceil((t_end - t0) / max_step - 1e-9)))
-        for k in range(1, n + 1):
-            target = t_end if k == n else t0 + (t_end - t0) * k / n
-            self.advance(target - self.t)
-            self.t = float(target)
-
     def record(self, times, out: np.ndarray) -> None:
         """record(times, out): step to each communication point ``times[k]`` (increasing, all
         > t) and write ``[x (N), dx/dt (N)]`` there into ``out[k]``.

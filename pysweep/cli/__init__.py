@@ -163,6 +163,26 @@ def _join_negative_values(argv: list[str]) -> list[str]:
     return out
 
 
+def _repeated_option(command: argparse.ArgumentParser, argv: list[str]) -> str | None:
+    """The first option that takes one value and is given twice (argparse keeps the last one
+    silently; a repeatable option says so by its append action), or None."""
+    seen = set()
+    for token in argv:
+        if not token.startswith("--"):
+            continue
+        flag = token.split("=", 1)[0]
+        matches = [o for o in command._option_string_actions if o == flag] or \
+            [o for o in command._option_string_actions if o.startswith(flag)]  # argparse's abbreviations
+        if len(matches) != 1:
+            continue
+        action = command._option_string_actions[matches[0]]
+        if type(action) is argparse._StoreAction:
+            if action.dest in seen:
+                return matches[0]
+            seen.add(action.dest)
+    return None
+
+
 def _one_line(exc: BaseException) -> str:
     if isinstance(exc, PysweepError):
         text = str(exc)
@@ -183,6 +203,10 @@ def main(argv: list[str] | None = None) -> int:
         args, extra = parser.parse_known_args(argv)
         if extra:
             parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+        repeated = _repeated_option(parser.commands[args.command], argv)
+        if repeated is not None:
+            parser.commands[args.command].error(f"{repeated} is given twice (give it once; the repeatable "
+                                                "options say so in --help)")
     except SystemExit as exc:  # --help, --version, or a usage error already reported in one line
         return int(exc.code or 0)
     import traceback

@@ -142,6 +142,9 @@ def parse_assignments(items: list[str] | None, what: str = "--set") -> dict[str,
         if not math.isfinite(v):
             raise InputError(f"{what} {item!r}: the value is not finite", value=value,
                              rule="parameters and start values are finite", fix=f"e.g. {what} {name}=1.5")
+        if name in out and out[name] != v:
+            raise InputError(f"{what} {name} is given twice ({out[name]:g} and {v:g})", value=item,
+                             rule="one value per name", fix=f"keep one {what} {name}=...")
         out[name] = v
     return out
 
@@ -176,9 +179,12 @@ def parse_grid(text: str, name: str = "--F", *, positive: bool = False):
         raise InputError(f"{name} {text!r} is not start:stop:count", value=text,
                          rule="start:stop:count, or v1,v2,...", fix=f"e.g. {example}")
     else:
-        parts = [p for p in text.split(",") if p.strip()]
-        if not parts:
+        parts = text.split(",")
+        if not text:
             raise InputError(f"{name} is empty", value=text, rule="start:stop:count, or v1,v2,...",
+                             fix=f"e.g. {example}")
+        if not all(p.strip() for p in parts):  # "1,,2" or "1,": a value left out, not dropped silently
+            raise InputError(f"{name} {text!r} has an empty item", value=text, rule="v1,v2,... with a number each",
                              fix=f"e.g. {example}")
         if len(parts) > MAX_GRID_POINTS:
             raise InputError(f"{name} has {len(parts)} values", value=len(parts), rule=f"at most {MAX_GRID_POINTS}")

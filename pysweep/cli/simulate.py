@@ -66,8 +66,9 @@ def _recorded(args, fmu) -> list[str] | None:
 
 
 def _n_samples(args) -> int:
+    """Samples the run records (capped far above any budget: a tiny interval makes the ratio inf)."""
     interval = args.output_interval or args.stop_time / 2000
-    return int(args.stop_time / interval) + 2
+    return int(min(args.stop_time / interval, 1e18)) + 2
 
 
 def run(args) -> int:
@@ -87,6 +88,10 @@ def run(args) -> int:
     from pysweep.plots.timedomain import plot_simulation
     from pysweep.simulate import simulate
 
+    if args.forcing_frequency is not None and args.forcing_frequency not in read_info(fmu).parameters:
+        from pysweep.errors import UnknownNameError
+
+        raise UnknownNameError(args.forcing_frequency, "parameter", list(read_info(fmu).parameters))
     output = _recorded(args, fmu)
     n_columns = 1 + len(output if output is not None else read_info(fmu).states)
     check_budget(args, table_bytes(_n_samples(args), n_columns, csv=csv), "the simulation")

@@ -11,6 +11,12 @@ from pysweep.cli import main
 UNWRITABLE = "/proc/pysweep-test"  # not writable even by root
 
 CASES = [
+    # a value given twice or left out is refused, not silently chosen or dropped (re-probe of issue 25)
+    ("bifurcation --F 0:500:11 --F 0:100:3", "--F is given twice"),
+    ("simulate --set F=1 --set F=2", "F is given twice"),
+    ("phase --F 1,,2", "empty item"),
+    ("simulate --stop-time 1 --output-interval 5e-324", "above the budget"),
+    ("simulate --forcing-frequency nope --stop-time 1", "unknown parameter name 'nope'"),
     # non-finite or out-of-rule numbers
     ("simulate --set F=inf", "not finite"),
     ("simulate --set F=nan", "not finite"),

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pysweep.build.safe_codegen import parse_python
 from pysweep.errors import InputError, UnknownNameError
 
 MAX_EXPRESSION_CHARS = 1000
@@ -147,7 +148,7 @@ def parse_expression(text: str) -> ExpressionSignal:
     if not text or len(text) > MAX_EXPRESSION_CHARS:
         raise _bad(text, "empty" if not text else f"longer than {MAX_EXPRESSION_CHARS} characters")
     try:  # ^ is the power, binding tighter than * as in Modelica (Python's ^ would bind looser)
-        tree = ast.parse(text.replace("^", "**"), mode="eval")
+        tree = parse_python(text.replace("^", "**"), mode="eval")
     except (SyntaxError, ValueError, RecursionError) as exc:
         raise _bad(text, f"cannot be read ({getattr(exc, 'msg', exc)})") from None
     _check_tree(tree, text)

@@ -30,7 +30,7 @@ import numpy as np
 from pysweep.build import resolve_model
 from pysweep.build.calculated import evaluate_calculated
 from pysweep.build.compiler import compile_model
-from pysweep.build.safe_codegen import casadi_ode_function, check_model_names
+from pysweep.build.safe_codegen import casadi_ode_function, check_model_names, compile_python
 from pysweep.dynamics.forcing import declared_amplitude, declared_frequency
 from pysweep.errors import InputError, PysweepError
 from pysweep.fmi.check import read_info
@@ -126,7 +126,7 @@ def casadi_to_numpy(function, name: str = "f"):
     lines.append("    return (" + "".join(f"_o{i}, " for i in range(fn.n_out())) + ")")
     src = "\n".join(lines)
     namespace = {"_np": np, "_c": consts}
-    exec(compile(src, f"<casadi_to_numpy {name}>", "exec"), namespace)
+    exec(compile_python(src, f"<casadi_to_numpy {name}>"), namespace)
     f = namespace[name]
     f.__source__ = src
     return f

@@ -22,8 +22,26 @@ from __future__ import annotations
 import ast
 import math
 import re
+import threading
 
 from pysweep.errors import InputError
+
+# CPython 3.11.7 can raise "SystemError: AST constructor recursion depth mismatch" when two threads
+# build ASTs at once (python/cpython gh-106905; the paper's task graph parses model code on client
+# threads): every parse and compile of pysweep goes through this lock
+_AST_LOCK = threading.Lock()
+
+
+def parse_python(source: str, **keywords) -> ast.AST:
+    """ast.parse(source, **keywords), one thread at a time (see _AST_LOCK)."""
+    with _AST_LOCK:
+        return ast.parse(source, **keywords)
+
+
+def compile_python(source: str, filename: str, mode: str = "exec"):
+    """compile(source, filename, mode), one thread at a time (see _AST_LOCK)."""
+    with _AST_LOCK:
+        return compile(source, filename, mode)
 
 _NAME_PART = r"[A-Za-z_][A-Za-z0-9_]*"
 # The project's mangling: hierarchical (a.b) and array (x[1], x[1,2]) names are joined from
@@ -99,7 +117,7 @@ def constant_value(text: str | None) -> float | None:
     if len(text) > MAX_CONSTANT_CHARS:
         raise ConstantError(text[:60] + "...", f"longer than {MAX_CONSTANT_CHARS} characters")
     try:
-        tree = ast.parse(text.replace("^", "**"), mode="eval")
+        tree = parse_python(text.replace("^", "**"), mode="eval")
     except (SyntaxError, RecursionError, MemoryError, ValueError):
         return None
     nodes = list(ast.walk(tree))
@@ -299,7 +317,7 @@ def casadi_ode_function(source: str, name: str = "model"):
     import casadi as ca
 
     try:
-        tree = ast.parse(source, filename=f"<rumoca casadi-ode {name}>")
+        tree = parse_python(source, filename=f"<rumoca casadi-ode {name}>")
     except SyntaxError as exc:
         raise InputError(f"the generated casadi-ode module of {name} does not parse: {exc.msg} (line {exc.lineno})",
                          value=exc.lineno, rule="the front end's output is valid Python",

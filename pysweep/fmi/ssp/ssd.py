@@ -281,6 +281,32 @@ def _safe_member(name: str) -> bool:
     return not p.is_absolute() and ".." not in p.parts and "\\" not in name
 
 
+def _check_component_fmu(fmu: Path, component: str) -> None:
+    """The archive checks of ``--fmu`` for an FMU inside an SSP: the declared sizes
+    (``check_fmu_archive``) and every member name relative, without ``..``, a drive letter or a
+    backslash (nothing of the SSP is unpacked outside its folder)."""
+    from pysweep.build.archive import check_fmu_archive
+
+    check_fmu_archive(fmu)
+    try:
+        with zipfile.ZipFile(fmu) as zf:
+            names = zf.namelist()
+    except (OSError, zipfile.BadZipFile):
+        return  # not a zip: the FMU reader reports it
+    bad = next((n for n in names if not _safe_member(n) or (len(n) > 1 and n[1] == ":")), None)
+    if bad is not None:
+        raise InputError(f"component {component}: its FMU {fmu.name} holds an entry with an unsafe path ({bad!r})",
+                         value=bad, rule="every file of an FMU lies inside it: no absolute path, drive letter or '..'",
+                         fix="do not use this file; ask its author for a clean FMU")
+
+
+def _finite_value(value: float, text, component: str, name: str, path) -> float:
+    if not math.isfinite(value):
+        raise InputError(f"{path}: the parameter set gives {component}.{name} the value {text}", value=text,
+                         rule="parameter values are finite numbers", fix=f"give {component}.{name} a finite value")
+    return value
+
+
 def extract_ssp(path, directory) -> Path:
     """Unpack the ``.ssp`` at ``path`` into ``directory`` (member names checked: no absolute or
     ``..`` paths; at most ``MAX_MEMBERS`` members of ``MAX_MEMBER_BYTES`` each). Returns the folder,
@@ -349,6 +375,8 @@ def read_ssp(path, directory=None) -> SystemDescription:
     components, sets = [], {}
     for e in system.elements:
         fmu = folder / e.source if _safe_member(e.source) else None
+        if fmu is not None and fmu.is_file():
+            _check_component_fmu(fmu, e.name)
         interface = read_interface(fmu) if fmu is not None and fmu.is_file() else None
         components.append(Component(e.name, e.source, interface, e.description or ""))
         for binding in e.parameterBindings:
@@ -356,26 +384,57 @@ def read_ssp(path, directory=None) -> SystemDescription:
                 values = sets.setdefault(ps.name or "parameters", {}).setdefault(e.name, {})
                 for p in ps.parameters:
                     if p.type == "Real":
-                        values[p.name] = float(p.value)
-    connections = []
-    for c in system.connections:
-        if c.startElement is None or c.endElement is None:
-            raise InputError(f"{path}: the connection to the system connector "
-                             f"{c.startConnector if c.startElement is None else c.endConnector} is not supported",
-                             value=str(path), rule="connections join two components",
-                             fix="give the input a value in a parameter set instead")
-        lt = getattr(c, "linearTransformation", None)
-        connections.append(Connection(c.startElement, c.startConnector, c.endElement, c.endConnector,
-                                      float(lt.factor) if lt else 1.0, float(lt.offset) if lt else 0.0))
-    experiment, step = _experiment(folder / SSD_NAME)
+                        values[p.name] = _finite_value(float(p.value), p.value, e.name, p.name, path)
+    root = ET.parse(folder / SSD_NAME).getroot()
+    connections = _connections(root, path)
+    experiment, step = _experiment(root)
     return SystemDescription(name=ssd.name, components=tuple(components), connections=tuple(connections),
                              parameter_sets=tuple(ParameterSet(n, v) for n, v in sets.items()),
                              experiment=experiment, step_size=step, description=system.description or "")
 
 
-def _experiment(ssd_file: Path) -> tuple[tuple | None, float | None]:
+#: the transformations of a connection SSP 1.0 defines (``ssc:GTransformationChoice``); pysweep
+#: implements the linear one and refuses the mappings (they act on Boolean, Integer and
+#: Enumeration connectors, which a composition of Real ports does not have)
+_MAPPINGS = ("BooleanMappingTransformation", "IntegerMappingTransformation", "EnumerationMappingTransformation")
+
+
+def _connections(root: ET.Element, path) -> list[Connection]:
+    """The connections of the SSD's system, each with its ``ssc:LinearTransformation`` (read by
+    namespace, so under any prefix the file binds to it; FMPy's reader looks for it in the SSD
+    namespace, where the schema does not put it, and so drops it). A mapping transformation, a
+    connection to a system connector and a non-finite factor or offset are refused."""
+    out = []
+    for el in root.findall(f"{_q('ssd', 'System')}/{_q('ssd', 'Connections')}/{_q('ssd', 'Connection')}"):
+        a = el.attrib
+        text = (f"{a.get('startElement', '')}.{a.get('startConnector')} -> "
+                f"{a.get('endElement', '')}.{a.get('endConnector')}")
+        if a.get("startElement") is None or a.get("endElement") is None:
+            raise InputError(f"{path}: the connection {text} to a system connector is not supported", value=text,
+                             rule="connections join two components",
+                             fix="give the input a value in a parameter set instead")
+        mapping = next((m for m in _MAPPINGS if el.find(_q("ssc", m)) is not None), None)
+        if mapping is not None:
+            raise InputError(f"{path}: the connection {text} has an ssc:{mapping}, which pysweep does not apply",
+                             value=text, rule="connections of Real ports, with at most an ssc:LinearTransformation",
+                             fix="remove the mapping (pysweep composes Real ports only)")
+        factor, offset = 1.0, 0.0
+        lt = el.find(_q("ssc", "LinearTransformation"))
+        if lt is not None:
+            factor, offset = float(lt.get("factor", 1.0)), float(lt.get("offset", 0.0))
+            if not (math.isfinite(factor) and math.isfinite(offset)):
+                raise InputError(f"{path}: the connection {text} has a linear transformation with factor "
+                                 f"{lt.get('factor', '1.0')}, offset {lt.get('offset', '0.0')}",
+                                 value=f"{lt.get('factor')}, {lt.get('offset')}",
+                                 rule="a finite factor and offset (target = factor * source + offset)",
+                                 fix="give finite numbers in the ssc:LinearTransformation")
+        out.append(Connection(a["startElement"], a["startConnector"], a["endElement"], a["endConnector"],
+                              factor, offset))
+    return out
+
+
+def _experiment(root: ET.Element) -> tuple[tuple | None, float | None]:
     """(start, stop) and the OSP base step of the SSD's DefaultExperiment (FMPy's reader skips it)."""
-    root = ET.parse(ssd_file).getroot()
     exp = root.find(_q("ssd", "DefaultExperiment"))
     if exp is None:
         return None, None

@@ -204,7 +204,7 @@ def check_system(system: SystemDescription, *, warn=None) -> None:
             ports.append(port)
         out, inp = ports
         if out.unit and inp.unit:
-            if not _same_unit(out.unit, inp.unit) and conn.factor == 1.0 and conn.offset == 0.0:
+            if not _same_unit(out.unit, inp.unit):  # SSP converts units before a transformation; pysweep does not
                 raise InputError(f"the connection {conn.start} -> {conn.end} joins unit {out.unit!r} to unit {inp.unit!r}",
                                  value=f"{out.unit} -> {inp.unit}", rule="connected ports have the same unit",
                                  fix="use components of one form (all SI or all nondimensional), or an FMU whose "

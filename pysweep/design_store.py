@@ -24,6 +24,8 @@ A store trusts nothing it reads back:
 """
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
 import json
 import math
@@ -41,6 +43,7 @@ from pysweep.execution import (
     _lock_path,
     _release_lock,
     _settings_diff,
+    lock_inode,
 )
 
 KIND = "pysweep design store"
@@ -83,7 +86,7 @@ def _read_header(path: Path):
         with open(path, "rb") as fh:
             line = fh.readline(HEADER_BYTES)
         head = json.loads(line.decode("utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError):
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):  # RecursionError: "[[[[...", 1e5 deep
         return None
     return head if isinstance(head, dict) and head.get("kind") == KIND else None
 
@@ -102,10 +105,36 @@ def _refuse_foreign(path: Path) -> None:
                          fix="choose another --store (a new path ending in .jsonl)")
 
 
+def _finite_number(v) -> bool:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(v))
+    except OverflowError:  # an integer of hundreds of digits
+        return False
+
+
 def _valid_design(design) -> bool:
     return isinstance(design, dict) and bool(design) and all(
-        isinstance(k, str) and isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-        for k, v in design.items())
+        isinstance(k, str) and _finite_number(v) for k, v in design.items())
+
+
+def _open_new_or_append(path: Path):
+    """``path`` opened to append, never through a link (refused in one line): a side file."""
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC,
+                     0o644)
+    except OSError as exc:
+        raise InputError(f"cannot write the store's side file {path} ({exc.strerror or exc})", value=str(path),
+                         rule="a store's side files are plain files, never links",
+                         fix=f"remove {path}, or choose another --store") from None
+    import stat
+
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise InputError(f"the store's side file {path} is not a plain file", value=str(path),
+                         rule="a store's side files are plain files", fix=f"remove {path}, or choose another --store")
+    return os.fdopen(fd, "a", encoding="utf-8")
 
 
 class DesignStore:
@@ -126,6 +155,7 @@ class DesignStore:
         self.n_resumed = 0
         self.rejected: list[str] = []
         self._finalizer = None
+        self._held = None  # the descriptor whose lock holds the store file itself (``lock_inode``)
         if self.path is None:
             return
         _refuse_foreign(self.path)  # before the lock: a foreign path is never touched
@@ -136,8 +166,11 @@ class DesignStore:
             raise InputError(f"cannot create the store {self.path} ({exc.strerror or exc})", value=str(self.path),
                              rule="the store's folder must be writable", fix="choose another --store") from exc
         self._finalizer = weakref.finalize(self, _release_lock, fd, _lock_path(self.path), os.getpid())
+        self._pid = os.getpid()
         try:
             _refuse_foreign(self.path)  # re-checked under the lock
+            if self.path.exists():  # a run whose lock file was deleted under it still holds its store
+                self._held = lock_inode(self.path)
             if fresh and self.path.exists():
                 self.path.unlink()
             if self.path.exists():
@@ -197,7 +230,7 @@ class DesignStore:
         """(record, None) for a valid record line, else (None, why)."""
         try:
             rec = json.loads(line)
-        except ValueError:
+        except (ValueError, RecursionError):
             return None, "not JSON"
         if not isinstance(rec, dict) or set(rec) != {"key", "design", "result", "checksum"}:
             return None, "not a design record"
@@ -213,7 +246,8 @@ class DesignStore:
     def _set_aside(self, dropped: list[str]) -> None:
         """Move the dropped lines to NAME.rejected and rewrite the store with the good records."""
         if dropped:
-            with open(self.path.with_name(self.path.name + ".rejected"), "a", encoding="utf-8") as fh:
+            side = self.path.with_name(self.path.name + ".rejected")
+            with _open_new_or_append(side) as fh:
                 fh.write("\n".join(dropped) + "\n")
         self._rewrite()
 
@@ -226,13 +260,21 @@ class DesignStore:
 
     def _rewrite(self) -> None:
         tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
-        with open(tmp, "w", encoding="utf-8") as fh:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)  # a leftover of a killed run of this PID, or a planted link: removed, never followed
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
+        held = os.dup(fd)
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(json.dumps(self._header()) + "\n")
             for k in self.order:
                 fh.write(json.dumps(self._record_line(k)) + "\n")
             fh.flush()
             os.fsync(fh.fileno())
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)  # a new inode: no one else can hold it
         os.replace(tmp, self.path)
+        if self._held is not None:
+            os.close(self._held)
+        self._held = held
 
     def _remember(self, key, design, result) -> None:
         if key not in self.results:
@@ -247,7 +289,8 @@ class DesignStore:
             raise ValueError(f"design {design} is already stored")
         self._remember(key, design, result)
         if self.path is not None:
-            with open(self.path, "a", encoding="utf-8") as fh:
+            with os.fdopen(os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_NOFOLLOW | os.O_CLOEXEC),
+                           "a", encoding="utf-8") as fh:
                 fh.write(json.dumps(self._record_line(key)) + "\n")
                 fh.flush()
                 os.fsync(fh.fileno())
@@ -270,6 +313,9 @@ class DesignStore:
         """Release the lock (idempotent)."""
         if self._finalizer is not None:
             self._finalizer()
+        if self._held is not None and self._pid == os.getpid():
+            os.close(self._held)
+        self._held = None
 
     def __enter__(self):
         return self

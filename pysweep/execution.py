@@ -41,6 +41,7 @@ import os
 import shutil
 import signal
 import socket
+import stat
 import threading
 import weakref
 from collections.abc import Callable, Iterable
@@ -164,14 +165,46 @@ def _lock_path(path: Path) -> Path:
     return path.parent / f".{path.name}.lock"
 
 
+def _not_a_lock_file(lock: Path, what: str) -> InputError:
+    return InputError(f"the store's lock file {lock} is {what}; nothing was changed", value=str(lock),
+                      rule="a store's lock file is a plain file pysweep created (a PID line)",
+                      fix=f"remove {lock} if it is yours, or choose another --store")
+
+
+def _open_lock(lock: Path) -> int:
+    """The lock file's descriptor: created (O_EXCL), or an existing one that looks like a lock file
+    pysweep wrote (a plain file of ours, one link, at most a PID line); never through a link."""
+    flags = os.O_RDWR | os.O_CLOEXEC | os.O_NOFOLLOW
+    try:
+        return os.open(lock, flags | os.O_CREAT | os.O_EXCL, 0o644)
+    except FileExistsError:
+        pass
+    try:
+        fd = os.open(lock, flags | os.O_NONBLOCK)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise _not_a_lock_file(lock, "a symbolic link") from None
+        raise
+    st = os.fstat(fd)
+    text = os.pread(fd, 64, 0) if stat.S_ISREG(st.st_mode) else b""
+    if not stat.S_ISREG(st.st_mode) or st.st_nlink != 1 or st.st_uid != os.geteuid() or st.st_size > 32 \
+            or (text.strip() and not text.strip().isdigit()):
+        os.close(fd)
+        raise _not_a_lock_file(lock, "not a pysweep lock file")
+    return fd
+
+
 def _acquire_lock(path: Path) -> int:
     """Take the store's lock (non-blocking) and write our PID into it; returns the descriptor.
 
     The lock file is removed on release, so after locking we check that the path still names the
-    file we locked (a releaser may have unlinked it in between) and retry if not."""
+    file we locked (a releaser may have unlinked it in between) and retry if not. It is opened
+    without following a link, and only a file that looks like a pysweep lock file is rewritten
+    (``_open_lock``). A deleted lock file cannot hold another run off: a store also locks its own
+    data (``DesignStore`` holds its file's lock, ``lock_inode``)."""
     lock = _lock_path(path)
     for _ in range(100):
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        fd = _open_lock(lock)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as exc:
@@ -183,15 +216,34 @@ def _acquire_lock(path: Path) -> int:
                 raise StoreInUseError(path, int(text) if text.isdigit() else None) from None
             raise
         try:
-            same = os.path.samestat(os.fstat(fd), os.stat(lock))
+            same = os.path.samestat(os.fstat(fd), os.lstat(lock))
         except FileNotFoundError:
             same = False
         if same:
             os.ftruncate(fd, 0)
-            os.write(fd, f"{os.getpid()}\n".encode())
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
             return fd
         os.close(fd)
     raise StoreInUseError(path, None)
+
+
+def lock_inode(path: Path, fd: int | None = None) -> int:
+    """Hold an exclusive lock on the file at ``path`` itself (``fd``: already open on it), checked
+    to be the inode at the path; returns the descriptor. Raises StoreInUseError when another
+    process holds it (a run whose lock file was deleted under it)."""
+    if fd is None:
+        fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC | os.O_NOFOLLOW)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as exc:
+        os.close(fd)
+        if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+            raise StoreInUseError(path, None) from None
+        raise
+    if not os.path.samestat(os.fstat(fd), os.lstat(path)):
+        os.close(fd)
+        raise StoreInUseError(path, None)  # replaced between open and lock: another run rewrote it
+    return fd
 
 
 def _release_lock(fd: int, lock: Path, pid: int) -> None:

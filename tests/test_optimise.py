@@ -3,6 +3,7 @@ the mass budget, the design store (pysweep.design_store: resumable, locked, chec
 corruption recomputed or refused), and one tiny absorber run with its time-domain checks."""
 import json
 import math
+import os
 import subprocess
 import sys
 
@@ -318,3 +319,90 @@ def test_cli_optimise_bad_input_is_a_clear_error(tmp_path, capsys):
         assert word in err and "Traceback" not in err and err.startswith("pysweep optimise: error:"), err
         assert len(err.strip().splitlines()) == 1, err
     assert not out.exists() and precious.read_text() == "my thesis\n"
+
+
+# -- hostile files around a design store (the lock, its side files, pathological JSON) -----------
+
+@pytest.mark.parametrize("fresh", [False, True])
+def test_a_deeply_nested_header_is_refused_in_one_line(tmp_path, fresh):
+    path = tmp_path / "deep.jsonl"
+    path.write_text('{"kind": "pysweep design store", "x": ' + "[" * 200_000 + "]" * 200_000 + "}\n")
+    before = path.read_bytes()
+    with pytest.raises(InputError, match="not a design store; nothing was changed or deleted"):
+        DesignStore(path, {"oracle": "den hartog"}, fresh=fresh)
+    assert path.read_bytes() == before
+
+
+@pytest.mark.parametrize("bad", ["[" * 200_000 + "]" * 200_000,
+                                 '{"key": "k", "design": {"f": 1' + "0" * 400 + '}, "result": {}, "checksum": "c"}'])
+def test_a_pathological_record_is_dropped_and_recomputed(tmp_path, bad):
+    path = tmp_path / "d.jsonl"
+    lines = _dh_store(path)
+    path.write_text("\n".join(lines[:2] + [bad] + lines[2:]) + "\n")
+    with DesignStore(path, {"oracle": "den hartog"}) as st:
+        assert st.n_resumed == 4 and len(st.rejected) == 1 and st.rejected[0] in ("line 3: not JSON", "line 3: not a design record")
+    assert _lines(path) == lines and (tmp_path / "d.jsonl.rejected").read_text() == bad + "\n"
+
+
+def test_a_symlinked_lock_file_is_refused_and_its_target_kept(tmp_path):
+    path = tmp_path / "d.jsonl"
+    lines = _dh_store(path)
+    precious = tmp_path / "precious.txt"
+    precious.write_text("my thesis\n")
+    (tmp_path / ".d.jsonl.lock").symlink_to(precious)
+    with pytest.raises(InputError, match="lock file .* is a symbolic link"):
+        DesignStore(path, {"oracle": "den hartog"})
+    assert precious.read_text() == "my thesis\n" and _lines(path) == lines
+
+
+def test_a_foreign_file_as_lock_file_is_never_truncated(tmp_path):
+    path = tmp_path / "d.jsonl"
+    _dh_store(path)
+    lock = tmp_path / ".d.jsonl.lock"
+    lock.write_text("not a pid, someone's notes\n")
+    with pytest.raises(InputError, match="not a pysweep lock file"):
+        DesignStore(path, {"oracle": "den hartog"})
+    assert lock.read_text() == "not a pid, someone's notes\n"
+    lock.write_text("12345\n")  # a lock file a killed run left: taken over
+    with DesignStore(path, {"oracle": "den hartog"}) as st:
+        assert st.n_resumed == 4 and lock.read_text() == f"{os.getpid()}\n"
+
+
+def test_a_symlinked_rejected_file_is_refused_and_its_target_kept(tmp_path):
+    path = tmp_path / "d.jsonl"
+    lines = _dh_store(path)
+    path.write_text("\n".join(lines[:2] + ['{"x": 1}'] + lines[2:]) + "\n")
+    precious = tmp_path / "precious.txt"
+    precious.write_text("my thesis\n")
+    (tmp_path / "d.jsonl.rejected").symlink_to(precious)
+    with pytest.raises(InputError, match="side file .*d.jsonl.rejected"):
+        DesignStore(path, {"oracle": "den hartog"})
+    assert precious.read_text() == "my thesis\n"
+
+
+def test_a_planted_link_at_the_rewrite_file_is_not_followed(tmp_path):
+    path = tmp_path / "d.jsonl"
+    lines = _dh_store(path)
+    precious = tmp_path / "precious.txt"
+    precious.write_text("my thesis\n")
+    (tmp_path / f".d.jsonl.{os.getpid()}.tmp").symlink_to(precious)
+    with DesignStore(path, {"oracle": "den hartog"}, fresh=True) as st:
+        assert st.n_resumed == 0
+    assert precious.read_text() == "my thesis\n" and len(_lines(path)) == 1 and len(lines) == 5
+
+
+def test_the_lock_survives_the_deletion_of_its_file(tmp_path):
+    path = tmp_path / "d.jsonl"
+    lines = _dh_store(path)
+    with DesignStore(path, {"oracle": "den hartog"}) as st:
+        (tmp_path / ".d.jsonl.lock").unlink()
+        with pytest.raises(StoreInUseError):
+            DesignStore(path, {"oracle": "den hartog"})
+        with pytest.raises(StoreInUseError):
+            DesignStore(path, {"oracle": "den hartog"}, fresh=True)
+        st.replace({"f": 0.9, "zeta": 0.05}, {"peak": 1.0})  # rewritten: the new file is held too
+        (tmp_path / ".d.jsonl.lock").unlink(missing_ok=True)
+        with pytest.raises(StoreInUseError):
+            DesignStore(path, {"oracle": "den hartog"})
+    with DesignStore(path, {"oracle": "den hartog"}) as st:  # released
+        assert st.n_resumed == 4 and len(_lines(path)) == len(lines)

@@ -88,6 +88,13 @@ def run_fmpy(ssp_path, *, stop_time: float, step_size: float, variables=None) ->
     with tempfile.TemporaryDirectory(prefix="pysweep-ssp-") as tmp:
         system = read_ssp(ssp_path, tmp)
         _require_masters(system)
+    transformed = next((c for c in system.connections if (c.factor, c.offset) != (1.0, 0.0)), None)
+    if transformed is not None:  # FMPy 0.3's reader looks for it in the wrong namespace, its runner never applies it
+        raise InputError(f"the connection {transformed.start} -> {transformed.end} has a linear transformation "
+                         f"(factor {transformed.factor!r}, offset {transformed.offset!r}), which FMPy's SSP runner "
+                         "ignores", value=f"{transformed.start} -> {transformed.end}",
+                         rule="FMPy runs SSPs whose connections copy values unchanged",
+                         fix="run it in libcosim (run_libcosim) or in pysweep (--ssp), which apply it")
     # FMPy steps while time < stop_time with time += h: stop half a step early to get n steps
     rows = simulate_ssp(str(ssp_path), start_time=0.0, stop_time=(n - 0.5) * step_size, step_size=step_size,
                         parameter_set=_fmpy_parameter_set(system))

@@ -205,3 +205,15 @@ def test_an_fmu_inside_an_ssp_gets_the_archive_checks(ssp_files, tmp_path):
     with pytest.raises(InputError, match=r"component Machine: its FMU Machine.fmu holds an entry with an unsafe path"):
         read_ssp(bad, tmp_path / "unpacked")
     assert not (tmp_path / "inner_evil.txt").exists() and not (tmp_path.parent / "inner_evil.txt").exists()
+
+
+def test_libcosim_applies_the_transformation_and_fmpy_is_refused(tmp_path, ssp_files):
+    """libcosim applies ssc:LinearTransformation (FN = 0 * FN + 0.25 at every step); FMPy's runner
+    ignores it (measured: the same trajectory as without), so ``run_fmpy`` refuses such a file."""
+    from pysweep.fmi.ssp.masters import run_fmpy, run_libcosim
+
+    cut = _transformed(tmp_path, "cut", "Absorber", 0.0, 0.25, with_absorber=True)
+    r = run_libcosim(cut, stop_time=1.0, step_size=0.01, variables=["Machine.FN", "Absorber.FN"])
+    assert np.all(r.values["Machine.FN"][1:] == 0.25) and np.max(np.abs(r.values["Absorber.FN"])) > 1e-3
+    with pytest.raises(InputError, match="Absorber.FN -> Machine.FN has a linear transformation .* FMPy"):
+        run_fmpy(cut, stop_time=1.0, step_size=0.01)

@@ -215,6 +215,22 @@ def test_a_second_writer_is_refused_with_the_pid(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.zarr"]
 
 
+def test_a_symlinked_or_foreign_lock_file_is_refused_and_kept(tmp_path):
+    path = tmp_path / "s.zarr"
+    precious = tmp_path / "precious.txt"
+    precious.write_text("my thesis\n")
+    lock = tmp_path / ".s.zarr.lock"
+    lock.symlink_to(precious)
+    with pytest.raises(InputError, match="is a symbolic link"):
+        ColumnStore.open(path, template(), SETTINGS, column_dim="Omega")
+    lock.unlink()
+    lock.write_text("notes, not a pid\n")
+    with pytest.raises(InputError, match="not a pysweep lock file"):
+        ColumnStore.open(path, template(), SETTINGS, column_dim="Omega")
+    assert precious.read_text() == "my thesis\n" and lock.read_text() == "notes, not a pid\n"
+    assert not path.exists()
+
+
 WRITER = textwrap.dedent("""
     import sys, time
     sys.path.insert(0, {root!r})

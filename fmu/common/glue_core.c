@@ -963,6 +963,7 @@ int core_directional_derivative(glue_instance *inst, const char *fn, const uint3
         pp[i] = inst->s.p[i] + h * w[i];
         pm[i] = inst->s.p[i] - h * w[i];
     }
+    if (NP == 0) pp[0] = pm[0] = 0.0; /* the padding entry (never read; gcc cannot tell) */
     if (any_input) { /* keep calculated parameters consistent with the perturbed inputs */
         model_update_calculated(pp);
         model_update_calculated(pm);
@@ -1092,7 +1093,13 @@ int core_do_step(glue_instance *inst, const char *fn, double current, double ste
             1e-8 * fmax(fabs(inst->s.stop_time), fabs(inst->s.stop_time - inst->s.start_time)))
         return core_fail(inst, fn, "cannot step to t = %.17g beyond stopTime = %.17g", t1,
                          inst->s.stop_time);
-    if (t1 < t0) t1 = t0;
+    if (!(t1 > t0)) /* t + h == t in double precision: the step would return OK and not advance */
+        return core_fail(inst, fn,
+                         "step refused: communicationStepSize = %.17g is lost at "
+                         "currentCommunicationPoint = "
+                         "%.17g: the end time %.17g does not exceed the FMU time %.17g in double "
+                         "precision; fix: a larger step, or a start time of smaller magnitude",
+                         step, current, t1, t0);
 
     if (!inputs && any_input_derivative(&inst->s)) {
         for (k = 0; k < NU; k++) inst->u_base[k] = inst->s.p[FIRST_INPUT + k];

@@ -714,6 +714,37 @@ static int all_bit_flips_refused(api_t *a, void *c, const unsigned char *blob, s
     return accepted ? OK : ERROR;
 }
 
+/* a CS instance set up at startTime = start and stepped once by h: the status of the step
+ * (t + h == t in double precision must be refused, not answered OK without advancing) */
+static int step_lost(api_t *a, double start, double h)
+{
+    void *c = inst_new(a, 1, "lost");
+    int st = setup(a, c, 1, 1e-8, start);
+    if (st == OK) st = enter_init(a, c);
+    if (st == OK) st = exit_init(a, c);
+    if (st == OK) st = do_step(a, c, start, h);
+    inst_free(a, c);
+    return st;
+}
+
+/* a resealed state of c with its time forged to t, set and stepped by h: the step's status */
+static int forged_time_step(api_t *a, void *c, const unsigned char *blob, size_t size,
+                            size_t off, double t, double h)
+{
+    unsigned char *b = (unsigned char *)malloc(size);
+    void *s = NULL;
+    int st;
+    memcpy(b, blob, size);
+    put_f64(b, off, t);
+    reseal(b, size);
+    st = deserialize(a, c, b, size, &s);
+    if (st == OK) st = set_state(a, c, s);
+    if (st == OK) st = do_step(a, c, t, h);
+    if (s) free_state(a, c, &s);
+    free(b);
+    return st;
+}
+
 static void forged_states(api_t *a)
 {
     void *c = inst_new(a, 1, "forge");
@@ -799,6 +830,13 @@ static void forged_states(api_t *a)
     /* every truncation and every single-bit flip (without resealing) is refused */
     CASE("forge:truncations", ERROR, all_truncations_refused(a, c, blob, size));
     CASE("forge:bit-flips", ERROR, all_bit_flips_refused(a, c, blob, size));
+    if (L.known) { /* accepted or not, a state at t = 1e300 must not step "OK" without advancing */
+        void *c2 = inst_new(a, 1, "forge-time");
+        initialize(a, c2);
+        CASE("forge:time=1e300 then DoStep(h=0.05)", ERROR,
+             forged_time_step(a, c2, blob, size, L.time, 1e300, 0.05));
+        inst_free(a, c2);
+    }
     /* refusals changed nothing: the instance continues */
     CASE("forge:instance-still-steps", OK, do_step(a, c, t, 0.05));
     free_state(a, c, &st);
@@ -878,6 +916,9 @@ static void bad_values(api_t *a)
     reset(a, c);
     initialize(a, c);
     CASE("value:DoStep(h=-1)", ERROR, do_step(a, c, 0.0, -1.0));
+    /* t + h == t: refused (fmi2Error/fmi3Error), never OK without advancing */
+    CASE("value:DoStep(t=1e300, h=0.05 lost)", ERROR, step_lost(a, 1e300, 0.05));
+    CASE("value:DoStep(t=1e17, h=1 lost)", ERROR, step_lost(a, 1e17, 1.0));
     inst_free(a, c);
 
     me = inst_new(a, 0, "me");

@@ -214,6 +214,20 @@ def test_non_finite_values_are_refused_naming_the_variable(misuse_runs, run, mod
 
 @pytest.mark.parametrize("run", list(RUNS))
 @pytest.mark.parametrize("model", ["A", "B"])
+def test_a_step_lost_in_double_precision_is_refused(misuse_runs, run, model):
+    """t + h == t (start 1e300 with h 0.05, start 1e17 with h 1, a resealed state forged to
+    t = 1e300): DoStep returns Error naming the values, never OK without advancing."""
+    _, cases, _, _ = misuse_runs[run]
+    for name, values in (("value:DoStep(t=1e300, h=0.05 lost)", ("0.050000000000000003", "1.0000000000000001e+300")),
+                         ("value:DoStep(t=1e17, h=1 lost)", ("communicationStepSize = 1 ", "1e+17")),
+                         ("forge:time=1e300 then DoStep(h=0.05)", ("0.050000000000000003",))):
+        status, _, log = cases[f"{model}:{name}"]
+        assert status == 3, (name, log)
+        assert "is lost" in log and all(v in log for v in values), (name, log)
+
+
+@pytest.mark.parametrize("run", list(RUNS))
+@pytest.mark.parametrize("model", ["A", "B"])
 def test_freed_handles_and_wrong_states_are_refused(misuse_runs, run, model):
     """Use after free and double free are refused (no sanitizer report: the freed memory is not
     touched); calls in the wrong machine state are refused and Reset leaves the error state."""

@@ -468,6 +468,9 @@ def compile_model(mo_path: str | Path, model: str | None = None) -> CompiledMode
     flat_class, description, decls = _parse_flat(flat)
     info_params = list(loaded.parameters)
     info_states = list(loaded.states)
+    if not info_states:
+        raise ModelicaError(f"model {model} has no continuous states: this FMU glue integrates der(x) = f(t, x, p)",
+                            file=str(path), fix="declare at least one state with an equation der(x) = ...")
     param_names = {p.name for p in info_params}
     by_name = {d["name"]: d for d in decls}
     state_set = {s.name for s in info_states}

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pysweep.build.calculated import evaluate_calculated
+from pysweep.build.frontend_limits import check_declared_sizes, run_limited
 from pysweep.build.modifiers import split_merged_modifiers
 from pysweep.build.ports import Output, output_helper_source, split_ports
 from pysweep.build.safe_codegen import ConstantError, constant_value, is_identifier
@@ -455,13 +456,20 @@ def compile_model(mo_path: str | Path, model: str | None = None) -> CompiledMode
         ModelicaError: syntax or semantic errors, with file:line:col where the front end gives one.
         ToolchainError: the front end is missing or of the wrong version.
     """
-    rumoca = _rumoca()
+    _rumoca()  # a missing or wrong front end is reported here, not from the child
     path = Path(mo_path).resolve()
     if not path.is_file():
         raise ModelicaError(f"no Modelica file at {path}", file=str(path), fix="give the path of a .mo file")
     _read_utf8(path)
     if model is None:
         model = default_model_name(path)
+    check_declared_sizes(sorted(path.parent.glob("*.mo")), model)
+    # native code on untrusted text: in a child under memory and time limits (frontend_limits)
+    return run_limited(_compile_in_this_process, path, model, model=model)
+
+
+def _compile_in_this_process(path: Path, model: str) -> CompiledModel:
+    rumoca = _rumoca()
     with tempfile.TemporaryDirectory(prefix="pysweep-mo-") as tmp:
         loaded = _load_skipping_unreadable(rumoca, path, model, Path(tmp))
         flat = next(iter(_codegen(loaded, "flat-modelica").values()))

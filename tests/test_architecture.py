@@ -115,7 +115,7 @@ def test_every_module_is_on_a_floor_and_imports_nothing_above_it():
 
 #: functions over the caps, each with its owner and what to do (none of pysweep's own analyses)
 MAX_LINES, MAX_PARAMETERS = 120, 16
-OVER_THE_CAPS = {"pysweep.build.compiler.compile_model": "helper user's file (127 lines): split it"}
+OVER_THE_CAPS: dict[str, str] = {}
 
 
 def _functions():

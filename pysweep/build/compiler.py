@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pysweep.build.calculated import evaluate_calculated
+from pysweep.build.frontend_limits import check_declared_sizes, run_limited
 from pysweep.build.modifiers import split_merged_modifiers
 from pysweep.build.ports import Output, output_helper_source, split_ports
 from pysweep.build.safe_codegen import ConstantError, constant_value, is_identifier
@@ -455,19 +456,29 @@ def compile_model(mo_path: str | Path, model: str | None = None) -> CompiledMode
         ModelicaError: syntax or semantic errors, with file:line:col where the front end gives one.
         ToolchainError: the front end is missing or of the wrong version.
     """
-    rumoca = _rumoca()
+    _rumoca()  # a missing or wrong front end is reported here, not from the child
     path = Path(mo_path).resolve()
     if not path.is_file():
         raise ModelicaError(f"no Modelica file at {path}", file=str(path), fix="give the path of a .mo file")
     _read_utf8(path)
     if model is None:
         model = default_model_name(path)
+    check_declared_sizes(sorted(path.parent.glob("*.mo")), model)
+    # native code on untrusted text: in a child under memory and time limits (frontend_limits)
+    return run_limited(_compile_in_this_process, path, model, model=model)
+
+
+def _compile_in_this_process(path: Path, model: str) -> CompiledModel:
+    rumoca = _rumoca()
     with tempfile.TemporaryDirectory(prefix="pysweep-mo-") as tmp:
         loaded = _load_skipping_unreadable(rumoca, path, model, Path(tmp))
         flat = next(iter(_codegen(loaded, "flat-modelica").values()))
     flat_class, description, decls = _parse_flat(flat)
     info_params = list(loaded.parameters)
     info_states = list(loaded.states)
+    if not info_states:
+        raise ModelicaError(f"model {model} has no continuous states: this FMU glue integrates der(x) = f(t, x, p)",
+                            file=str(path), fix="declare at least one state with an equation der(x) = ...")
     param_names = {p.name for p in info_params}
     by_name = {d["name"]: d for d in decls}
     state_set = {s.name for s in info_states}

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import ast
 import math
+import os
 import re
 import threading
 
@@ -30,6 +31,14 @@ from pysweep.errors import InputError
 # build ASTs at once (python/cpython gh-106905; the paper's task graph parses model code on client
 # threads): every parse and compile of pysweep goes through this lock
 _AST_LOCK = threading.Lock()
+
+
+def _new_lock_in_child() -> None:  # a fork (the front end's limits) while another thread held it
+    global _AST_LOCK
+    _AST_LOCK = threading.Lock()
+
+
+os.register_at_fork(after_in_child=_new_lock_in_child)
 
 
 def parse_python(source: str, **keywords) -> ast.AST:

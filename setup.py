@@ -2,15 +2,15 @@
 
 The installed distribution has one top-level package, ``pysweep``. The repository's top-level
 ``modelica/`` (the Modelica library) and ``fmu/`` (the FMI C sources) are mapped into it as
-``pysweep/build/modelica`` and ``pysweep/build/csrc``, so a wheel can build FMUs without the
-source tree; in a checkout ``pysweep.build.resources`` reads the top-level folders directly.
+``pysweep/toolchain/modelica`` and ``pysweep/toolchain/csrc``, so a wheel can build FMUs without the
+source tree; in a checkout ``pysweep.toolchain.resources`` reads the top-level folders directly.
 """
 from pathlib import Path
 
 from setuptools import find_packages, setup
 
 packages = find_packages(include=["pysweep", "pysweep.*"])
-data_roots = {"pysweep.build.modelica": "modelica", "pysweep.build.csrc": "fmu"}
+data_roots = {"pysweep.toolchain.modelica": "modelica", "pysweep.toolchain.csrc": "fmu"}
 data_packages = {}
 for package, folder in data_roots.items():
     for d in [Path(folder), *sorted(p for p in Path(folder).rglob("*") if p.is_dir())]:

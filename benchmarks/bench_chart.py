@@ -2,7 +2,7 @@
 exponent periods per point (the paper's settings), on 2 worker processes, in one run:
 
 1. fast path, the defaults: ``lyapunov_method="variational"`` — Floquet exponents at verified
-   periodic points, the compiled variational equations (``pysweep.variational``) where their class
+   periodic points, the compiled variational equations (``pysweep.timedomain.variational``) where their class
    is clear, the compiled twin-run loop near the class thresholds — and settled transients
    (``transient_rtol=1e-9``: a point's transient ends once its stroboscopic states repeat);
 2. the same with every transient period run (``transient_rtol=0``);
@@ -39,7 +39,7 @@ SETTINGS = dict(n_transient=300, n_periods=50, n_lyapunov=1000)
 
 
 def _chart(fmu, omegas, F, native: bool, method: str = "floquet", transient_rtol: float = 0.0):
-    from pysweep.lyapunov_chart import lyapunov_chart
+    from pysweep.charts.lyapunov_chart import lyapunov_chart
 
     if not native:
         os.environ["PYSWEEP_NO_NATIVE"] = "1"
@@ -78,7 +78,7 @@ def main() -> None:
     ap.add_argument("--columns", type=int, default=6)
     ap.add_argument("--full", action="store_true")
     args = ap.parse_args()
-    from pysweep.build import build_fmu
+    from pysweep.toolchain import build_fmu
 
     fmu = build_fmu("nondimensional").path
     omegas_full = np.linspace(1.4, 2.0, 60)

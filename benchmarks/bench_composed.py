@@ -49,7 +49,7 @@ def _timed(fn):
 
 
 def _sweep(make, values, kw, env=None):
-    from pysweep.sweep import bifurcation
+    from pysweep.timedomain.sweep import bifurcation
 
     if env:
         os.environ["PYSWEEP_NO_NATIVE"] = env
@@ -68,9 +68,9 @@ def _sweep(make, values, kw, env=None):
 
 
 def sweeps(ssp, points: int, kw: dict, reference_points: int) -> dict:
-    from pysweep.build import build_fmu
     from pysweep.fmi.composed import ComposedSystem
-    from pysweep.system import FMUSystem
+    from pysweep.fmi.system import FMUSystem
+    from pysweep.toolchain import build_fmu
 
     mono = build_fmu("nondimensional").path
     values = np.linspace(0, 500, points)

@@ -1,6 +1,6 @@
 """Benchmark: ``pysweep paper`` as one task graph (issue 26 goal 2).
 
-1. **Scheduler overhead per task**: no-op tasks through ``pysweep.execution.task_graph`` on the
+1. **Scheduler overhead per task**: no-op tasks through ``pysweep.runner.execution.task_graph`` on the
    local process pool and on a Dask ``LocalCluster`` of the same size: many in flight (the cost of
    one task when the executor is kept busy) and one after the other (the round trip a dependent
    task waits).
@@ -42,7 +42,7 @@ def overhead(n_tasks: int = 400, n_chain: int = 40, workers: int = 2) -> dict:
     """Seconds per no-op task: {executor: {"in_flight": s, "chained": s}}."""
     from distributed import LocalCluster
 
-    from pysweep.execution import call, run_columns, task_graph
+    from pysweep.runner.execution import call, run_columns, task_graph
 
     out = {}
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
@@ -65,7 +65,7 @@ def _run_paper(out: Path, mode: str, workers: int, dask: bool, trace: Path | Non
     code = f"""
 import sys
 sys.path.insert(0, {str(Path(__file__).resolve().parent.parent)!r})
-from pysweep.paper import reproduce_paper
+from pysweep.app.paper import reproduce_paper
 if __name__ == "__main__":
     scheduler = None
     if {dask!r}:
@@ -100,7 +100,7 @@ def _table(cp: dict) -> str:
 
 
 def describe_trace(trace: dict) -> dict:
-    from pysweep.execution import critical_path
+    from pysweep.runner.execution import critical_path
 
     nodes = trace["nodes"]
     cp = critical_path(nodes, WORKERS)

@@ -4,7 +4,7 @@ tolerance 1e-8), one stroboscopic sample per period, three ways in one run:
   fmu    the CS FMU driven from Python (FMPy FMU2Slave: one doStep + getReal per period)
   c      the same compiled right-hand side and DP5(4) integrator driven by a small C program
   scipy  scipy.integrate.solve_ivp(DOP853) on the same model functions
-         (``pysweep.modelfunctions.ModelFunctions``: the compiled model's CasADi graph as NumPy),
+         (``pysweep.equations.modelfunctions.ModelFunctions``: the compiled model's CasADi graph as NumPy),
          with t_eval at the period ends
 
 Prints times and the ratios fmu/c (target <= 1.5) and scipy/fmu (target >= 50).
@@ -31,8 +31,8 @@ def main() -> None:
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    from pysweep.build import build_fmu
-    from pysweep.modelfunctions import ModelFunctions
+    from pysweep.equations.modelfunctions import ModelFunctions
+    from pysweep.toolchain import build_fmu
 
     fmu = build_fmu("nondimensional").path
     md = read_model_description(str(fmu))

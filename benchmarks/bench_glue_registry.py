@@ -74,7 +74,7 @@ def _instructions(exe: Path, lib: Path, guid: str, what: str, n_vr: int, calls: 
 def main() -> None:
     from fmpy import read_model_description
 
-    from pysweep.build import build_fmu
+    from pysweep.toolchain import build_fmu
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", default="nondimensional")

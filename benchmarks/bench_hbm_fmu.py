@@ -31,8 +31,8 @@ def _timed(fn):
 
 
 def _fmu_functions(generated):
-    from pysweep.build import build_fmu
-    from pysweep.modelfunctions import FMUModelFunctions
+    from pysweep.equations.modelfunctions import FMUModelFunctions
+    from pysweep.toolchain import build_fmu
 
     return FMUModelFunctions(build_fmu("nondimensional").path, parameter_names=generated.parameter_names,
                              settable_names=generated.settable_names)
@@ -61,9 +61,9 @@ def _three(run, generated):
 
 
 def main():
+    from pysweep.charts.stability_chart import stability_chart
+    from pysweep.equations.modelfunctions import ModelFunctions
     from pysweep.hbm.frf import frequency_response
-    from pysweep.hbm.stability_chart import stability_chart
-    from pysweep.modelfunctions import ModelFunctions
 
     generated = ModelFunctions.from_name("nondimensional")
     out = {"load_1min": os.getloadavg()[0]}

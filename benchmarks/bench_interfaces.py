@@ -21,8 +21,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 
 def main():
-    from pysweep.build import build_fmu
-    from pysweep.system import FMUSystem
+    from pysweep.fmi.system import FMUSystem
+    from pysweep.toolchain import build_fmu
     from tests.casadi_fmus import nvai_fmu
 
     omega, n_periods, m = 1.6903, 200, 16

@@ -4,7 +4,7 @@
 1. fast path: twin runs with the compiled Benettin loop (``pysweep.fmi.native.twin_loop``);
 2. reference path: the same twin runs driven from Python (``PYSWEEP_NO_NATIVE=1``);
 3. variational path: the same spectrum from the variational equations compiled from the FMU's
-   Modelica sources (``pysweep.variational``, the FMU's Dormand–Prince, one run of N(k+1) equations;
+   Modelica sources (``pysweep.timedomain.variational``, the FMU's Dormand–Prince, one run of N(k+1) equations;
    ``lyapunov_method="variational"`` uses it where the class is clear);
 4. a single trajectory of the same length (one doStep per period): the ideal ratio of 1. and 2.
    to it is the number of runs (k + 1), each re-initialised every period;
@@ -70,10 +70,10 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--scipy-periods", type=int, default=100)
     args = ap.parse_args()
-    from pysweep.build import build_fmu
-    from pysweep.lyapunov import TwinRuns, lyapunov_spectrum
-    from pysweep.system import FMUSystem
-    from pysweep.variational import kernel_for, variational_spectrum
+    from pysweep.fmi.system import FMUSystem
+    from pysweep.timedomain.lyapunov import TwinRuns, lyapunov_spectrum
+    from pysweep.timedomain.variational import kernel_for, variational_spectrum
+    from pysweep.toolchain import build_fmu
     from tests.oracles import NOMINAL
 
     omega, n_tr, n_avg = 1.6903, 300, 1000

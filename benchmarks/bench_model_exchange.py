@@ -57,8 +57,8 @@ def _with_env(value, fn):
 
 
 def sweep_case(fmu, parameter, values, fixed, sweep_kw):
-    from pysweep.sweep import bifurcation
-    from pysweep.system import FMUSystem
+    from pysweep.fmi.system import FMUSystem
+    from pysweep.timedomain.sweep import bifurcation
 
     rows, results = {}, {}
     for name, interface, env in PATHS:
@@ -88,8 +88,8 @@ def _rounding_envelope(fmu, parameter, values, fixed, sweep_kw, results) -> dict
     """Point by point, the compiled path's own amplitude change when the point's hand-off state
     changes by 1e-14 (relative): where the two ME paths differ by more than 1e-9, is it by what
     rounding alone does there?"""
-    from pysweep.sweep import bifurcation
-    from pysweep.system import FMUSystem
+    from pysweep.fmi.system import FMUSystem
+    from pysweep.timedomain.sweep import bifurcation
 
     me, ref = results["me"], results["ref"]
     diff = np.nanmax(np.abs(me.amplitude - ref.amplitude), axis=1)
@@ -105,8 +105,8 @@ def _rounding_envelope(fmu, parameter, values, fixed, sweep_kw, results) -> dict
 
 
 def lyapunov_case(fmu, n_periods):
-    from pysweep.lyapunov import lyapunov_spectrum
-    from pysweep.system import FMUSystem
+    from pysweep.fmi.system import FMUSystem
+    from pysweep.timedomain.lyapunov import lyapunov_spectrum
 
     rows = {}
     for name, interface, env in PATHS:
@@ -124,7 +124,7 @@ def lyapunov_case(fmu, n_periods):
 
 
 def main(argv=None):
-    from pysweep.build import build_fmu
+    from pysweep.toolchain import build_fmu
     from tests.vanderpol_fmu import build_vanderpol_fmu
 
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])

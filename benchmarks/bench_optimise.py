@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from pysweep.optimise import NOMINAL_DESIGN, DesignSettings, evaluate_design, optimise_absorber
+from pysweep.app.optimise import NOMINAL_DESIGN, DesignSettings, evaluate_design, optimise_absorber
 
 
 def main() -> None:

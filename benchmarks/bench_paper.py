@@ -33,7 +33,7 @@ def _charts(folder: Path) -> dict:
     """Chart name -> classification array (direction, Ω, F) of a paper run's stores."""
     import xarray as xr
 
-    from pysweep.paper import STUDIES
+    from pysweep.app.paper import STUDIES
 
     out = {}
     fig7 = folder / "data" / "fig7_chart.zarr"
@@ -103,8 +103,8 @@ def machine_probe_ms() -> float:
     measured 10.3 ms and 15.6 ms half an hour apart), so that two runs can be set side by side."""
     import math
 
-    from pysweep.build import build_fmu
-    from pysweep.system import FMUSystem
+    from pysweep.fmi.system import FMUSystem
+    from pysweep.toolchain import build_fmu
 
     with FMUSystem(build_fmu("nondimensional").path) as s:
         s.set_parameters(Omega=1.9, F=300.0)
@@ -129,7 +129,7 @@ def main() -> None:
     args = ap.parse_args()
     out = Path(args.out)
     if not args.only_compare:
-        from pysweep.paper import reproduce_paper
+        from pysweep.app.paper import reproduce_paper
 
         probe = [machine_probe_ms()]
         t0 = time.perf_counter()

@@ -56,7 +56,7 @@ CLASS_NAMES = {-1: "failed", 0: "periodic", 1: "quasi-periodic", 2: "chaotic"}
 
 def _column(task):
     from benchmarks import bench_sensitivity
-    from pysweep.lyapunov_chart import chart_column, column_task
+    from pysweep.charts.lyapunov_chart import chart_column, column_task
 
     key, item, seed, eps = task
     bench_sensitivity._RNG.update(rng=np.random.default_rng(seed) if eps else None, eps=eps)
@@ -103,8 +103,8 @@ def main() -> int:
     ap.add_argument("--out", type=Path, default=None, help="also write the result here (JSON)")
     args = ap.parse_args()
 
-    from pysweep.build import build_fmu
     from pysweep.provenance import file_sha256
+    from pysweep.toolchain import build_fmu
 
     fmu = str(build_fmu("nondimensional").path)
     sha = file_sha256(fmu)

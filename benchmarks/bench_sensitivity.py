@@ -9,7 +9,7 @@ In one run, side by side on the same workers:
 * the reference chart again, with the start state of every sweep point multiplied by
   (1 + ε·u), u uniform in [-1, 1] per state, ε = 1e-12 by default, for each seed: a
   rounding-level change of the state handed from point to point, as ending a settled transient
-  early makes one (by up to about transient_rtol: ``pysweep.paper.HANDOFF_CHANGE`` states it).
+  early makes one (by up to about transient_rtol: ``pysweep.app.paper.HANDOFF_CHANGE`` states it).
 
 It prints the wall times and their ratio, the points whose class differs from the reference
 chart for the fast and the perturbed charts, and the Ω columns they lie in. Where the perturbed
@@ -43,7 +43,7 @@ _RNG = {}
 def _perturb_sweep_starts() -> None:
     """Worker initialiser: every start state ``sweep`` passes to ``reinit`` gets its relative
     perturbation, drawn from the generator of the column being computed (``_RNG``)."""
-    from pysweep import system as system_module
+    from pysweep.fmi import system as system_module
 
     original = system_module.FMUSystem.reinit
 
@@ -57,7 +57,7 @@ def _perturb_sweep_starts() -> None:
 
 
 def _column(task):
-    from pysweep.lyapunov_chart import chart_column, column_task
+    from pysweep.charts.lyapunov_chart import chart_column, column_task
 
     item, seed, eps, index = task
     _RNG.update(rng=np.random.default_rng([seed, index]) if eps else None, eps=eps)  # per column: reproducible
@@ -86,8 +86,8 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
 
-    from pysweep.build import build_fmu
     from pysweep.provenance import file_sha256
+    from pysweep.toolchain import build_fmu
 
     fmu = str(build_fmu("nondimensional").path)
     lo, hi = (int(v) for v in args.columns.split(":"))

@@ -91,10 +91,10 @@ def main(argv=None):
     ap.add_argument("--skip-reference", action="store_true", help="fast path and baseline only")
     ap.add_argument("--json", default=None)
     a = ap.parse_args(argv)
+    from pysweep.charts.stability_chart import stability_chart
+    from pysweep.equations.modelfunctions import ModelFunctions
     from pysweep.hbm.kernels import compiled_hbm
     from pysweep.hbm.residual import HBMProblem
-    from pysweep.hbm.stability_chart import stability_chart
-    from pysweep.modelfunctions import ModelFunctions
 
     mf = ModelFunctions.from_name("nondimensional")
     F = np.linspace(0, 500, a.nF)

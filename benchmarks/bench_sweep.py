@@ -1,7 +1,7 @@
 """Benchmark: a forward+backward sweep of the HIM–HAS–NVAI FMU (Ω = 1.6903, 251 values of F in
 [0, 500], 300 transient + 100 recorded periods, tolerance 1e-8), three ways, in one run:
 
-1. pysweep (``pysweep.sweep.bifurcation``: FMI calls through the system interface), with
+1. pysweep (``pysweep.timedomain.sweep.bifurcation``: FMI calls through the system interface), with
    ``period_check="direct"`` for the like-for-like ratio (the C driver does no Floquet check), and
    again with the default ``"floquet"`` check to report what the check costs;
 2. a C driver doing the same work with the FMU's own compiled right-hand side and DP5(4)
@@ -130,10 +130,10 @@ def main(argv=None):
     ap.add_argument("--tolerance", type=float, default=1e-8)
     args = ap.parse_args(argv)
 
-    from pysweep.build import build_fmu
-    from pysweep.sampling import find_extrema
-    from pysweep.sweep import bifurcation
-    from pysweep.system import FMUSystem
+    from pysweep.fmi.system import FMUSystem
+    from pysweep.timedomain.sampling import find_extrema
+    from pysweep.timedomain.sweep import bifurcation
+    from pysweep.toolchain import build_fmu
 
     omega = 1.6903
     F = np.linspace(0, 500, args.points)

@@ -34,12 +34,12 @@ def _row(name, est, u, err):
 
 
 def calibration():
-    from pysweep.build import build_fmu
-    from pysweep.lyapunov import floquet_spectrum, lyapunov_spectrum
-    from pysweep.periodic import periodic_orbit
-    from pysweep.sweep import sweep
-    from pysweep.system import FMUSystem
-    from pysweep.variational import variational_spectrum
+    from pysweep.fmi.system import FMUSystem
+    from pysweep.timedomain.lyapunov import floquet_spectrum, lyapunov_spectrum
+    from pysweep.timedomain.periodic import periodic_orbit
+    from pysweep.timedomain.sweep import sweep
+    from pysweep.timedomain.variational import variational_spectrum
+    from pysweep.toolchain import build_fmu
     from tests.vanderpol_fmu import build_vanderpol_fmu
 
     print("== calibration: estimate, stated uncertainty U, true error")
@@ -94,8 +94,8 @@ def calibration():
 
 
 def cost(n_om: int, n_F: int):
-    from pysweep.build import build_fmu
-    from pysweep.lyapunov_chart import CODES, lyapunov_chart
+    from pysweep.charts.lyapunov_chart import CODES, lyapunov_chart
+    from pysweep.toolchain import build_fmu
 
     fmu = build_fmu("nondimensional").path
     print(f"\n== cost: {n_om} x {n_F} chart, 300 + 50 + 1000 periods per point, serial")

@@ -12,7 +12,7 @@ The public API, re-exported here and imported on first use (so that ``import pys
 - charts and studies: ``lyapunov_chart``, ``parametric_study``, ``reproduce_paper``
 - errors: ``PysweepError`` and its family.
 
-(The single-direction sweep is ``pysweep.sweep.sweep``; it is not re-exported because its name is
+(The single-direction sweep is ``pysweep.timedomain.sweep.sweep``; it is not re-exported because its name is
 that of its module.)
 """
 from importlib import import_module
@@ -20,23 +20,30 @@ from importlib import import_module
 from pysweep._version import __version__
 
 _EXPORTS = {
-    "BuiltFMU": "pysweep.build", "build_fmu": "pysweep.build",
-    "CompiledModel": "pysweep.build", "compile_model": "pysweep.build",
-    "SimulationResult": "pysweep.simulate", "simulate": "pysweep.simulate",
+    "BuiltFMU": "pysweep.toolchain", "build_fmu": "pysweep.toolchain", "CompiledModel": "pysweep.toolchain",
+    "compile_model": "pysweep.toolchain",
+    "SimulationResult": "pysweep.app.simulate", "simulate": "pysweep.app.simulate",
     "BuildError": "pysweep.errors", "FMICallError": "pysweep.errors", "InputError": "pysweep.errors",
-    "ModelicaError": "pysweep.errors", "PysweepError": "pysweep.errors",
-    "ToolchainError": "pysweep.errors", "UnknownNameError": "pysweep.errors", "RunError": "pysweep.errors",
-    "FMUSystem": "pysweep.system", "open_system": "pysweep.system", "StroboscopicMap": "pysweep.periodic",
-    "periodic_orbit": "pysweep.periodic", "stroboscopic_period": "pysweep.periodic",
-    "bifurcation": "pysweep.sweep", "run_column": "pysweep.sweep", "phase_portrait": "pysweep.sweep",
-    "find_extrema": "pysweep.sampling", "detect_jumps": "pysweep.jumps", "sweep_jumps": "pysweep.jumps",
-    "lyapunov_spectrum": "pysweep.lyapunov", "floquet_spectrum": "pysweep.lyapunov",
-    "classify": "pysweep.lyapunov", "TwinRuns": "pysweep.lyapunov", "variational_spectrum": "pysweep.variational",
-    "ModelFunctions": "pysweep.modelfunctions", "FMUModelFunctions": "pysweep.modelfunctions",
-    "HBMProblem": "pysweep.hbm.residual", "frequency_response": "pysweep.hbm.frf",
-    "force_response": "pysweep.hbm.frf", "select_harmonics": "pysweep.hbm.frf", "frf_analysis": "pysweep.hbm.frf",
-    "stability_chart": "pysweep.hbm.stability_chart",
-    "lyapunov_chart": "pysweep.lyapunov_chart", "parametric_study": "pysweep.studies", "reproduce_paper": "pysweep.paper",
+    "ModelicaError": "pysweep.errors", "PysweepError": "pysweep.errors", "ToolchainError": "pysweep.errors",
+    "UnknownNameError": "pysweep.errors", "RunError": "pysweep.errors",
+    "FMUSystem": "pysweep.fmi.system", "open_system": "pysweep.fmi.system",
+    "StroboscopicMap": "pysweep.timedomain.periodic", "periodic_orbit": "pysweep.timedomain.periodic",
+    "stroboscopic_period": "pysweep.timedomain.periodic",
+    "bifurcation": "pysweep.timedomain.sweep", "run_column": "pysweep.timedomain.sweep",
+    "phase_portrait": "pysweep.timedomain.sweep",
+    "find_extrema": "pysweep.timedomain.sampling",
+    "detect_jumps": "pysweep.timedomain.jumps", "sweep_jumps": "pysweep.timedomain.jumps",
+    "lyapunov_spectrum": "pysweep.timedomain.lyapunov", "floquet_spectrum": "pysweep.timedomain.lyapunov",
+    "classify": "pysweep.timedomain.lyapunov", "TwinRuns": "pysweep.timedomain.lyapunov",
+    "variational_spectrum": "pysweep.timedomain.variational",
+    "ModelFunctions": "pysweep.equations.modelfunctions", "FMUModelFunctions": "pysweep.equations.modelfunctions",
+    "HBMProblem": "pysweep.hbm.residual",
+    "frequency_response": "pysweep.hbm.frf", "force_response": "pysweep.hbm.frf",
+    "select_harmonics": "pysweep.hbm.frf", "frf_analysis": "pysweep.hbm.frf",
+    "stability_chart": "pysweep.charts.stability_chart",
+    "lyapunov_chart": "pysweep.charts.lyapunov_chart",
+    "parametric_study": "pysweep.app.studies",
+    "reproduce_paper": "pysweep.app.paper",
 }
 __all__ = sorted(_EXPORTS) + ["__version__"]
 

@@ -241,7 +241,7 @@ class LyapunovResult:
     state_exponents (N,): the spectrum of the N-dimensional (non-autonomous) part, descending.
     spread (M,): max − min of the running estimate at the ends of the last half of the blocks
         (a convergence diagnostic; it is not the uncertainty).
-    uncertainty (M,): the expanded uncertainty of each exponent (``pysweep.lyapunov``, "The
+    uncertainty (M,): the expanded uncertainty of each exponent (``pysweep.timedomain.lyapunov``, "The
         uncertainty"), the sum of ``uncertainty_parts`` (name -> (M,)); 0 for the forcing phase.
     block_exponents (n_blocks, N): the estimate of each block alone.
     history (n_intervals, N): running estimate after each renormalisation.

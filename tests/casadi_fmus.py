@@ -1,6 +1,6 @@
 """FMI 3.0 Model Exchange FMUs made by another exporter (CasADi's ``DaeBuilder.export_fmu``), for
 the tests of the FMI access layer: the same NVAI model as our FMI 2.0 FMU (its right-hand side is
-the CasADi graph of the Modelica model, ``pysweep.modelfunctions.ModelFunctions``) and an
+the CasADi graph of the Modelica model, ``pysweep.equations.modelfunctions.ModelFunctions``) and an
 autonomous Van der Pol oscillator.
 
 CasADi 3.8's exporter is experimental: it writes FMI 3.0 ME only; states need
@@ -51,7 +51,7 @@ def van_der_pol_fmu(out_dir: Path, mu: float = 1.0) -> Path:
 
 def nvai_fmu(out_dir: Path) -> Path:
     """The nondimensional HIM–HAS–NVAI model, states and settable parameters named as in our FMU."""
-    from pysweep.modelfunctions import ModelFunctions
+    from pysweep.equations.modelfunctions import ModelFunctions
 
     mf = ModelFunctions.from_name("nondimensional")
     dae = ca.DaeBuilder("NVAIcasadi")

@@ -4,7 +4,7 @@ import pytest
 @pytest.fixture(scope="session")
 def fmus():
     """Paths of the shipped models' FMUs, built (or reused from the cache) once per session."""
-    from pysweep.build import MODELS, build_fmu
+    from pysweep.toolchain import MODELS, build_fmu
 
     return {name: build_fmu(name).path for name in MODELS}
 
@@ -13,7 +13,7 @@ def fmus():
 def nvai(fmus):
     """An ``FMUSystem`` of the shipped nondimensional model, one per test module (tests/hbm has its
     own ``nvai``: the model functions)."""
-    from pysweep.system import FMUSystem
+    from pysweep.fmi.system import FMUSystem
 
     s = FMUSystem(fmus["nondimensional"])
     yield s

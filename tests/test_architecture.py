@@ -2,7 +2,7 @@
 counts, function-level ones included).
 
 - fmpy is imported only by the FMI access layer (``pysweep.fmi``) and by the build
-  (``pysweep.build``, which sits below it: FMI headers, the XSD validation of a built FMU and the
+  (``pysweep.toolchain``, which sits below it: FMI headers, the XSD validation of a built FMU and the
   export's reference result by FMPy as an independent importer).
 - no FMI call or handle outside the FMI layer: no other module imports its instances, native
   loops or integrator, or touches an instance's functions, component or compiled-loop hooks.
@@ -18,7 +18,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parent.parent / "pysweep"
 
 #: the packages that may import fmpy (see the module docstring)
-FMPY_IMPORTERS = ("pysweep.fmi", "pysweep.build")
+FMPY_IMPORTERS = ("pysweep.fmi", "pysweep.toolchain")
 
 
 def _module_name(path: Path) -> str:
@@ -72,7 +72,7 @@ def test_no_fmi_call_or_handle_outside_the_fmi_layer():
     offenders = {}
     for path in PACKAGE.rglob("*.py"):
         name = _module_name(path)
-        if _inside(name, ("pysweep.fmi", "pysweep.build")):
+        if _inside(name, ("pysweep.fmi", "pysweep.toolchain")):
             continue
         private = sorted(m for m in _imports(path) if _inside(m, FMI_PRIVATE_MODULES))
         handles = sorted(_names(path) & FMI_HANDLES)
@@ -85,8 +85,8 @@ def test_fmu_functions_take_an_fmi3_model_exchange_fmu():
     """One description rule: the HBM's FMU functions accept FMI 3.0 as FMUModelFunctions does."""
     import numpy as np
 
-    from pysweep.build import build_fmu
-    from pysweep.modelfunctions import fmu_functions
+    from pysweep.equations.modelfunctions import fmu_functions
+    from pysweep.toolchain import build_fmu
 
     f2, f3 = (fmu_functions(build_fmu("duffing", fmi_version=v).path) for v in (2, 3))
     try:

@@ -18,10 +18,10 @@ ROOT = Path(__file__).resolve().parent.parent
 
 FMPY_CHECK = r"""
 import tempfile, fmpy
-from pysweep.build import build_fmu
-from pysweep.build.export import export_fmu
+from pysweep.toolchain import build_fmu
+from pysweep.toolchain.export import export_fmu
 from pysweep.cli.common import check_fmu
-from pysweep.simulate import simulate
+from pysweep.app.simulate import simulate
 from fmpy.cross_check.validate_vendor_repo import validate_test_fmu
 print("version", fmpy.__version__, fmpy.__file__)
 ends = []
@@ -40,7 +40,7 @@ print("ok")
 
 CASADI_CHECK = r"""
 import casadi, numpy as np
-from pysweep.modelfunctions import ModelFunctions
+from pysweep.equations.modelfunctions import ModelFunctions
 from pysweep.hbm.frf import frequency_response
 print("version", casadi.__version__, casadi.__file__)
 b = frequency_response(ModelFunctions.from_name("linear"), F=1.0, omega_range=(1.0, 3.0), n_harmonics=1,

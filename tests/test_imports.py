@@ -54,8 +54,8 @@ def test_no_import_cycle():
 
 def test_build_imports_nothing_above_it():
     for name, deps in _graph().items():
-        if name.startswith("pysweep.build"):
-            above = {d for d in deps if not (d.startswith("pysweep.build") or d == "pysweep.errors")}
+        if name.startswith("pysweep.toolchain"):
+            above = {d for d in deps if not (d.startswith("pysweep.toolchain") or d == "pysweep.errors")}
             assert not above, f"{name} imports {sorted(above)}: the build must sit below the analyses"
 
 

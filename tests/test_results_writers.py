@@ -65,7 +65,7 @@ def test_a_failed_write_keeps_the_previous_file_and_leaves_nothing(tmp_path):
 KILLED_WRITER = textwrap.dedent("""
     import sys
     import numpy as np
-    from pysweep.simulate import SimulationResult
+    from pysweep.app.simulate import SimulationResult
     n = 400_000
     res = SimulationResult(time=np.arange(n, dtype=float), values={{"x": np.full(n, 2.0), "v": np.full(n, 2.0)}},
                            fmu_path={fmu!r}, fmi_type="CoSimulation", parameters={{}}, start_values={{}})
@@ -79,7 +79,7 @@ KILLED_WRITER = textwrap.dedent("""
 def test_kill_during_simulate_output_keeps_a_readable_file(tmp_path, name, fmus):
     """SimulationResult.write (what `pysweep simulate --output` calls) killed at several moments:
     the file always reads back whole (the previous version or the new one)."""
-    from pysweep.simulate import SimulationResult
+    from pysweep.app.simulate import SimulationResult
 
     path = tmp_path / name
     fmu = tmp_path / "m.fmu"  # the attributes describe the model and hash the file: a real FMU

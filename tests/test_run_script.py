@@ -83,7 +83,7 @@ def test_the_main_job_installs_without_the_test_extras_and_tests_add_them(tmp_pa
 
 
 def test_pysweep_paper_reports_each_stage_on_stderr(tmp_path, monkeypatch, capsys):
-    import pysweep.paper as paper
+    import pysweep.app.paper as paper
     from pysweep.cli import main
 
     for runner in ("_run_parts", "_run_parts_together"):  # serial (--workers 1) and one task graph (default)

@@ -37,8 +37,8 @@ def test_wheel_holds_one_top_level_package_and_its_data(dists):
     names = zipfile.ZipFile(wheel).namelist()
     top = {n.split("/")[0] for n in names}
     assert {t for t in top if not t.endswith(".dist-info")} == {"pysweep"}
-    for required in ("pysweep/build/modelica/NVAI/HIMHASNVAINondimensional.mo",
-                     "pysweep/build/csrc/fmi2/fmi2_glue.c", "pysweep/build/csrc/common/dopri5.c"):
+    for required in ("pysweep/toolchain/modelica/NVAI/HIMHASNVAINondimensional.mo",
+                     "pysweep/toolchain/csrc/fmi2/fmi2_glue.c", "pysweep/toolchain/csrc/common/dopri5.c"):
         assert required in names
     assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
     assert not any(n.endswith((".so", ".fmu", ".pyc")) for n in names)
@@ -49,7 +49,7 @@ def test_sdist_holds_the_sources(dists):
     with tarfile.open(sdist) as tf:
         names = {n.split("/", 1)[1] for n in tf.getnames() if "/" in n}
     for required in ("setup.py", "pyproject.toml", "LICENSE", "README.md", "fmu/fmi2/fmi2_glue.c",
-                     "modelica/NVAI/HIMHASNVAI.mo", "pysweep/build/builder.py"):
+                     "modelica/NVAI/HIMHASNVAI.mo", "pysweep/toolchain/builder.py"):
         assert required in names, required
 
 

@@ -26,7 +26,7 @@ def run(args) -> int:
     if args.mo is not None:
         check_mo(args.mo)
     names = args.model or ([None] if args.mo else ["all"])
-    from pysweep.build import MODELS, build_fmu  # after the arguments are checked
+    from pysweep.toolchain import MODELS, build_fmu  # after the arguments are checked
 
     if "all" in names:
         names = list(MODELS)

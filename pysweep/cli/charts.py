@@ -80,7 +80,7 @@ def _common(args, n_charts: int = 1) -> dict:
     F_values = parse_grid(args.F, "--F")
     check_budget(args, chart_bytes(len(F_values), len(omegas), n_charts),
                  f"{n_charts} chart{'s' if n_charts > 1 else ''} of {len(F_values)} x {len(omegas)} points")
-    from pysweep.execution import check_execution
+    from pysweep.runner.execution import check_execution
 
     check_execution(workers=args.workers, scheduler=args.scheduler)  # before any store is touched
     fmu = fmu_path(args)
@@ -99,7 +99,7 @@ def run_chart(args) -> int:
     _check_fresh(store, args.fresh)
     parameters = parse_assignments(args.set)
     common = _common(args)
-    from pysweep.lyapunov_chart import lyapunov_chart
+    from pysweep.charts.lyapunov_chart import lyapunov_chart
     from pysweep.plots.charts import plot_lyapunov_chart
 
     chart = lyapunov_chart(**common, parameters=parameters, store=store, **fmi_keywords(args, lyapunov_chart))
@@ -123,7 +123,7 @@ def run_study(args) -> int:
     _check_fresh(out / "stores", False)
     bif_F = parse_grid(args.bifurcation_F, "--bifurcation-F")
     common = _common(args, n_charts=len(values))
-    from pysweep.studies import parametric_study
+    from pysweep.app.studies import parametric_study
 
     study = parametric_study(name.strip(), values, **common, parameters=parse_assignments(args.set),
                              store_dir=out / "stores", out_dir=out, bifurcation_omega=args.bifurcation_Omega,

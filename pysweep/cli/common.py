@@ -33,7 +33,7 @@ MAX_GRID_POINTS = 100_000  # a grid is computed point by point: more is a typo, 
 MAX_COUNT = 10_000_000  # periods, samples, steps: beyond this the arrays do not fit in memory
 MAX_TOLERANCE = 0.1  # what the FMI 2.0 glue accepts, (0, 0.1]: a larger relative tolerance is no accuracy
 MODEL_NAMES = ("nondimensional", "dimensional", "no-absorber", "no-absorber-dimensional", "linear", "duffing",
-               "lorenz")  # pysweep.build.MODELS, without importing the build (tests/cli/test_startup.py)
+               "lorenz")  # pysweep.toolchain.MODELS, without importing the build (tests/cli/test_startup.py)
 DATA_SUFFIXES = (".nc", ".zarr")
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
 INTERFACES = {"co-simulation": "CoSimulation", "model-exchange": "ModelExchange"}
@@ -222,7 +222,7 @@ def add_model_arguments(parser: argparse.ArgumentParser, *, fmu: bool = True) ->
 
 
 def add_lyapunov_method_argument(parser: argparse.ArgumentParser) -> None:
-    """``--lyapunov-method``: how the points' spectra are computed (``pysweep.sweep.LYAPUNOV_METHODS``)."""
+    """``--lyapunov-method``: how the points' spectra are computed (``pysweep.timedomain.sweep.LYAPUNOV_METHODS``)."""
     parser.add_argument("--lyapunov-method", default="variational", choices=["variational", "floquet", "twin"],
                         help="variational (default): exact Floquet exponents where shooting verified a stable "
                         "periodic orbit, the compiled variational equations elsewhere (averaged longer where the "
@@ -351,7 +351,7 @@ def check_mo(path) -> Path:
     Modelica library (a library root or package folder is accepted with --model Package.Class)."""
     p = Path(path)
     if p.is_dir() and ((p / "package.mo").is_file() or any(p.glob("*/package.mo"))):
-        return p  # resolved (and its class file located) by pysweep.build.resolve_model
+        return p  # resolved (and its class file located) by pysweep.toolchain.resolve_model
     if not p.is_file():
         raise InputError(f"--mo {str(p)!r} {'is a folder' if p.is_dir() else 'does not exist'}", value=str(p),
                          rule="--mo names a Modelica .mo file or a library folder (with package.mo)",
@@ -394,7 +394,7 @@ def fmu_path(args) -> Path:
     else:
         if getattr(args, "mo", None):
             check_mo(args.mo)
-        from pysweep.build import build_fmu
+        from pysweep.toolchain import build_fmu
 
         built = build_fmu(args.model, mo_path=args.mo)
         path = Path(built.path)
@@ -405,8 +405,8 @@ def fmu_path(args) -> Path:
 def open_the_system(args, **keywords):
     """The system of a time-domain command: the FMU of --fmu/--model/--mo (``FMUSystem``) or the
     composed system of --ssp (``pysweep.fmi.composed``), with --set, --tolerance and the FMI
-    keywords the user gave (``pysweep.system.open_system``)."""
-    from pysweep.system import open_system
+    keywords the user gave (``pysweep.fmi.system.open_system``)."""
+    from pysweep.fmi.system import open_system
 
     return open_system(fmu_path(args), parameters=parse_assignments(getattr(args, "set", None)),
                        tolerance=getattr(args, "tolerance", 1e-8), **fmi_keywords(args, open_system), **keywords)

@@ -1,5 +1,5 @@
 """pysweep export: an FMU with its reference result, options file and README, in the FMI
-cross-check layout (pysweep.build.export)."""
+cross-check layout (pysweep.toolchain.export)."""
 from __future__ import annotations
 
 from pysweep.cli.budget import add_budget_argument, check_budget, table_bytes
@@ -35,7 +35,7 @@ def run(args) -> int:
         check_mo(args.mo)
     if args.stop_time is not None and args.step_size is not None:  # before the build; the export checks again
         check_budget(args, table_bytes(args.stop_time / args.step_size, 2, csv=True), "the reference result")
-    from pysweep.build.export import export_fmu
+    from pysweep.toolchain.export import export_fmu
 
     r = export_fmu(args.model, args.out, mo_path=args.mo, fmi_version=args.fmi_version,
                    fmi_type={"co-simulation": "cs", "model-exchange": "me"}[args.interface],

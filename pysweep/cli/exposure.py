@@ -1,6 +1,6 @@
 """``pysweep exposure``: ISO 5349-1 vibration exposure at the handle (a_hw, A(8), daily time to the
 EU action/limit values; the hand-arm mass as a secondary value) at one operating point or over an
-F–Ω grid, with and without the absorber. Argument parsing only; the work is in ``pysweep.exposure``."""
+F–Ω grid, with and without the absorber. Argument parsing only; the work is in ``pysweep.app.exposure``."""
 from __future__ import annotations
 
 from pysweep.cli.common import (
@@ -84,7 +84,7 @@ def _operating_grid(args, given: dict):
                              rule="the operating point is given once", fix="drop --F/--Omega/--set F=/--set Omega=")
         if not args.f_hz > 0:
             raise InputError(f"--f-hz {args.f_hz}", value=args.f_hz, rule="frequency > 0 Hz", fix="e.g. --f-hz 110")
-        from pysweep.exposure import NOMINAL
+        from pysweep.app.exposure import NOMINAL
 
         return (np.array([float(NOMINAL.F_of(args.force_N, args.f_hz))]),
                 np.array([float(NOMINAL.Omega_of(args.f_hz))]))
@@ -94,7 +94,7 @@ def _operating_grid(args, given: dict):
 def run_exposure(args) -> int:
     import numpy as np
 
-    from pysweep.iso5349 import check_hours, format_duration, vibration_total_value  # light: numpy only
+    from pysweep.app.iso5349 import check_hours, format_duration, vibration_total_value  # light: numpy only
 
     given = parse_assignments(args.set)
     F, Om = _operating_grid(args, given)
@@ -102,11 +102,11 @@ def run_exposure(args) -> int:
     vibration_total_value(1.0, args.axis_factor)  # checks the factor
     grid = F.size * Om.size > 1  # a single point has no map to draw: its figure is not written
     check_outputs(args)
-    from pysweep.execution import check_execution
     from pysweep.results import write_dataset
+    from pysweep.runner.execution import check_execution
 
     check_execution(workers=args.workers, scheduler=args.scheduler)
-    from pysweep.exposure import compare_absorber, comparison_dataset, plot_exposure, point_from_map, ratio
+    from pysweep.app.exposure import compare_absorber, comparison_dataset, plot_exposure, point_from_map, ratio
 
     with_absorber = str(check_ssp(args.ssp)) if args.ssp else "nondimensional"
     models = (with_absorber,) if args.no_baseline else (with_absorber, "no-absorber")

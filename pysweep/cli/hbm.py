@@ -91,11 +91,11 @@ def add_parser(sub) -> None:
 
 def _functions(args):
     # --fmu: the harmonic balance runs on that FMU's Model Exchange interface (checked: exit 2);
-    # --ssp: on the composed system's derivatives (pysweep.composedfunctions)
-    from pysweep.modelfunctions import ModelFunctions, fmu_functions
+    # --ssp: on the composed system's derivatives (pysweep.equations.composedfunctions)
+    from pysweep.equations.modelfunctions import ModelFunctions, fmu_functions
 
     if getattr(args, "ssp", None) is not None:
-        from pysweep.composedfunctions import composed_functions
+        from pysweep.equations.composedfunctions import composed_functions
 
         return composed_functions(args.ssp)
     if args.fmu is not None:
@@ -131,7 +131,7 @@ def run_frf(args) -> int:
     from pysweep.metadata import describe
     from pysweep.plots.hbm import plot_frf
     from pysweep.results import write_dataset
-    from pysweep.sweep import sweeps_to_dataset
+    from pysweep.timedomain.sweep import sweeps_to_dataset
 
     fmu = _fmu_for_provenance(args)  # first: a bad --fmu is refused (check_fmu) before anything is built
     mf = _functions(args)
@@ -183,10 +183,10 @@ def run_stability(args) -> int:
                              rule="the chart's grids give F and Omega", fix=f"drop --set {axis}=...")
     check_budget(args, stability_chart_bytes(len(F), len(Omega), args.n_harmonics), "the stability chart")
     if args.scheduler is not None:
-        from pysweep.execution import check_execution
+        from pysweep.runner.execution import check_execution
 
         check_execution(scheduler=args.scheduler)  # before anything is built or written
-    from pysweep.hbm.stability_chart import ModelSource, stability_chart
+    from pysweep.charts.stability_chart import ModelSource, stability_chart
     from pysweep.metadata import describe
     from pysweep.plots.hbm import plot_stability_chart
     from pysweep.results import write_dataset

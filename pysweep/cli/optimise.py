@@ -1,7 +1,7 @@
 """``pysweep optimise``: absorber design search (onset F, unsafe area, a_hw at the handle) within
 bounds and a mass budget: single-objective DE runs, the NSGA-II Pareto front, every reported
 design re-checked in the time domain over all Ω columns. Argument parsing only; the work is in
-``pysweep.optimise``."""
+``pysweep.app.optimise``."""
 from __future__ import annotations
 
 import argparse
@@ -10,7 +10,7 @@ from pathlib import Path
 from pysweep.cli.common import check_writable, emit, grid_option, parse_grid
 from pysweep.errors import InputError
 
-# the defaults of pysweep.optimise (not imported here: the command line is parsed before anything heavy)
+# the defaults of pysweep.app.optimise (not imported here: the command line is parsed before anything heavy)
 DEFAULT_BOUNDS = {"krnl2": (0.5e-8, 5.0e-8), "zeta3": (0.004, 0.03), "alpha": (10.0, 40.0),
                   "inerter_fraction": (0.0, 0.8)}
 OBJECTIVES = ("onset", "area", "a_hw")
@@ -97,7 +97,7 @@ def run_optimise(args) -> int:
     check_writable(out, "--out", directory=True)
     check_writable(store, "--store", suffixes=(".jsonl",))
     check_writable(figure, "--figure", suffixes=(".png", ".svg", ".pdf"))
-    from pysweep.design_settings import DesignSettings, check_run  # light: the arguments first
+    from pysweep.app.design_settings import DesignSettings, check_run  # light: the arguments first
 
     s = DesignSettings(F=(float(F[0]), float(F[-1]), len(F)), Omega=(float(Om[0]), float(Om[-1]), len(Om)),
                        n_harmonics=args.n_harmonics, operating_point=_operating_point(args.operating_point),
@@ -106,7 +106,7 @@ def run_optimise(args) -> int:
     check_run(s, objectives=objectives, seed=args.seed, maxiter=args.maxiter, popsize=args.popsize,
               pareto=not args.no_pareto, pareto_generations=args.generations, pareto_population=args.population,
               workers=args.workers, scheduler=args.scheduler, evaluation_budget=args.evaluation_budget)
-    from pysweep.optimise import optimise_absorber, plot_front
+    from pysweep.app.optimise import optimise_absorber, plot_front
     res = optimise_absorber(s, store=store, fresh=args.fresh, objectives=objectives,
                             pareto=not args.no_pareto, seed=args.seed, maxiter=args.maxiter, popsize=args.popsize,
                             pareto_generations=args.generations, pareto_population=args.population,

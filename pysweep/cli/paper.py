@@ -37,10 +37,10 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     check_outputs(args, folder=True)
     if args.scheduler is not None:
-        from pysweep.execution import check_execution
+        from pysweep.runner.execution import check_execution
 
         check_execution(workers=args.workers, scheduler=args.scheduler)  # before anything is written
-    from pysweep.paper import reproduce_paper
+    from pysweep.app.paper import reproduce_paper
 
     # the analyses report their timings with print(): keep stdout for the result
     with contextlib.redirect_stdout(sys.stderr):

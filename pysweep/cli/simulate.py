@@ -29,7 +29,7 @@ def add_parser(sub) -> None:
                    help="time between recorded samples (default: stop time / 2000)")
     p.add_argument("--input", action="append", metavar="NAME=SIGNAL",
                    help="drive an input: NAME=FILE.csv (time, then the column NAME), NAME=FILE.csv:COLUMN, or an "
-                   "expression of t, e.g. \"Fext=100*sin(1.6903*t)\" (repeatable; pysweep.inputs)")
+                   "expression of t, e.g. \"Fext=100*sin(1.6903*t)\" (repeatable; pysweep.timedomain.inputs)")
     p.add_argument("--variables", nargs="*", default=None,
                    help="other variables to record besides the states (--states, or every state of the FMU; "
                    "default: the states only)")
@@ -80,13 +80,13 @@ def run(args) -> int:
     csv = Path(args.out).suffix.lower() == ".csv"
     n_columns = 1 + max(1, len(args.states or ()) + len(args.variables or ()))
     check_budget(args, table_bytes(_n_samples(args), n_columns, csv=csv), "the simulation")  # a lower bound
-    from pysweep.inputs import parse_inputs
+    from pysweep.timedomain.inputs import parse_inputs
 
     signals = parse_inputs(args.input)  # before the FMU is built: a bad signal fails fast
     fmu = fmu_path(args)  # checked (--fmu, --ssp) or built, before the analysis is imported
+    from pysweep.app.simulate import simulate
     from pysweep.fmi.check import read_info
     from pysweep.plots.timedomain import plot_simulation
-    from pysweep.simulate import simulate
 
     if args.forcing_frequency is not None and args.forcing_frequency not in read_info(fmu).parameters:
         from pysweep.errors import UnknownNameError

@@ -1,5 +1,5 @@
 """``pysweep bifurcation | jumps | lyapunov | phase``: argument parsing only; the work is done by
-pysweep.sweep, pysweep.jumps, pysweep.lyapunov and pysweep.plots.timedomain."""
+pysweep.timedomain.sweep, pysweep.timedomain.jumps, pysweep.timedomain.lyapunov and pysweep.plots.timedomain."""
 from __future__ import annotations
 
 import math
@@ -230,7 +230,7 @@ def _check_size(args, values, *, n_states: int, omega=None) -> None:
 
 def _run_sweeps(args):
     system, parameter, values, omega = _prepare(args, required_grid=True)
-    from pysweep.sweep import bifurcation
+    from pysweep.timedomain.sweep import bifurcation
 
     lyap = dict(n_periods=args.lyapunov_periods, method=args.lyapunov_method) if args.lyapunov else None
     p = Path(args.out)
@@ -247,7 +247,7 @@ def _run_sweeps(args):
 
 def _write_sweeps(args, res, checkpoint) -> str:
     from pysweep.results import write_dataset
-    from pysweep.sweep import sweeps_to_dataset
+    from pysweep.timedomain.sweep import sweeps_to_dataset
 
     out = str(write_dataset(sweeps_to_dataset(res), args.out))
     for d in res:  # the per-direction checkpoints are superseded
@@ -275,8 +275,8 @@ def cmd_bifurcation(args):
     system, parameter, omega, res, cp, wall = _run_sweeps(args)
     import numpy as np
 
-    from pysweep.jumps import sweep_jumps
     from pysweep.plots.timedomain import plot_bifurcation
+    from pysweep.timedomain.jumps import sweep_jumps
 
     jumps = {d: sweep_jumps(r) for d, r in res.items()}
     out = _write_sweeps(args, res, cp)
@@ -303,9 +303,9 @@ def cmd_bifurcation(args):
 
 def cmd_jumps(args):
     system, parameter, omega, res, cp, wall = _run_sweeps(args)
-    from pysweep.jumps import sweep_jumps
+    from pysweep.charts.refine import refine_jumps
     from pysweep.plots.timedomain import plot_bifurcation
-    from pysweep.refine import refine_jumps
+    from pysweep.timedomain.jumps import sweep_jumps
 
     if args.refine_tolerance == 0:
         jumps = {d: sweep_jumps(r, rel_jump=args.rel_jump, trend_factor=args.trend_factor) for d, r in res.items()}
@@ -329,7 +329,7 @@ def cmd_jumps(args):
 def _reach_state(args, system, omega):
     import numpy as np
 
-    from pysweep.sweep import sweep
+    from pysweep.timedomain.sweep import sweep
 
     F = system.parameter_value("F") if "F" in system.parameter_names else None
     if args.approach == "forward" and F is not None and F > 0:
@@ -344,9 +344,9 @@ def _reach_state(args, system, omega):
 
 def cmd_lyapunov(args):
     system, _, _, omega = _prepare(args, required_grid=False)
-    from pysweep.lyapunov import lyapunov_spectrum
     from pysweep.plots.timedomain import plot_lyapunov
     from pysweep.results import Status, write_dataset
+    from pysweep.timedomain.lyapunov import lyapunov_spectrum
 
     if args.period is not None:
         omega = None
@@ -393,7 +393,7 @@ def cmd_phase(args):
     system, parameter, values, omega = _prepare(args, required_grid=False)
     from pysweep.plots.timedomain import plot_phase_grid
     from pysweep.results import write_dataset
-    from pysweep.sweep import phase_portrait
+    from pysweep.timedomain.sweep import phase_portrait
 
     if parameter is None:
         parameter = "F" if "F" in system.parameter_names else None

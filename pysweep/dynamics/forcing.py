@@ -1,5 +1,5 @@
 """How a model declares its forcing: the one rule, for FMUs (their variables' descriptions,
-``pysweep.fmi``) and for the equations compiled from Modelica (``pysweep.modelfunctions``) alike.
+``pysweep.fmi``) and for the equations compiled from Modelica (``pysweep.equations.modelfunctions``) alike.
 
 A periodically forced model declares its forcing-frequency parameter by that parameter's
 description, the Modelica description string, which every exporter writes into the FMU's

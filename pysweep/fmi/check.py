@@ -25,9 +25,9 @@ from pathlib import Path
 import fmpy
 from fmpy import read_model_description
 
-from pysweep.build.archive import check_fmu_archive
 from pysweep.errors import InputError
 from pysweep.fmi.file import ModelInfo, _describe
+from pysweep.toolchain.archive import check_fmu_archive
 
 RULE = "an FMI 2.0/3.0 .fmu file (a zip with modelDescription.xml and binaries/)"
 

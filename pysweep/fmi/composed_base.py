@@ -13,11 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from pysweep.build.cache import file_sha256
 from pysweep.dynamics.protocol import SystemBase
 from pysweep.errors import InputError
 from pysweep.fmi.composition import ME, checked_parameters, compose_system, forcing_of, write_variables
 from pysweep.fmi.instance import open_instance
+from pysweep.toolchain.cache import file_sha256
 
 _LOCK = threading.Lock()
 _OPENED: dict = {}

@@ -1,5 +1,5 @@
 """The right-hand side of an FMU's Model Exchange interface at given points, for the equations
-layer (``pysweep.fmufunctions.FMUModelFunctions``: harmonic balance on any ME FMU): parameters set
+layer (``pysweep.equations.fmufunctions.FMUModelFunctions``: harmonic balance on any ME FMU): parameters set
 before initialisation, then ``SetTime`` / ``SetContinuousStates`` / ``GetDerivatives`` per point,
 and directional derivatives where the FMU provides them. Every FMI call and handle stays here."""
 from __future__ import annotations
@@ -68,7 +68,7 @@ class MEDerivatives:
 class ComposedDerivatives:
     """ComposedDerivatives(composition, name="hbm"): the right-hand side of a composed system
     (``pysweep.fmi.composition``) at given points, for the equations layer
-    (``pysweep.composedfunctions``): one Model Exchange instance per component,
+    (``pysweep.equations.composedfunctions``): one Model Exchange instance per component,
     ``initialize(i, vr, values)`` re-initialises component i with its values (from a reset, a
     re-instantiation if the reset fails, unless fresh), ``at(t, x)`` is dx/dt of the whole system
     (every unit's states, the copy schedule, every unit's derivatives)."""

@@ -6,7 +6,7 @@
 - ``FMUClones(system, m)``: m instances of the FMU (the base and twin runs of a Lyapunov spectrum).
   ``benettin_blocks(m)`` runs whole blocks of Benettin renormalisation intervals of the first m
   members in compiled code (``pysweep.fmi.native.twin_loop``: the same FMI calls as the Python
-  loop of ``pysweep.lyapunov``, the QR factorisation by Gram–Schmidt, equal to it to rounding),
+  loop of ``pysweep.timedomain.lyapunov``, the QR factorisation by Gram–Schmidt, equal to it to rounding),
   when every member is an FMI 2.0 co-simulation instance of one FMU with one configuration.
 
 Without a C compiler, for model exchange and FMI 3.0, or with ``PYSWEEP_NO_NATIVE`` set, the

@@ -28,9 +28,9 @@ from pathlib import Path
 
 from fmpy import extract, read_model_description
 
-from pysweep.build.archive import check_fmu_archive
-from pysweep.build.cache import file_sha256 as sha256_of
 from pysweep.errors import InputError
+from pysweep.toolchain.archive import check_fmu_archive
+from pysweep.toolchain.cache import file_sha256 as sha256_of
 
 PROJECT_TOOL = "pysweep"  # prefix of the generationTool our builder writes
 INTERFACES = ("co-simulation", "model-exchange")

@@ -1,5 +1,5 @@
 """An FMU's right-hand side (and its Jacobian) at many points in one compiled call, for the harmonic
-balance on FMUs (``pysweep.fmufunctions.FMUModelFunctions``: ``frf`` / ``stability --fmu``).
+balance on FMUs (``pysweep.equations.fmufunctions.FMUModelFunctions``: ``frf`` / ``stability --fmu``).
 
 ``points_evaluator(me)`` wraps an ``MEDerivatives`` instance (``pysweep.fmi.derivatives``) around
 ``pysweep_me_points`` of the compiled Model Exchange library (``pysweep.fmi.me_native``): per point,

@@ -2,7 +2,7 @@
 
 ``pysweep.fmi.integrate.MEIntegrator`` (the reference path) steps scipy's ``DOP853`` and pays
 ~20 µs of Python per right-hand side. ``NativeMEIntegrator`` runs the same algorithm in C, compiled
-on first use through the one compile cache (``pysweep.ccache``), calling the FMU's own
+on first use through the one compile cache (``pysweep.toolchain.ccache``), calling the FMU's own
 ``fmi2SetTime`` / ``fmi2SetContinuousStates`` / ``fmi2GetDerivatives`` (FMI 3.0: ``fmi3SetTime`` /
 ``fmi3SetContinuousStates`` / ``fmi3GetContinuousStateDerivatives``) through their function
 pointers, and ``…CompletedIntegratorStep`` at the end of every advance as the reference does.
@@ -48,11 +48,11 @@ import threading
 import numpy as np
 from scipy.integrate import DOP853
 
-from pysweep.build.cache import default_cache_dir
-from pysweep.ccache import compiled_library
 from pysweep.errors import FMICallError, PysweepError
 from pysweep.fmi.integrate import H_MIN_RELATIVE, MAX_STEPS
 from pysweep.fmi.native import address
+from pysweep.toolchain.cache import default_cache_dir
+from pysweep.toolchain.ccache import compiled_library
 
 
 def _table(name: str, values) -> str:

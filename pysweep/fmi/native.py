@@ -4,17 +4,17 @@ Recording samples a trajectory at many communication points (16 per forcing peri
 driven from Python each point costs two ctypes calls (~2 µs, as much as the integration of the
 step itself). ``record_loop`` makes the same calls, in the same order with the same arguments
 (step ``times[k] - times[k-1]``, so the results are bit-identical), from a few lines of C compiled
-here on first use and cached with the other run-time libraries (``pysweep.ccache``). Any FMI 2.0
+here on first use and cached with the other run-time libraries (``pysweep.toolchain.ccache``). Any FMI 2.0
 co-simulation FMU works: the loop calls the FMU's own function pointers. Without a C compiler, or if the
 helper does not build or load, ``record_loop`` is ``None`` and the caller keeps its Python loop.
 
-Twin runs (``pysweep.lyapunov``) spend most of their time in Python too: per renormalisation
+Twin runs (``pysweep.timedomain.lyapunov``) spend most of their time in Python too: per renormalisation
 interval each of the k + 1 runs is reset, initialised at its start state, stepped one interval and
 read (seven ctypes calls), then the separations are orthonormalised. ``twin_loop`` makes those
 calls, in the same order with the same arguments, for a block of intervals, with the QR
 factorisation done by modified Gram–Schmidt with one re-orthogonalisation ("twice is enough",
 Giraud et al. 2005); it agrees with the Python loop (NumPy's Householder QR) to rounding, so the
-exponents agree far inside their convergence spread (tests/test_fmi_native.py). Setting
+exponents agree far inside their convergence spread (tests/fmi/test_fmi_native.py). Setting
 ``PYSWEEP_NO_NATIVE`` selects the Python loops everywhere (the reference path).
 """
 from __future__ import annotations
@@ -23,9 +23,9 @@ import ctypes
 import os
 import threading
 
-from pysweep.build.cache import default_cache_dir
-from pysweep.ccache import compiled_library
 from pysweep.errors import PysweepError
+from pysweep.toolchain.cache import default_cache_dir
+from pysweep.toolchain.ccache import compiled_library
 
 SOURCE = r"""
 #include <stddef.h>

@@ -35,7 +35,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pysweep.build import build_fmu
 from pysweep.dynamics.forcing import declared_amplitude, declared_frequency
 from pysweep.dynamics.protocol import SystemBase
 from pysweep.errors import FMICallError, InputError, PysweepError, UnknownNameError
@@ -45,6 +44,7 @@ from pysweep.fmi.instance import open_instance
 from pysweep.fmi.me import ModelExchange
 from pysweep.fmi.native import address as native_address
 from pysweep.fmi.native import record_loop
+from pysweep.toolchain import build_fmu
 
 CS, ME = "co-simulation", "model-exchange"
 
@@ -630,7 +630,7 @@ def open_system(fmu=None, *, model: str | None = None, parameters: dict | None =
                 forcing_frequency: str | None = None) -> FMUSystem:
     """open_system(fmu=None, *, model=None, parameters=None, tolerance=1e-8, interface=None,
     states=None, forcing_frequency=None): an FMUSystem of the given FMU file, or of a model built
-    with ``pysweep.build.build_fmu(model)`` (one of the two must be given); for an ``.ssp`` file
+    with ``pysweep.toolchain.build_fmu(model)`` (one of the two must be given); for an ``.ssp`` file
     the composed system of its components (``pysweep.fmi.composed.open_composed``)."""
     if fmu is not None and str(fmu).lower().endswith(".ssp"):
         from pysweep.fmi.composed import open_composed

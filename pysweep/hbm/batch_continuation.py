@@ -5,7 +5,7 @@ The predictor–corrector is that of :func:`pysweep.hbm.continuation.continuatio
 pseudo-arclength; its step control :func:`~pysweep.hbm.continuation.adapt_step`), run for all
 columns at once: one stacked ``np.linalg.solve`` per Newton iteration for every active column,
 per-column step sizes, columns finishing independently. No fold location (the chart locates folds
-from the branch points, :mod:`pysweep.hbm.column_analysis`).
+from the branch points, :mod:`pysweep.charts.column_analysis`).
 """
 from __future__ import annotations
 

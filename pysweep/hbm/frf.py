@@ -16,15 +16,15 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import xarray as xr
 
+from pysweep.equations.modelfunctions import ModelFunctions, describe_equations
 from pysweep.errors import InputError
+from pysweep.fmi.system import open_system
 from pysweep.hbm.continuation import Branch, continuation, newton
 from pysweep.hbm.floquet import classify_crossing, floquet_hill, floquet_monodromy
 from pysweep.hbm.fourier import amplitude as _amplitude
 from pysweep.hbm.residual import HBMProblem, forcing_names
-from pysweep.modelfunctions import ModelFunctions, describe_equations
 from pysweep.provenance import provenance_attrs
-from pysweep.sweep import bifurcation
-from pysweep.system import open_system
+from pysweep.timedomain.sweep import bifurcation
 
 DEFAULT_STATE = "xa"
 

@@ -9,11 +9,11 @@ Eq. 3.13; Alabi, Gupta & Barry 2023, Sec. 4.1 with H = 1)
     ∂R/∂X[(k,i),(l,m)] = Ω D[k,l] δ_im − Σ_j Γ⁺[k,j] ∂f_i/∂x_m(t_j) Γ[j,l]
     ∂R/∂p_c = δ_{c,Ω} (D X + Γ⁺ (f_t t_j/Ω)) − Γ⁺ ∂f/∂p_c
 
-The right-hand side and its derivatives come from :class:`pysweep.modelfunctions.ModelFunctions`
+The right-hand side and its derivatives come from :class:`pysweep.equations.modelfunctions.ModelFunctions`
 (generated from the compiled Modelica model) or any object with the same methods
 (``rhs``/``rhs_and_jac``; ``derivatives(t, x, p, c)`` for the time and parameter
 derivatives), e.g. the FMU path
-:class:`pysweep.modelfunctions.FMUModelFunctions`.
+:class:`pysweep.equations.modelfunctions.FMUModelFunctions`.
 """
 from __future__ import annotations
 

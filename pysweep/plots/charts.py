@@ -14,7 +14,7 @@ from pysweep.plots.style import save_figure
 
 CLASS_COLOURS = tuple(style.CLASS_COLOURS[k] for k in ("periodic", "quasi-periodic", "chaotic"))
 FAILED_COLOUR = style.CLASS_COLOURS["failed"]
-#: the chart's undecided codes 3-5 (``pysweep.lyapunov_chart.CODES``): between the colours of the
+#: the chart's undecided codes 3-5 (``pysweep.charts.lyapunov_chart.CODES``): between the colours of the
 #: classes they may be (quasi-periodic or chaotic: unsafe either way; the others may be safe)
 UNDECIDED_COLOURS = {3: "#e8743b", 4: "#ead9a0", 5: "#9e7bb5"}
 UNDECIDED_LABELS = {3: "undecided: QP or chaotic", 4: "undecided: periodic or QP", 5: "undecided: any class"}

@@ -1,4 +1,6 @@
-"""The time-domain analyses on the system interface: one sweep point (``point``) and how a point's
-Lyapunov spectrum is computed (``spectra``). The sweeps, sampling, periodicity and spectra modules
-(``pysweep.sweep``, ``sampling``, ``periodic``, ``lyapunov``, ``variational``) join this package
-when the package layout is moved."""
+"""The time-domain analyses on the system interface: sweeps with state hand-off (``sweep``; one point:
+``point``), extrema and Poincaré sampling (``sampling``), the stroboscopic map and periodic orbits
+(``periodic``), Lyapunov spectra by twin runs and Floquet (``lyapunov``) or compiled variational
+equations (``variational``), how a point's spectrum is computed (``spectra``) and classified
+(``classes``), jumps (``jumps``), a bifurcation diagram as tasks of a graph (``graph``) and input
+signals (``inputs``)."""

@@ -14,19 +14,19 @@ expanded uncertainty ``U`` is their sum):
   tangent vectors, the phase of a cycle that the window does not end on), whose error in λ̂ is
   O(1/t) and in the slope O(1/t²): their difference is the running average's error.
 - systematic parts given by the caller, each the difference of the estimates over a check window
-  along the same base trajectory (``pysweep.lyapunov``: ``d0``, the twin separation against a ten
+  along the same base trajectory (``pysweep.timedomain.lyapunov``: ``d0``, the twin separation against a ten
   times smaller one; ``tolerance``, the integration tolerance against a hundred times tighter one;
   ``floquet``, the difference-quotient error of shooting's multipliers).
 
 Each systematic part is added in full (a bound, not a standard deviation), so U is conservative.
-Measured coverage (``tests/test_lyapunov_uncertainty.py`` and the helper's report): on regular
+Measured coverage (``tests/timedomain/test_lyapunov_uncertainty.py`` and the helper's report): on regular
 motion (Van der Pol, periodic and quasi-periodic points of the HIM-HAS-NVAI) the error is at most
 0.6 U; on chaotic segments about 95 % of the errors are within U.
 
 The decision rule (``decide``): an exponent λ ± U may lie in the regions λ < −tol, |λ| ≤ tol and
 λ > tol that its interval [λ − U, λ + U] reaches (an interval that touches a threshold reaches both
 sides). The class of every combination of regions is taken by the point rule
-(``pysweep.lyapunov.classify``); one class is the class, several give
+(``pysweep.timedomain.lyapunov.classify``); one class is the class, several give
 "undecided (A or B)" (or "undecided (A, B or C)"), the classes in ``CLASS_ORDER``. A class is never
 decided by an estimate whose uncertainty covers a threshold.
 """

@@ -1,4 +1,4 @@
-"""A bifurcation diagram as tasks of a task graph (``pysweep.execution.task_graph``): its sweeps,
+"""A bifurcation diagram as tasks of a task graph (``pysweep.runner.execution.task_graph``): its sweeps,
 which hand their state from point to point, as one task, and the Lyapunov spectrum of each of its
 points, which starts from that point's transient state and depends on nothing else, as one task
 each, so that a cluster computes the spectra of every diagram side by side.
@@ -9,8 +9,8 @@ graph, and for a diagram without spectra, the whole diagram is one call (``bifur
 """
 from __future__ import annotations
 
-from pysweep.execution import call, current_graph, run_columns
-from pysweep.sweep import BifurcationTask, _DeferredSpectra, _fill_spectra, bifurcation_task, point_spectrum, sweep
+from pysweep.runner.execution import call, current_graph, run_columns
+from pysweep.timedomain.sweep import BifurcationTask, _DeferredSpectra, _fill_spectra, bifurcation_task, point_spectrum, sweep
 
 SWEEPS_PRIORITY = 10  # Dask priority of a diagram's sweeps: a long serial task that its spectra wait for
 

@@ -4,7 +4,7 @@
 A point: set the parameter → ``reinit(previous final state, t=0)`` → transient of at most
 n_transient forcing periods, ended early where it settled (``periodic.settle``) → ``n_periods``
 recorded periods at ``samples_per_period`` communication points each (``record``) → extrema of
-the chosen coordinates (velocity sign change, Hermite-refined, ``pysweep.sampling``) and the
+the chosen coordinates (velocity sign change, Hermite-refined, ``pysweep.timedomain.sampling``) and the
 stroboscopic Poincaré points (t = k·T) → the period of the attractor reached
 (``stroboscopic_period``, with the orbit found by shooting) → the spectrum
 (``pysweep.timedomain.spectra``). Every point runs an integer number of periods from t = 0, so the
@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from pysweep.errors import InputError, RunError, UnknownNameError
-from pysweep.periodic import (
+from pysweep.timedomain.periodic import (
     DEFAULT_PERIOD_ATOL,
     DEFAULT_PERIOD_GATE,
     DEFAULT_PERIOD_RTOL,
@@ -29,7 +29,7 @@ from pysweep.periodic import (
     settle,
     stroboscopic_period,
 )
-from pysweep.sampling import find_extrema
+from pysweep.timedomain.sampling import find_extrema
 from pysweep.timedomain.spectra import SpectrumMethod
 
 DEFAULT_N_TRANSIENT = 300
@@ -39,7 +39,7 @@ DEFAULT_SAMPLES_PER_PERIOD = 16
 
 @dataclass(frozen=True)
 class SweepSettings:
-    """The keywords of ``pysweep.sweep.sweep`` (its docstring says what each means), as one object
+    """The keywords of ``pysweep.timedomain.sweep.sweep`` (its docstring says what each means), as one object
     that relays pass on. Checked against a system by ``plan_sweep``."""
 
     parameter: str | None = None  # default: the system's declared forcing amplitude

@@ -4,16 +4,16 @@ own process and by a worker process computing it later (``point_spectrum`` of a 
 
 Methods (``LYAPUNOV_METHODS``):
 
-- ``"twin"``: twin runs at every point (``pysweep.lyapunov.lyapunov_spectrum``), the reference;
+- ``"twin"``: twin runs at every point (``pysweep.timedomain.lyapunov.lyapunov_spectrum``), the reference;
 - ``"floquet"``: the exact Floquet exponents where shooting verified a stable periodic orbit
-  (``pysweep.lyapunov.floquet_spectrum``), twin runs elsewhere;
+  (``pysweep.timedomain.lyapunov.floquet_spectrum``), twin runs elsewhere;
 - ``"variational"``: as "floquet", and elsewhere the variational equations, averaged longer while
-  the class is undecided (``pysweep.variational.sweep_spectrum``), twin runs where the motion
+  the class is undecided (``pysweep.timedomain.variational.sweep_spectrum``), twin runs where the motion
   changed while it was averaged. ``hyperchaos=False`` counts chaotic and hyperchaotic as one class
   (a chart's), so that λ₂ need not be decided.
 
 Every method's class is decided by the calibrated uncertainty of its exponents, or is
-"undecided (A or B)" after the averaging budget (``max_periods``; ``pysweep.lyapunov``).
+"undecided (A or B)" after the averaging budget (``max_periods``; ``pysweep.timedomain.lyapunov``).
 
 The Floquet exponents need the point's orbit, known only where the sweep ran the point
 (``SpectrumMethod.floquet``); the rest (``SpectrumMethod.spectrum``) starts from the point's
@@ -26,9 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from pysweep.errors import InputError, PysweepError
-from pysweep.lyapunov import TwinRuns, floquet_spectrum, lyapunov_spectrum
-from pysweep.system import SystemSpec
-from pysweep.variational import check_hyperchaos, sweep_spectrum
+from pysweep.fmi.system import SystemSpec
+from pysweep.timedomain.lyapunov import TwinRuns, floquet_spectrum, lyapunov_spectrum
+from pysweep.timedomain.variational import check_hyperchaos, sweep_spectrum
 
 LYAPUNOV_METHODS = ("floquet", "twin", "variational")
 

@@ -168,7 +168,7 @@ def inputs(tmp_path_factory, fmus):
            if n == "modelDescription.xml" else b)
     _rezip(good, d / "absolute.fmu", lambda n, b: b, extra=("/tmp/pysweep-test-absolute.txt", b"outside"))
     _rezip(good, d / "dotdot.fmu", lambda n, b: b, extra=("resources/../../outside.txt", b"outside"))
-    from pysweep.build import build_fmu
+    from pysweep.toolchain import build_fmu
 
     good3 = Path(build_fmu("linear", fmi_version=3).path)
     _rezip(good3, d / "token3.fmu", lambda n, b: re.sub(rb'instantiationToken="[^"]*"',

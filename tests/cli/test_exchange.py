@@ -118,7 +118,7 @@ def test_the_fmu_path_is_logged_locally(written, tmp_path, capsys):
 
 
 def test_strings_round_trip_through_the_char_encoding(written):
-    from pysweep.sweep import sweeps_from_dataset
+    from pysweep.timedomain.sweep import sweeps_from_dataset
 
     root, _ = written
     ds = xr.open_dataset(root / "bifurcation.nc")

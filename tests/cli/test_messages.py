@@ -59,8 +59,8 @@ def test_lyapunov_and_sweep_titles_state_the_forcing(nvai):
 
 
 def test_simulate_figure_names_the_model_and_carries_units(fmus):
+    from pysweep.app.simulate import simulate
     from pysweep.plots.timedomain import simulation_figure
-    from pysweep.simulate import simulate
 
     r = simulate(fmus["dimensional"], stop_time=0.02, parameters={"Fref": 200.0, "omega": 700.0},
                  output=["xH", "vH", "aH", "Fha"])
@@ -78,9 +78,9 @@ def test_simulate_figure_names_the_model_and_carries_units(fmus):
 
 
 def test_a_parameter_set_to_its_default_is_not_called_changed(fmus):
+    from pysweep.app.simulate import simulate
     from pysweep.metadata import parameter_defaults
     from pysweep.plots.timedomain import simulation_title
-    from pysweep.simulate import simulate
 
     default_F = parameter_defaults(fmus["nondimensional"])["F"]
     r = simulate(fmus["nondimensional"], stop_time=1.0, parameters={"F": default_F, "zeta1": 0.5})
@@ -115,7 +115,7 @@ def test_export_records_the_outputs_or_else_the_states(model, columns, tmp_path,
 def test_export_refuses_an_fmu_with_nothing_to_record(tmp_path, monkeypatch):
     # rumoca builds no model without states; an FMU without outputs and states is made by
     # hiding them from the export's reading of the model description
-    import pysweep.build.export as export
+    import pysweep.toolchain.export as export
     from pysweep.errors import InputError
 
     real = export.read_model_description

@@ -15,8 +15,8 @@ from pysweep.cli import COMMAND_MODULES, COMMANDS, make_parser
 
 # what a command's start must not load: the numerical stack, FMPy, and pysweep's layers above the CLI
 HEAVY = ("numpy", "scipy", "matplotlib", "xarray", "fmpy", "casadi", "zarr", "h5py", "dask", "distributed",
-         "pymoo", "tqdm", "pysweep.build", "pysweep.fmi", "pysweep.system", "pysweep.sweep", "pysweep.hbm",
-         "pysweep.results", "pysweep.plots", "pysweep.lyapunov_chart", "pysweep.execution", "pysweep.simulate")
+         "pymoo", "tqdm", "pysweep.toolchain", "pysweep.fmi", "pysweep.fmi.system", "pysweep.timedomain.sweep", "pysweep.hbm",
+         "pysweep.results", "pysweep.plots", "pysweep.charts.lyapunov_chart", "pysweep.runner.execution", "pysweep.app.simulate")
 # an argument error may parse a grid with numpy, but nothing above it
 HEAVY_FOR_AN_ERROR = tuple(m for m in HEAVY if m != "numpy")
 
@@ -46,7 +46,7 @@ def test_version_and_help_load_no_numerical_library(argv):
 
 def test_the_check_itself_sees_a_heavy_import():
     # the oracle of the tests above: an analysis imported before the command does show up
-    rc, modules, _ = _loaded_after(["exposure", "--help"], prelude="import pysweep.exposure")
+    rc, modules, _ = _loaded_after(["exposure", "--help"], prelude="import pysweep.app.exposure")
     assert rc == 0 and "numpy" in _heavy(modules)
 
 
@@ -110,8 +110,8 @@ def test_the_command_table_matches_the_modules():
 
 
 def test_model_names_match_the_build():
-    from pysweep.build import MODELS
     from pysweep.cli.common import MODEL_NAMES
+    from pysweep.toolchain import MODELS
 
     assert MODEL_NAMES == tuple(MODELS)
 

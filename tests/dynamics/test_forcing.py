@@ -13,7 +13,7 @@ import pytest
 
 from pysweep.dynamics.forcing import declared_amplitude, declared_frequency
 from pysweep.errors import InputError, UnknownNameError
-from pysweep.system import FMUSystem
+from pysweep.fmi.system import FMUSystem
 
 MODEL = """model {name} "a forced oscillator whose forcing frequency is called w"
   parameter Real w(unit = "1") = 1.3 "{wdesc}";
@@ -29,7 +29,7 @@ end {name};
 
 
 def _fmu(tmp_path, name, wdesc, adesc):
-    from pysweep.build import build_fmu
+    from pysweep.toolchain import build_fmu
 
     mo = tmp_path / f"{name}.mo"
     mo.write_text(MODEL.format(name=name, wdesc=wdesc, adesc=adesc))
@@ -62,8 +62,8 @@ def test_shipped_models_declare_their_forcing(fmus):
 
 
 def test_a_model_whose_frequency_is_w(fmus_w):
-    from pysweep.lyapunov import lyapunov_spectrum
-    from pysweep.sweep import sweep
+    from pysweep.timedomain.lyapunov import lyapunov_spectrum
+    from pysweep.timedomain.sweep import sweep
 
     with FMUSystem(fmus_w["declared"], parameters={"w": 1.3}) as s:
         assert (s.omega_name, s.amplitude_name) == ("w", "A")
@@ -78,7 +78,7 @@ def test_a_model_whose_frequency_is_w(fmus_w):
 
 
 def test_a_model_that_declares_nothing_needs_the_name(fmus_w):
-    from pysweep.sweep import sweep
+    from pysweep.timedomain.sweep import sweep
 
     with FMUSystem(fmus_w["silent"]) as s:
         assert s.omega_name is None and s.amplitude_name is None

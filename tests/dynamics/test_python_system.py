@@ -10,10 +10,10 @@ import pytest
 
 from pysweep.dynamics import Ensemble, Forced, System
 from pysweep.dynamics.ensemble import ensemble_of
-from pysweep.lyapunov import lyapunov_spectrum
-from pysweep.periodic import periodic_orbit
-from pysweep.sweep import run_column, sweep
-from pysweep.system import FMUSystem
+from pysweep.fmi.system import FMUSystem
+from pysweep.timedomain.lyapunov import lyapunov_spectrum
+from pysweep.timedomain.periodic import periodic_orbit
+from pysweep.timedomain.sweep import run_column, sweep
 from tests.dynamics.duffing_system import DuffingSystem
 
 OMEGA = 1.2

@@ -12,6 +12,6 @@ def vdp_fmu(tmp_path_factory):
 @pytest.fixture(scope="session")
 def nvai_fmi3():
     """pysweep's FMI 3.0 FMU of the nondimensional NVAI model (Model Exchange + Co-Simulation)."""
-    from pysweep.build import build_fmu
+    from pysweep.toolchain import build_fmu
 
     return build_fmu("nondimensional", fmi_version=3).path

@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pysweep.equations.modelfunctions import FMUModelFunctions, ModelFunctions
 from pysweep.errors import FMICallError
 from pysweep.fmi.me_native import native_me_available
 from pysweep.hbm.frf import frequency_response
-from pysweep.modelfunctions import FMUModelFunctions, ModelFunctions
 
 pytestmark = pytest.mark.skipif(not native_me_available(), reason="no C compiler: the compiled loop is not built")
 

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from pysweep.errors import PysweepError
-from pysweep.system import FMUSystem
+from pysweep.fmi.system import FMUSystem
 from tests.bouncingball_fmu import build_bouncingball_fmu
 
 G, E, H0, V_MIN, T_RELEASE = 9.81, 0.7, 1.0, 0.1, 0.5

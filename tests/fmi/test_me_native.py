@@ -19,9 +19,9 @@ from scipy.integrate import DOP853
 from pysweep.errors import FMICallError
 from pysweep.fmi.integrate import MEIntegrator
 from pysweep.fmi.me_native import WORK_ROWS, NativeMEIntegrator, native_me_available
-from pysweep.lyapunov import lyapunov_spectrum
-from pysweep.sweep import bifurcation
-from pysweep.system import FMUSystem
+from pysweep.fmi.system import FMUSystem
+from pysweep.timedomain.lyapunov import lyapunov_spectrum
+from pysweep.timedomain.sweep import bifurcation
 
 pytestmark = pytest.mark.skipif(not native_me_available(), reason="no C compiler: the compiled loop is not built")
 

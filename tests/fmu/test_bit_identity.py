@@ -88,7 +88,7 @@ def _write(path: Path, data: np.ndarray) -> None:
 
 @pytest.fixture(scope="module")
 def fmus23(fmus):
-    from pysweep.build import build_fmu
+    from pysweep.toolchain import build_fmu
 
     return {2: fmus["nondimensional"], 3: build_fmu("nondimensional", fmi_version=3).path}
 

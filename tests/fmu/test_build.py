@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from pysweep.build import MODELS, build_fmu
 from pysweep.errors import BuildError, ToolchainError
+from pysweep.toolchain import MODELS, build_fmu
 
 FMI2_FUNCTIONS = """fmi2GetTypesPlatform fmi2GetVersion fmi2SetDebugLogging fmi2Instantiate fmi2FreeInstance
 fmi2SetupExperiment fmi2EnterInitializationMode fmi2ExitInitializationMode fmi2Terminate fmi2Reset
@@ -76,7 +76,7 @@ def _glibc_versions(so: Path) -> dict[str, tuple[int, ...]]:
 @pytest.mark.skipif(platform.machine() != "x86_64", reason="the glibc baseline is documented for x86_64")
 @pytest.mark.parametrize("name", ["nondimensional", "duffing"])
 def test_binary_needs_only_the_documented_glibc_baseline(fmus, name, tmp_path):
-    """Documented in pysweep/build/builder.py and fmu/common/pysweep_glibc.h: glibc symbol versions
+    """Documented in pysweep/toolchain/builder.py and fmu/common/pysweep_glibc.h: glibc symbol versions
     <= GLIBC_2.2.5 (plus __stack_chk_fail@GLIBC_2.4 with a stack-protecting compiler); in particular
     not the GLIBC_2.29 versions of exp, log and pow."""
     needed = _glibc_versions(_binary(fmus[name], tmp_path))

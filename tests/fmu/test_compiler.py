@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 import rumoca
 
-from pysweep.build import MODELICA_DIR
-from pysweep.build.calculated import evaluate_calculated
-from pysweep.build.compiler import compile_model, scope_equation_blocks
 from pysweep.errors import ModelicaError
+from pysweep.toolchain import MODELICA_DIR
+from pysweep.toolchain.calculated import evaluate_calculated
+from pysweep.toolchain.compiler import compile_model, scope_equation_blocks
 from tests.oracles import NOMINAL
 
 CC = shutil.which("gcc")
@@ -119,7 +119,7 @@ def test_missing_model_names_the_fix(tmp_path):
 
 def test_calculated_values_agree_with_the_fmu_tables():
     """The casadi-ode right-hand side (the HBM path) and the spec's equations agree."""
-    from pysweep.build.safe_codegen import casadi_module as _exec_casadi_module
+    from pysweep.toolchain.safe_codegen import casadi_module as _exec_casadi_module
     from tests.oracles import nvai_rhs
 
     model = compile_model(MODELICA_DIR / "NVAI/HIMHASNVAINondimensional.mo")
@@ -149,7 +149,7 @@ def test_implicit_mass_times_derivative_form_builds_and_simulates(tmp_path):
     """modelica/README.md: the implicit form m*der(v) = ... is accepted (rumoca solves it)."""
     import fmpy
 
-    from pysweep.build import build_fmu
+    from pysweep.toolchain import build_fmu
 
     path = _write(tmp_path, "Implicit", """model Implicit "m x'' + k x = 0, written implicitly"
   parameter Real m(unit = "kg") = 2 "mass";
@@ -168,7 +168,7 @@ end Implicit;
 
 def test_an_algebraic_local_variable_is_refused_with_the_fix(tmp_path):
     """modelica/README.md: local algebraic variables are refused by the C targets (outputs are
-    compiled separately, see pysweep/build/ports.py)."""
+    compiled separately, see pysweep/toolchain/ports.py)."""
     path = _write(tmp_path, "Alg", SMALL.replace("Small", "Alg").replace(
         "  Real v(start = 0, fixed = true);", "  Real v(start = 0, fixed = true);\n  Real f;").replace(
         "  der(v) = -k*x - 0.1*v;", "  f = k*x;\n  der(v) = -f - 0.1*v;"))
@@ -189,7 +189,7 @@ def test_raw_c_target_refuses_outputs_and_the_port_split_compiles_them():
 
 @pytest.mark.parametrize("via", ["root", "package.mo", "package folder"])
 def test_build_accepts_the_library_root_and_a_class_name(via):
-    from pysweep.build.builder import resolve_model
+    from pysweep.toolchain.builder import resolve_model
 
     mo = {"root": MODELICA_DIR, "package.mo": MODELICA_DIR / "NVAI/package.mo",
           "package folder": MODELICA_DIR / "NVAI"}[via]
@@ -199,8 +199,8 @@ def test_build_accepts_the_library_root_and_a_class_name(via):
 
 
 def test_a_missing_class_under_the_root_names_the_file_looked_for():
-    from pysweep.build.builder import resolve_model
     from pysweep.errors import InputError
+    from pysweep.toolchain.builder import resolve_model
 
     with pytest.raises(ModelicaError, match="Nope.mo"):
         resolve_model("NVAI.Nope", MODELICA_DIR)

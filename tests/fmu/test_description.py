@@ -15,9 +15,9 @@ import pytest
 from fmpy import read_model_description
 from scipy.integrate import solve_ivp
 
-from pysweep.build.annotations import base_unit, model_sources, read_experiment
-from pysweep.build.builder import MODELS
-from pysweep.build.resources import MODELICA_DIR
+from pysweep.toolchain.annotations import base_unit, model_sources, read_experiment
+from pysweep.toolchain.builder import MODELS
+from pysweep.toolchain.resources import MODELICA_DIR
 
 TABLE1 = dict(mH=1.7, ms=0.049, ma=1.55, kHL=3e5, kH=3e8, cH=50, ks=62804, cs=192.9, ka=4279, ca=76,
               kNL=13280, kN=2.5e6, cN=9.3, Fref=300, omegaRef=164.0, omega=700.05)

@@ -7,8 +7,8 @@ from fmpy.cross_check.validate_vendor_repo import validate_test_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.util import read_csv, read_ref_opt_file
 
-from pysweep.build.export import export_fmu
 from pysweep.errors import InputError
+from pysweep.toolchain.export import export_fmu
 
 
 def test_export_layout_validates_and_the_reference_is_reproduced(tmp_path):
@@ -66,7 +66,7 @@ def test_the_reference_runs_fmu_messages_go_to_logging_not_stdout(caplog, capsys
     whose process-wide target would dangle)."""
     import logging
 
-    from pysweep.build import export
+    from pysweep.toolchain import export
 
     def noisy(*args, **kwargs):
         print("[ERROR] fmi2DoStep: step failed")

@@ -14,9 +14,9 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
-from pysweep.build import MODELS, build_fmu
 from pysweep.errors import InputError
-from pysweep.system import FMUSystem
+from pysweep.fmi.system import FMUSystem
+from pysweep.toolchain import MODELS, build_fmu
 
 
 @pytest.fixture(scope="module")
@@ -147,15 +147,15 @@ def _fmu_system_or_skip(fmu, **kw):
         return FMUSystem(fmu, **kw)
     except TypeError as exc:  # fmpy 0.3.32's FMU3Slave takes guid=, not instantiationToken=
         if "instantiationToken" in str(exc):
-            pytest.skip(f"pysweep.system.FMUSystem cannot open FMI 3.0 FMUs yet ({exc}); "
+            pytest.skip(f"pysweep.fmi.system.FMUSystem cannot open FMI 3.0 FMUs yet ({exc}); "
                         "the same check through fmpy's FMU3Slave is test_sweep_equals_fmi2")
         raise
 
 
 def test_pysweep_sweep_and_lyapunov_spectrum_equal_fmi2(fmus, fmus3):
     """pysweep's own analyses on the FMI 3.0 Co-Simulation FMU give the FMI 2.0 numbers."""
-    from pysweep.lyapunov import lyapunov_spectrum
-    from pysweep.sweep import sweep
+    from pysweep.timedomain.lyapunov import lyapunov_spectrum
+    from pysweep.timedomain.sweep import sweep
 
     res = {}
     for v, fmu in (("2", fmus["nondimensional"]), ("3", fmus3["nondimensional"])):

@@ -15,7 +15,7 @@ from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
-from pysweep.build import build_fmu
+from pysweep.toolchain import build_fmu
 
 F0, OMEGA = 100.0, 1.6903  # a periodic (stable) response: errors do not grow exponentially
 PERIOD = 2 * np.pi / OMEGA

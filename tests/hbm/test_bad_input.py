@@ -20,8 +20,8 @@ def test_aliasing_sample_count():
 
 
 def test_grid_of_zero_points():
+    from pysweep.charts.stability_chart import stability_chart
     from pysweep.cli.common import parse_grid
-    from pysweep.hbm.stability_chart import stability_chart
 
     with pytest.raises(InputError, match="0 points"):
         parse_grid("1.4:2:0")
@@ -45,7 +45,7 @@ def test_bad_stability_method(duffing):
 
 
 def test_chart_bad_stability_method_and_overshoot(duffing):
-    from pysweep.hbm.stability_chart import stability_chart
+    from pysweep.charts.stability_chart import stability_chart
 
     with pytest.raises(InputError, match="stability = 'eigen'") as e:
         stability_chart(duffing, F=np.linspace(0, 1, 3), Omega=np.array([1.0]), stability="eigen")
@@ -56,7 +56,7 @@ def test_chart_bad_stability_method_and_overshoot(duffing):
 
 
 def test_fmu_functions_missing_file(tmp_path):
-    from pysweep.modelfunctions import FMUModelFunctions
+    from pysweep.equations.modelfunctions import FMUModelFunctions
 
     with pytest.raises(InputError, match="no FMU file") as e:
         FMUModelFunctions(tmp_path / "missing.fmu")

@@ -1,11 +1,11 @@
 """The F–Ω chart's stability boundary against time-domain forward sweeps on the FMU.
 
-At each Ω a forward sweep in F on the Co-Simulation FMU (``pysweep.sweep.sweep`` on an
+At each Ω a forward sweep in F on the Co-Simulation FMU (``pysweep.timedomain.sweep.sweep`` on an
 ``FMUSystem``) starts at F = 0 from rest and hands each point's final state to the next; a point is
 periodic when its stroboscopic (one per forcing period) points repeat with period 1
 (``sampling.period_of``, rtol 1e-3). Its first non-period-1 point is compared with the chart.
 
-What the chart predicts, and why two boundaries (``pysweep.hbm.column_analysis.analyse_column``):
+What the chart predicts, and why two boundaries (``pysweep.charts.column_analysis.analyse_column``):
 
 * ``boundary`` — the first loss of stability of the branch followed from rest. At Ω = 1.6 this is
   a **fold** (F ≈ 191.6): the sweep jumps up to the upper piece of the S-shaped response, which is
@@ -31,11 +31,11 @@ motion at once (hard onset).
 import numpy as np
 import pytest
 
+from pysweep.charts.stability_chart import stability_chart
 from pysweep.hbm.floquet import BIFURCATION_CODES
 from pysweep.hbm.fourier import amplitude
 from pysweep.hbm.frf import select_harmonics, start_from_rest
 from pysweep.hbm.residual import HBMProblem
-from pysweep.hbm.stability_chart import stability_chart
 
 OMEGAS = np.array([1.45, 1.6, 1.7, 1.95])
 DF = 2.5
@@ -59,15 +59,15 @@ def charts(nvai, converged_h):
 
 @pytest.fixture(scope="module")
 def system():
-    from pysweep.build import build_fmu
-    from pysweep.system import FMUSystem
+    from pysweep.fmi.system import FMUSystem
+    from pysweep.toolchain import build_fmu
 
     with FMUSystem(build_fmu("nondimensional").path) as s:
         yield s
 
 
 def forward_sweep(system, W, F_values, n_transient, n_periods):
-    from pysweep.sweep import sweep
+    from pysweep.timedomain.sweep import sweep
 
     r = sweep(system, F_values, "F", omega=float(W), n_transient=n_transient, n_periods=n_periods,
               samples_per_period=8, coordinates=["xa"])

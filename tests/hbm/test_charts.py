@@ -5,11 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from pysweep.hbm.column_analysis import analyse_column
+from pysweep.charts.column_analysis import analyse_column
+from pysweep.charts.stability_chart import stability_chart
 from pysweep.hbm.floquet import floquet_monodromy
 from pysweep.hbm.frf import force_response, start_from_rest
 from pysweep.hbm.residual import HBMProblem
-from pysweep.hbm.stability_chart import stability_chart
 
 OMEGAS = np.array([1.45, 1.7, 1.95])
 

@@ -83,8 +83,8 @@ def test_cosimulation_only_fmu_is_refused(tmp_path):
 def test_stability_on_the_fmu_equals_the_generated_model(fmus, duffing, tmp_path):
     """Same chart (classes identical, |μ_dom| to 1e-6: the FMU's Jacobian is by differences or
     directional derivatives) from the FMU's ME interface and from the generated functions."""
-    from pysweep.hbm.stability_chart import stability_chart
-    from pysweep.modelfunctions import fmu_functions
+    from pysweep.charts.stability_chart import stability_chart
+    from pysweep.equations.modelfunctions import fmu_functions
 
     grid = dict(F=np.linspace(0, 2.0, 6), Omega=np.array([1.2, 1.5]), parameters={"zeta": ZETA, "gamma": GAMMA})
     fm = fmu_functions(fmus["duffing"])

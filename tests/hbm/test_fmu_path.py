@@ -15,8 +15,8 @@ OMEGA_RANGE = (1.55, 1.75)
 
 @pytest.fixture(scope="module")
 def fmu_functions(nvai):
-    from pysweep.build import build_fmu
-    from pysweep.modelfunctions import FMUModelFunctions
+    from pysweep.equations.modelfunctions import FMUModelFunctions
+    from pysweep.toolchain import build_fmu
 
     fm = FMUModelFunctions(build_fmu("nondimensional").path, parameter_names=nvai.parameter_names,
                            settable_names=nvai.settable_names)

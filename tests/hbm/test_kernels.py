@@ -4,12 +4,12 @@ identical and multipliers within 1e-9 on small grids; clean fail-over without a 
 import numpy as np
 import pytest
 
+from pysweep.charts.stability_chart import stability_chart
 from pysweep.errors import InputError
 from pysweep.hbm.batch_continuation import batch_continuation
 from pysweep.hbm.floquet import batched_monodromy, multiplier_distance
 from pysweep.hbm.kernels import compiled_hbm
 from pysweep.hbm.residual import HBMProblem
-from pysweep.hbm.stability_chart import stability_chart
 
 GRID = dict(F=np.linspace(0, 500, 80), Omega=np.linspace(1.4, 2.0, 6), n_harmonics=1)
 
@@ -147,7 +147,7 @@ def test_without_a_c_compiler_the_reference_path_runs(nvai, tmp_path, monkeypatc
 
 
 def test_fmu_functions_use_the_reference_path(fmus):
-    from pysweep.modelfunctions import fmu_functions
+    from pysweep.equations.modelfunctions import fmu_functions
 
     fm = fmu_functions(fmus["duffing"])
     kern, note = compiled_hbm(HBMProblem(fm, 1), "F", 48)

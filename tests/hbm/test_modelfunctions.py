@@ -41,8 +41,8 @@ def test_unknown_parameter_is_named(nvai):
 
 def test_fmu_path_agrees_with_generated_functions(nvai):
     """Second path: the FMU's fmi2GetDerivatives (+ directional derivatives or differences)."""
-    from pysweep.build import build_fmu
-    from pysweep.modelfunctions import FMUModelFunctions
+    from pysweep.equations.modelfunctions import FMUModelFunctions
+    from pysweep.toolchain import build_fmu
 
     fmu = FMUModelFunctions(build_fmu("nondimensional").path, parameter_names=nvai.parameter_names,
                             settable_names=nvai.settable_names)

@@ -1,5 +1,5 @@
 """Nothing derived from a model file is executed: rumoca's casadi-ode text is interpreted with a
-whitelist (pysweep.build.safe_codegen.casadi_ode_function) and the model's names are checked first."""
+whitelist (pysweep.toolchain.safe_codegen.casadi_ode_function) and the model's names are checked first."""
 import subprocess
 import sys
 import time
@@ -8,10 +8,10 @@ import types
 import numpy as np
 import pytest
 
-from pysweep.build import resolve_model
-from pysweep.build.compiler import compile_model
-from pysweep.build.safe_codegen import casadi_ode_function, check_identifier
 from pysweep.errors import InputError, ModelicaError
+from pysweep.toolchain import resolve_model
+from pysweep.toolchain.compiler import compile_model
+from pysweep.toolchain.safe_codegen import casadi_ode_function, check_identifier
 
 INJECTION = "',__import__(\"os\").system(\"touch SENTINEL\"),'"
 INJECTED_MO = f"""model Inj "a parameter name that would run a shell command if exec'd"
@@ -54,7 +54,7 @@ def test_interpreted_function_equals_executed_module(model):
 
 
 def test_injected_name_refused_through_api(injected):
-    """The front end's names are checked when the model is compiled (pysweep.build.compiler), so
+    """The front end's names are checked when the model is compiled (pysweep.toolchain.compiler), so
     the generated text never reaches an evaluator; nothing runs."""
     t0 = time.perf_counter()
     with pytest.raises(ModelicaError, match="not an identifier"):

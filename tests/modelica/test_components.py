@@ -5,9 +5,9 @@ an analytic oracle (the hand-arm system's static equilibrium) through every inte
 import numpy as np
 import pytest
 
-from pysweep.build import MODELICA_DIR, compile_model, resolve_model
-from pysweep.build.calculated import evaluate_calculated
-from pysweep.build.safe_codegen import casadi_module
+from pysweep.toolchain import MODELICA_DIR, compile_model, resolve_model
+from pysweep.toolchain.calculated import evaluate_calculated
+from pysweep.toolchain.safe_codegen import casadi_module
 
 FOLDER = MODELICA_DIR / "NVAI" / "Components"
 

@@ -1,11 +1,11 @@
 """Merged modifications ``k(unit = "1") = v``: the pinned front end drops them, the build splits
-them (``pysweep/build/modifiers.py``), and the library is written in that form only."""
+them (``pysweep/toolchain/modifiers.py``), and the library is written in that form only."""
 import re
 
 import pytest
 
-from pysweep.build import MODELICA_DIR, compile_model
-from pysweep.build.modifiers import split_merged_modifiers
+from pysweep.toolchain import MODELICA_DIR, compile_model
+from pysweep.toolchain.modifiers import split_merged_modifiers
 
 BASE = ('within Pm;\nmodel Base\n  parameter Real k(unit = "N/m") = 2;\n  parameter Real m(unit = "kg") = 1;\n'
         '  Real x(start = 1, fixed = true);\nequation\n  m*der(x) = -k*x;\nend Base;\n')

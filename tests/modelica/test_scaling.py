@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from pysweep import simulate
-from pysweep.build import MODELICA_DIR, build_fmu
 from pysweep.errors import UnknownNameError
+from pysweep.toolchain import MODELICA_DIR, build_fmu
 
 FIXED = {"nondimensional": ("mH", "ms", "kHL", "b", "omegaRef"), "no-absorber": ("mH", "ms", "kHL", "omegaRef"),
          "NVAI.Components.MachineNondimensional": ("mH", "ms", "kHL", "omegaRef"),

@@ -4,8 +4,8 @@ import fmpy
 import numpy as np
 import pytest
 
-from pysweep.build import build_fmu
 from pysweep.errors import ModelicaError
+from pysweep.toolchain import build_fmu
 
 NO_PARAMETERS = "model M\n  Real x(start=1);\nequation\n  der(x) = -x;\nend M;\n"
 NO_STATES = "model M\n  parameter Real a = 2;\n  output Real y;\nequation\n  y = a*time;\nend M;\n"

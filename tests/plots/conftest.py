@@ -2,13 +2,13 @@
 import numpy as np
 import pytest
 
-from pysweep.system import FMUSystem
+from pysweep.fmi.system import FMUSystem
 
 
 @pytest.fixture(scope="session")
 def bifurcation_results(fmus):
-    from pysweep.jumps import sweep_jumps
-    from pysweep.sweep import bifurcation
+    from pysweep.timedomain.jumps import sweep_jumps
+    from pysweep.timedomain.sweep import bifurcation
 
     with FMUSystem(fmus["nondimensional"]) as system:
         system.set_parameters(Omega=1.6903)
@@ -19,7 +19,7 @@ def bifurcation_results(fmus):
 
 @pytest.fixture(scope="session")
 def phase_results(fmus):
-    from pysweep.sweep import phase_portrait
+    from pysweep.timedomain.sweep import phase_portrait
 
     out = []
     with FMUSystem(fmus["nondimensional"]) as system:
@@ -32,7 +32,7 @@ def phase_results(fmus):
 
 @pytest.fixture(scope="session")
 def small_chart(fmus):
-    from pysweep.lyapunov_chart import lyapunov_chart
+    from pysweep.charts.lyapunov_chart import lyapunov_chart
 
     c = lyapunov_chart(fmus["nondimensional"], omegas=np.linspace(1.5, 1.9, 3), F_values=np.linspace(100, 400, 4),
                        n_transient=60, n_periods=10, n_lyapunov=60, workers=1)

@@ -34,8 +34,8 @@ def test_bifurcation_figure(bifurcation_results):
 
 
 def test_bifurcation_without_lyapunov_and_poincare(bifurcation_results, fmus):
-    from pysweep.sweep import bifurcation
-    from pysweep.system import FMUSystem
+    from pysweep.fmi.system import FMUSystem
+    from pysweep.timedomain.sweep import bifurcation
 
     with FMUSystem(fmus["nondimensional"]) as system:
         system.set_parameters(Omega=1.6)
@@ -73,7 +73,7 @@ def test_lyapunov_chart_figure(small_chart):
 def test_undecided_cells_have_their_colours_legend_and_area_range(small_chart):
     """Cells undecided at the averaging budget (codes 3-5) get colours and legend entries of their
     own; the title and the study legend give the unsafe area as a range."""
-    from pysweep.lyapunov_chart import ChartResult
+    from pysweep.charts.lyapunov_chart import ChartResult
 
     ds = small_chart.dataset.copy(deep=True)
     codes = ds["classification"].values
@@ -116,8 +116,8 @@ def test_study_charts_figure_draws_cells_not_diamonds(small_chart):
 
 @pytest.fixture(scope="module")
 def frf(fmus):
+    from pysweep.equations.modelfunctions import ModelFunctions
     from pysweep.hbm.frf import frf_analysis
-    from pysweep.modelfunctions import ModelFunctions
 
     return frf_analysis(ModelFunctions.from_name("nondimensional"), F=100.0, omega_grid=np.linspace(1.2, 2.2, 7),
                         n_harmonics=1, compare_h1=False, fmu=fmus["nondimensional"], n_transient=100, n_periods=5)
@@ -136,7 +136,7 @@ def test_frf_figure(frf):
 
 
 def test_stability_chart_figure():
-    from pysweep.hbm.stability_chart import stability_chart
+    from pysweep.charts.stability_chart import stability_chart
 
     chart = stability_chart("nondimensional", F=np.linspace(0, 500, 12), Omega=np.linspace(1.4, 2.0, 8))
     fig = hbm.stability_chart_figure(chart)
@@ -153,8 +153,8 @@ def test_stability_chart_figure():
 
 
 def test_dimensional_model_labels_omega_in_rad_per_s(fmus):
-    from pysweep.sweep import sweep
-    from pysweep.system import FMUSystem
+    from pysweep.fmi.system import FMUSystem
+    from pysweep.timedomain.sweep import sweep
 
     with FMUSystem(fmus["dimensional"]) as system:
         r = sweep(system, np.linspace(650.0, 750.0, 3), "omega", omega=None, n_transient=20, n_periods=3)

@@ -51,7 +51,7 @@ MONOLITHIC = {("nondimensional", True): "nondimensional", ("dimensional", True):
 def component_fmu(element: str, form: str = "nondimensional", *, cache_dir=None, fmi_version: int = 2) -> Path:
     """The shipped FMU of one component (``"Machine"``, ``"HandArm"``, ``"Absorber"``), built by
     the project's pipeline (or reused from the cache)."""
-    from pysweep.build import MODELICA_DIR, build_fmu
+    from pysweep.toolchain import MODELICA_DIR, build_fmu
 
     _check_form(form)
     return build_fmu(COMPONENTS[element][1][form], mo_path=MODELICA_DIR, cache_dir=cache_dir,

@@ -84,7 +84,7 @@ def _unit_definition(name: str, interfaces) -> ET.Element | None:
     (None for a unit neither defines)."""
     found = next((_declared_units(itf.path)[name] for itf in interfaces if name in _declared_units(itf.path)), None)
     if found is None:
-        from pysweep.build.annotations import base_unit
+        from pysweep.toolchain.annotations import base_unit
 
         try:
             found = base_unit(name)
@@ -285,7 +285,7 @@ def _check_component_fmu(fmu: Path, component: str) -> None:
     """The archive checks of ``--fmu`` for an FMU inside an SSP: the declared sizes
     (``check_fmu_archive``) and every member name relative, without ``..``, a drive letter or a
     backslash (nothing of the SSP is unpacked outside its folder)."""
-    from pysweep.build.archive import check_fmu_archive
+    from pysweep.toolchain.archive import check_fmu_archive
 
     check_fmu_archive(fmu)
     try:

@@ -163,7 +163,7 @@ class SystemDescription:
 def _same_unit(a: str | None, b: str | None) -> bool:
     if a == b:
         return True
-    from pysweep.build.annotations import base_unit
+    from pysweep.toolchain.annotations import base_unit
 
     try:
         return base_unit(a) == base_unit(b)

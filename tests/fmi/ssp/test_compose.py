@@ -141,7 +141,7 @@ def test_other_bad_settings(capsys, tmp_path, argv, message):
 
 
 def test_a_component_without_its_role_ports(capsys, tmp_path):
-    from pysweep.build import build_fmu
+    from pysweep.toolchain import build_fmu
 
     err = _cli_error(capsys, ["--absorber", str(build_fmu("duffing").path)], tmp_path)
     assert "has no input xH (its inputs: u)" in err

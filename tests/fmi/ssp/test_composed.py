@@ -17,8 +17,8 @@ import pytest
 from pysweep.errors import InputError, UnknownNameError
 from pysweep.fmi.composed import ComposedSystem, SSPFile, open_composed
 from pysweep.fmi.me_native import native_me_available
-from pysweep.sweep import bifurcation
-from pysweep.system import FMUSystem, SystemSpec
+from pysweep.fmi.system import FMUSystem, SystemSpec
+from pysweep.timedomain.sweep import bifurcation
 from tests.oracles import NOMINAL, nvai_rhs, reference_solution
 
 OMEGA = 1.6903
@@ -81,7 +81,7 @@ def test_a_51_point_sweep_equals_the_monolithic_fmu(nvai_ssp, fmus):
 
 def test_lyapunov_exponent_at_F100(nvai_ssp, fmus):
     """λ1 at F = 100, Ω = 1.6903 (a periodic orbit) within 1e-4 of -0.1338 and of the monolithic FMU's."""
-    from pysweep.lyapunov import lyapunov_spectrum
+    from pysweep.timedomain.lyapunov import lyapunov_spectrum
 
     out = []
     for make in (lambda: ComposedSystem(nvai_ssp, parameters={"F": 100.0}),
@@ -96,7 +96,7 @@ def test_lyapunov_exponent_at_F100(nvai_ssp, fmus):
 def test_a_6x10_chart_has_the_monolithic_classes(nvai_ssp, fmus):
     """The Lyapunov chart on 2 worker processes (the composed system travels as a SystemSpec of
     the .ssp) gives the monolithic FMU's class at every point."""
-    from pysweep.lyapunov_chart import lyapunov_chart
+    from pysweep.charts.lyapunov_chart import lyapunov_chart
 
     kw = dict(omegas=np.linspace(1.4, 2.0, 6), F_values=np.linspace(0, 500, 10), lyapunov_method="floquet",
               workers=2)
@@ -113,9 +113,9 @@ def test_hbm_amplitudes_equal_the_monolithic_fmus(nvai_ssp, fmus, monkeypatch):
     """The frequency response at F = 100, H = 3 on the composed derivatives: the monolithic FMU's
     (through its ME interface, batched) to 1e-8, and the batched composed path equals its point-by-point
     path."""
-    from pysweep.composedfunctions import ComposedModelFunctions
+    from pysweep.equations.composedfunctions import ComposedModelFunctions
+    from pysweep.equations.modelfunctions import fmu_functions
     from pysweep.hbm.frf import frequency_response
-    from pysweep.modelfunctions import fmu_functions
 
     kw = dict(F=100.0, omega_range=(1.55, 1.75), n_harmonics=3)
     composed = frequency_response(ComposedModelFunctions(nvai_ssp), **kw)
@@ -260,7 +260,7 @@ def test_a_chart_on_a_dask_cluster_equals_the_serial_chart(nvai_ssp):
     pytest.importorskip("distributed")
     from distributed import LocalCluster
 
-    from pysweep.lyapunov_chart import lyapunov_chart
+    from pysweep.charts.lyapunov_chart import lyapunov_chart
 
     kw = dict(omegas=np.linspace(1.5, 1.9, 2), F_values=np.linspace(100, 300, 3), n_lyapunov=100, n_transient=100,
               lyapunov_method="floquet")

@@ -137,7 +137,7 @@ def test_the_worker_recipe_carries_the_masters_settings(ssp_files):
     import subprocess
     import sys
 
-    from pysweep.system import SystemSpec
+    from pysweep.fmi.system import SystemSpec
 
     with CoSimulatedSystem(ssp_files[("nondimensional", True)], macro_step=0.005, extrapolation=2,
                            parameters={"F": 50.0}) as s:

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from pysweep import simulate
-from pysweep.build import build_fmu
 from pysweep.fmi.ssp import compose, write_ssp
 from pysweep.fmi.ssp.compose import MONOLITHIC
 from pysweep.fmi.ssp.masters import run_fmpy, run_libcosim
+from pysweep.toolchain import build_fmu
 from tests.oracles import NOMINAL, nvai_rhs, reference_solution
 
 STEPS = (0.04, 0.02, 0.01, 0.005)

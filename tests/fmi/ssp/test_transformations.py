@@ -152,7 +152,7 @@ def test_the_co_simulation_master_applies_the_transformation(tmp_path, ssp_files
 
 
 def test_the_hbm_functions_apply_the_transformation(fha2, ssp_files):
-    from pysweep.composedfunctions import ComposedModelFunctions
+    from pysweep.equations.composedfunctions import ComposedModelFunctions
 
     x = np.array([0.02, -0.1, 0.01, 0.05, -0.03, 0.2])
     with ComposedSystem(fha2) as s:

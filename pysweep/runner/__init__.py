@@ -1,0 +1,1 @@
+"""Work items on local processes or a Dask cluster, and the resumable column store."""

@@ -1,0 +1,98 @@
+"""The one run-time C compile cache: every piece of C that pysweep compiles while it runs goes
+through ``compiled_library`` (the FMI loops of ``pysweep.fmi.native``, the variational kernels of
+``pysweep.timedomain.variational``, the HBM kernels of ``pysweep.hbm.kernels``). FMUs are built elsewhere
+(``pysweep.toolchain``); this is for the shared libraries an analysis makes for itself.
+
+A library is named ``<prefix>-<digest>.so`` in ``<FMU cache>/kernels`` (``kernel_cache_dir``),
+the digest being the sha256 of its source, the compiler's ``--version`` and the flags, so the
+cache can be shared and deleted freely and a changed compiler or source never finds a stale
+library. It is compiled atomically (``pysweep.toolchain.builder.compile_library``: built in a
+temporary folder and moved into place), so concurrent processes building the same content never
+see a partial file, and loaded once per process.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import threading
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from pysweep.errors import PysweepError
+from pysweep.toolchain.builder import compile_library, compiler_version, find_c_compiler
+from pysweep.toolchain.cache import kernel_cache_dir
+
+__all__ = ["CompiledLibrary", "CompileError", "compiled_library", "kernel_cache_dir"]
+
+
+class CompileError(PysweepError):
+    """A run-time library did not compile or load (the compiler's message); the caller then uses
+    its reference path and says why."""
+
+
+@dataclass(frozen=True)
+class CompiledLibrary:
+    """A loaded run-time library: ``path`` in the cache, ``reused`` (found there, not built now),
+    ``compiler`` (the path of the C compiler), ``flags`` (the set that compiled it) and the
+    ``ctypes.CDLL``."""
+
+    path: Path
+    reused: bool
+    compiler: str
+    flags: tuple
+    library: ctypes.CDLL
+
+
+_loaded: dict[str, ctypes.CDLL] = {}
+_lock = threading.Lock()
+
+
+def digest_of(source: str, version: str, flags: Sequence[str]) -> str:
+    """The cache key of one library: sha256 of the source, the compiler's version and the flags."""
+    return hashlib.sha256("\0".join([source, version, " ".join(flags)]).encode()).hexdigest()
+
+
+def compiled_library(source: str, flag_sets: Sequence[Sequence[str]], *, prefix: str, what: str,
+                     cache_dir=None, cc: str | None = None) -> CompiledLibrary:
+    """compiled_library(source, flag_sets, *, prefix, what, cache_dir=None, cc=None) -> CompiledLibrary
+
+    The shared library of C ``source``, from the cache or compiled now with the first of
+    ``flag_sets`` that is cached or compiles (e.g. with OpenMP, then without), and loaded.
+
+    Keywords:
+        prefix: the file name's start (``<prefix>-<digest[:24]>.so``); what: its name in messages.
+        cache_dir: default ``kernel_cache_dir()``; cc: the compiler (default ``$CC`` or gcc).
+
+    Raises:
+        ToolchainError: no C compiler, or it does not run.
+        CompileError: no flag set compiles (the last compiler message), or the library does not load.
+    """
+    cc = find_c_compiler(cc)
+    version = compiler_version(cc)
+    cache = Path(cache_dir) if cache_dir else kernel_cache_dir()
+    errors = []
+    for flags in flag_sets:
+        target = cache / f"{prefix}-{digest_of(source, version, flags)[:24]}.so"
+        reused = target.is_file()
+        if not reused:
+            try:
+                compile_library(source, cc, list(flags), target, what)
+            except (PysweepError, OSError) as exc:
+                errors.append(str(exc))
+                continue
+        return CompiledLibrary(target, reused, cc, tuple(flags), _load(target, what))
+    raise CompileError(errors[-1] if errors else f"no flags to compile {what} with")
+
+
+def _load(target: Path, what: str) -> ctypes.CDLL:
+    key = str(target)
+    with _lock:
+        lib = _loaded.get(key)
+        if lib is None:
+            try:
+                lib = ctypes.CDLL(key)
+            except OSError as exc:
+                raise CompileError(f"{what} at {target} does not load ({exc})") from exc
+            _loaded[key] = lib
+        return lib

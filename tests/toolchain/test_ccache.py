@@ -1,0 +1,58 @@
+"""The one run-time C compile cache (pysweep.toolchain.ccache): keyed by source, compiler and flags, reused,
+falls back through flag sets, and says why when it cannot compile."""
+from __future__ import annotations
+
+import ctypes
+
+import pytest
+
+from pysweep.errors import ToolchainError
+from pysweep.toolchain.ccache import CompileError, compiled_library
+
+SOURCE = "int pysweep_answer(int x) { return 2 * x + 1; }\n"
+FLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Werror"]
+
+
+def _call(lib, x):
+    f = lib.library.pysweep_answer
+    f.restype, f.argtypes = ctypes.c_int, [ctypes.c_int]
+    return f(x)
+
+
+def test_compiled_once_then_reused(tmp_path):
+    a = compiled_library(SOURCE, [FLAGS], prefix="t", what="the test library", cache_dir=tmp_path)
+    b = compiled_library(SOURCE, [FLAGS], prefix="t", what="the test library", cache_dir=tmp_path)
+    assert not a.reused and b.reused and a.path == b.path and a.path.parent == tmp_path
+    assert a.path.name.startswith("t-") and a.path.suffix == ".so"
+    assert [p.name for p in tmp_path.iterdir()] == [a.path.name]  # no temporary files left
+    assert _call(b, 20) == 41
+
+
+def test_other_source_or_flags_is_another_library(tmp_path):
+    a = compiled_library(SOURCE, [FLAGS], prefix="t", what="x", cache_dir=tmp_path)
+    b = compiled_library(SOURCE + "\n", [FLAGS], prefix="t", what="x", cache_dir=tmp_path)
+    c = compiled_library(SOURCE, [[*FLAGS, "-O3"]], prefix="t", what="x", cache_dir=tmp_path)
+    assert len({a.path, b.path, c.path}) == 3 and not (b.reused or c.reused)
+
+
+def test_falls_back_to_the_next_flag_set(tmp_path):
+    lib = compiled_library(SOURCE, [[*FLAGS, "-fno-such-flag"], FLAGS], prefix="t", what="x", cache_dir=tmp_path)
+    assert lib.flags == tuple(FLAGS) and _call(lib, 1) == 3
+
+
+def test_compile_error_and_missing_compiler_are_reported(tmp_path, monkeypatch):
+    with pytest.raises(CompileError, match="compiling the broken library failed"):
+        compiled_library("int f( {", [FLAGS], prefix="t", what="the broken library", cache_dir=tmp_path)
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    with pytest.raises(ToolchainError, match="no C compiler"):
+        compiled_library(SOURCE, [FLAGS], prefix="t", what="x", cache_dir=tmp_path)
+
+
+def test_every_run_time_library_goes_through_the_cache():
+    """No other module compiles C at run time (the FMU build is the builder's)."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2] / "pysweep"
+    users = sorted(str(p.relative_to(root)) for p in root.rglob("*.py")
+                   if "compile_library(" in p.read_text() and (p.parts[-2] != "toolchain" or p.name == "ccache.py"))
+    assert users == ["toolchain/ccache.py"]

@@ -31,7 +31,7 @@ def _dry(*args):
 
 def test_main_job_modes():
     assert _dry()[1:] == ["paper", "--quick", "--out", "results/paper"]
-    assert _dry("--full")[1:] == ["paper", "--out", "results/paper", "--full"]
+    assert _dry("--full")[1:] == ["paper", "--out", "results/paper-full", "--full"]  # not the quick run's stores
     assert _dry("main", "--quick", "--workers", "2")[1:] == ["paper", "--out", "results/paper", "--quick", "--workers", "2"]
 
 

@@ -16,7 +16,8 @@ def add_parser(sub) -> None:
                       help="coarse grids, a few minutes on two cores (default)")
     mode.add_argument("--full", dest="mode", action="store_const", const="full", help="the paper's resolution")
     p.set_defaults(mode="quick")
-    p.add_argument("--out", default="results/paper", help="folder of the report, figures and data (default results/paper)")
+    p.add_argument("--out", default=None, help="folder of the report, figures and data (default results/paper; "
+                   "--full: results/paper-full, so that the full run's charts never meet the quick run's stores)")
     p.add_argument("--workers", type=positive_int, default=2,
                    help="local worker processes (default 2; 1: every part in turn in this process)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -34,7 +35,14 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
+def default_out(mode: str) -> str:
+    """Each mode its own folder: the full run's charts never meet the quick run's stores."""
+    return "results/paper-full" if mode == "full" else "results/paper"
+
+
 def run(args) -> int:
+    if args.out is None:
+        args.out = default_out(args.mode)
     check_outputs(args, folder=True)
     if args.scheduler is not None:
         from pysweep.runner.execution import check_execution

@@ -41,7 +41,13 @@ def test_no_abbreviations():
 def test_analyses_write_under_results_by_default(command):
     opts = options(command)
     assert "--out" in opts and "--json" in opts
-    assert opts["--out"].default.replace("\\", "/").startswith(f"results/{command}")
+    default = opts["--out"].default
+    if command == "paper":  # the mode chooses the folder (quick and full keep their stores apart)
+        from pysweep.cli.paper import default_out
+
+        assert default is None and default_out("quick") == "results/paper" != default_out("full")
+        default = default_out("full")
+    assert default.replace("\\", "/").startswith(f"results/{command}")
     assert "--figure" in opts or "--format" in opts
     args = COMMANDS[command].parse_args(["--vary", "krnl2=1,2"] if command == "study" else [])
     args.command = command

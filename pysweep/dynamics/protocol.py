@@ -139,6 +139,17 @@ class SystemBase:
             self.advance(target - self.t)
             self.t = float(target)
 
+    def _record_times(self, times, out: np.ndarray) -> np.ndarray:
+        """``times`` as floats, once ``out`` is checked: a C-contiguous float64 array of shape
+        (len(times), 2N), what ``record`` writes ``[x, dx/dt]`` into."""
+        times = np.asarray(times, dtype=float)
+        n = len(times)
+        if out.shape != (n, 2 * self.n_states) or out.dtype != np.float64 or not out.flags.c_contiguous:
+            raise InputError(f"record buffer has shape {out.shape}/{out.dtype}", value=out.shape,
+                             rule=f"a C-contiguous float64 array of shape ({n}, {2 * self.n_states})",
+                             fix="allocate with np.empty((len(times), 2*n_states))")
+        return times
+
     @property
     def n_states(self) -> int:
         return len(self.state_names)

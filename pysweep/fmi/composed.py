@@ -268,12 +268,8 @@ class ComposedSystem(ComposedBase):
 
     def record(self, times, out: np.ndarray) -> None:
         """record(times, out): as ``FMUSystem.record``: ``[x (N), dx/dt (N)]`` at each time."""
-        times = np.asarray(times, dtype=float)
+        times = self._record_times(times, out)
         n = len(times)
-        if out.shape != (n, 2 * self.n_states) or out.dtype != np.float64 or not out.flags.c_contiguous:
-            raise InputError(f"record buffer has shape {out.shape}/{out.dtype}", value=out.shape,
-                             rule=f"a C-contiguous float64 array of shape ({n}, {2 * self.n_states})",
-                             fix="allocate with np.empty((len(times), 2*n_states))")
         if n == 0:
             return
         if min(np.diff(np.concatenate([[self.t], times]))) <= 0:

@@ -465,12 +465,8 @@ class FMUSystem(SystemBase):
         ``out`` is a preallocated C-contiguous float64 array of shape (len(times), 2N). The step
         sizes are ``times[k] - times[k-1]`` so that the FMU lands on ``times[k]`` exactly.
         """
-        times = np.asarray(times, dtype=float)
+        times = self._record_times(times, out)
         n = len(times)
-        if out.shape != (n, 2 * self.n_states) or out.dtype != np.float64 or not out.flags.c_contiguous:
-            raise InputError(f"record buffer has shape {out.shape}/{out.dtype}", value=out.shape,
-                             rule=f"a C-contiguous float64 array of shape ({n}, {2 * self.n_states})",
-                             fix="allocate with np.empty((len(times), 2*n_states))")
         if n == 0:
             return
         tl = times.tolist()

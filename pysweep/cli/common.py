@@ -211,10 +211,11 @@ def states_option(text: str) -> list[str]:
 # ---------------------------------------------------------------------------------- arguments
 def add_model_arguments(parser: argparse.ArgumentParser, *, fmu: bool = True) -> None:
     """--model, --mo, --set (and --fmu): the model of a command, as in every earlier version."""
-    parser.add_argument("--model", default="nondimensional",
+    parser.add_argument("--model", default=None,
                         help=f"a shipped model ({', '.join(MODEL_NAMES)}) "
-                        "or a Modelica class name inside --mo (default nondimensional)")
-    parser.add_argument("--mo", default=None, help="a .mo file of your own (then --model is its class name)")
+                        "or a Modelica class name inside --mo (default nondimensional; with --mo FILE.mo the "
+                        "class the file is named after)")
+    parser.add_argument("--mo", default=None, help="a .mo file of your own (its class: the file's name, or --model)")
     if fmu:
         parser.add_argument("--fmu", default=None, help="use this FMU instead of building one")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE",

@@ -38,3 +38,16 @@ def test_console_script_reports_unknown_parameter():
     proc = subprocess.run(exe + ["simulate", "--set", "krnl9=1", "--stop-time", "1"], capture_output=True, text=True)
     assert proc.returncode == 2
     assert "krnl9" in proc.stderr and "krnl2" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_simulate_a_mo_file_without_model_uses_the_files_class(tmp_path, monkeypatch, capsys):
+    # --mo alone: the class is the one the file is named after (the CLI's --model default, the
+    # shipped model's name, used to be looked for inside the user's file)
+    mo = tmp_path / "Decay.mo"
+    mo.write_text('model Decay "first-order decay"\n  parameter Real k = 1 "rate";\n'
+                  '  Real x(start = 1, fixed = true) "state";\nequation\n  der(x) = -k*x;\nend Decay;\n')
+    monkeypatch.setenv("PYSWEEP_CACHE_DIR", str(tmp_path / "cache"))
+    out = tmp_path / "d.csv"
+    assert main(["simulate", "--mo", str(mo), "--stop-time", "1", "--out", str(out), "--no-progress"]) == 0
+    t, x = np.loadtxt(out, delimiter=",", skiprows=1, unpack=True)
+    assert abs(t[-1] - 1.0) < 1e-12 and abs(x[-1] - np.exp(-1.0)) < 1e-6

@@ -110,6 +110,18 @@ def source_of(system) -> str | None:
     return None if path is None else str(path)
 
 
+def finite_parameter(name: str, value) -> float:
+    """``value`` of parameter ``name`` as a float, or InputError if it is not a finite real number."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = float("nan")
+    if not np.isfinite(v):
+        raise InputError(f"parameter {name} = {value!r} is not finite", value=value,
+                         rule="parameters are finite real numbers", fix=f"e.g. --set {name}=1.0")
+    return v
+
+
 class SystemBase:
     """What follows from the protocol, for an implementation to inherit: ``n_states``,
     ``state_index``, ``default_state`` (zeros), ``velocity_index``, ``parameter_value`` (from

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pysweep.dynamics.forcing import declared_amplitude, declared_frequency
+from pysweep.dynamics.protocol import finite_parameter
 from pysweep.errors import InputError, UnknownNameError
 from pysweep.fmi.file import FMUFile, ModelInfo, Variable
 from pysweep.fmi.ssp.system import SystemDescription, algebraic_loop, check_system
@@ -345,13 +346,7 @@ def checked_parameters(composition: Composition, values: dict) -> dict:
     given: dict[str, str] = {}
     for name, value in values.items():
         key = composition.parameter(name)
-        try:
-            v = float(value)
-        except (TypeError, ValueError):
-            v = float("nan")
-        if not np.isfinite(v):
-            raise InputError(f"parameter {name} = {value!r} is not finite", value=value,
-                             rule="parameters are finite real numbers", fix=f"e.g. --set {name}=1.0")
+        v = finite_parameter(name, value)
         if key in out and out[key] != v:
             raise InputError(f"{given[key]} and {name} name the same parameter with two values", value=name,
                              rule="one value per parameter", fix=f"give {key} once")

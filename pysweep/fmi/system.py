@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pysweep.dynamics.forcing import declared_amplitude, declared_frequency
-from pysweep.dynamics.protocol import SystemBase
+from pysweep.dynamics.protocol import SystemBase, finite_parameter
 from pysweep.errors import FMICallError, InputError, PysweepError, UnknownNameError
 from pysweep.fmi.ensemble import FMUClones, FMURuns
 from pysweep.fmi.file import FMUFile
@@ -255,14 +255,7 @@ class FMUSystem(SystemBase):
         for name, value in values.items():
             if name not in self._param_vr:
                 raise UnknownNameError(name, "parameter", list(self._param_vr))
-            try:
-                v = float(value)
-            except (TypeError, ValueError):
-                v = float("nan")
-            if not np.isfinite(v):
-                raise InputError(f"parameter {name} = {value!r} is not finite", value=value,
-                                 rule="parameters are finite real numbers", fix=f"e.g. --set {name}=1.0")
-            out[name] = v
+            out[name] = finite_parameter(name, value)
         return out
 
     def configure(self, parameters: dict | None = None, start_values: dict | None = None) -> None:

@@ -246,17 +246,19 @@ def lock_inode(path: Path, fd: int | None = None) -> int:
     return fd
 
 
-def _release_lock(fd: int, lock: Path, pid: int) -> None:
+def _release_lock(fd: int, lock: Path, pid: int, held: list | None = None) -> None:
+    """Remove the lock file and close its descriptor (and ``held``'s, the store's own inode lock)."""
     if os.getpid() != pid:  # a forked child never owns the parent's lock
         return
     try:
         os.unlink(lock)
     except OSError:
         pass
-    try:
-        os.close(fd)
-    except OSError:
-        pass
+    for d in [fd, *(held or [])]:
+        try:
+            os.close(d)
+        except OSError:
+            pass
 
 
 def _remove_tree(path: Path) -> None:
@@ -290,6 +292,19 @@ class ColumnStore:
     _dims: dict = field(default_factory=dict)
     _coords: np.ndarray | None = None
     _finalizer: object = None
+    _held: list = field(default_factory=list)  # the descriptor locking the store's own .zgroup
+
+    def _hold(self) -> None:
+        """Lock the store's own group file (``lock_inode``), which a deleted lock file leaves held."""
+        marker = self.path / ".zgroup"
+        if marker.is_file() and not marker.is_symlink():
+            try:
+                fd = lock_inode(marker)
+            except StoreInUseError:
+                raise StoreInUseError(self.path, None) from None
+            for old in self._held:
+                os.close(old)
+            self._held[:] = [fd]
 
     @classmethod
     def open(cls, path, template, settings: dict, *, column_dim: str, fresh: bool = False) -> ColumnStore:
@@ -319,8 +334,11 @@ class ColumnStore:
             raise InputError(f"cannot create the store {path} ({exc.strerror or exc})", value=str(path),
                              rule="the store's folder must be writable", fix="choose another --store") from exc
         store = cls(path, column_dim, settings_json)
-        store._finalizer = weakref.finalize(store, _release_lock, fd, _lock_path(path), os.getpid())
+        store._finalizer = weakref.finalize(store, _release_lock, fd, _lock_path(path), os.getpid(), store._held)
         try:
+            # a run whose lock file was deleted under it still holds its store's own inode: refused
+            # here, before anything is removed or read
+            store._hold()
             # we hold the lock: any half-created store next to ours is a leftover of a killed run
             for stale in path.parent.glob(f".{path.name}.creating-*"):
                 _remove_tree(stale)
@@ -333,6 +351,7 @@ class ColumnStore:
                 store._validate(template)
             else:
                 store._create(template)
+                store._hold()
         except BaseException:
             store.close()
             raise

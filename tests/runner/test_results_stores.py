@@ -350,3 +350,18 @@ def test_cli_fresh_with_a_bad_argument_deletes_nothing(finished, tmp_path, bad, 
 def test_check_execution_refuses_bad_values(workers, scheduler, match):
     with pytest.raises(InputError, match=match):
         check_execution(workers=workers, scheduler=scheduler, timeout=2)
+
+
+def test_a_run_whose_lock_file_was_deleted_still_holds_its_store(tmp_path):
+    path = tmp_path / "d.zarr"
+    with ColumnStore.open(path, template(), SETTINGS, column_dim="Omega") as first:
+        first.write_column(0, column(template(), 0, seed=1))
+        (tmp_path / ".d.zarr.lock").unlink()  # e.g. a user's clean-up while the run goes on
+        for fresh in (False, True):
+            with pytest.raises(StoreInUseError, match="d.zarr is in use"):
+                ColumnStore.open(path, template(), SETTINGS, column_dim="Omega", fresh=fresh)
+        assert is_column_store(path) and first.done()[0]  # nothing removed, the first run's data kept
+        first.write_column(1, column(template(), 1, seed=2))
+    with ColumnStore.open(path, template(), SETTINGS, column_dim="Omega") as again:  # released on close
+        assert again.done()[:2].all() and not again.recomputed
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.zarr"]

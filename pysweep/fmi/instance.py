@@ -80,6 +80,8 @@ class _Base:
                 _STATUS[status].upper() if 0 <= status < len(_STATUS) else status, text, self.name)
 
     def error(self, function: str, status: int, detail: str = "") -> FMICallError:
+        if status >= 3:  # Error or Fatal: the instance may now be freed, no longer terminated
+            self.failed = True
         name = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
         msg = f"{function} returned {name} ({status})"
         if self.last_message:
@@ -114,12 +116,16 @@ class _Base:
         with self._translate("setFMUstate"):
             self._set_state(h)
 
+    failed = False  # a call returned Error or Fatal (FMI: then only Reset or FreeInstance)
+
     def free(self) -> None:
-        """Terminate and free the instance (errors ignored: the instance is gone either way)."""
+        """Terminate (unless a call failed) and free the instance (errors ignored: the instance is
+        gone either way)."""
         fmu, self._fmu = getattr(self, "_fmu", None), None
         if fmu is not None:
             try:
-                fmu.terminate()
+                if not self.failed:
+                    fmu.terminate()
             except Exception:
                 pass
             try:
@@ -220,6 +226,7 @@ class FMI2Instance(_Base):
     def reset(self) -> None:
         self.last_message = ""
         self.check("fmi2Reset", self._reset(self.c))
+        self.failed = False
 
     def initialize(self, tolerance: float, t: float, vr_addr: int = 0, val_addr: int = 0, n: int = 0) -> None:
         c = self.c
@@ -312,6 +319,7 @@ class FMI3Instance(_Base):
     def reset(self) -> None:
         self.last_message = ""
         self.check("fmi3Reset", self._reset(self.c))
+        self.failed = False
 
     def initialize(self, tolerance: float, t: float, vr_addr: int = 0, val_addr: int = 0, n: int = 0) -> None:
         if n:  # FMI 3: start values may be set in the instantiated state

@@ -17,6 +17,15 @@ def test_a_diverging_run_is_a_failure_with_the_time_reached(fmus):
     assert not r.success and len(r.time) <= 2
 
 
+@pytest.mark.parametrize("interface", ["co-simulation", "model-exchange"])
+def test_a_failed_instance_is_freed_without_an_illegal_terminate(fmus, caplog, interface):
+    # FMI: after Error only Reset or FreeInstance are allowed; the glue logs any other call as illegal
+    with caplog.at_level("INFO", logger="pysweep.fmi"):
+        r = simulate(fmus["nondimensional"], stop_time=10.0, parameters={"F": 1e308}, interface=interface)
+    assert not r.success and "not finite" in r.message
+    assert "not finite" in caplog.text and "illegal call" not in caplog.text, caplog.text
+
+
 def test_both_interfaces_agree_and_say_which_ran(fmus):
     kw = dict(stop_time=30.0, output_interval=0.1, tolerance=1e-10, parameters={"F": 100.0, "Omega": 1.6903})
     cs = simulate(fmus["nondimensional"], **kw)

@@ -925,7 +925,8 @@ def _figs8_10(fmu, run):
                                  n_periods=s["chart_periods"],
                                  n_lyapunov=s["chart_lyap"], lyapunov_method=LYAPUNOV_METHOD, workers=run.workers,
                                  scheduler=run.scheduler, store_dir=out / "data" / "stores",
-                                 out_dir=out, figure_format=run.fmt, progress=run.progress, fresh=run.fresh,
+                                 out_dir=out, figure_format=run.fmt, bifurcation_figures=False,
+                                 progress=run.progress, fresh=run.fresh,
                                  bifurcation_lyapunov={"n_periods": s["study_bif_lyap"], "n_exponents": 2,
                                                        "method": LYAPUNOV_METHOD},
                                  reuse=tuple(run.charts.values()) + tuple(run.pending.values()))
@@ -935,7 +936,8 @@ def _figs8_10(fmu, run):
             run.profile[f"{fig} chart {name}={v:g}"] = 0.0 if c.reused else round(c.wall_time, 1)
         run.profile[f"{fig} bifurcations and figures"] = round(max(  # (0 when they ran beside the charts)
             0.0, t_study - sum(0.0 if c.reused else c.wall_time for c in study.charts.values())), 1)
-        for k, f in enumerate(study.figures):
+        diagrams = [out / f"study_{name}={v:g}_bifurcation.{run.fmt}" for v in values]  # drawn below, refined
+        for k, f in enumerate([*study.figures, *diagrams]):
             run.figure(fig, f, f"Fig. {fig[3:]} (i): unsafe cells of each {name} value (backward sweeps)" if k == 0 else
                        f"Fig. {fig[3:]}: bifurcation diagram at Ω = {om} for {name} = {values[k - 1]:g}, λ1 and λ2 below")
         run.sources[fig] = "; ".join(f"{name} = {v:g}: {_source_of(study.charts[v])}" for v in values) \
@@ -946,8 +948,8 @@ def _figs8_10(fmu, run):
                                                names=[f"{fig} onset {v:g}" for v in values])))
         jumps = jumps.result()
         run.profile[f"{fig} refinement"] = round(time.perf_counter() - t1, 1)
-        for v in values:  # the diagrams again, with the refined jumps (parametric_study drew the grid's)
-            draw(plot_bifurcation, study.bifurcations[v], out / f"study_{name}={v:g}_bifurcation.{run.fmt}",
+        for v, path in zip(values, diagrams):  # the diagrams with the refined jumps (drawn once, here)
+            draw(plot_bifurcation, study.bifurcations[v], path,
                  jumps=jumps[v], title=f"{name} = {v:g}, Ω = {om:g} (jumps located by refinement)")
         rows = {r[name]: r for r in study.table()}
         for v in values:

@@ -111,6 +111,7 @@ class StudySettings:
     store_dir: object = None
     out_dir: object = None
     figure_format: str = "png"
+    bifurcation_figures: bool = True  # False: the caller draws the diagrams (the paper: with refined jumps)
     progress: bool = False
     direction: str = "backward"
     jump_settings: dict | None = None
@@ -140,7 +141,7 @@ def parametric_study(parameter: str, values, *, fmu=None, omegas, F_values, sett
     """parametric_study(parameter, values, *, fmu=None, model="nondimensional", omegas, F_values,
     parameters=None, bifurcation_omega=None, bifurcation_F=None, n_transient=300, transient_rtol=1e-9, n_periods=50,
     n_lyapunov=1000, tolerance=1e-8, workers=1, scheduler=None, fresh=False, store_dir=None,
-    out_dir=None, figure_format="png", progress=False, direction="backward") -> StudyResult
+    out_dir=None, figure_format="png", bifurcation_figures=True, progress=False, direction="backward") -> StudyResult
 
     The Lyapunov chart for each value of ``parameter`` (any parameter by name), compared on one
     figure, with the bifurcation diagram at ``bifurcation_omega`` and its jumps
@@ -151,6 +152,7 @@ def parametric_study(parameter: str, values, *, fmu=None, omegas, F_values, sett
     twin-run spectra. ``reuse``: charts already computed (``lyapunov_chart``'s ``reuse``: e.g. the
     nominal chart, equal to the chart of a value that is the FMU's own). ``n_transient`` and
     ``transient_rtol`` (a point's transient ends once it has settled) apply to charts and diagrams.
+    ``bifurcation_figures=False``: the diagrams are not drawn (the caller draws them, e.g. with refined jumps).
     The keywords are the fields of ``StudySettings`` (``settings=`` passes them as one object).
     """
     s = replace(settings or StudySettings(), **keywords)
@@ -226,7 +228,7 @@ def _study(parameter, values, fmu, omegas, F_values, s: StudySettings) -> StudyR
         out = Path(s.out_dir)
         figures.append(draw(plot_study_charts, parameter, charts, out / f"study_{parameter}_charts.{s.figure_format}",
                             direction=s.direction))
-        for v in values if bifs else ():
+        for v in values if bifs and s.bifurcation_figures else ():
             figures.append(draw(
                 plot_bifurcation, bifs[v], out / f"study_{parameter}={v:g}_bifurcation.{s.figure_format}",
                 jumps=jumps[v], title=f"{parameter} = {v:g}, Ω = {s.bifurcation_omega:g}"))

@@ -11,7 +11,14 @@ folder (``--compare``, e.g. a run of the previous code), the comparison the issu
 and both profiles side by side.
 
 Run: PYTHONPATH=. .venv/bin/python benchmarks/bench_paper.py [--mode full] [--out results/bench-paper]
-     [--compare results/paper-full-before] [--only-compare] [--transient-rtol 0]
+     [--compare results/paper-full-before] [--only-compare] [--transient-rtol 0] [--reference-chart]
+
+The run's CPU seconds (user + sys of this process and its worker processes) are printed beside its
+wall time. ``--reference-chart`` first runs the independent compiled Lyapunov chart of
+``bench_reference_chart.py`` (20 Ω × 50 F, 2 processes) and prints the ratio of the paper's CPU
+seconds to the reference's (issue 26 goal 3: ≤ 2.5 for ``--mode full``); ``bench_reference_chart.py
+--paper-full`` measures the same ratio with the paper in a fresh interpreter, beside the class
+comparison of the two charts.
 
 ``--transient-rtol 0`` runs the reference path of the sweeps (every transient period); a run with
 the default compared with one with 0 shows what ending settled transients early changes.
@@ -20,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import sys
 import time
 from pathlib import Path
@@ -117,6 +125,23 @@ def machine_probe_ms() -> float:
     return round(best * 1e3, 2)
 
 
+def cpu_seconds() -> float:
+    """User + sys of this process and its reaped children (the worker pools are shut down, and
+    their processes reaped, when a run ends)."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def reference_chart_cpu(jobs: int) -> dict:
+    """The independent compiled chart of ``bench_reference_chart.py`` (20 x 50): its CPU and wall seconds."""
+    import tempfile
+
+    from benchmarks.bench_reference_chart import compile_reference, reference_chart
+
+    _, cpu, wall = reference_chart(compile_reference(Path(tempfile.mkdtemp(prefix="pysweep-refchart-"))), 20, 50, jobs)
+    return {"cpu_s": round(cpu, 2), "wall_s": round(wall, 2)}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--mode", default="full", choices=("quick", "full"))
@@ -126,19 +151,26 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--transient-rtol", type=float, default=1e-9,
                     help="the sweeps' transient_rtol (default 1e-9; 0: every transient period, the reference path)")
+    ap.add_argument("--reference-chart", action="store_true",
+                    help="also run the independent compiled chart (bench_reference_chart.py) and print the CPU ratio")
     args = ap.parse_args()
     out = Path(args.out)
     if not args.only_compare:
         from pysweep.app.paper import reproduce_paper
 
+        reference = reference_chart_cpu(args.workers) if args.reference_chart else None
         probe = [machine_probe_ms()]
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), cpu_seconds()
         res = reproduce_paper(out, mode=args.mode, workers=args.workers, progress=False, fresh=True,
                               transient_rtol=args.transient_rtol)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, cpu_seconds() - c0
         probe.append(machine_probe_ms())
         summary = json.loads((out / "summary.json").read_text())
-        print(json.dumps({"mode": args.mode, "wall_s": round(wall, 1), "goal_s": 600 if args.mode == "full" else None,
+        ratio = {} if reference is None else {"reference_chart": reference,
+                                              "ratio_cpu_over_reference_chart_cpu": round(cpu / reference["cpu_s"], 3),
+                                              "goal_cpu_ratio": 2.5 if args.mode == "full" else None}
+        print(json.dumps({"mode": args.mode, "wall_s": round(wall, 1), "cpu_s": round(cpu, 1), **ratio,
+                          "goal_s": 600 if args.mode == "full" else None,
                           "machine_probe_ms_before_after": probe,
                           "timings_s": summary["timings_s"], "profile_s": summary.get("profile_s"),
                           "verdicts": {o: sum(c.outcome == o for c in res.checks)

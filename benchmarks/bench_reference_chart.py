@@ -222,17 +222,21 @@ def exponent_checks(exe: Path) -> list:
         with FMUSystem(build_fmu("nondimensional").path) as s:
             s.set_parameters(F=F, Omega=omega)
             r = lyapunov_spectrum(s, omega=omega, n_transient=300, n_periods=1000, max_periods=1000, n_exponents=2)
-        exps = list(map(float, r.exponents))
-        zero = [k for k, v in enumerate(exps) if v == 0.0]
+        pairs = list(zip(map(float, r.exponents), map(float, np.asarray(r.uncertainty, float))))
+        zero = [k for k, (v, _) in enumerate(pairs) if v == 0.0]
         if zero:  # the forcing phase's exact 0 of the autonomous form
-            exps.pop(zero[0])
+            pairs.pop(zero[0])
+        (lam1, u1), lam2 = pairs[0], pairs[1][0] if len(pairs) > 1 else None
         row = {"F": F, "Omega": omega, "reference": {"lambda1": float(f[7]), "lambda2": float(f[8]),
                                                       "lambda1_halfwidth": float(f[9]), "class": NAMES[int(f[6])]},
-               "pysweep_twin_runs": {"lambda1": exps[0], "lambda2": exps[1] if len(exps) > 1 else None,
-                                     "lambda1_uncertainty": float(np.asarray(r.uncertainty)[1 if zero else 0]),
+               "pysweep_twin_runs": {"lambda1": lam1, "lambda2": lam2, "lambda1_uncertainty": u1,
                                      "class": r.classification}}
+        row["lambda1_reference_minus_pysweep"] = float(f[7]) - lam1
+        row["within_pysweep_uncertainty"] = abs(float(f[7]) - lam1) <= u1
         if int(f[6]) == 0:
-            row["scipy_floquet_lambda1"] = scipy_floquet(F, omega)
+            row["scipy_floquet_lambda1"] = exact = scipy_floquet(F, omega)
+            row["lambda1_reference_minus_floquet"] = float(f[7]) - exact
+            row["lambda1_pysweep_minus_floquet"] = lam1 - exact
         rows.append(row)
     return rows
 

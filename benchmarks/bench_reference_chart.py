@@ -27,8 +27,10 @@ children (``RUSAGE_CHILDREN``), wall beside it:
 
 It prints the ratios pysweep_chart_cpu / reference_cpu (and paper_full_cpu / reference_cpu, the
 goal ≤ 2.5), the class comparison point by point per direction (pysweep's undecided cells are
-counted apart: agreeing when the reference's class is one of those they name), and the
-exponents at two points from rest (300 + 1000 periods) by the reference, by pysweep's
+counted apart: agreeing when the reference's class is one of those they name), the reference's own
+sensitivity at every differing point (the issue's criterion: its Ω column re-run with every point's
+start state changed by 1e-9 relative, up to ``--seeds`` seeds, until it gives pysweep's class
+there; not timed), and the exponents at two points from rest (300 + 1000 periods) by the reference, by pysweep's
 ``lyapunov_spectrum`` (twin runs) and, at the periodic point F = 100, Ω = 1.6903 (λ1 ≈ −0.1338 in
 the repository's tests), the Floquet exponent of a SciPy monodromy matrix (DOP853, 1e-12).
 
@@ -190,6 +192,38 @@ def compare_classes(ref: dict, ps: dict, omegas, F) -> dict:
     return out
 
 
+def sensitivity(exe: Path, classes: dict, omegas, F, jobs: int, seeds: int, eps: float = 1e-9) -> dict:
+    """The reference's own sensitivity at every point where the classes differ (the issue's
+    criterion): the point's Ω column re-run with every point's start state multiplied by
+    (1 + eps·u), u uniform in [-1, 1], for seeds 1, 2, ... until the reference gives pysweep's class
+    there (for an undecided pysweep cell: one of the classes it names) or ``seeds`` runs are spent.
+    Marks each listed point ``reproduced_by_seed`` (None if none did) and ``reference_classes_seen``."""
+    pending = [(d, pt) for d, name in enumerate(("forward", "backward")) for pt in classes[name]["points"]]
+    if not pending:
+        return {"eps": eps, "points": 0, "reproduced": 0}
+    index = {(d, pt["Omega"], pt["F"]): (int(np.argmin(abs(omegas - pt["Omega"]))), int(np.argmin(abs(F - pt["F"]))))
+             for d, pt in pending}
+    wanted = {name: code for code, name in NAMES.items()}
+    for _, pt in pending:
+        pt["reference_classes_seen"], pt["reproduced_by_seed"] = [pt["reference"]], None
+    for seed in range(1, seeds + 1):
+        todo = [(d, pt) for d, pt in pending if pt["reproduced_by_seed"] is None]
+        if not todo:
+            break
+        cols = sorted({index[(d, pt["Omega"], pt["F"])][0] for d, pt in todo})
+        args = [str(exe), "chart", *map(repr, OMEGA_RANGE), str(len(omegas)), *map(repr, F_RANGE), str(len(F)),
+                "300", "50", "1000", repr(RTOL), "2e-3", str(jobs), repr(eps), str(seed), ",".join(map(str, cols))]
+        got = parse_points(timed(args)[0].stdout, len(omegas), len(F))["classification"]
+        for d, pt in todo:
+            j, i = index[(d, pt["Omega"], pt["F"])]
+            c = int(got[d, j, i])
+            pt["reference_classes_seen"].append(NAMES[c])
+            if c >= 0 and c in ALLOWED[wanted[pt["pysweep"]]]:
+                pt["reproduced_by_seed"] = seed
+    return {"eps": eps, "seeds": seeds, "points": len(pending),
+            "reproduced": sum(pt["reproduced_by_seed"] is not None for _, pt in pending)}
+
+
 def scipy_floquet(F: float, omega: float) -> float:
     """The largest Floquet exponent of the orbit reached from rest (300 periods): eigenvalues of
     the monodromy matrix by SciPy's DOP853 at 1e-12 on the oracle equations (``tests.oracles``)."""
@@ -247,6 +281,8 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2, help="processes of the reference and workers of pysweep (default 2)")
     ap.add_argument("--Omega", type=int, default=20, help="Ω grid points (default 20, the issue's)")
     ap.add_argument("--F", type=int, default=50, help="F grid points (default 50)")
+    ap.add_argument("--seeds", type=int, default=4,
+                    help="perturbed reference runs per differing point, at most (default 4; 0: none)")
     args = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="pysweep-refchart-"))
     exe = compile_reference(work)
@@ -264,7 +300,8 @@ def main() -> None:
                           "wall_s_chart_call": round(float(ps["wall"]), 2), "success": bool(ps["success"])},
         "ratio_pysweep_chart_cpu_over_reference_cpu": round(ps_cpu / ref_cpu, 3),
         "ratio_pysweep_chart_wall_over_reference_wall": round(ps_wall / ref_wall, 3),
-        "classes": compare_classes(ref, ps, omegas, F),
+        "classes": (classes := compare_classes(ref, ps, omegas, F)),
+        "reference_sensitivity": sensitivity(exe, classes, omegas, F, args.jobs, args.seeds),
         "exponent_checks": exponent_checks(exe),
     }
     if args.paper_full:

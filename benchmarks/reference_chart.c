@@ -22,9 +22,13 @@
  *
  * Usage:
  *   reference_chart chart OM_LO OM_HI N_OM F_LO F_HI N_F N_TRANSIENT N_HANDOFF N_LYAP RTOL TOL JOBS
+ *                         [EPS SEED COLUMNS]
  *       one line per point: "P dir j i Omega F class lambda1 lambda2 halfwidth1 steps status"
  *       (dir 0 forward, 1 backward; class 0 periodic, 1 quasi-periodic, 2 chaotic, -1 failed),
  *       then "T cpu_s wall_s steps" (CPU: user + sys of this process and its workers).
+ *       EPS > 0: the reference's own sensitivity: every point's start state is multiplied by
+ *       (1 + EPS u), u uniform in [-1, 1] per state (a generator seeded by SEED and the column);
+ *       COLUMNS: the Omega column indices to run, comma-separated (the others are "not_run").
  *   reference_chart point F OMEGA N_TRANSIENT N_LYAP RTOL TOL   one point from rest, one "P" line.
  *   reference_chart selftest    the hand Jacobian against central differences of the RHS.
  *
@@ -295,9 +299,18 @@ static double wall_seconds(void) {
 
 static double grid(double lo, double hi, int n, int i) { return n > 1 ? lo + (hi - lo) * i / (n - 1) : lo; }
 
+/* x_i *= 1 + eps u_i, u_i uniform in [-1, 1] from the generator state *g (64-bit LCG, Knuth's MMIX) */
+static void perturb(double *x, double eps, unsigned long long *g) {
+    for (int i = 0; i < NS; ++i) {
+        *g = *g * 6364136223846793005ULL + 1442695040888963407ULL;
+        double u = (double)(*g >> 11) / 9007199254740992.0 * 2 - 1;
+        x[i] *= 1 + eps * u;
+    }
+}
+
 static int chart(int argc, char **argv) {
-    if (argc != 14) {
-        fprintf(stderr, "chart: 12 arguments expected\n");
+    if (argc != 14 && argc != 17) {
+        fprintf(stderr, "chart: 12 or 15 arguments expected\n");
         return 2;
     }
     double om_lo = atof(argv[2]), om_hi = atof(argv[3]);
@@ -306,6 +319,16 @@ static int chart(int argc, char **argv) {
     int n_f = atoi(argv[7]), n_tr = atoi(argv[8]), n_ho = atoi(argv[9]), n_ly = atoi(argv[10]);
     double rtol = atof(argv[11]), tol = atof(argv[12]);
     int jobs = atoi(argv[13]);
+    double eps = argc == 17 ? atof(argv[14]) : 0.0;
+    unsigned long long seed = argc == 17 ? strtoull(argv[15], NULL, 10) : 0;
+    int columns[4096], n_cols = 0;
+    if (argc == 17) {
+        for (char *tok = strtok(argv[16], ","); tok && n_cols < 4096; tok = strtok(NULL, ","))
+            if (atoi(tok) >= 0 && atoi(tok) < n_om)
+                columns[n_cols++] = atoi(tok);
+    } else {
+        for (int j = 0; j < n_om && j < 4096; ++j) columns[n_cols++] = j;
+    }
     if (n_om < 1 || n_f < 1 || n_ly < NBATCH || jobs < 1) {
         fprintf(stderr, "chart: bad grid or counts\n");
         return 2;
@@ -332,18 +355,24 @@ static int chart(int argc, char **argv) {
         if (pid > 0)
             continue;
         for (;;) {
-            long j = __atomic_fetch_add(next, 1, __ATOMIC_SEQ_CST);
-            if (j >= n_om)
+            long c = __atomic_fetch_add(next, 1, __ATOMIC_SEQ_CST);
+            if (c >= n_cols)
                 break;
+            long j = columns[c];
             double Om = grid(om_lo, om_hi, n_om, (int)j);
             double x[NS] = {0};
+            unsigned long long g = seed * 1000003ULL + (unsigned long long)j + 1;
             int ok = 1;
             for (int i = 0; i < n_f && ok; ++i) {  /* forward from rest */
+                if (eps > 0)
+                    perturb(x, eps, &g);
                 point_result r = run_point(x, grid(f_lo, f_hi, n_f, i), Om, n_tr, n_ho, n_ly, rtol, tol);
                 out[(size_t)j * n_f + i] = r;
                 ok = r.cls >= 0;
             }
             for (int i = n_f - 1; i >= 0 && ok; --i) {  /* backward from the forward sweep's end */
+                if (eps > 0)
+                    perturb(x, eps, &g);
                 point_result r = run_point(x, grid(f_lo, f_hi, n_f, i), Om, n_tr, n_ho, n_ly, rtol, tol);
                 out[((size_t)n_om + j) * n_f + i] = r;
                 ok = r.cls >= 0;

@@ -1,11 +1,12 @@
 """Batched pseudo-arclength continuation of B independent HBM problems in one parameter (the
 columns of a stability chart), with Floquet multipliers at every branch point.
 
-The predictor–corrector is that of :func:`pysweep.hbm.continuation.continuation` (Keller's
-pseudo-arclength; its step control :func:`~pysweep.hbm.continuation.adapt_step`), run for all
-columns at once: one stacked ``np.linalg.solve`` per Newton iteration for every active column,
-per-column step sizes, columns finishing independently. No fold location (the chart locates folds
-from the branch points, :mod:`pysweep.charts.column_analysis`).
+The predictor–corrector is the one of :mod:`pysweep.hbm.predictor_corrector` (the one
+:func:`pysweep.hbm.continuation.continuation` runs as a batch of one), here for all columns at once:
+one stacked ``np.linalg.solve`` (or one compiled ``newton_step``) per Newton iteration for every
+active column, per-column step sizes, columns finishing independently. The multipliers are
+post-processing on every accepted point; no fold location (the chart locates folds from the branch
+points, :mod:`pysweep.charts.column_analysis`).
 """
 from __future__ import annotations
 
@@ -15,8 +16,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from pysweep.errors import InputError
-from pysweep.hbm.continuation import adapt_step
 from pysweep.hbm.floquet import batched_monodromy, hill_exponents
+from pysweep.hbm.predictor_corrector import CorrectorSettings, follow, tangent_from_jacobian
 from pysweep.hbm.residual import HBMProblem
 
 
@@ -93,9 +94,6 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
             return batched_monodromy(problem, X, Q, n_steps=n_steps)
     else:
         full_derivatives, monodromy = kernels.full_derivatives, kernels.monodromy
-    # kernels that also do the Newton correction and the tangent in compiled code (one call per
-    # iteration for all columns instead of the NumPy assembly and batched solve)
-    fused = kernels is not None and hasattr(kernels, "newton_step")
     P = np.array(P, float)
     lam_scale = lam_scale or max(1.0, abs(lam_max))
     if x_scale is None:
@@ -103,22 +101,10 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
         Pm[:, c] = lam_max
         x_scale = np.maximum(1.0, np.max(np.abs(problem.linear_guess(Pm)), axis=1))
     xs = np.broadcast_to(np.asarray(x_scale, float), (B,)).copy()
-
-    def F(U, idx):
-        Q = P[idx].copy()
-        Q[:, c] = U[:, N] * lam_scale
-        R, Jx, Jl = full_derivatives(U[:, :N] * xs[idx, None], Q)
-        Ju = np.concatenate([Jx * xs[idx, None, None], (Jl * lam_scale)[:, :, None]], axis=2)
-        return R, Ju, Q
-
-    def tangent(Ju, prev):
-        A = np.concatenate([Ju, prev[:, None, :]], axis=1)
-        rhs = np.zeros(A.shape[:2])
-        rhs[:, -1] = 1.0
-        t = np.linalg.solve(A, rhs[..., None])[..., 0]
-        t /= np.linalg.norm(t, axis=1, keepdims=True)
-        return t * np.sign(np.sum(t * prev, axis=1))[:, None]
-
+    # kernels that also do the Newton correction and the tangent in compiled code (one call per
+    # iteration for all columns instead of the NumPy assembly and batched solve)
+    fused = kernels is not None and hasattr(kernels, "newton_step")
+    residual = (_CompiledColumns if fused else _Columns)(full_derivatives, P, c, N, xs, lam_scale, kernels)
     pool = ThreadPoolExecutor(threads) if threads > 1 else None
 
     def eigvals(A):
@@ -127,120 +113,121 @@ def batch_continuation(problem: HBMProblem, P, parameter: str, lam_max: float, *
         return np.concatenate(list(pool.map(np.linalg.eigvals, np.array_split(A, threads))))
 
     try:
-        return _continue(problem, P, c, lam_max, lam_scale, xs, F, tangent, monodromy, fused, eigvals, s)
+        return _continue(problem, residual, lam_max, monodromy, eigvals, s)
     finally:
         if pool is not None:
             pool.shutdown()
 
 
-def _continue(problem, P, c, lam_max, lam_scale, xs, F, tangent, monodromy, fused, eigvals, s: BatchSettings):
-    """The predictor-corrector loop of ``batch_continuation`` (its arguments, prepared)."""
-    B, N = P.shape[0], problem.size
-    kernels, h0, h_max, h_min, max_steps = s.kernels, s.h0, s.h_max, s.h_min, s.max_steps
-    max_iter, tol, stability, progress = s.max_iter, s.tol, s.stability, s.progress
-    U = np.zeros((B, N + 1))
-    U[:, N] = P[:, c] / lam_scale
-    allidx = np.arange(B)
-    R, Ju, Q = F(U, allidx)
-    prev = np.zeros((B, N + 1))
-    prev[:, N] = 1.0
-    tau = tangent(Ju, prev)
-    h = np.full(B, h0)
-    active = np.ones(B, bool)
-    status = np.ones(B, int)
-    lam_hist, X_hist, mu_hist, arc_hist, phi_hist = [], [], [], [], []
-    arc_now = np.zeros(B)
-    n_newton = n_rej = 0
+@dataclass(frozen=True)
+class _Columns:
+    """The HBM residual of the chart's columns in the scaled variables U = (X/xs, λ/λ_scale) (a
+    :class:`~pysweep.hbm.predictor_corrector.BatchResidual`): ``P`` (B, n_parameters), continuation
+    parameter index ``c``, ``N`` unknowns, per-column scale ``xs`` (B,)."""
 
-    def record(idx, Uk, Qk, Juk):
+    full_derivatives: object
+    P: np.ndarray
+    c: int
+    N: int
+    xs: np.ndarray
+    lam_scale: float
+    kernels: object = None
+
+    def parameters(self, V, idx):
+        Q = self.P[idx].copy()
+        Q[:, self.c] = V[:, self.N] * self.lam_scale
+        return Q
+
+    def evaluate(self, V, idx):
+        R, Jx, Jl = self.full_derivatives(V[:, :self.N] * self.xs[idx, None], self.parameters(V, idx))
+        return R, np.concatenate([Jx * self.xs[idx, None, None], (Jl * self.lam_scale)[:, :, None]], axis=2)
+
+
+@dataclass(frozen=True)
+class _CompiledColumns(_Columns):
+    """:class:`_Columns` with the compiled kernels' Newton correction and tangent (the linear algebra in C)."""
+
+    def newton_step(self, V, U0, T0, hk, idx):
+        return self.kernels.newton_step(V, U0, T0, hk, self.xs[idx], self.P[idx], self.lam_scale)
+
+    def tangent(self, V, prev, idx):
+        return self.kernels.tangent(V, prev, self.xs[idx], self.P[idx], self.lam_scale)
+
+
+@dataclass
+class _History:
+    """The accepted points of all columns, one row per accepted step (NaN where a column had no
+    point), with their multipliers (the stability post-processing) and arclengths (chord lengths
+    summed)."""
+
+    problem: HBMProblem
+    residual: _Columns
+    stability: str
+    monodromy: object
+    eigvals: object
+    lam_max: float
+    bar: object = None
+
+    def __post_init__(self):
+        self.lam, self.X, self.mu, self.arc, self.phi = [], [], [], [], []
+        self.arc_now = np.zeros(self.residual.P.shape[0])
+
+    def record(self, idx, Uk, Juk):
+        problem, r = self.problem, self.residual
+        B, N = r.P.shape[0], r.N
         arc = np.full(B, np.nan)
-        arc[idx] = arc_now[idx]
-        arc_hist.append(arc)
+        arc[idx] = self.arc_now[idx]
+        self.arc.append(arc)
         lam = np.full(B, np.nan)
         X = np.full((B, N), np.nan)
         mu = np.full((B, problem.n_states), np.nan, complex)
         phi = np.full((B, problem.n_states, problem.n_states), np.nan)
-        lam[idx] = Uk[:, N] * lam_scale
-        X[idx] = Uk[:, :N] * xs[idx, None]
-        if stability == "hill":
+        lam[idx] = Uk[:, N] * r.lam_scale
+        X[idx] = Uk[:, :N] * r.xs[idx, None]
+        Qk = r.parameters(Uk, idx)
+        if self.stability == "hill":
             Om = Qk[:, problem.frequency_index]
-            lam_h = hill_exponents(problem, Juk[:, :, :N] / xs[idx, None, None], Om)
+            lam_h = hill_exponents(problem, Juk[:, :, :N] / r.xs[idx, None, None], Om)
             mu[idx] = np.exp(lam_h * (2 * np.pi / Om)[:, None])
         else:
-            phi[idx] = monodromy(X[idx], Qk)
-            mu[idx] = eigvals(phi[idx])
-            phi_hist.append(phi)
-        lam_hist.append(lam)
-        X_hist.append(X)
-        mu_hist.append(mu)
+            phi[idx] = self.monodromy(X[idx], Qk)
+            mu[idx] = self.eigvals(phi[idx])
+            self.phi.append(phi)
+        self.lam.append(lam)
+        self.X.append(X)
+        self.mu.append(mu)
 
-    record(allidx, U, Q, Ju)
-    bar = None
-    if progress:
+    def accept(self, a):
+        self.arc_now[a.idx] += np.linalg.norm(a.V - a.U0, axis=1)
+        self.record(a.idx, a.V, a.jacobian)
+        if self.bar is not None:
+            self.bar.update(int(np.sum(a.V[:, self.residual.N] * self.residual.lam_scale > self.lam_max)))
+
+
+def _continue(problem, residual: _Columns, lam_max, monodromy, eigvals, s: BatchSettings):
+    """The columns' continuation on the one predictor–corrector, from X = 0 at the parameters P."""
+    r = residual
+    B, N = r.P.shape[0], problem.size
+    U = np.zeros((B, N + 1))
+    U[:, N] = r.P[:, r.c] / r.lam_scale
+    allidx = np.arange(B)
+    _, Ju = r.evaluate(U, allidx)
+    prev = np.zeros((B, N + 1))
+    prev[:, N] = 1.0
+    tau = tangent_from_jacobian(Ju, prev)
+    history = _History(problem, r, s.stability, monodromy, eigvals, lam_max)
+    history.record(allidx, U, Ju)
+    if s.progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=B, desc=f"chart: columns done (H={problem.n_harmonics})", leave=False)
-    for _step in range(max_steps):
-        idx = np.nonzero(active)[0]
-        if idx.size == 0:
-            break
-        u0, t0, hk = U[idx], tau[idx], h[idx]
-        V = u0 + hk[:, None] * t0
-        conv = np.zeros(idx.size, bool)
-        its = np.zeros(idx.size, int)
-        for it in range(max_iter):
-            n_newton += 1
-            if fused:
-                dv, ok = kernels.newton_step(V, u0, t0, hk, xs[idx], P[idx], lam_scale)
-            else:
-                R, Ju, Q = F(V, idx)
-                g = np.sum(t0 * (V - u0), axis=1) - hk
-                A = np.concatenate([Ju, t0[:, None, :]], axis=1)
-                b = -np.concatenate([R, g[:, None]], axis=1)
-                ok = np.all(np.isfinite(A), axis=(1, 2)) & np.all(np.isfinite(b), axis=1)
-                dv = np.zeros_like(V)
-                if ok.any():
-                    try:
-                        dv[ok] = np.linalg.solve(A[ok], b[ok][..., None])[..., 0]
-                    except np.linalg.LinAlgError:
-                        dv[ok] = np.linalg.lstsq(A[ok][0], b[ok][0], rcond=None)[0]  # pragma: no cover
-            dv[conv] = 0.0
-            V = V + dv
-            small = np.max(np.abs(dv), axis=1) <= tol * np.maximum(1.0, np.max(np.abs(V), axis=1))
-            its[~conv & small] = it + 1
-            conv |= small & ok
-            if conv.all():
-                break
-        good = conv & np.all(np.isfinite(V), axis=1)
-        # rejected steps: halve
-        bad = idx[~good]
-        h[bad] *= 0.5
-        n_rej += bad.size
-        fail = bad[h[bad] < h_min]
-        active[fail] = False
-        status[fail] = 2
-        gi = idx[good]
-        if gi.size:
-            Vg = V[good]
-            if fused and stability != "hill":
-                tau[gi] = kernels.tangent(Vg, t0[good], xs[gi], P[gi], lam_scale)
-                Qg, Jug = P[gi].copy(), None
-                Qg[:, c] = Vg[:, N] * lam_scale
-            else:
-                _, Jug, Qg = F(Vg, gi)
-                tau[gi] = tangent(Jug, t0[good])
-            arc_now[gi] += np.linalg.norm(Vg - u0[good], axis=1)
-            U[gi] = Vg
-            record(gi, Vg, Qg, Jug)
-            h[gi] = adapt_step(h[gi], its[good], h_max=h_max, grow=1.5, quick_iter=3, slow_iter=5)
-            done = gi[Vg[:, N] * lam_scale > lam_max]
-            active[done] = False
-            status[done] = 0
-            if bar is not None and done.size:
-                bar.update(done.size)
-    if bar is not None:
-        bar.close()
-    lam = np.array(lam_hist)
-    return BatchBranches(lam, np.array(X_hist), np.array(mu_hist), status,
-                         np.sum(np.isfinite(lam), axis=0), n_newton, n_rej, np.array(arc_hist),
-                         np.array(phi_hist) if phi_hist else None)
+        history.bar = tqdm(total=B, desc=f"chart: columns done (H={problem.n_harmonics})", leave=False)
+    core = CorrectorSettings(h0=s.h0, h_min=s.h_min, h_max=s.h_max, max_steps=s.max_steps, max_iter=s.max_iter,
+                             step_tol=s.tol, residual_tol=None, grow=1.5, quick_iter=3, slow_iter=5)
+    trace = follow(r, U, tau, (-np.inf, lam_max), r.lam_scale, np.broadcast_to(r.xs[:, None], (B, N)), core,
+                   on_accept=history.accept, need_jacobian=s.stability == "hill")
+    if history.bar is not None:
+        history.bar.close()
+    lam = np.array(history.lam)
+    return BatchBranches(lam, np.array(history.X), np.array(history.mu), trace.status,
+                         np.sum(np.isfinite(lam), axis=0), trace.n_iterations, trace.n_rejected,
+                         np.array(history.arc), np.array(history.phi) if history.phi else None)

@@ -1,20 +1,15 @@
-"""Newton's method and pseudo-arclength continuation, generic over any residual.
+"""Newton's method and pseudo-arclength continuation of one branch, generic over any residual.
 
 A residual is a callable ``fun(y, lam) -> (R (n,), dR/dy (n, n), dR/dlam (n,))``. Nothing here knows
 about harmonic balance.
 
-Pseudo-arclength (Keller 1977; Allgower & Georg, *Introduction to Numerical Continuation Methods*,
-1990, Ch. 2; Seydel, *Practical Bifurcation and Stability Analysis*, 2010, Sec. 4.5): in scaled
-variables u = (y/y_scale, lam/lam_scale), from a point u_k with unit tangent τ_k (the null vector of
-[R_y R_lam], oriented so that τ_k·τ_{k-1} > 0), predict u_k + h τ_k and correct with Newton on
-
-    R(y, lam) = 0,   τ_k · (u − u_k) − h = 0.
-
-Step control: h grows (×``grow``) after quick corrector convergence, shrinks after slow convergence,
-and is halved after a failed corrector, down to ``h_min``. A **fold** (limit point) in lam is where
-the lam-component of the tangent changes sign; it is located to ``fold_tol`` by a secant (Illinois)
-search on the step length from the point before it. A **branch point** is flagged where the sign of
-det[[R_y, R_lam], [τᵀ]] changes without a fold.
+:func:`continuation` is the scalar adapter of the one predictor–corrector,
+:mod:`pysweep.hbm.predictor_corrector` (Keller's pseudo-arclength, its convergence test and step
+control), run as a batch of one: it corrects the start point, scales the variables and, on the
+accepted points, post-processes the special points. A **fold** (limit point) in lam is where the
+lam-component of the tangent changes sign; it is located to ``fold_tol`` by a secant (Illinois)
+search on the step length from the point before it, with the same corrector. A **branch point** is
+flagged where the sign of det[[R_y, R_lam], [τᵀ]] changes without a fold.
 """
 from __future__ import annotations
 
@@ -23,6 +18,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from pysweep.errors import InputError
+from pysweep.hbm.predictor_corrector import CorrectorSettings, adapt_step, bordered_det, correct, follow, tangent_from_jacobian
+
+__all__ = ["Branch", "ContinuationSettings", "NewtonResult", "SpecialPoint", "adapt_step", "continuation", "newton"]
 
 
 @dataclass(frozen=True)
@@ -114,29 +112,6 @@ class Branch:
         return [s for s in self.special if s.kind == "fold"]
 
 
-def adapt_step(h, its, *, h_max: float, grow: float = 1.5, quick_iter: int = 3, slow_iter: int = 4,
-               shrink: float = 0.7):
-    """The step control after an accepted corrector (scalars or arrays): ``h``·``grow`` (at most
-    ``h_max``) after a quick convergence (``its`` ≤ ``quick_iter``), ``h``·``shrink`` after a slow
-    one (``its`` > ``slow_iter``), else unchanged. A rejected corrector halves h (the callers)."""
-    return np.where(its <= quick_iter, np.minimum(h_max, h * grow), np.where(its > slow_iter, h * shrink, h))
-
-
-def _tangent(Ry, Rl, prev):
-    n = Ry.shape[0]
-    A = np.zeros((n + 1, n + 1))
-    A[:n, :n] = Ry
-    A[:n, n] = Rl
-    A[n] = prev
-    rhs = np.zeros(n + 1)
-    rhs[n] = 1.0
-    t = np.linalg.solve(A, rhs)
-    t /= np.linalg.norm(t)
-    if t @ prev < 0:
-        t = -t
-    return t, np.linalg.det(A)
-
-
 @dataclass(frozen=True)
 class ContinuationSettings:
     """The keywords of ``continuation`` (documented there), as one object."""
@@ -164,118 +139,126 @@ def continuation(fun, y0, lam0, lam_bounds, *, settings: ContinuationSettings | 
     Pseudo-arclength continuation of R(y, lam) = 0 from (y0, lam0) (y0 is first corrected at fixed
     lam0) until lam leaves ``lam_bounds = (lo, hi)``; ``direction`` ±1 is the initial sense of lam.
     ``fun(y, lam) -> (R (n,), R_y (n, n), R_lam (n,))``. Steps ``h`` are in scaled arclength, with
-    ``y_scale`` (default max(1, ||y0||_∞ after correction)) and ``lam_scale``. ``callback(k, y,
+    ``y_scale`` (default max(1, ||y0||_∞ after correction)) and ``lam_scale``. The corrector has
+    converged when its step is below 1e-11 relative and the residual below 1e3·``tol`` relative;
+    ``target_iter`` iterations keep h, fewer grow it by ``grow``, more shrink it. ``callback(k, y,
     lam)`` is called at each accepted point (e.g. a progress bar). The keywords are the fields of
     ``ContinuationSettings`` (``settings=`` passes them as one object).
     """
     s = replace(settings or ContinuationSettings(), **keywords)
-    direction, h0, h_min, h_max, max_steps = s.direction, s.h0, s.h_min, s.h_max, s.max_steps
-    y_scale, lam_scale, tol, max_iter, target_iter = s.y_scale, s.lam_scale, s.tol, s.max_iter, s.target_iter
-    grow, fold_tol, locate_folds, callback = s.grow, s.fold_tol, s.locate_folds, s.callback
     lo, hi = lam_bounds
     if not lo < hi:
         raise InputError(f"lam_bounds = {lam_bounds!r} is empty", value=lam_bounds,
                          rule="lam_bounds = (lo, hi) with lo < hi", fix="swap or widen the bounds")
-    if not (h_min > 0 and h0 >= h_min and h_max >= h0):
-        raise InputError(f"step sizes h_min={h_min}, h0={h0}, h_max={h_max} are inconsistent",
-                         value=(h_min, h0, h_max), rule="0 < h_min ≤ h0 ≤ h_max",
+    if not (s.h_min > 0 and s.h0 >= s.h_min and s.h_max >= s.h0):
+        raise InputError(f"step sizes h_min={s.h_min}, h0={s.h0}, h_max={s.h_max} are inconsistent",
+                         value=(s.h_min, s.h0, s.h_max), rule="0 < h_min ≤ h0 ≤ h_max",
                          fix="e.g. h_min=1e-8, h0=0.01, h_max=0.1")
-    n_eval = 0
-    start = newton(lambda y: fun(y, lam0)[:2], y0, tol=tol, max_iter=30)
-    n_eval += start.n_evaluations
+    start = newton(lambda y: fun(y, lam0)[:2], y0, tol=s.tol, max_iter=30)
     y = start.y
     n = y.size
     if not start.success:
         return Branch(y[None], np.array([lam0]), np.zeros((1, n + 1)), np.zeros(1), (), False, 3,
-                      "start point: " + start.message, start.residual_norm, 0, n_eval, 0)
-    if y_scale is None:
+                      "start point: " + start.message, start.residual_norm, 0, start.n_evaluations, 0)
+    if s.y_scale is None:
         ys = np.full(n, max(1.0, float(np.max(np.abs(y)))))
     else:
-        ys = np.broadcast_to(np.asarray(y_scale, float), (n,)).copy()
-
-    def scaled_fun(u):
-        R, Ry, Rl = fun(u[:n] * ys, u[n] * lam_scale)
-        return R, np.hstack([Ry * ys, (Rl * lam_scale)[:, None]])
-
-    u = np.append(y / ys, lam0 / lam_scale)
-    R, Ju = scaled_fun(u)
-    n_eval += 1
-    prev = np.zeros(n + 1)
-    prev[n] = np.sign(direction) or 1.0
-    tau, det = _tangent(Ju[:, :n], Ju[:, n], prev)
-    us, taus, dets = [u.copy()], [tau], [det]
-    special = []
-    arc = [0.0]
-    h = h0
-    n_rej = 0
-    status, message = 1, f"max_steps = {max_steps} reached"
-    last_rn = start.residual_norm
-
-    def corrector(u_k, tau_k, h_):
-        nonlocal n_eval
-        v = u_k + h_ * tau_k
-        for it in range(1, max_iter + 1):
-            R, Ju = scaled_fun(v)
-            n_eval += 1
-            g = tau_k @ (v - u_k) - h_
-            A = np.vstack([Ju, tau_k])
-            b = -np.append(R, g)
-            if not np.all(np.isfinite(A)) or not np.all(np.isfinite(b)):
-                return None, it, np.inf, None
-            try:
-                dv = np.linalg.solve(A, b)
-            except np.linalg.LinAlgError:
-                return None, it, np.inf, None
-            v = v + dv
-            if np.max(np.abs(dv)) <= 1e-11 * max(1.0, np.max(np.abs(v))):
-                R, Ju = scaled_fun(v)
-                n_eval += 1
-                rn = float(np.max(np.abs(R)))
-                if rn <= tol * max(1.0, float(np.max(np.abs(v[:n] * ys)))) * 1e3:
-                    return v, it, rn, Ju
-        return None, max_iter, np.inf, None
-
-    for k in range(max_steps):
-        v, its, rn, Ju = corrector(us[-1], taus[-1], h)
-        if v is None:
-            n_rej += 1
-            h *= 0.5
-            if h < h_min:
-                status, message = 2, f"step size below h_min = {h_min} at lam = {us[-1][n] * lam_scale:.8g}"
-                break
-            continue
-        tau_new, det_new = _tangent(Ju[:, :n], Ju[:, n], taus[-1])
-        if locate_folds and np.sign(tau_new[n]) != np.sign(taus[-1][n]) and taus[-1][n] != 0:
-            special.append(_locate_fold(corrector, _tangent, us[-1], taus[-1], h, n, ys, lam_scale,
-                                        len(us) - 1, fold_tol))
-        elif np.sign(det_new) != np.sign(dets[-1]):
-            special.append(SpecialPoint("branch", len(us) - 1, v[:n] * ys, float(v[n] * lam_scale)))
-        us.append(v)
-        taus.append(tau_new)
-        dets.append(det_new)
-        arc.append(arc[-1] + h)
-        last_rn = rn
-        if callback is not None:
-            callback(k, v[:n] * ys, v[n] * lam_scale)
-        lam = v[n] * lam_scale
-        if lam < lo or lam > hi:
-            status, message = 0, f"the branch was followed to the end of the parameter range [{lo:g}, {hi:g}]"
-            break
-        h = max(float(adapt_step(h, its, h_max=h_max, grow=grow, quick_iter=target_iter - 1,
-                                        slow_iter=target_iter)), h_min)
-    U = np.array(us)
-    return Branch(U[:, :n] * ys, U[:, n] * lam_scale, np.array(taus), np.array(arc), tuple(special),
-                  status == 0, status, message, float(last_rn), len(us) - 1, n_eval, n_rej)
+        ys = np.broadcast_to(np.asarray(s.y_scale, float), (n,)).copy()
+    residual = _ScaledResidual(fun, ys, s.lam_scale)
+    core = CorrectorSettings(h0=s.h0, h_min=s.h_min, h_max=s.h_max, max_steps=s.max_steps, max_iter=s.max_iter,
+                             step_tol=1e-11, residual_tol=1e3 * s.tol, grow=s.grow,
+                             quick_iter=s.target_iter - 1, slow_iter=s.target_iter)
+    u = np.append(y / ys, lam0 / s.lam_scale)[None]
+    prev = np.zeros((1, n + 1))
+    prev[0, n] = np.sign(s.direction) or 1.0
+    Ju = residual.evaluate(u, None)[1]
+    points = _Points([u[0]], [tangent_from_jacobian(Ju, prev)[0]], [bordered_det(Ju, prev)[0]], [0.0], [],
+                     [start.residual_norm], s.callback, ys, s.lam_scale)
+    trace = follow(residual, u, np.array(points.taus[-1:]), (lo, hi), s.lam_scale, ys[None], core,
+                   on_accept=points.accept)
+    special, n_fold_eval = _special_points(residual, points, core, n, s) if len(points.us) > 1 else ((), 0)
+    status = int(trace.status[0])
+    message = {0: f"the branch was followed to the end of the parameter range [{lo:g}, {hi:g}]",
+               1: f"max_steps = {s.max_steps} reached",
+               2: f"step size below h_min = {s.h_min} at lam = {points.us[-1][n] * s.lam_scale:.8g}"}[status]
+    U = np.array(points.us)
+    return Branch(U[:, :n] * ys, U[:, n] * s.lam_scale, np.array(points.taus), np.array(points.arc),
+                  special, status == 0, status, message, float(points.rn[-1]), len(points.us) - 1,
+                  start.n_evaluations + 1 + trace.n_evaluations + n_fold_eval, trace.n_rejected)
 
 
-def _locate_fold(corrector, tangent, u_k, tau_k, h, n, ys, lam_scale, index, fold_tol):
-    """Illinois search for the step s in (0, h) where the lam-component of the tangent vanishes."""
-    def g(s):
-        v, _, _, Ju = corrector(u_k, tau_k, s)
-        if v is None:
+@dataclass
+class _ScaledResidual:
+    """``fun`` in the scaled variables u = (y/ys, lam/lam_scale), row by row (a batch of one)."""
+
+    fun: object
+    ys: np.ndarray
+    lam_scale: float
+
+    def evaluate(self, V, idx):
+        n = self.ys.size
+        out = [self.fun(v[:n] * self.ys, v[n] * self.lam_scale) for v in V]
+        R = np.array([o[0] for o in out])
+        Ju = np.array([np.hstack([Ry * self.ys, (Rl * self.lam_scale)[:, None]]) for _, Ry, Rl in out])
+        return R, Ju
+
+
+@dataclass
+class _Points:
+    """The accepted points of a scalar branch (scaled): points, tangents, bordered determinants,
+    arclength, the steps taken and residual norms; ``accept`` is the core's ``on_accept``."""
+
+    us: list
+    taus: list
+    dets: list
+    arc: list
+    hs: list
+    rn: list
+    callback: object
+    ys: np.ndarray
+    lam_scale: float
+
+    def accept(self, a):
+        self.dets.append(bordered_det(a.jacobian, a.T0)[0])
+        self.us.append(a.V[0])
+        self.taus.append(a.tau[0])
+        self.arc.append(self.arc[-1] + float(a.h[0]))
+        self.hs.append(float(a.h[0]))
+        self.rn.append(float(a.residual_norm[0]))
+        if self.callback is not None:
+            n = self.ys.size
+            self.callback(a.step, a.V[0, :n] * self.ys, a.V[0, n] * self.lam_scale)
+
+
+def _special_points(residual, points, core, n, s):
+    """Folds (located, when ``s.locate_folds``) and branch points between consecutive accepted
+    points ``-> (special points, residual evaluations spent locating)``."""
+    special, n_eval = [], 0
+    for k in range(len(points.us) - 1):
+        t_k, t_next = points.taus[k], points.taus[k + 1]
+        if s.locate_folds and np.sign(t_next[n]) != np.sign(t_k[n]) and t_k[n] != 0:
+            fold, used = _locate_fold(residual, core, points.us[k], t_k, points.hs[k], points.ys, k, s.fold_tol)
+            special.append(fold)
+            n_eval += used
+        elif np.sign(points.dets[k + 1]) != np.sign(points.dets[k]):
+            v = points.us[k + 1]
+            special.append(SpecialPoint("branch", k, v[:n] * points.ys, float(v[n] * residual.lam_scale)))
+    return tuple(special), n_eval
+
+
+def _locate_fold(residual, core, u_k, tau_k, h, ys, index, fold_tol):
+    """Illinois search for the step s in (0, h) where the lam-component of the tangent vanishes
+    ``-> (SpecialPoint, residual evaluations)``."""
+    n = ys.size
+    used = 0
+
+    def g(step):
+        nonlocal used
+        c = correct(residual, u_k[None], tau_k[None], np.array([step]), np.zeros(1, int), core, ys[None])
+        used += c.n_evaluations
+        if not c.converged[0]:
             return None, None
-        t, _ = tangent(Ju[:, :n], Ju[:, n], tau_k)
-        return t[n], v
+        return tangent_from_jacobian(c.jacobian, tau_k[None])[0, n], c.V[0]
 
     a, fa = 0.0, tau_k[n]
     b = h
@@ -301,4 +284,4 @@ def _locate_fold(corrector, tangent, u_k, tau_k, h, n, ys, lam_scale, index, fol
             if side == 1:
                 fb *= 0.5
             side = 1
-    return SpecialPoint("fold", index, v[:n] * ys, float(v[n] * lam_scale))
+    return SpecialPoint("fold", index, v[:n] * ys, float(v[n] * residual.lam_scale)), used

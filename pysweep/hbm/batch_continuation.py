@@ -228,6 +228,6 @@ def _continue(problem, residual: _Columns, lam_max, monodromy, eigvals, s: Batch
     if history.bar is not None:
         history.bar.close()
     lam = np.array(history.lam)
-    return BatchBranches(lam, np.array(history.X), np.array(history.mu), trace.status,
+    return BatchBranches(lam, np.array(history.X), np.array(history.mu), trace.row_status,
                          np.sum(np.isfinite(lam), axis=0), trace.n_iterations, trace.n_rejected,
                          np.array(history.arc), np.array(history.phi) if history.phi else None)

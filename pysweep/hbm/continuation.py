@@ -177,7 +177,7 @@ def continuation(fun, y0, lam0, lam_bounds, *, settings: ContinuationSettings | 
     trace = follow(residual, u, np.array(points.taus[-1:]), (lo, hi), s.lam_scale, ys[None], core,
                    on_accept=points.accept)
     special, n_fold_eval = _special_points(residual, points, core, n, s) if len(points.us) > 1 else ((), 0)
-    status = int(trace.status[0])
+    status = int(trace.row_status[0])
     message = {0: f"the branch was followed to the end of the parameter range [{lo:g}, {hi:g}]",
                1: f"max_steps = {s.max_steps} reached",
                2: f"step size below h_min = {s.h_min} at lam = {points.us[-1][n] * s.lam_scale:.8g}"}[status]

@@ -175,11 +175,11 @@ class Accepted:
 
 @dataclass(frozen=True)
 class Trace:
-    """Result of :func:`follow`: per row ``status`` (B,) (0 left the bounds, 1 step limit, 2 step below
-    h_min), the final points ``U`` and tangents ``tau``; counters ``n_iterations`` (batch Newton
+    """Result of :func:`follow`: per row ``row_status`` (B,) (0 left the bounds, 1 step limit, 2 step
+    below h_min), the final points ``U`` and tangents ``tau``; counters ``n_iterations`` (batch Newton
     iterations), ``n_evaluations`` (residual evaluations), ``n_rejected`` (rejected steps)."""
 
-    status: np.ndarray
+    row_status: np.ndarray
     U: np.ndarray
     tau: np.ndarray
     n_iterations: int

@@ -6,6 +6,8 @@ counts, function-level ones included).
   export's reference result by FMPy as an independent importer).
 - no FMI call or handle outside the FMI layer: no other module imports its instances, native
   loops or integrator, or touches an instance's functions, component or compiled-loop hooks.
+- the paper's vocabulary lives in the application: no module below ``pysweep.app`` defaults a model
+  to a shipped model, or anything to the paper's forcing names (Omega, omega, F).
 """
 from __future__ import annotations
 
@@ -111,6 +113,66 @@ def test_every_module_is_on_a_floor_and_imports_nothing_above_it():
           for m, deps in sorted(graph.items()) for d in sorted(deps)
           if m != PUBLIC_API and d != PUBLIC_API and layer_of(d) > layer_of(m)]
     assert not up, "imports up a floor:\n" + "\n".join(up)
+
+
+#: the paper's forcing names: no default below the application layer may be one of them
+PAPER_NAMES = {"Omega", "omega", "F"}
+#: defaults below the application that still name them, each with its owner and what to do
+PAPER_DEFAULTS_LEFT: dict[str, str] = {
+    "pysweep.plots.timedomain._omega_of": "plots: a result without settings['omega_name'] (an older store) is "
+                                          "titled with its 'Omega' parameter; drop the guess once stores carry the name",
+}
+
+
+def _defaults(tree):
+    """(function or class, the name defaulted, its default) of every string constant given as an
+    argument default, a dataclass field's default or an ``x or "..."`` fallback in ``tree``."""
+    for owner in ast.walk(tree):
+        if isinstance(owner, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            a = owner.args
+            pos = a.posonlyargs + a.args
+            pairs = [*zip(pos[len(pos) - len(a.defaults):], a.defaults), *zip(a.kwonlyargs, a.kw_defaults)]
+            yield from ((owner.name, arg.arg, d.value) for arg, d in pairs if isinstance(d, ast.Constant))
+        elif isinstance(owner, ast.ClassDef):
+            yield from ((owner.name, ast.unparse(f.target), f.value.value) for f in owner.body
+                        if isinstance(f, ast.AnnAssign) and isinstance(f.value, ast.Constant))
+        if isinstance(owner, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            for node in ast.walk(owner):
+                if isinstance(node, ast.BoolOp) and isinstance(node.op, ast.Or):
+                    yield from ((owner.name, ast.unparse(node.values[0]), v.value) for v in node.values[1:]
+                                if isinstance(v, ast.Constant))
+
+
+def test_no_paper_default_below_the_application():
+    """The library takes the model and the forcing names from its arguments or from the model's own
+    declarations; only ``pysweep.app`` (``pysweep.app.defaults``) and the command line fall back to
+    the paper's model and names."""
+    from pysweep.layers import LAYERS, layer_of
+    from pysweep.toolchain import MODELS
+
+    app = next(i for i, (floor, _, _) in enumerate(LAYERS) if floor == "app")
+    shipped = set(MODELS) | {name for _, name in MODELS.values()}
+    found = {}
+    for path in PACKAGE.rglob("*.py"):
+        module = _module_name(path)
+        if layer_of(module) is None or layer_of(module) >= app:
+            continue
+        for owner, name, value in _defaults(ast.parse(path.read_text())):
+            if (value in shipped and "model" in name.lower()) or value in PAPER_NAMES:
+                found.setdefault(f"{module}.{owner}", []).append(f"{name} -> {value!r}")
+    new = {k: v for k, v in found.items() if k not in PAPER_DEFAULTS_LEFT}
+    assert not new, f"the paper's model or names as defaults below pysweep.app (move them to pysweep.app.defaults): {new}"
+    assert set(PAPER_DEFAULTS_LEFT) <= set(found), \
+        f"no longer defaulted, drop from PAPER_DEFAULTS_LEFT: {set(PAPER_DEFAULTS_LEFT) - set(found)}"
+
+
+def test_the_library_builds_no_default_model():
+    from pysweep.errors import InputError
+    from pysweep.toolchain import build_fmu, resolve_model
+
+    for call in (lambda: build_fmu(), lambda: resolve_model(None), lambda: build_fmu(model="")):
+        with pytest.raises(InputError, match="no model given"):
+            call()
 
 
 #: functions over the caps, each with its owner and what to do (none of pysweep's own analyses)

@@ -395,9 +395,11 @@ def fmu_path(args) -> Path:
     else:
         if getattr(args, "mo", None):
             check_mo(args.mo)
+        from pysweep.app.defaults import MODEL
         from pysweep.toolchain import build_fmu
 
-        built = build_fmu(args.model, mo_path=args.mo)
+        # the application's default model; with --mo the library takes the class the file is named after
+        built = build_fmu(args.model or (None if args.mo else MODEL), mo_path=args.mo)
         path = Path(built.path)
         log.info("FMU of %s: %s (%s)", built.model, path, "reused" if built.reused else "built")
     return path

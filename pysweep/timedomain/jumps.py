@@ -106,10 +106,10 @@ class JumpResult:
 
 
 def detect_jumps(values, amplitude, period=None, *, rel_jump: float = 0.2, trend_factor: float = 5.0,
-                 window: int = 3, count: str = "up", parameter: str = "F",
+                 window: int = 3, count: str = "up", parameter: str = "parameter",
                  direction: str = "forward") -> JumpResult:
     """detect_jumps(values, amplitude, period=None, *, rel_jump=0.2, trend_factor=5.0, window=3,
-    count="up", parameter="F", direction="forward") -> JumpResult
+    count="up", parameter="parameter", direction="forward") -> JumpResult
 
     Jumps along a sweep (module docstring: the rule). values, amplitude, period: shape (n,), in
     sweep order; NaN amplitudes (points not computed) are skipped. ``count``: which amplitude

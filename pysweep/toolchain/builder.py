@@ -145,7 +145,8 @@ def resolve_model(model: str | None, mo_path: str | Path | None = None) -> tuple
     """(file, class name) from a short name of ``MODELS``, a full class name of a shipped model, or
     an explicit ``mo_path``: a ``.mo`` file (the class name then defaults to the file's), or a
     Modelica library root or package folder (or its ``package.mo``) with a class name
-    (``mo_path="modelica", model="NVAI.HIMHASNVAI"``: the file ``modelica/NVAI/HIMHASNVAI.mo``)."""
+    (``mo_path="modelica", model="NVAI.HIMHASNVAI"``: the file ``modelica/NVAI/HIMHASNVAI.mo``).
+    Without ``mo_path`` the model must be named: the library has no default model."""
     if mo_path is not None:
         path = Path(mo_path).resolve()
         if path.name == "package.mo":
@@ -153,7 +154,10 @@ def resolve_model(model: str | None, mo_path: str | Path | None = None) -> tuple
         if path.is_dir():
             return _class_file(path, model), model
         return path, model or default_model_name(path)
-    model = model or "nondimensional"
+    if not model:
+        raise InputError(f"no model given (model = {model!r}, no mo_path)", value=model,
+                         rule="build a shipped model by name, or a class of your own with mo_path",
+                         fix=f"name one of {', '.join(MODELS)}, or build_fmu(mo_path='my_model.mo')")
     if model in MODELS:
         rel, name = MODELS[model]
         return MODELICA_DIR / rel, name
@@ -208,8 +212,9 @@ def build_fmu(
     """Build (or reuse) the FMI 2.0 or 3.0 FMU (Model Exchange + Co-Simulation) of a Modelica model.
 
     Args:
-        model: a short name from ``MODELS`` (default ``"nondimensional"``), a shipped class name, or
-            the class name inside ``mo_path``.
+        model: a short name from ``MODELS``, a shipped class name, or the class name inside
+            ``mo_path`` (there it defaults to the file's name). Required without ``mo_path``: the
+            library has no default model (the command line's is ``pysweep.app.defaults.MODEL``).
         mo_path: a ``.mo`` file of your own.
         cache_dir: where FMUs are kept (default: the user cache, see ``pysweep.toolchain.cache``).
         backend: ``"rumoca"`` (the project's own C path) or ``"openmodelica"`` (OMPython

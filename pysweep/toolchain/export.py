@@ -77,7 +77,7 @@ def _fmt(x: float) -> str:
 
 
 def export_fmu(
-    model: str | None = "nondimensional",
+    model: str | None,
     out_dir: str | Path = "results/export",
     *,
     mo_path: str | Path | None = None,

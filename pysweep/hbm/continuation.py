@@ -269,9 +269,10 @@ def _locate_fold(residual, core, u_k, tau_k, h, ys, index, fold_tol):
         if fb is None:
             break
         s = (a * fb - b * fa) / (fb - fa)
-        fs, v = g(s)
-        if fs is None:
+        fs, vs = g(s)
+        if fs is None:  # the corrector failed inside the bracket: the last converged iterate stands
             break
+        v = vs
         if abs(fs) < fold_tol or abs(b - a) < 1e-15:
             break
         if np.sign(fs) == np.sign(fb):

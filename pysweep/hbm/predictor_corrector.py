@@ -41,14 +41,15 @@ class BatchResidual(Protocol):
 
 @dataclass(frozen=True)
 class CorrectorSettings:
-    """Step sizes (scaled arclength), step limit, Newton limit and the convergence tolerances."""
+    """Step sizes (scaled arclength), step limit, Newton limit and the convergence tolerances (the
+    adapters' settings give them; the defaults are theirs)."""
 
-    h0: float = 0.01
-    h_min: float = 1e-8
-    h_max: float = 0.1
-    max_steps: int = 5000
-    max_iter: int = 12
-    step_tol: float = 1e-11
+    h0: float
+    h_min: float
+    h_max: float
+    max_steps: int
+    max_iter: int
+    step_tol: float
     residual_tol: float | None = None
     grow: float = 1.5
     quick_iter: int = 3
@@ -87,6 +88,11 @@ def _numpy_newton_step(residual, V, U0, T0, hk, idx):
     A = np.concatenate([Ju, T0[:, None, :]], axis=1)
     b = -np.concatenate([R, g[:, None]], axis=1)
     ok = np.all(np.isfinite(A), axis=(1, 2)) & np.all(np.isfinite(b), axis=1)
+    if ok.all():  # the usual case, without the copies of the masked rows
+        try:
+            return np.linalg.solve(A, b[..., None])[..., 0], ok
+        except np.linalg.LinAlgError:
+            pass
     dv = np.zeros_like(V)
     if ok.any():
         try:
@@ -134,7 +140,8 @@ def correct(residual, U0, T0, hk, idx, s: CorrectorSettings, y_scale) -> Correct
         else:
             dv, ok = _numpy_newton_step(residual, V, U0, T0, hk, idx)
             n_ev += 1
-        dv[conv] = 0.0
+        if it:
+            dv[conv] = 0.0
         V = V + dv
         failed |= ~ok & ~conv
         small = ~conv & ~failed & (np.max(np.abs(dv), axis=1) <= s.step_tol * np.maximum(1.0, np.max(np.abs(V), axis=1)))

@@ -380,6 +380,14 @@ def check_ssp(path) -> Path:
     return p
 
 
+def model_name(args) -> str | None:
+    """--model, else the application's default model (``pysweep.app.defaults.MODEL``; the library
+    has none), or None with --mo (the library then takes the class the file is named after)."""
+    from pysweep.app.defaults import MODEL
+
+    return args.model or (None if getattr(args, "mo", None) else MODEL)
+
+
 def fmu_path(args) -> Path:
     """The model file of a command: --ssp (checked), --fmu (checked) or the --model/--mo build
     (cached)."""
@@ -395,11 +403,9 @@ def fmu_path(args) -> Path:
     else:
         if getattr(args, "mo", None):
             check_mo(args.mo)
-        from pysweep.app.defaults import MODEL
         from pysweep.toolchain import build_fmu
 
-        # the application's default model; with --mo the library takes the class the file is named after
-        built = build_fmu(args.model or (None if args.mo else MODEL), mo_path=args.mo)
+        built = build_fmu(model_name(args), mo_path=args.mo)
         path = Path(built.path)
         log.info("FMU of %s: %s (%s)", built.model, path, "reused" if built.reused else "built")
     return path

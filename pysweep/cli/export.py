@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pysweep.app.defaults import MODEL
 from pysweep.cli.budget import add_budget_argument, check_budget, table_bytes
-from pysweep.cli.common import MODEL_NAMES, check_mo, emit, parse_assignments, positive_float, tolerance_float
+from pysweep.cli.common import MODEL_NAMES, check_mo, emit, model_name, parse_assignments, positive_float, tolerance_float
 
 
 def add_parser(sub) -> None:
@@ -39,7 +39,7 @@ def run(args) -> int:
         check_budget(args, table_bytes(args.stop_time / args.step_size, 2, csv=True), "the reference result")
     from pysweep.toolchain.export import export_fmu
 
-    r = export_fmu(args.model or (None if args.mo else MODEL), args.out, mo_path=args.mo, fmi_version=args.fmi_version,
+    r = export_fmu(model_name(args), args.out, mo_path=args.mo, fmi_version=args.fmi_version,
                    fmi_type={"co-simulation": "cs", "model-exchange": "me"}[args.interface],
                    parameters=parameters, inputs=inputs, stop_time=args.stop_time, step_size=args.step_size,
                    tolerance=args.tolerance, cache_dir=args.cache_dir, budget=args.budget)

@@ -14,6 +14,7 @@ from pysweep.cli.common import (
     emit,
     fmt,
     fmu_path,
+    model_name,
     nonnegative_int,
     parse_assignments,
     parse_grid,
@@ -100,7 +101,7 @@ def _functions(args):
         return composed_functions(args.ssp)
     if args.fmu is not None:
         return fmu_functions(args.fmu)
-    return ModelFunctions.from_name(args.model, args.mo)
+    return ModelFunctions.from_name(model_name(args), args.mo)
 
 
 def _resolved(mf, sets: dict, axes: tuple) -> dict:
@@ -138,7 +139,7 @@ def run_frf(args) -> int:
     params = _resolved(mf, sets, ("F", "Omega"))
     res = frf_analysis(mf, F=F, omega_grid=grid, parameters=params, n_harmonics=args.n_harmonics,
                        compare_h1=args.compare_h1, state=args.state, stability=args.stability, fmu=str(fmu),
-                       model=args.model, sweep=not args.no_sweep, n_transient=args.n_transient,
+                       model=model_name(args), sweep=not args.no_sweep, n_transient=args.n_transient,
                        transient_rtol=args.transient_rtol,
                        n_periods=args.n_periods, progress=show_progress(args))
     branches, sweeps, check = list(res.branches), res.sweeps, res.harmonics_check
@@ -198,7 +199,7 @@ def run_stability(args) -> int:
     # on a scheduler the workers rebuild the model from where it came from
     source = mf if args.scheduler is None else (
         ModelSource(fmu=str(Path(args.fmu).resolve())) if args.fmu is not None else
-        ModelSource(name=args.model, mo=None if args.mo is None else str(Path(args.mo).resolve())))
+        ModelSource(name=model_name(args), mo=None if args.mo is None else str(Path(args.mo).resolve())))
     chart = stability_chart(source, F=F, Omega=Omega, n_harmonics=args.n_harmonics,
                             parameters=_resolved(mf, sets, ("F", "Omega")), n_steps=args.n_steps,
                             stability=args.stability, progress=show_progress(args), threads=args.threads,

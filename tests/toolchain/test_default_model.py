@@ -24,6 +24,7 @@ def recorded(monkeypatch):
     """build_fmu and export_fmu replaced by recorders of the model they are asked for."""
     import pysweep.toolchain
     import pysweep.toolchain.export
+    from pysweep.equations.modelfunctions import ModelFunctions
 
     calls = []
 
@@ -35,14 +36,19 @@ def recorded(monkeypatch):
         calls.append((model, kw.get("mo_path")))
         return types.SimpleNamespace(directory=out)
 
+    def from_name(model, mo_path=None):
+        calls.append((model, mo_path))
+
     monkeypatch.setattr(pysweep.toolchain, "build_fmu", build)
     monkeypatch.setattr(pysweep.toolchain.export, "export_fmu", export)
+    monkeypatch.setattr(ModelFunctions, "from_name", staticmethod(from_name))
     return calls
 
 
 def test_the_command_line_names_the_application_default(recorded, tmp_path):
     from pysweep.cli.common import fmu_path
     from pysweep.cli.export import run
+    from pysweep.cli.hbm import _functions
 
     mo = tmp_path / "Pendulum.mo"
     mo.write_text("model Pendulum\nend Pendulum;\n")
@@ -53,4 +59,7 @@ def test_the_command_line_names_the_application_default(recorded, tmp_path):
                 interface="co-simulation", tolerance=None, cache_dir=None, budget=None, json=False)
     run(types.SimpleNamespace(model=None, mo=None, **args))
     run(types.SimpleNamespace(model=None, mo=str(mo), **args))
-    assert recorded == [(MODEL, None), (None, str(mo)), ("duffing", None), (MODEL, None), (None, str(mo))]
+    for model, mo_path in ((None, None), (None, str(mo)), ("duffing", None)):  # frf / stability
+        _functions(types.SimpleNamespace(model=model, mo=mo_path, fmu=None, ssp=None))
+    assert recorded == [(MODEL, None), (None, str(mo)), ("duffing", None), (MODEL, None), (None, str(mo)),
+                        (MODEL, None), (None, str(mo)), ("duffing", None)]

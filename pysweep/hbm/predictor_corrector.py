@@ -31,8 +31,8 @@ import numpy as np
 
 class BatchResidual(Protocol):
     """R(u) = 0 in scaled variables u = (y/y_scale, λ/λ_scale) of size n+1, for rows ``idx`` of the
-    batch: ``evaluate(V (b, n+1), idx (b,)) -> (R (b, n), R_u (b, n, n+1))``. Optional (both or
-    neither): ``newton_step(V, U0, T0, h, idx) -> (dv (b, n+1), ok (b,))``, one pseudo-arclength
+    batch: ``evaluate(V (b, n+1), idx (b,)) -> (R (b, n), R_u (b, n, n+1))``. Optional, each
+    on its own: ``newton_step(V, U0, T0, h, idx) -> (dv (b, n+1), ok (b,))``, one pseudo-arclength
     Newton correction, and ``tangent(V, prev, idx) -> τ (b, n+1)``, unit tangents oriented along
     ``prev``."""
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pysweep.app import defaults
 from pysweep.errors import InputError, UnknownNameError
 from pysweep.runner.execution_check import check_execution
 
@@ -48,7 +49,7 @@ class DesignSettings:
     h_max: float = 0.05
     onset_F_max: float = 2500.0
     bounds: tuple = tuple(DEFAULT_BOUNDS.items())
-    model: str = "nondimensional"
+    model: str = defaults.MODEL
 
     def __post_init__(self):
         for name in ("F", "Omega"):

@@ -1,0 +1,265 @@
+"""Instructions per right-hand side of the composed ME system and of the monolithic FMU, counted by
+callgrind (immune to machine load), with the cost of every FMI call type.
+
+    PYTHONPATH=. .venv/bin/python benchmarks/bench_composed_instructions.py [--time 20] [--keep DIR]
+
+Both systems run in one small C program (no Python under valgrind): the compiled Model Exchange
+loop of ``pysweep.fmi.me_native`` (its C source, unchanged) over the FMUs' shipped binaries,
+instantiated and initialised as ``ComposedSystem`` / ``FMUSystem(interface="model-exchange")`` do
+(the same parameter values, F = 200 at Omega = 1.6903), with the composed system's copy schedule
+(``pysweep.fmi.composition.CopySchedule``). One ``pysweep_me_advance`` over ``--time`` from the
+start state is counted (callgrind ``--toggle-collect``); the program checks that it ends in the
+state ``ComposedSystem.advance`` / ``FMUSystem.advance`` reach (bit for bit), so the count is that of
+the path pysweep runs. Prints, per right-hand side, the total, the integrator loop's own
+instructions (the DOP853 arithmetic and the copy schedule) and each FMI function's inclusive cost
+(the model evaluation inside it included), and the ratio composed / monolithic (issue 23's goal:
+<= 1.5). Needs valgrind and gcc.
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+PARAMETERS = {"F": 200.0, "Omega": 1.6903}
+FUNCTIONS = ("fmi2SetTime", "fmi2SetContinuousStates", "fmi2GetDerivatives", "fmi2SetReal", "fmi2GetReal",
+             "fmi2CompletedIntegratorStep")
+
+DRIVER = r"""
+#include <dlfcn.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include "fmi2FunctionTypes.h"
+#include "loop.c"
+#include "plan.h"
+
+static void logger(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2String c, fmi2String m, ...)
+{ (void)e; (void)n; (void)s; (void)c; fprintf(stderr, "%s\n", m); }
+
+#define SYM(h, name) dlsym(h, name)
+
+__attribute__((noinline)) int measured(const pysweep_me_model *m, pysweep_me_control *ctl, double *x, double t_end,
+                                       double *w)
+{
+    return pysweep_me_advance(m, ctl, x, 0.0, t_end, w);
+}
+
+int main(int argc, char **argv)
+{
+    static fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    pysweep_me_unit units[N_UNITS];
+    pysweep_me_model model;
+    pysweep_me_control ctl;
+    double x[N_TOTAL], *w;
+    double t_end = atof(argv[1]);
+    size_t u, i;
+    for (u = 0; u < N_UNITS; u++) {
+        void *h = dlopen(LIB[u], RTLD_NOW | RTLD_LOCAL);
+        fmi2EventInfo ev;
+        fmi2Component c;
+        if (!h) { fprintf(stderr, "%s\n", dlerror()); return 1; }
+        c = ((fmi2InstantiateTYPE *)SYM(h, "fmi2Instantiate"))(NAME[u], fmi2ModelExchange, GUID[u], "", &cb,
+                                                                fmi2False, fmi2False);
+        if (!c) return 2;
+        if (((fmi2SetupExperimentTYPE *)SYM(h, "fmi2SetupExperiment"))(c, fmi2True, TOLERANCE, 0.0, fmi2False, 0.0)
+            || (N_PAR[u] && ((fmi2SetRealTYPE *)SYM(h, "fmi2SetReal"))(c, PAR_VR[u], N_PAR[u], PAR_VAL[u]))
+            || ((fmi2EnterInitializationModeTYPE *)SYM(h, "fmi2EnterInitializationMode"))(c)
+            || ((fmi2ExitInitializationModeTYPE *)SYM(h, "fmi2ExitInitializationMode"))(c)) return 3;
+        ev.newDiscreteStatesNeeded = fmi2True;
+        while (ev.newDiscreteStatesNeeded)
+            if (((fmi2NewDiscreteStatesTYPE *)SYM(h, "fmi2NewDiscreteStates"))(c, &ev)) return 4;
+        if (((fmi2EnterContinuousTimeModeTYPE *)SYM(h, "fmi2EnterContinuousTimeMode"))(c)) return 5;
+        if (((fmi2GetContinuousStatesTYPE *)SYM(h, "fmi2GetContinuousStates"))(c, x + OFFSET[u], N_X[u])) return 6;
+        units[u].set_time = SYM(h, "fmi2SetTime");
+        units[u].set_states = SYM(h, "fmi2SetContinuousStates");
+        units[u].get_derivatives = SYM(h, "fmi2GetDerivatives");
+        units[u].completed_step = SYM(h, "fmi2CompletedIntegratorStep");
+        units[u].component = c;
+        units[u].fmi3 = 0;
+        units[u].offset = OFFSET[u];
+        units[u].n = N_X[u];
+        units[u].get_real = SYM(h, "fmi2GetReal");
+        units[u].set_real = SYM(h, "fmi2SetReal");
+    }
+    model.units = units; model.n_units = N_UNITS; model.n = N_TOTAL;
+    model.copies = N_COPIES ? COPIES : NULL; model.n_copies = N_COPIES; model.buffer = BUFFER;
+    memset(&ctl, 0, sizeof(ctl));
+    ctl.rtol = ctl.atol = TOLERANCE; ctl.h_min_relative = H_MIN_RELATIVE; ctl.max_steps = MAX_STEPS;
+    w = calloc((WORK_ROWS + 1) * N_TOTAL, sizeof(double));
+    if (measured(&model, &ctl, x, t_end, w)) { fprintf(stderr, "advance failed: %d\n", ctl.reason); return 7; }
+    printf("%ld", ctl.n_rhs);
+    for (i = 0; i < N_TOTAL; i++) printf(" %.17g", x[i]);
+    printf("\n");
+    return 0;
+}
+"""
+
+
+def _c_array(ctype: str, name: str, values) -> str:
+    vals = list(values) or [0]
+    fmt = (lambda v: repr(float(v))) if "double" in ctype else (lambda v: str(int(v)))
+    return f"static {ctype} {name}[{len(vals)}] = {{{', '.join(fmt(v) for v in vals)}}};\n"
+
+
+def _plan(system, libs: list[Path], schedule) -> str:
+    """plan.h: the units (libraries, GUIDs, parameter values, state slices) and the copy schedule."""
+    insts = system._insts if hasattr(system, "_insts") else [system._inst]
+    units = system.composition.units if hasattr(system, "composition") else None
+    out, offsets = [], [0]
+    for inst in insts:
+        offsets.append(offsets[-1] + inst.n_states)
+    values = ([system._unit_values(i) for i in range(len(insts))] if units else
+              [(system._pvr[:system._np], system._pval[:system._np])])
+    for u, (vr, val) in enumerate(values):
+        out.append(_c_array("const unsigned int", f"PAR_VR{u}", vr))
+        out.append(_c_array("const double", f"PAR_VAL{u}", val))
+    n = len(insts)
+    out.append(f"#define N_UNITS {n}\n#define N_TOTAL {offsets[-1]}\n#define TOLERANCE {system.tolerance!r}\n")
+    out.append(f"#define H_MIN_RELATIVE {H_MIN!r}\n#define MAX_STEPS {MAX!r}L\n")
+    out.append(f"static const char *LIB[] = {{{', '.join(chr(34) + str(p) + chr(34) for p in libs)}}};\n")
+    out.append(f"static const char *NAME[] = {{{', '.join(chr(34) + f'u{u}' + chr(34) for u in range(n))}}};\n")
+    out.append(f"static const char *GUID[] = {{{', '.join(chr(34) + i.file.info.token + chr(34) for i in insts)}}};\n")
+    out.append(f"static const unsigned int *PAR_VR[] = {{{', '.join(f'PAR_VR{u}' for u in range(n))}}};\n")
+    out.append(f"static const double *PAR_VAL[] = {{{', '.join(f'PAR_VAL{u}' for u in range(n))}}};\n")
+    out.append(_c_array("const size_t", "N_PAR", [len(v[0]) for v in values]))
+    out.append(_c_array("const size_t", "OFFSET", offsets[:-1]))
+    out.append(_c_array("const size_t", "N_X", [i.n_states for i in insts]))
+    entries = []
+    for k, op in enumerate(schedule.ops if schedule else []):
+        m = len(op.vr)
+        out.append(_c_array("const unsigned int", f"C{k}_VR", op.vr))
+        out.append(_c_array("const size_t", f"C{k}_SLOT", op.slots))
+        out.append(_c_array("const size_t", f"C{k}_STATE", op.states or [0] * m))
+        out.append(_c_array("const double", f"C{k}_FACTOR", op.factor or [1.0] * m))
+        out.append(_c_array("const double", f"C{k}_OFFSET", op.offset or [0.0] * m))
+        out.append(_c_array("double", f"C{k}_VALUES", [0.0] * m))
+        entries.append(f"{{{op.kind}, {op.unit}, {m}, C{k}_VR, C{k}_SLOT, C{k}_STATE, C{k}_FACTOR, C{k}_OFFSET, "
+                       f"C{k}_VALUES}}")
+    out.append(f"#define N_COPIES {len(entries)}\n")
+    out.append(f"static pysweep_me_copy COPIES[] = {{{', '.join(entries) or '{0}'}}};\n")
+    out.append(_c_array("double", "BUFFER", [0.0] * max(len(schedule.buffer) if schedule else 1, 1)))
+    return "".join(out)
+
+
+H_MIN = MAX = None
+
+
+def _extract(fmu_path: Path, work: Path, identifier: str) -> Path:
+    dest = work / fmu_path.stem
+    with zipfile.ZipFile(fmu_path) as zf:
+        zf.extractall(dest)
+    return dest / "binaries" / "linux64" / f"{identifier}.so"
+
+
+def _callgrind(exe: Path, t_end: float, out: Path) -> tuple[str, str]:
+    r = subprocess.run(["valgrind", "--tool=callgrind", "--toggle-collect=measured", f"--callgrind-out-file={out}",
+                        str(exe), repr(t_end)], check=True, capture_output=True, text=True)
+    ann = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", str(out)], check=True,
+                         capture_output=True, text=True).stdout
+    return r.stdout, ann
+
+
+def _inclusive(annotation: str, fn: str) -> int:
+    """Inclusive instructions of fn (over every library that has it: callgrind merges equal names)."""
+    total = 0
+    for m in re.finditer(r"^\s*([\d,]+)\s+\([^)]*\)\s+\S*:" + re.escape(fn) + r"(?:'\d+)?\s", annotation, re.M):
+        total += int(m.group(1).replace(",", ""))
+    return total
+
+
+def _calls(cg_file: Path, fn: str) -> int:
+    """How often fn was called in the collected part (the calls= lines under cfn=fn)."""
+    text = cg_file.read_text()
+    ids = set(re.findall(r"\((\d+)\) " + re.escape(fn) + r"\n", text))
+    n, want = 0, False
+    for line in text.splitlines():
+        if line.startswith("cfn="):
+            m = re.match(r"cfn=\((\d+)\)", line)
+            want = bool(m and m.group(1) in ids)
+        elif line.startswith("calls=") and want:
+            n += int(line.split("=")[1].split()[0])
+            want = False
+    return n
+
+
+def measure(system, schedule, reference: np.ndarray, t_end: float, work: Path, name: str) -> dict:
+    insts = system._insts if hasattr(system, "_insts") else [system._inst]
+    libs = [_extract(i.file.path, work / name, i.file.info.identifiers["model-exchange"]) for i in insts]
+    src = libs[0].parent.parent.parent / "sources"
+    (work / name / "plan.h").write_text(_plan(system, libs, schedule))
+    from pysweep.fmi.me_native import SOURCE
+
+    (work / name / "loop.c").write_text(SOURCE)
+    (work / name / "driver.c").write_text(DRIVER)
+    exe = work / name / "driver"
+    subprocess.run(["gcc", "-std=c99", "-O2", "-g", "-D_GNU_SOURCE", "-Wall", "-Wno-unused-function", "-I", str(src), "-I",
+                    str(work / name), "-o", str(exe), str(work / name / "driver.c"), "-ldl", "-lm"], check=True)
+    stdout, ann = _callgrind(exe, t_end, work / name / "cg.out")
+    fields = stdout.split()
+    n_rhs, x = int(fields[0]), np.array([float(v) for v in fields[1:]])
+    if not np.array_equal(x, reference):
+        raise SystemExit(f"{name}: the driver's state {x.tolist()} is not pysweep's {reference.tolist()}")
+    total = _inclusive(ann, "measured")
+    row = {"rhs": n_rhs, "per_rhs": total / n_rhs, "calls": {}}
+    fmi = 0
+    for fn in FUNCTIONS:
+        n = _calls(work / name / "cg.out", fn)
+        if n:
+            cost = _inclusive(ann, fn)
+            row["calls"][fn] = (n / n_rhs, cost / n)
+            fmi += cost
+    row["fmi_per_rhs"] = fmi / n_rhs
+    row["loop_per_rhs"] = (total - fmi) / n_rhs
+    return row
+
+
+def main(argv=None) -> None:
+    global H_MIN, MAX
+    from pysweep.fmi.composed import ComposedSystem
+    from pysweep.fmi.integrate import H_MIN_RELATIVE, MAX_STEPS
+    from pysweep.fmi.ssp import compose, write_ssp
+    from pysweep.fmi.system import FMUSystem
+    from pysweep.toolchain import build_fmu
+
+    H_MIN, MAX = H_MIN_RELATIVE, MAX_STEPS
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--time", type=float, default=20.0, help="time span of the counted advance (default 20)")
+    p.add_argument("--keep", type=Path, help="keep the programs and callgrind files in this directory")
+    a = p.parse_args(argv)
+    if not shutil.which("valgrind"):
+        raise SystemExit("valgrind is needed (apt-get install valgrind)")
+    work = a.keep or Path(tempfile.mkdtemp(prefix="pysweep-composed-cg-"))
+    work.mkdir(parents=True, exist_ok=True)
+    rows = {}
+    composed = ComposedSystem(write_ssp(compose(), work / "system.ssp"), parameters=PARAMETERS)
+    mono = FMUSystem(build_fmu("nondimensional").path, interface="model-exchange", parameters=PARAMETERS)
+    for name, system, schedule in (("monolithic", mono, None), ("composed", composed, composed._schedule)):
+        system.reinit()
+        system.advance(a.time)
+        reference = np.array(system._x)  # in the units' (FMU) order, as the driver's
+        system.reinit()
+        rows[name] = measure(system, schedule, reference, a.time, work, name)
+        system.close()
+    print(f"instructions per right-hand side (callgrind, one advance over {a.time:g}, "
+          f"{rows['composed']['rhs']} right-hand sides each)")
+    for name, row in rows.items():
+        print(f"  {name:10s} {row['per_rhs']:7.0f}: loop {row['loop_per_rhs']:.0f}, FMI calls {row['fmi_per_rhs']:.0f}")
+        for fn, (per, cost) in row["calls"].items():
+            print(f"      {fn:28s} {per:4.2f} per rhs x {cost:6.1f}")
+    print(f"  ratio composed / monolithic: {rows['composed']['per_rhs'] / rows['monolithic']['per_rhs']:.3f} "
+          "(goal <= 1.5)")
+    if not a.keep:
+        shutil.rmtree(work)
+
+
+if __name__ == "__main__":
+    main()

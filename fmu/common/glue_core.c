@@ -349,6 +349,20 @@ int core_begin_checked(glue_instance *inst, const char *fn, int mask, int type)
     return 1;
 }
 
+glue_instance *core_enter_checked(void *c, int fmi_version, const char *fn, int mask, int type)
+{
+    glue_instance *inst = core_instance_of(c, fmi_version);
+    if (!inst || core_begin_checked(inst, fn, mask, type)) return NULL;
+    return inst;
+}
+
+/* trace_calls from logging_on and log_mask (after either changed) */
+static void core_trace_calls(glue_instance *inst)
+{
+    inst->trace_calls =
+        inst->logging_on && (inst->log_mask & ((1u << LOG_FMI_CALL) | (1u << LOG_ALL))) ? 1 : 0;
+}
+
 int core_null_arg(glue_instance *inst, const char *fn, const char *arg, const void *ptr)
 {
     if (ptr) return 0;
@@ -504,6 +518,7 @@ int core_init(glue_instance *inst, int fmi_version, int type, const char *name, 
     memcpy(inst->name, name, len + 1);
     inst->logging_on = logging_on ? 1 : 0;
     inst->log_mask = logging_on ? LOG_MASK_ALL : LOG_MASK_DEFAULT;
+    core_trace_calls(inst);
     reset_core(&inst->s);
     inst->dx_valid = 0;
     inst->inputs_settable = 1;
@@ -577,6 +592,7 @@ int core_set_debug_logging(glue_instance *inst, const char *fn, int logging_on,
     } else {
         inst->log_mask &= ~listed;
     }
+    core_trace_calls(inst);
     return status;
 }
 

@@ -132,6 +132,9 @@ struct glue_instance {
     glue_emit_fn emit;
     int logging_on;
     unsigned log_mask;
+    /* logging_on and logFmiCall (or logAll) enabled: every call goes through core_enter_checked,
+     * which logs it (set with logging_on and log_mask, core_trace_calls) */
+    int trace_calls;
     core_t s;
     /* cache of f(time, x, p), invalidated whenever time, x or p change */
     int dx_valid;
@@ -153,6 +156,7 @@ typedef struct {
 #define core_registry PYSWEEP_INTERNAL(core_registry)
 #define core_registry_probe PYSWEEP_INTERNAL(core_registry_probe)
 #define core_begin_checked PYSWEEP_INTERNAL(core_begin_checked)
+#define core_enter_checked PYSWEEP_INTERNAL(core_enter_checked)
 #define core_log_enabled PYSWEEP_INTERNAL(core_log_enabled)
 #define core_vlog PYSWEEP_INTERNAL(core_vlog)
 #define core_log PYSWEEP_INTERNAL(core_log)
@@ -271,12 +275,39 @@ const char *core_state_name(const glue_instance *inst, int mstate);
 /* 1 if the call is refused (logged, error state entered): wrong interface type (type >= 0) or
  * a machine state outside mask; logs the call under logFmiCall. */
 int core_begin_checked(glue_instance *inst, const char *fn, int mask, int type);
-static inline int core_begin(glue_instance *inst, const char *fn, int mask, int type)
+/* the states only Model Exchange instances can be in (a Co-Simulation instance never enters
+ * them: core_set_state refuses a state of the other interface type, core_problem one whose
+ * machine state is not of the instance's type) */
+#define ST_ME_ONLY (ST_EVENT | ST_CONT)
+/* core_enter's full path: the registry's probe past the home slot (or the identity check), then
+ * core_begin_checked (logging, interface type, machine state) */
+glue_instance *core_enter_checked(void *c, int fmi_version, const char *fn, int mask, int type);
+/* The usual call's check, inline: the instance c if it is in its home slot of the registry (a
+ * live instance of this FMU), in a machine state of mask, of interface type type (< 0: either)
+ * and calls are not traced; else NULL, and core_enter_checked decides. One multiply and four
+ * loads; nothing is read from c before the registry has it. */
+static inline glue_instance *core_enter_fast(void *c, int fmi_version, int mask, int type)
 {
-    if ((inst->s.mstate & mask) && (type < 0 || inst->id.type == (uint32_t)type) &&
-        !(inst->logging_on && (inst->log_mask & ((1u << LOG_FMI_CALL) | (1u << LOG_ALL)))))
-        return 0; /* allowed, nothing to log */
-    return core_begin_checked(inst, fn, mask, type);
+    glue_instance *inst = (glue_instance *)c;
+#ifndef PYSWEEP_NO_HANDLE_REGISTRY
+    (void)fmi_version; /* a live instance entry was made by core_init of this FMU */
+    if (inst && SLOT_LOAD(&core_registry[core_registry_home(inst)]) == ((uintptr_t)inst | KIND_INSTANCE) &&
+#else
+    if (inst && core_identity_ok(&inst->id, INSTANCE_MAGIC(fmi_version)) &&
+#endif
+        (inst->s.mstate & mask) && !inst->trace_calls &&
+        (type < 0 || (mask & ~ST_ME_ONLY) == 0 || inst->id.type == (uint32_t)type))
+        return inst;
+    return NULL;
+}
+
+/* What every function that takes an instance does first: the instance c if it is a live
+ * instance of this FMU in a machine state of mask and of interface type type (< 0: either),
+ * else NULL (refused: logged, the error state entered as core_begin_checked says). */
+static inline glue_instance *core_enter(void *c, int fmi_version, const char *fn, int mask, int type)
+{
+    glue_instance *inst = core_enter_fast(c, fmi_version, mask, type);
+    return inst ? inst : core_enter_checked(c, fmi_version, fn, mask, type);
 }
 
 /* 1 (logged, error state entered) if ptr is NULL */

@@ -59,10 +59,17 @@ static void emit(glue_instance *core, int status, const char *category, const ch
 }
 
 #define BEGIN_(fn, mask, type)                                                              \
-    glue_instance *inst = core_instance_of(c, 2);                                           \
-    if (!inst) return fmi2Error;                                                            \
-    if (core_begin(inst, fn, mask, type)) return fmi2Error
+    glue_instance *inst = core_enter(c, 2, fn, mask, type);                                 \
+    if (!inst) return fmi2Error
 #define BEGIN(fn, mask) BEGIN_(fn, mask, -1)
+/* The functions an integrator calls at every right-hand side take the inline check
+ * (core_enter_fast) and jump to the core; anything else goes to their *_checked twin, not
+ * inlined, so that the usual path keeps no stack frame. */
+#if defined(__GNUC__)
+#define NOINLINE __attribute__((noinline))
+#else
+#define NOINLINE
+#endif
 #define BEGIN_ME(fn, mask) BEGIN_(fn, mask, CORE_ME)
 #define BEGIN_CS(fn, mask) BEGIN_(fn, mask, CORE_CS)
 
@@ -173,17 +180,33 @@ fmi2Status fmi2Reset(fmi2Component c)
 /* ------------------------------------------------------------------------------------ */
 /* getters and setters                                                                    */
 
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       fmi2Real value[])
+#define SET_REAL_STATES (ST_INSTANTIATED | ST_INIT | ST_EVENT | ST_CONT | ST_STEP)
+
+static NOINLINE fmi2Status GetReal_checked(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
-    BEGIN("fmi2GetReal", ST_GETTERS);
+    BEGIN_("fmi2GetReal", ST_GETTERS, -1);
     return (fmi2Status)core_get_real(inst, "fmi2GetReal", vr, nvr, value);
 }
 
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       const fmi2Real value[])
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
-    BEGIN("fmi2SetReal", ST_INSTANTIATED | ST_INIT | ST_EVENT | ST_CONT | ST_STEP);
+    glue_instance *inst = core_enter_fast(c, 2, ST_GETTERS, -1);
+    if (!inst) return GetReal_checked(c, vr, nvr, value);
+    return (fmi2Status)core_get_real(inst, "fmi2GetReal", vr, nvr, value);
+}
+
+static NOINLINE fmi2Status SetReal_checked(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Real value[])
+{
+    BEGIN_("fmi2SetReal", SET_REAL_STATES, -1);
+    return (fmi2Status)core_set_real(inst, "fmi2SetReal", vr, nvr, value);
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Real value[])
+{
+    glue_instance *inst = core_enter_fast(c, 2, SET_REAL_STATES, -1);
+    if (!inst) return SetReal_checked(c, vr, nvr, value);
     return (fmi2Status)core_set_real(inst, "fmi2SetReal", vr, nvr, value);
 }
 
@@ -332,21 +355,44 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c,
     return fmi2OK;
 }
 
+#define ME_DERIVATIVE_STATES (ST_EVENT | ST_CONT | ST_TERMINATED | ST_ERROR)
+
+static NOINLINE fmi2Status SetTime_checked(fmi2Component c, fmi2Real time)
+{
+    BEGIN_("fmi2SetTime", ST_EVENT | ST_CONT, CORE_ME);
+    return (fmi2Status)core_set_time(inst, "fmi2SetTime", time);
+}
+
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
 {
-    BEGIN_ME("fmi2SetTime", ST_EVENT | ST_CONT);
+    glue_instance *inst = core_enter_fast(c, 2, ST_EVENT | ST_CONT, CORE_ME);
+    if (!inst) return SetTime_checked(c, time);
     return (fmi2Status)core_set_time(inst, "fmi2SetTime", time);
+}
+
+static NOINLINE fmi2Status SetContinuousStates_checked(fmi2Component c, const fmi2Real x[], size_t nx)
+{
+    BEGIN_("fmi2SetContinuousStates", ST_CONT, CORE_ME);
+    return (fmi2Status)core_set_continuous_states(inst, "fmi2SetContinuousStates", x, nx);
 }
 
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
 {
-    BEGIN_ME("fmi2SetContinuousStates", ST_CONT);
+    glue_instance *inst = core_enter_fast(c, 2, ST_CONT, CORE_ME);
+    if (!inst) return SetContinuousStates_checked(c, x, nx);
     return (fmi2Status)core_set_continuous_states(inst, "fmi2SetContinuousStates", x, nx);
+}
+
+static NOINLINE fmi2Status GetDerivatives_checked(fmi2Component c, fmi2Real derivatives[], size_t nx)
+{
+    BEGIN_("fmi2GetDerivatives", ME_DERIVATIVE_STATES, CORE_ME);
+    return (fmi2Status)core_get_derivatives(inst, "fmi2GetDerivatives", derivatives, nx);
 }
 
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
 {
-    BEGIN_ME("fmi2GetDerivatives", ST_EVENT | ST_CONT | ST_TERMINATED | ST_ERROR);
+    glue_instance *inst = core_enter_fast(c, 2, ME_DERIVATIVE_STATES, CORE_ME);
+    if (!inst) return GetDerivatives_checked(c, derivatives, nx);
     return (fmi2Status)core_get_derivatives(inst, "fmi2GetDerivatives", derivatives, nx);
 }
 

@@ -52,9 +52,8 @@ static void emit(glue_instance *core, int status, const char *category, const ch
 static void *zeroed(size_t n, size_t size) { return calloc(n, size); }
 
 #define BEGIN_(fn, mask, type)                                                              \
-    glue_instance *inst = core_instance_of(c, 3);                                           \
-    if (!inst) return fmi3Error;                                                            \
-    if (core_begin(inst, fn, mask, type)) return fmi3Error
+    glue_instance *inst = core_enter(c, 3, fn, mask, type);                                 \
+    if (!inst) return fmi3Error
 #define BEGIN(fn, mask) BEGIN_(fn, mask, -1)
 #define BEGIN_ME(fn, mask) BEGIN_(fn, mask, CORE_ME)
 #define BEGIN_CS(fn, mask) BEGIN_(fn, mask, CORE_CS)

@@ -25,6 +25,7 @@ import sys
 import tempfile
 import zipfile
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -191,17 +192,22 @@ def _calls(cg_file: Path, fn: str) -> int:
     return n
 
 
-def measure(system, schedule, reference: np.ndarray, t_end: float, work: Path, name: str) -> dict:
+def measure(system, schedule, reference: np.ndarray, t_end: float, work: Path, name: str, generic: bool = False) -> dict:
     insts = system._insts if hasattr(system, "_insts") else [system._inst]
     libs = [_extract(i.file.path, work / name, i.file.info.identifiers["model-exchange"]) for i in insts]
     src = libs[0].parent.parent.parent / "sources"
     (work / name / "plan.h").write_text(_plan(system, libs, schedule))
-    from pysweep.fmi.me_native import SOURCE
+    from pysweep.fmi.me_native import SOURCE, composed_source
 
-    (work / name / "loop.c").write_text(SOURCE)
+    source = SOURCE
+    if schedule is not None and not generic:  # the right-hand side written out, as NativeMEIntegrator runs it
+        offsets = np.cumsum([0] + [i.n_states for i in insts])
+        source = composed_source([SimpleNamespace(offset=o, n=i.n_states, fmi3=0) for o, i in zip(offsets, insts)],
+                                 schedule.ops)
+    (work / name / "loop.c").write_text(source)
     (work / name / "driver.c").write_text(DRIVER)
     exe = work / name / "driver"
-    subprocess.run(["gcc", "-std=c99", "-O2", "-g", "-D_GNU_SOURCE", "-Wall", "-Wno-unused-function", "-I", str(src), "-I",
+    subprocess.run(["gcc", "-std=c99", "-O2", "-D_GNU_SOURCE", "-Wall", "-Wno-unused-function", "-I", str(src), "-I",
                     str(work / name), "-o", str(exe), str(work / name / "driver.c"), "-ldl", "-lm"], check=True)
     stdout, ann = _callgrind(exe, t_end, work / name / "cg.out")
     fields = stdout.split()
@@ -234,6 +240,8 @@ def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--time", type=float, default=20.0, help="time span of the counted advance (default 20)")
     p.add_argument("--keep", type=Path, help="keep the programs and callgrind files in this directory")
+    p.add_argument("--generic", action="store_true", help="the composed system on the generic model_rhs (the copy "
+                   "schedule interpreted) instead of the one written out for it")
     a = p.parse_args(argv)
     if not shutil.which("valgrind"):
         raise SystemExit("valgrind is needed (apt-get install valgrind)")
@@ -247,7 +255,7 @@ def main(argv=None) -> None:
         system.advance(a.time)
         reference = np.array(system._x)  # in the units' (FMU) order, as the driver's
         system.reinit()
-        rows[name] = measure(system, schedule, reference, a.time, work, name)
+        rows[name] = measure(system, schedule, reference, a.time, work, name, a.generic)
         system.close()
     print(f"instructions per right-hand side (callgrind, one advance over {a.time:g}, "
           f"{rows['composed']['rhs']} right-hand sides each)")

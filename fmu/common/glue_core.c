@@ -785,22 +785,23 @@ static int check_set(glue_instance *inst, const char *fn, uint32_t vr, double va
  * does at every right-hand side or communication point): inputs are not parameters, no
  * calculated parameter or start value depends on them, so only the values are written and, if
  * one changed, the derivatives invalidated, as the general path does for such a call. 1 if it
- * was taken; 0 (nothing changed) for any other call, which the general path checks and reports. */
-static int set_inputs_only(glue_instance *inst, const uint32_t vr[], size_t nvr,
-                           const double value[])
+ * was taken; 0 (nothing changed) for any other call, which the general path checks and reports.
+ * One pass checks every value (and notes a change), a second writes them. */
+static inline int set_inputs_only(glue_instance *inst, const uint32_t vr[], size_t nvr,
+                                  const double value[])
 {
 #if NU > 0
     const uint32_t first = (uint32_t)(2 * NX + FIRST_INPUT);
+    double *const u = inst->s.p + FIRST_INPUT;
     size_t k;
     int changed = 0;
     if (!inst->inputs_settable) return 0;
-    for (k = 0; k < nvr; k++)
-        if (vr[k] - first >= (uint32_t)NU || !isfinite(value[k])) return 0;
     for (k = 0; k < nvr; k++) {
-        double *u = &inst->s.p[FIRST_INPUT + (int)(vr[k] - first)];
-        if (*u != value[k]) changed = 1;
-        *u = value[k];
+        const uint32_t i = vr[k] - first;
+        if (i >= (uint32_t)NU || !isfinite(value[k])) return 0;
+        if (u[i] != value[k]) changed = 1;
     }
+    for (k = 0; k < nvr; k++) u[vr[k] - first] = value[k];
     if (changed) {
         inst->dx_valid = 0;
         dopri5_invalidate_cache(&inst->s.ode);
@@ -888,10 +889,10 @@ static int set_real_checked(glue_instance *inst, const char *fn, const uint32_t 
 int core_set_real(glue_instance *inst, const char *fn, const uint32_t vr[], size_t nvr,
                   const double value[])
 {
+    if (nvr && vr && value && set_inputs_only(inst, vr, nvr, value)) return CORE_OK;
     if (nvr == 0) return CORE_OK;
     if (core_null_arg(inst, fn, "vr[]", vr) || core_null_arg(inst, fn, "value[]", value))
         return CORE_ERROR;
-    if (set_inputs_only(inst, vr, nvr, value)) return CORE_OK;
     return set_real_checked(inst, fn, vr, nvr, value);
 }
 
@@ -1005,6 +1006,35 @@ static int wrong_nx(glue_instance *inst, const char *fn, size_t nx)
     return 1;
 }
 
+/* The refusals of the Model Exchange calls an integrator makes at every right-hand side, not
+ * inlined (so that their usual path keeps no stack frame): nx is not N, an array is NULL, a
+ * state is not finite, the derivatives cannot be evaluated. */
+#if defined(__GNUC__)
+#define COLD __attribute__((noinline, cold))
+#else
+#define COLD
+#endif
+static COLD int nx_or_null_refused(glue_instance *inst, const char *fn, const char *arg,
+                                   const void *ptr, size_t nx)
+{
+    if (wrong_nx(inst, fn, nx)) return CORE_ERROR;
+    if (nx == 0) return CORE_OK;
+    core_null_arg(inst, fn, arg, ptr);
+    return CORE_ERROR;
+}
+
+static COLD int state_refused(glue_instance *inst, const char *fn, int i, double value)
+{
+    return core_refuse(inst, fn, "state %s = %g refused: values must be finite",
+                       model_variable_name(i), value);
+}
+
+static COLD int derivatives_failed(glue_instance *inst, const char *fn)
+{
+    return core_discard(inst, fn, "the model derivatives could not be evaluated at t = %.17g",
+                        inst->s.time);
+}
+
 int core_set_time(glue_instance *inst, const char *fn, double time)
 {
     if (!isfinite(time)) return core_refuse(inst, fn, "time %g is not finite", time);
@@ -1018,26 +1048,33 @@ int core_set_time(glue_instance *inst, const char *fn, double time)
 int core_set_continuous_states(glue_instance *inst, const char *fn, const double x[], size_t nx)
 {
     int i;
-    if (wrong_nx(inst, fn, nx)) return CORE_ERROR;
-    if (nx == 0) return CORE_OK;
-    if (core_null_arg(inst, fn, "x[]", x)) return CORE_ERROR;
+    if (nx != (size_t)NX || NX == 0 || !x) return nx_or_null_refused(inst, fn, "x[]", x, nx);
     for (i = 0; i < NX; i++)
-        if (!isfinite(x[i]))
-            return core_refuse(inst, fn, "state %s = %g refused: values must be finite",
-                               model_variable_name(i), x[i]);
+        if (!isfinite(x[i])) return state_refused(inst, fn, i, x[i]);
     memcpy(inst->s.x, x, sizeof(double) * (size_t)NX);
     continuous_state_changed(inst);
     return CORE_OK;
 }
 
+/* core_get_derivatives when they are not cached: the model evaluated (not inlined: the model
+ * call needs a stack frame, the cached path none) */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static int evaluated_derivatives(glue_instance *inst, const char *fn, double dx[])
+{
+    if (model_derivatives(inst->s.time, inst->s.x, inst->s.p, inst->dx) != 0)
+        return derivatives_failed(inst, fn);
+    inst->dx_valid = 1;
+    memcpy(dx, inst->dx, sizeof(double) * (size_t)NX);
+    return CORE_OK;
+}
+
 int core_get_derivatives(glue_instance *inst, const char *fn, double dx[], size_t nx)
 {
-    if (wrong_nx(inst, fn, nx)) return CORE_ERROR;
-    if (nx == 0) return CORE_OK;
-    if (core_null_arg(inst, fn, "derivatives[]", dx)) return CORE_ERROR;
-    if (update_derivatives(inst) != 0)
-        return core_discard(inst, fn, "the model derivatives could not be evaluated at t = %.17g",
-                            inst->s.time);
+    if (nx != (size_t)NX || NX == 0 || !dx)
+        return nx_or_null_refused(inst, fn, "derivatives[]", dx, nx);
+    if (!inst->dx_valid) return evaluated_derivatives(inst, fn, dx);
     memcpy(dx, inst->dx, sizeof(double) * (size_t)NX);
     return CORE_OK;
 }

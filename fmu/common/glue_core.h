@@ -291,7 +291,8 @@ static inline glue_instance *core_enter_fast(void *c, int fmi_version, int mask,
     glue_instance *inst = (glue_instance *)c;
 #ifndef PYSWEEP_NO_HANDLE_REGISTRY
     (void)fmi_version; /* a live instance entry was made by core_init of this FMU */
-    if (inst && SLOT_LOAD(&core_registry[core_registry_home(inst)]) == ((uintptr_t)inst | KIND_INSTANCE) &&
+    if (inst &&
+        SLOT_LOAD(&core_registry[core_registry_home(inst)]) == ((uintptr_t)inst | KIND_INSTANCE) &&
 #else
     if (inst && core_identity_ok(&inst->id, INSTANCE_MAGIC(fmi_version)) &&
 #endif
@@ -304,7 +305,8 @@ static inline glue_instance *core_enter_fast(void *c, int fmi_version, int mask,
 /* What every function that takes an instance does first: the instance c if it is a live
  * instance of this FMU in a machine state of mask and of interface type type (< 0: either),
  * else NULL (refused: logged, the error state entered as core_begin_checked says). */
-static inline glue_instance *core_enter(void *c, int fmi_version, const char *fn, int mask, int type)
+static inline glue_instance *core_enter(void *c, int fmi_version, const char *fn, int mask,
+                                         int type)
 {
     glue_instance *inst = core_enter_fast(c, fmi_version, mask, type);
     return inst ? inst : core_enter_checked(c, fmi_version, fn, mask, type);

@@ -182,7 +182,8 @@ fmi2Status fmi2Reset(fmi2Component c)
 
 #define SET_REAL_STATES (ST_INSTANTIATED | ST_INIT | ST_EVENT | ST_CONT | ST_STEP)
 
-static NOINLINE fmi2Status GetReal_checked(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+static NOINLINE fmi2Status GetReal_checked(fmi2Component c, const fmi2ValueReference vr[],
+                                           size_t nvr, fmi2Real value[])
 {
     BEGIN_("fmi2GetReal", ST_GETTERS, -1);
     return (fmi2Status)core_get_real(inst, "fmi2GetReal", vr, nvr, value);
@@ -195,15 +196,15 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     return (fmi2Status)core_get_real(inst, "fmi2GetReal", vr, nvr, value);
 }
 
-static NOINLINE fmi2Status SetReal_checked(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                        const fmi2Real value[])
+static NOINLINE fmi2Status SetReal_checked(fmi2Component c, const fmi2ValueReference vr[],
+                                           size_t nvr, const fmi2Real value[])
 {
     BEGIN_("fmi2SetReal", SET_REAL_STATES, -1);
     return (fmi2Status)core_set_real(inst, "fmi2SetReal", vr, nvr, value);
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                        const fmi2Real value[])
+                       const fmi2Real value[])
 {
     glue_instance *inst = core_enter_fast(c, 2, SET_REAL_STATES, -1);
     if (!inst) return SetReal_checked(c, vr, nvr, value);
@@ -370,7 +371,8 @@ fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
     return (fmi2Status)core_set_time(inst, "fmi2SetTime", time);
 }
 
-static NOINLINE fmi2Status SetContinuousStates_checked(fmi2Component c, const fmi2Real x[], size_t nx)
+static NOINLINE fmi2Status SetContinuousStates_checked(fmi2Component c, const fmi2Real x[],
+                                                       size_t nx)
 {
     BEGIN_("fmi2SetContinuousStates", ST_CONT, CORE_ME);
     return (fmi2Status)core_set_continuous_states(inst, "fmi2SetContinuousStates", x, nx);
@@ -383,7 +385,8 @@ fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n
     return (fmi2Status)core_set_continuous_states(inst, "fmi2SetContinuousStates", x, nx);
 }
 
-static NOINLINE fmi2Status GetDerivatives_checked(fmi2Component c, fmi2Real derivatives[], size_t nx)
+static NOINLINE fmi2Status GetDerivatives_checked(fmi2Component c, fmi2Real derivatives[],
+                                                  size_t nx)
 {
     BEGIN_("fmi2GetDerivatives", ME_DERIVATIVE_STATES, CORE_ME);
     return (fmi2Status)core_get_derivatives(inst, "fmi2GetDerivatives", derivatives, nx);

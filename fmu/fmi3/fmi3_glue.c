@@ -55,6 +55,14 @@ static void *zeroed(size_t n, size_t size) { return calloc(n, size); }
     glue_instance *inst = core_enter(c, 3, fn, mask, type);                                 \
     if (!inst) return fmi3Error
 #define BEGIN(fn, mask) BEGIN_(fn, mask, -1)
+/* The functions an integrator calls at every right-hand side take the inline check
+ * (core_enter_fast) and jump to the core; anything else goes to their *_checked twin, not
+ * inlined, so that the usual path keeps no stack frame. */
+#if defined(__GNUC__)
+#define NOINLINE __attribute__((noinline))
+#else
+#define NOINLINE
+#endif
 #define BEGIN_ME(fn, mask) BEGIN_(fn, mask, CORE_ME)
 #define BEGIN_CS(fn, mask) BEGIN_(fn, mask, CORE_CS)
 
@@ -237,13 +245,21 @@ static int wrong_n_values(glue_instance *inst, const char *fn, size_t nvr, size_
     return 1;
 }
 
-fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
-                          fmi3Float64 values[], size_t nValues)
+static NOINLINE fmi3Status GetFloat64_checked(fmi3Instance c, const fmi3ValueReference vr[],
+                                              size_t nvr, fmi3Float64 values[], size_t nValues)
 {
     const char *fn = "fmi3GetFloat64";
     BEGIN(fn, ST_GETTERS);
     if (wrong_n_values(inst, fn, nvr, nValues)) return fmi3Error;
     return (fmi3Status)core_get_real(inst, fn, vr, nvr, values);
+}
+
+fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
+                          fmi3Float64 values[], size_t nValues)
+{
+    glue_instance *inst = core_enter_fast(c, 3, ST_GETTERS, -1);
+    if (!inst || nValues != nvr) return GetFloat64_checked(c, vr, nvr, values, nValues);
+    return (fmi3Status)core_get_real(inst, "fmi3GetFloat64", vr, nvr, values);
 }
 
 /* fmi3SetFloat64 inside DoStep's intermediate update: the registered inputs only, refused
@@ -269,8 +285,9 @@ static fmi3Status set_intermediate_inputs(instance_t *api, const char *fn, const
     return fmi3OK;
 }
 
-fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
-                          const fmi3Float64 values[], size_t nValues)
+static NOINLINE fmi3Status SetFloat64_checked(fmi3Instance c, const fmi3ValueReference vr[],
+                                              size_t nvr, const fmi3Float64 values[],
+                                              size_t nValues)
 {
     const char *fn = "fmi3SetFloat64";
     BEGIN(fn, SET_STATES | ST_INTERMEDIATE);
@@ -278,6 +295,15 @@ fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t 
         return set_intermediate_inputs((instance_t *)inst, fn, vr, nvr, values, nValues);
     if (wrong_n_values(inst, fn, nvr, nValues)) return fmi3Error;
     return (fmi3Status)core_set_real(inst, fn, vr, nvr, values);
+}
+
+fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
+                          const fmi3Float64 values[], size_t nValues)
+{
+    /* the inline check admits SET_STATES only: intermediate update mode takes the full path */
+    glue_instance *inst = core_enter_fast(c, 3, SET_STATES, -1);
+    if (!inst || nValues != nvr) return SetFloat64_checked(c, vr, nvr, values, nValues);
+    return (fmi3Status)core_set_real(inst, "fmi3SetFloat64", vr, nvr, values);
 }
 
 /* the other variable types: the model has Float64 variables only */
@@ -581,23 +607,50 @@ fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean noSetFMUState
     return fmi3OK;
 }
 
+#define ME_DERIVATIVE_STATES (ST_INIT | ST_EVENT | ST_CONT | ST_TERMINATED | ST_ERROR)
+
+static NOINLINE fmi3Status SetTime_checked(fmi3Instance c, fmi3Float64 time)
+{
+    BEGIN_("fmi3SetTime", ST_EVENT | ST_CONT, CORE_ME);
+    return (fmi3Status)core_set_time(inst, "fmi3SetTime", time);
+}
+
 fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 time)
 {
-    BEGIN_ME("fmi3SetTime", ST_EVENT | ST_CONT);
+    glue_instance *inst = core_enter_fast(c, 3, ST_EVENT | ST_CONT, CORE_ME);
+    if (!inst) return SetTime_checked(c, time);
     return (fmi3Status)core_set_time(inst, "fmi3SetTime", time);
+}
+
+static NOINLINE fmi3Status SetContinuousStates_checked(fmi3Instance c, const fmi3Float64 x[],
+                                                       size_t nx)
+{
+    BEGIN_("fmi3SetContinuousStates", ST_CONT, CORE_ME);
+    return (fmi3Status)core_set_continuous_states(inst, "fmi3SetContinuousStates", x, nx);
 }
 
 fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t nx)
 {
-    BEGIN_ME("fmi3SetContinuousStates", ST_CONT);
+    glue_instance *inst = core_enter_fast(c, 3, ST_CONT, CORE_ME);
+    if (!inst) return SetContinuousStates_checked(c, x, nx);
     return (fmi3Status)core_set_continuous_states(inst, "fmi3SetContinuousStates", x, nx);
+}
+
+static NOINLINE fmi3Status GetContinuousStateDerivatives_checked(fmi3Instance c,
+                                                                 fmi3Float64 derivatives[],
+                                                                 size_t nx)
+{
+    BEGIN_("fmi3GetContinuousStateDerivatives", ME_DERIVATIVE_STATES, CORE_ME);
+    return (fmi3Status)core_get_derivatives(inst, "fmi3GetContinuousStateDerivatives",
+                                            derivatives, nx);
 }
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 derivatives[], size_t nx)
 {
-    BEGIN_ME("fmi3GetContinuousStateDerivatives", ST_INIT | ST_EVENT | ST_CONT | ST_TERMINATED | ST_ERROR);
-    return (fmi3Status)core_get_derivatives(inst, "fmi3GetContinuousStateDerivatives", derivatives,
-                                            nx);
+    glue_instance *inst = core_enter_fast(c, 3, ME_DERIVATIVE_STATES, CORE_ME);
+    if (!inst) return GetContinuousStateDerivatives_checked(c, derivatives, nx);
+    return (fmi3Status)core_get_derivatives(inst, "fmi3GetContinuousStateDerivatives",
+                                            derivatives, nx);
 }
 
 fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 eventIndicators[], size_t ni)

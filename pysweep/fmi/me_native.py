@@ -34,7 +34,11 @@ slice of one state vector), evaluated together by ``model_rhs``: every unit's ti
 set, then a composed system's *copy schedule* runs (``pysweep_me_copy``: GetReal of one unit's
 outputs, SetReal of another's inputs through the SSP connections' linear transformations, in the
 order of the feedthrough graph, made by ``pysweep.fmi.composition``), then every unit's
-derivatives are read. One FMU has an empty schedule.
+derivatives are read. One FMU has an empty schedule. A composed system's integrator runs the loop
+compiled with ``model_rhs`` written out for its units and schedule (``composed_source``: the same
+calls and arithmetic as straight code, the numbers as constants; compiled once per schedule
+through the cache): interpreting the schedule cost ~260 of ~1970 instructions per right-hand side
+of the machine + hand-arm + absorber system (``benchmarks/bench_composed_instructions.py``).
 
 Without a C compiler, or with ``PYSWEEP_NO_NATIVE`` set, ``native_me_available()`` is False and
 the reference path runs.
@@ -42,6 +46,7 @@ the reference path runs.
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import os
 import threading
 
@@ -146,26 +151,37 @@ static int fmi_failed(pysweep_me_control *ctl, int status, int call, size_t unit
     return -1;
 }
 
+/* <model_rhs> (composed_source replaces this part) */
 /* The copy schedule of a composed system (pysweep.fmi.composition): outputs read and inputs
- * written in feedthrough order, after every unit has its time and states. */
-static int copy_schedule(const pysweep_me_model *m, pysweep_me_control *ctl, double t, const double *x)
+ * written in feedthrough order, after every unit has its time and states. (Every array is read
+ * through a local pointer: the buffer is written between the reads, and without the locals the
+ * compiler reloads every field of the entry after each store; a right-hand side runs it six times.) */
+static int copy_schedule(const pysweep_me_model *m, pysweep_me_control *ctl, double t, const double *restrict x)
 {
-    size_t k, i;
-    int st;
-    for (k = 0; k < m->n_copies; k++) {
-        const pysweep_me_copy *c = m->copies + k;
-        const pysweep_me_unit *p = m->units + c->unit;
+    double *restrict buffer = m->buffer;
+    const pysweep_me_copy *c = m->copies, *const end = m->copies + m->n_copies;
+    for (; c < end; c++) {
+        const size_t n = c->n, *restrict slot = c->slot;
+        double *restrict values = c->values;
+        const pysweep_me_unit *p;
+        size_t i;
+        int st;
         if (c->kind == COPY_STATES) {
-            for (i = 0; i < c->n; i++) m->buffer[c->slot[i]] = x[c->state[i]];
-        } else if (c->kind == COPY_READ) {
-            st = p->fmi3 ? ((get_float3_fn)p->get_real)(p->component, c->vr, c->n, c->values, c->n)
-                         : ((get_real2_fn)p->get_real)(p->component, c->vr, c->n, c->values);
+            const size_t *restrict state = c->state;
+            for (i = 0; i < n; i++) buffer[slot[i]] = x[state[i]];
+            continue;
+        }
+        p = m->units + c->unit;
+        if (c->kind == COPY_READ) {
+            st = p->fmi3 ? ((get_float3_fn)p->get_real)(p->component, c->vr, n, values, n)
+                         : ((get_real2_fn)p->get_real)(p->component, c->vr, n, values);
             if (st > 1) return fmi_failed(ctl, st, CALL_GET_OUTPUTS, c->unit, t);
-            for (i = 0; i < c->n; i++) m->buffer[c->slot[i]] = c->values[i];
+            for (i = 0; i < n; i++) buffer[slot[i]] = values[i];
         } else {
-            for (i = 0; i < c->n; i++) c->values[i] = c->factor[i] * m->buffer[c->slot[i]] + c->offset[i];
-            st = p->fmi3 ? ((set_float3_fn)p->set_real)(p->component, c->vr, c->n, c->values, c->n)
-                         : ((set_real2_fn)p->set_real)(p->component, c->vr, c->n, c->values);
+            const double *restrict factor = c->factor, *restrict offset = c->offset;
+            for (i = 0; i < n; i++) values[i] = factor[i] * buffer[slot[i]] + offset[i];
+            st = p->fmi3 ? ((set_float3_fn)p->set_real)(p->component, c->vr, n, values, n)
+                         : ((set_real2_fn)p->set_real)(p->component, c->vr, n, values);
             if (st > 1) return fmi_failed(ctl, st, CALL_SET_INPUTS, c->unit, t);
         }
     }
@@ -176,24 +192,24 @@ static int copy_schedule(const pysweep_me_model *m, pysweep_me_control *ctl, dou
  * unit), then every unit's derivatives. */
 static int model_rhs(const pysweep_me_model *m, pysweep_me_control *ctl, double t, const double *x, double *dx)
 {
-    size_t u;
+    const pysweep_me_unit *const first = m->units, *const end = m->units + m->n_units, *p;
     int st;
-    for (u = 0; u < m->n_units; u++) {
-        const pysweep_me_unit *p = m->units + u;
+    for (p = first; p < end; p++) {
         st = ((set_time_fn)p->set_time)(p->component, t);
-        if (st > 1) return fmi_failed(ctl, st, CALL_SET_TIME, u, t);
+        if (st > 1) return fmi_failed(ctl, st, CALL_SET_TIME, (size_t)(p - first), t);
         st = ((set_states_fn)p->set_states)(p->component, x + p->offset, p->n);
-        if (st > 1) return fmi_failed(ctl, st, CALL_SET_STATES, u, t);
+        if (st > 1) return fmi_failed(ctl, st, CALL_SET_STATES, (size_t)(p - first), t);
     }
     if (m->n_copies && copy_schedule(m, ctl, t, x)) return -1;
-    for (u = 0; u < m->n_units; u++) {
-        const pysweep_me_unit *p = m->units + u;
+    for (p = first; p < end; p++) {
         st = ((get_derivatives_fn)p->get_derivatives)(p->component, dx + p->offset, p->n);
-        if (st > 1) return fmi_failed(ctl, st, CALL_GET_DERIVATIVES, u, t);
+        if (st > 1) return fmi_failed(ctl, st, CALL_GET_DERIVATIVES, (size_t)(p - first), t);
     }
     ctl->n_rhs++;
     return 0;
 }
+
+/* </model_rhs> */
 
 static int completed_step(const pysweep_me_model *m, pysweep_me_control *ctl, double t)
 {
@@ -635,13 +651,79 @@ class Control(ctypes.Structure):
                 ("unit", ctypes.c_size_t), ("t_fail", ctypes.c_double), ("h_fail", ctypes.c_double)]
 
 
+_RHS_BEGIN, _RHS_END = "/* <model_rhs> (composed_source replaces this part) */\n", "/* </model_rhs> */\n"
+
+
+def _unit_calls(k: int, offset: int, n: int) -> tuple[str, str]:
+    set_part = (f"    st = ((set_time_fn)u[{k}].set_time)(u[{k}].component, t);\n"
+                f"    if (st > 1) return fmi_failed(ctl, st, CALL_SET_TIME, {k}, t);\n"
+                f"    st = ((set_states_fn)u[{k}].set_states)(u[{k}].component, x + {offset}, {n});\n"
+                f"    if (st > 1) return fmi_failed(ctl, st, CALL_SET_STATES, {k}, t);\n")
+    get_part = (f"    st = ((get_derivatives_fn)u[{k}].get_derivatives)(u[{k}].component, dx + {offset}, {n});\n"
+                f"    if (st > 1) return fmi_failed(ctl, st, CALL_GET_DERIVATIVES, {k}, t);\n")
+    return set_part, get_part
+
+
+def _copy_calls(k: int, op, fmi3: bool) -> str | None:
+    """The C of copy entry k (a ``pysweep.fmi.composition.CopyOp``): the generic loop's reads,
+    writes and arithmetic with the entry's numbers as constants; None if one is not finite."""
+    from pysweep.fmi.composition import READ, STATES
+
+    m = len(op.vr)
+    if op.kind == STATES:
+        return "".join(f"    b[{s}] = x[{i}];\n" for s, i in zip(op.slots, op.states))
+    vr = f"    {{ static const unsigned int vr{k}[{m}] = {{{', '.join(f'{int(v)}u' for v in op.vr)}}};\n"
+    extra = f", {m}" if fmi3 else ""
+    if op.kind == READ:
+        fn, call = ("get_float3_fn" if fmi3 else "get_real2_fn"), "CALL_GET_OUTPUTS"
+        before, after = "", "".join(f"      b[{s}] = v[{i}];\n" for i, s in enumerate(op.slots))
+        target = "get_real"
+    else:
+        factor, offset = op.factor or [1.0] * m, op.offset or [0.0] * m
+        if not all(np.isfinite(list(factor) + list(offset))):
+            return None
+        fn, call, target = ("set_float3_fn" if fmi3 else "set_real2_fn"), "CALL_SET_INPUTS", "set_real"
+        before = "".join(f"      v[{i}] = {float(f)!r} * b[{s}] + {float(o)!r};\n"
+                         for i, (s, f, o) in enumerate(zip(op.slots, factor, offset)))
+        after = ""
+    return (vr + before + f"      st = (({fn})u[{op.unit}].{target})(u[{op.unit}].component, vr{k}, {m}, v{extra});\n"
+            f"      if (st > 1) return fmi_failed(ctl, st, {call}, {op.unit}, t);\n" + after + "    }\n")
+
+
+def composed_source(units, ops) -> str | None:
+    """The loop's C source with ``model_rhs`` written out for one composed system: its units
+    (``pysweep_me_unit``: offset, n, fmi3 fixed) and copy schedule (``CopyOp`` entries) as straight
+    code with their numbers as constants, the FMI calls, their order and the arithmetic those of
+    the generic ``model_rhs`` / ``copy_schedule`` (so the results are the same bit for bit, the
+    cost of interpreting the schedule gone: ~260 of ~1970 instructions per right-hand side of
+    the machine + hand-arm + absorber system, ``benchmarks/bench_composed_instructions.py``).
+    Only numbers from the composition are written into the source. None if a transformation's
+    factor or offset is not finite (the generic loop then runs)."""
+    n_slots = 1 + max((s for op in ops for s in op.slots), default=0)
+    n_values = max((len(op.vr) for op in ops), default=1)
+    body = ["static int model_rhs(const pysweep_me_model *m, pysweep_me_control *ctl, double t, const double *x, "
+            "double *dx)\n{\n    const pysweep_me_unit *const u = m->units;\n",
+            f"    double b[{n_slots}], v[{n_values}];\n    int st;\n    (void)b; (void)v;\n"]
+    calls = [_unit_calls(k, int(u.offset), int(u.n)) for k, u in enumerate(units)]
+    body += [c[0] for c in calls]
+    for k, op in enumerate(ops):
+        code = _copy_calls(k, op, bool(units[op.unit].fmi3))
+        if code is None:
+            return None
+        body.append(code)
+    body += [c[1] for c in calls]
+    body.append("    ctl->n_rhs++;\n    return 0;\n}\n\n")
+    a, b = SOURCE.index(_RHS_BEGIN), SOURCE.index(_RHS_END) + len(_RHS_END)
+    return SOURCE[:a] + "".join(body) + SOURCE[b:]
+
+
 _lock = threading.Lock()
 _loaded: dict[str, object] = {}
 
 
-def _build():
+def _build(source: str = SOURCE, prefix: str = "fmi-me"):
     try:
-        lib = compiled_library(SOURCE, [FLAGS], prefix="fmi-me", what="the compiled Model Exchange loop").library
+        lib = compiled_library(source, [FLAGS], prefix=prefix, what="the compiled Model Exchange loop").library
     except PysweepError:  # no C compiler, or it does not build or load: the reference path
         return None
     vp, sz, dbl = ctypes.c_void_p, ctypes.c_size_t, ctypes.c_double
@@ -673,6 +755,21 @@ def me_loop() -> dict | None:
     with _lock:
         if key not in _loaded:
             _loaded[key] = _build()
+        return _loaded[key]
+
+
+def composed_loop(units, ops) -> dict | None:
+    """The compiled functions of ``composed_source(units, ops)`` (as ``me_loop``), or None
+    (``PYSWEEP_NO_NATIVE``, no compiler, or no such source: the caller keeps the generic loop)."""
+    if os.environ.get("PYSWEEP_NO_NATIVE"):
+        return None
+    source = composed_source(units, ops)
+    if source is None:
+        return None
+    key = f"{default_cache_dir()}:{hashlib.sha256(source.encode()).hexdigest()}"
+    with _lock:
+        if key not in _loaded:
+            _loaded[key] = _build(source, "fmi-me-composed")
         return _loaded[key]
 
 
@@ -721,6 +818,8 @@ class NativeMEIntegrator:
         self.schedule = schedule  # a composed system's copy schedule (pysweep.fmi.composition.CopySchedule)
         if schedule is not None:
             schedule.attach(self._model)
+            # the right-hand side written out for this schedule (the generic loop if not available)
+            self.loop = composed_loop(self._units, schedule.ops) or self.loop
         self._ctl = Control(rtol=self.tolerance, atol=self.tolerance, h_min_relative=H_MIN_RELATIVE,
                             max_steps=MAX_STEPS)
         self._work = np.zeros((WORK_ROWS + 1) * max(n, 1))

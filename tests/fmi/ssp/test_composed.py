@@ -7,6 +7,7 @@ the same DOP853 at the same tolerance: what differs is only the composition (thr
 outputs copied to inputs in feedthrough order) against one FMU, and the rounding of the sums in
 their right-hand sides.
 """
+import dataclasses
 import math
 import pickle
 import sys
@@ -171,6 +172,35 @@ def test_the_compiled_loop_equals_the_reference_path(nvai_ssp, monkeypatch):
     assert fast[2] == pytest.approx(ref[2], rel=1e-6)
     assert fast[3] == "the compiled DOP853 loop with the copy schedule" and "PYSWEEP_NO_NATIVE" in ref[3]
     assert np.max(np.abs(fast[4] - ref[4]) / np.abs(ref[4])) < 1e-9
+
+
+def test_the_written_out_right_hand_side_equals_the_generic_loop_bit_for_bit(nvai_ssp, tmd_ssp):
+    """The composed system's compiled loop runs model_rhs written out for its schedule
+    (me_native.composed_source); the generic loop (the schedule interpreted) gives the same bits,
+    here and with a foreign FMI 3.0 absorber (fmi3GetFloat64/fmi3SetFloat64 in the schedule)."""
+    from pysweep.fmi.me_native import composed_loop, composed_source, me_loop
+
+    if not native_me_available():
+        pytest.skip("no C compiler: the reference path runs")
+    for ssp in (nvai_ssp, tmd_ssp):
+        runs = []
+        for generic in (False, True):
+            with ComposedSystem(ssp, parameters={"F": 120.0}) as s:
+                assert s._ode.loop is composed_loop(s._ode._units, s._schedule.ops)
+                if generic:
+                    s._ode.loop = me_loop()
+                s.reinit()
+                out = np.empty((48, 2 * s.n_states))
+                s.record(T * np.arange(1, 49) / 16, out)
+                runs.append((out, s._ode.n_rhs))
+        assert runs[0][1] == runs[1][1] > 100
+        assert np.array_equal(runs[0][0], runs[1][0])
+    # only numbers go into the source; a non-finite factor leaves the generic loop
+    with ComposedSystem(nvai_ssp) as s:
+        ops = list(s._schedule.ops)
+        k = next(i for i, op in enumerate(ops) if op.write)
+        ops[k] = dataclasses.replace(ops[k], factor=(float("inf"),) * len(ops[k].vr))
+        assert composed_source(s._ode._units, ops) is None and composed_loop(s._ode._units, ops) is None
 
 
 def test_parameters_by_component_name_or_alone(nvai_ssp):

@@ -154,11 +154,41 @@ def _plan(system, libs: list[Path], schedule) -> str:
 H_MIN = MAX = None
 
 
-def _extract(fmu_path: Path, work: Path, identifier: str) -> Path:
+# --without-checks: what the glue's reliability checks cost, measured by compiling the FMUs' own
+# sources with them cut out (never shipped). Each (file, text, replacement) must match the glue.
+_ENTRY = ("glue_core.h", "    glue_instance *inst = (glue_instance *)c;\n#ifndef PYSWEEP_NO_HANDLE_REGISTRY\n    (void)fmi_version;",
+          "    glue_instance *inst = (glue_instance *)c;\n    (void)mask; (void)type;\n    return inst; /* no checks */"
+          "\n#ifndef PYSWEEP_NO_HANDLE_REGISTRY\n    (void)fmi_version;")
+_CUTS = {"entry": [_ENTRY],  # the registry, the machine state, call tracing, the interface type
+         "all": [_ENTRY,  # and the values: finite time, states, inputs; nx, NULL arrays
+                 ("glue_core.c", "if (i >= (uint32_t)NU || !isfinite(value[k])) {", "if (i >= (uint32_t)NU) {"),
+                 ("glue_core.c", "if (nvr && vr && value && set_inputs_only(", "if (set_inputs_only("),
+                 ("glue_core.c", '    if (!isfinite(time)) return core_refuse(inst, fn, "time %g is not finite", time);\n',
+                  ""),
+                 ("glue_core.c", "if (nx != (size_t)NX || NX == 0 || !x) return", "if (0) return"),
+                 ("glue_core.c", "        if (!isfinite(x[i])) return state_refused(inst, fn, i, x[i]);",
+                  "        (void)state_refused;"),
+                 ("glue_core.c", "if (nx != (size_t)NX || NX == 0 || !dx)", "if (0)")]}
+
+
+def _extract(fmu_path: Path, work: Path, identifier: str, cut: str | None = None) -> Path:
     dest = work / fmu_path.stem
     with zipfile.ZipFile(fmu_path) as zf:
         zf.extractall(dest)
-    return dest / "binaries" / "linux64" / f"{identifier}.so"
+    so = dest / "binaries" / "linux64" / f"{identifier}.so"
+    if cut:
+        src = dest / "sources"
+        for name, text, replacement in _CUTS[cut]:
+            code = (src / name).read_text()
+            if text not in code:
+                raise SystemExit(f"--without-checks: {name} has no {text!r} (the glue changed: update _CUTS)")
+            (src / name).write_text(code.replace(text, replacement))
+        from pysweep.toolchain.builder import CFLAGS, GLIBC_HEADER
+
+        flags = [f for f in CFLAGS if f != "-Werror"]
+        subprocess.run(["gcc", *flags, "-include", GLIBC_HEADER, "-I", str(src), "-o", str(so),
+                        *map(str, sorted(src.glob("*.c"))), "-lm"], check=True, capture_output=True)
+    return so
 
 
 def _callgrind(exe: Path, t_end: float, out: Path) -> tuple[str, str]:
@@ -192,9 +222,10 @@ def _calls(cg_file: Path, fn: str) -> int:
     return n
 
 
-def measure(system, schedule, reference: np.ndarray, t_end: float, work: Path, name: str, generic: bool = False) -> dict:
+def measure(system, schedule, reference: np.ndarray, t_end: float, work: Path, name: str, generic: bool = False,
+            cut: str | None = None) -> dict:
     insts = system._insts if hasattr(system, "_insts") else [system._inst]
-    libs = [_extract(i.file.path, work / name, i.file.info.identifiers["model-exchange"]) for i in insts]
+    libs = [_extract(i.file.path, work / name, i.file.info.identifiers["model-exchange"], cut) for i in insts]
     src = libs[0].parent.parent.parent / "sources"
     (work / name / "plan.h").write_text(_plan(system, libs, schedule))
     from pysweep.fmi.me_native import SOURCE, composed_source
@@ -242,6 +273,8 @@ def main(argv=None) -> None:
     p.add_argument("--keep", type=Path, help="keep the programs and callgrind files in this directory")
     p.add_argument("--generic", action="store_true", help="the composed system on the generic model_rhs (the copy "
                    "schedule interpreted) instead of the one written out for it")
+    p.add_argument("--without-checks", choices=sorted(_CUTS), help="the FMUs compiled from their sources without "
+                   "the glue's entry checks (entry) or without every check (all): what the checks cost (never shipped)")
     a = p.parse_args(argv)
     if not shutil.which("valgrind"):
         raise SystemExit("valgrind is needed (apt-get install valgrind)")
@@ -255,10 +288,11 @@ def main(argv=None) -> None:
         system.advance(a.time)
         reference = np.array(system._x)  # in the units' (FMU) order, as the driver's
         system.reinit()
-        rows[name] = measure(system, schedule, reference, a.time, work, name, a.generic)
+        rows[name] = measure(system, schedule, reference, a.time, work, name, a.generic, a.without_checks)
         system.close()
     print(f"instructions per right-hand side (callgrind, one advance over {a.time:g}, "
-          f"{rows['composed']['rhs']} right-hand sides each)")
+          f"{rows['composed']['rhs']} right-hand sides each)"
+          + (f", the FMUs WITHOUT the glue's {a.without_checks} checks (never shipped)" if a.without_checks else ""))
     for name, row in rows.items():
         print(f"  {name:10s} {row['per_rhs']:7.0f}: loop {row['loop_per_rhs']:.0f}, FMI calls {row['fmi_per_rhs']:.0f}")
         for fn, (per, cost) in row["calls"].items():

@@ -786,22 +786,28 @@ static int check_set(glue_instance *inst, const char *fn, uint32_t vr, double va
  * calculated parameter or start value depends on them, so only the values are written and, if
  * one changed, the derivatives invalidated, as the general path does for such a call. 1 if it
  * was taken; 0 (nothing changed) for any other call, which the general path checks and reports.
- * One pass checks every value (and notes a change), a second writes them. */
+ * One pass checks and writes each value; a refused one puts the inputs back as they were (a copy
+ * of the NU inputs: cheaper than a second pass for the few inputs models have). */
 static inline int set_inputs_only(glue_instance *inst, const uint32_t vr[], size_t nvr,
                                   const double value[])
 {
 #if NU > 0
     const uint32_t first = (uint32_t)(2 * NX + FIRST_INPUT);
     double *const u = inst->s.p + FIRST_INPUT;
+    double saved[NU];
     size_t k;
     int changed = 0;
     if (!inst->inputs_settable) return 0;
+    memcpy(saved, u, sizeof(saved));
     for (k = 0; k < nvr; k++) {
         const uint32_t i = vr[k] - first;
-        if (i >= (uint32_t)NU || !isfinite(value[k])) return 0;
+        if (i >= (uint32_t)NU || !isfinite(value[k])) {
+            memcpy(u, saved, sizeof(saved)); /* refused: nothing changed */
+            return 0;
+        }
         if (u[i] != value[k]) changed = 1;
+        u[i] = value[k];
     }
-    for (k = 0; k < nvr; k++) u[vr[k] - first] = value[k];
     if (changed) {
         inst->dx_valid = 0;
         dopri5_invalidate_cache(&inst->s.ode);

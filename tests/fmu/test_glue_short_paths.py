@@ -60,3 +60,34 @@ def test_inputs_only_set_moves_the_derivative_and_a_refused_one_changes_nothing(
     with pytest.raises(FMICallException):  # with a parameter not tunable in this mode: the general path
         m.setReal([vr["Fext"], vr["mH"]], [0.0, 2.0])
     assert m.getReal([vr["Fext"], vr["mH"], vr["aH"]]) == [1.749, 1.7, a1]  # nothing changed (now in error)
+
+
+def test_a_refused_second_input_leaves_the_first_as_it_was():
+    """The short path writes each input as it checks it: a refused one puts the earlier ones back
+    (the machine component has two inputs, Fha and FN; its der(vH) moves with both)."""
+    from pysweep.fmi.ssp import compose
+
+    fmu = str(next(c.interface.path for c in compose().components if c.name == "Machine"))
+    md = read_model_description(fmu)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    m = FMU2Model(guid=md.guid, unzipDirectory=fmpy.extract(fmu), modelIdentifier=md.modelExchange.modelIdentifier,
+                  instanceName="two-inputs")
+    m.instantiate()
+    m.setupExperiment()
+    m.enterInitializationMode()
+    m.exitInitializationMode()
+    m.enterContinuousTimeMode()
+    try:
+        m.setReal([vr["Fha"], vr["FN"]], [0.5, -0.25])
+        d0 = m.getReal([vr["der(vH)"]])[0]
+        for values in ([7.0, math.nan], [7.0, math.inf], [math.nan, 7.0]):
+            with pytest.raises(FMICallException):
+                m.setReal([vr["Fha"], vr["FN"]], values)
+            assert m.getReal([vr["Fha"], vr["FN"], vr["der(vH)"]]) == [0.5, -0.25, d0]
+        with pytest.raises(FMICallException):  # a repeated reference, then a refusal: as it was too
+            m.setReal([vr["Fha"], vr["Fha"], vr["FN"]], [1.0, 2.0, math.nan])
+        assert m.getReal([vr["Fha"], vr["FN"], vr["der(vH)"]]) == [0.5, -0.25, d0]
+        m.setReal([vr["FN"], vr["Fha"]], [1.0, 2.0])  # accepted in any order: the derivative moves
+        assert m.getReal([vr["Fha"], vr["FN"]]) == [2.0, 1.0] and m.getReal([vr["der(vH)"]])[0] != d0
+    finally:
+        m.freeInstance()

@@ -6,8 +6,8 @@ points in F at Omega = 1.6903, 300 transient + 100 recorded periods each at 16 s
 ``transient_rtol=0``, forward) on
 
 - the composed system of machine + hand-arm + absorber (``pysweep compose``), its components'
-  Model Exchange interfaces in the compiled DOP853 loop with the copy schedule
-  (``pysweep.fmi.composed``), and on its reference path (``PYSWEEP_NO_NATIVE=1``, scipy's DOP853
+  Model Exchange interfaces in the compiled DOP853 loop with the copy schedule written out
+  (``pysweep.fmi.composed``, ``pysweep.fmi.me_native.composed_source``), and on its reference path (``PYSWEEP_NO_NATIVE=1``, scipy's DOP853
   from Python; ~170x slower, so on the first ``--reference-points`` points only, against the
   compiled path on the same points);
 - the monolithic FMU through its co-simulation (its own DP5(4) in ``doStep``, the default
@@ -20,6 +20,9 @@ Part 2: the co-simulation master (``pysweep.fmi.composed_cs``) over 100 time uni
 0.01 and 0.005, extrapolation orders 0, 1, 2: CPU microseconds per macro step (three ``doStep``s,
 the exchange in feedthrough order, the input derivatives), beside FMPy's and libcosim's SSP runners
 (wall time per macro step; libcosim in a child process: its start-up is included).
+
+The same comparison by instruction count, which load does not change, with the cost of every FMI
+call type: ``benchmarks/bench_composed_instructions.py``.
 
 Usage: PYTHONPATH=. .venv/bin/python benchmarks/bench_composed.py [--points 51] [--quick]
 (``--quick``: 11 points of 60 + 20 periods). Timings on a loaded machine are indicative only:

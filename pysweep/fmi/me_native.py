@@ -651,6 +651,8 @@ class Control(ctypes.Structure):
                 ("unit", ctypes.c_size_t), ("t_fail", ctypes.c_double), ("h_fail", ctypes.c_double)]
 
 
+# the kinds of a copy entry: the C enum's values (pysweep.fmi.composition's READ, WRITE, STATES)
+COPY_READ, COPY_WRITE, COPY_STATES = 0, 1, 2
 _RHS_BEGIN, _RHS_END = "/* <model_rhs> (composed_source replaces this part) */\n", "/* </model_rhs> */\n"
 
 
@@ -667,14 +669,12 @@ def _unit_calls(k: int, offset: int, n: int) -> tuple[str, str]:
 def _copy_calls(k: int, op, fmi3: bool) -> str | None:
     """The C of copy entry k (a ``pysweep.fmi.composition.CopyOp``): the generic loop's reads,
     writes and arithmetic with the entry's numbers as constants; None if one is not finite."""
-    from pysweep.fmi.composition import READ, STATES
-
     m = len(op.vr)
-    if op.kind == STATES:
+    if op.kind == COPY_STATES:
         return "".join(f"    b[{s}] = x[{i}];\n" for s, i in zip(op.slots, op.states))
     vr = f"    {{ static const unsigned int vr{k}[{m}] = {{{', '.join(f'{int(v)}u' for v in op.vr)}}};\n"
     extra = f", {m}" if fmi3 else ""
-    if op.kind == READ:
+    if op.kind == COPY_READ:
         fn, call = ("get_float3_fn" if fmi3 else "get_real2_fn"), "CALL_GET_OUTPUTS"
         before, after = "", "".join(f"      b[{s}] = v[{i}];\n" for i, s in enumerate(op.slots))
         target = "get_real"

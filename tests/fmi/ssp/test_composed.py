@@ -178,8 +178,11 @@ def test_the_written_out_right_hand_side_equals_the_generic_loop_bit_for_bit(nva
     """The composed system's compiled loop runs model_rhs written out for its schedule
     (me_native.composed_source); the generic loop (the schedule interpreted) gives the same bits,
     here and with a foreign FMI 3.0 absorber (fmi3GetFloat64/fmi3SetFloat64 in the schedule)."""
+    from pysweep.fmi import composition, me_native
     from pysweep.fmi.me_native import composed_loop, composed_source, me_loop
 
+    assert (me_native.COPY_READ, me_native.COPY_WRITE, me_native.COPY_STATES) == (
+        composition.READ, composition.WRITE, composition.STATES)
     if not native_me_available():
         pytest.skip("no C compiler: the reference path runs")
     for ssp in (nvai_ssp, tmd_ssp):

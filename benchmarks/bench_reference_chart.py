@@ -143,13 +143,27 @@ def pysweep_chart(n_omega: int, n_F: int, workers: int, work: Path) -> tuple[dic
         return {k: z[k] for k in z.files}, cpu, wall
 
 
-def paper_full(workers: int) -> tuple[float, float, str]:
-    """``pysweep paper --full --fresh`` into a new temporary folder: (CPU s, wall s, folder)."""
+PAPER_FULL = """
+import sys
+from pysweep.app.paper import reproduce_paper
+if __name__ == "__main__":
+    out, workers = sys.argv[1], int(sys.argv[2])
+    reproduce_paper(out, mode="full", workers=workers, progress=False, fresh=True, trace=out + "-trace.json")
+"""
+
+
+def paper_full(workers: int) -> tuple[float, float, str, dict]:
+    """``pysweep paper --full --fresh`` (its API call, with the task trace recorded) into a new
+    temporary folder: (CPU s, wall s, folder, seconds of task work per part of the paper)."""
     out = Path(tempfile.mkdtemp(prefix="pysweep-paper-full-"))
     env = {**os.environ, "PYTHONPATH": str(HERE.parent)}
-    _, cpu, wall = timed([sys.executable, "-m", "pysweep", "paper", "--full", "--fresh", "--no-progress",
-                          "--workers", str(workers), "--out", str(out / "paper")], env=env)
-    return cpu, wall, str(out / "paper")
+    _, cpu, wall = timed([sys.executable, "-c", PAPER_FULL, str(out / "paper"), str(workers)], env=env)
+    work: dict = {}
+    for n in json.loads((out / "paper-trace.json").read_text())["nodes"]:
+        part = n["thread"].split("/")[1] if n["thread"].count("/") else n["thread"]
+        key = f"{part} ({n['kind']})"
+        work[key] = work.get(key, 0.0) + float(n["duration"] or 0)
+    return cpu, wall, str(out / "paper"), {k: round(v, 1) for k, v in sorted(work.items(), key=lambda kv: -kv[1])}
 
 
 def compare_classes(ref: dict, ps: dict, omegas, F) -> dict:
@@ -305,8 +319,9 @@ def main() -> None:
         "exponent_checks": exponent_checks(exe),
     }
     if args.paper_full:
-        cpu, wall, folder = paper_full(args.jobs)
+        cpu, wall, folder, work = paper_full(args.jobs)
         summary["paper_full"] = {"cpu_s": round(cpu, 1), "wall_s": round(wall, 1), "out": folder,
+                                 "seconds_of_work_by_part": work,
                                  "ratio_cpu_over_reference_cpu": round(cpu / ref_cpu, 3),
                                  "ratio_wall_over_reference_wall": round(wall / ref_wall, 3), "goal_cpu_ratio": 2.5}
     print(json.dumps(summary, indent=1))

@@ -18,7 +18,15 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from pysweep.errors import InputError
-from pysweep.hbm.predictor_corrector import CorrectorSettings, adapt_step, bordered_det, correct, follow, tangent_from_jacobian
+from pysweep.hbm.predictor_corrector import (
+    CorrectorSettings,
+    adapt_step,
+    blas_row_dot,
+    bordered_det,
+    correct,
+    follow,
+    tangent_from_jacobian,
+)
 
 __all__ = ["Branch", "ContinuationSettings", "NewtonResult", "SpecialPoint", "adapt_step", "continuation", "newton"]
 
@@ -172,7 +180,7 @@ def continuation(fun, y0, lam0, lam_bounds, *, settings: ContinuationSettings | 
     prev = np.zeros((1, n + 1))
     prev[0, n] = np.sign(s.direction) or 1.0
     Ju = residual.evaluate(u, None)[1]
-    points = _Points([u[0]], [tangent_from_jacobian(Ju, prev)[0]], [bordered_det(Ju, prev)[0]], [0.0], [],
+    points = _Points([u[0]], [tangent_from_jacobian(Ju, prev, blas_row_dot)[0]], [bordered_det(Ju, prev)[0]], [0.0], [],
                      [start.residual_norm], s.callback, ys, s.lam_scale)
     trace = follow(residual, u, np.array(points.taus[-1:]), (lo, hi), s.lam_scale, ys[None], core,
                    on_accept=points.accept)
@@ -194,6 +202,8 @@ class _ScaledResidual:
     fun: object
     ys: np.ndarray
     lam_scale: float
+    # one BLAS dot per reduction, as a one-dimensional branch has always been reduced
+    row_dot = staticmethod(blas_row_dot)
 
     def evaluate(self, V, idx):
         n = self.ys.size
@@ -258,7 +268,7 @@ def _locate_fold(residual, core, u_k, tau_k, h, ys, index, fold_tol):
         used += c.n_evaluations
         if not c.converged[0]:
             return None, None
-        return tangent_from_jacobian(c.jacobian, tau_k[None])[0, n], c.V[0]
+        return tangent_from_jacobian(c.jacobian, tau_k[None], blas_row_dot)[0, n], c.V[0]
 
     a, fa = 0.0, tau_k[n]
     b = h

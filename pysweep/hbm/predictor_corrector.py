@@ -33,10 +33,28 @@ class BatchResidual(Protocol):
     """R(u) = 0 in scaled variables u = (y/y_scale, λ/λ_scale) of size n+1, for rows ``idx`` of the
     batch: ``evaluate(V (b, n+1), idx (b,)) -> (R (b, n), R_u (b, n, n+1))``. Optional, each
     on its own: ``newton_step(V, U0, T0, h, idx) -> (dv (b, n+1), ok (b,))``, one pseudo-arclength
-    Newton correction, and ``tangent(V, prev, idx) -> τ (b, n+1)``, unit tangents oriented along
-    ``prev``."""
+    Newton correction, ``tangent(V, prev, idx) -> τ (b, n+1)``, unit tangents oriented along
+    ``prev``, and ``row_dot(a, b) -> (b,)``, the dot product of each pair of rows that the core's
+    NumPy linear algebra uses (default :func:`summed_row_dot`)."""
 
     def evaluate(self, V, idx): ...
+
+
+def summed_row_dot(a, b):
+    """Σ_j a_ij b_ij per row i, by NumPy's pairwise summation along the row (the batched charts'
+    reduction); a row's value does not depend on the other rows."""
+    return np.sum(a * b, axis=1)
+
+
+def blas_row_dot(a, b):
+    """a_i · b_i per row i, each by one BLAS dot product: what a one-dimensional ``a @ b`` or
+    ``np.linalg.norm`` computes, bit for bit (the scalar continuation's reduction)."""
+    return np.matmul(a[:, None, :], b[:, :, None])[:, 0, 0]
+
+
+def row_dot_of(residual):
+    """The residual's own row reduction, else :func:`summed_row_dot`."""
+    return getattr(residual, "row_dot", summed_row_dot)
 
 
 @dataclass(frozen=True)
@@ -64,15 +82,15 @@ def adapt_step(h, its, *, h_max: float, grow: float = 1.5, quick_iter: int = 3, 
     return np.where(its <= quick_iter, np.minimum(h_max, h * grow), np.where(its > slow_iter, h * shrink, h))
 
 
-def tangent_from_jacobian(Ju, prev):
+def tangent_from_jacobian(Ju, prev, row_dot=summed_row_dot):
     """Unit null vectors of ``Ju`` (b, n, n+1), oriented along ``prev`` (b, n+1): the solution of
-    [Ju; prev] τ = e_{n+1}, normalised."""
+    [Ju; prev] τ = e_{n+1}, normalised (norms and orientation by ``row_dot``)."""
     A = np.concatenate([Ju, prev[:, None, :]], axis=1)
     rhs = np.zeros(A.shape[:2])
     rhs[:, -1] = 1.0
     t = np.linalg.solve(A, rhs[..., None])[..., 0]
-    t /= np.linalg.norm(t, axis=1, keepdims=True)
-    return t * np.sign(np.sum(t * prev, axis=1))[:, None]
+    t /= np.sqrt(row_dot(t, t))[:, None]
+    return t * np.sign(row_dot(t, prev))[:, None]
 
 
 def bordered_det(Ju, prev):
@@ -84,7 +102,7 @@ def _numpy_newton_step(residual, V, U0, T0, hk, idx):
     """One Newton correction of the bordered system for every row, by a stacked solve; rows with
     non-finite values or a singular matrix come back ``ok`` False with dv = 0."""
     R, Ju = residual.evaluate(V, idx)
-    g = np.sum(T0 * (V - U0), axis=1) - hk
+    g = row_dot_of(residual)(T0, V - U0) - hk
     A = np.concatenate([Ju, T0[:, None, :]], axis=1)
     b = -np.concatenate([R, g[:, None]], axis=1)
     ok = np.all(np.isfinite(A), axis=(1, 2)) & np.all(np.isfinite(b), axis=1)
@@ -234,7 +252,7 @@ def follow(residual, U, tau, lam_bounds, lam_scale: float, y_scale, s: Corrector
             if J is None:
                 J = residual.evaluate(Vg, gi)[1]
                 n_ev += 1
-            tau[gi] = tangent_from_jacobian(J, tg)
+            tau[gi] = tangent_from_jacobian(J, tg, row_dot_of(residual))
         if on_accept is not None:
             on_accept(Accepted(step, gi, u0[good], tg, Vg, tau[gi], hk[good], J, c.residual_norm[good]))
         U[gi] = Vg

@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 
 from pysweep.hbm.continuation import continuation
-from pysweep.hbm.predictor_corrector import CorrectorSettings, follow, tangent_from_jacobian
+from pysweep.hbm.predictor_corrector import (
+    CorrectorSettings,
+    blas_row_dot,
+    follow,
+    summed_row_dot,
+    tangent_from_jacobian,
+)
 
 
 class Circles:
@@ -89,3 +95,15 @@ def test_scalar_continuation_locates_the_fold_of_a_circle(radius):
     fold = br.folds[0]
     assert abs(fold.lam - radius) < 1e-10 and abs(fold.y[0]) < 1e-4
     assert np.max(np.abs(br.y[:, 0] ** 2 + br.lam**2 - radius**2)) < 1e-9
+
+
+def test_the_row_reductions_are_per_row_and_the_blas_one_is_a_one_dimensional_dot():
+    rng = np.random.default_rng(3)
+    a, b = rng.standard_normal((7, 33)), rng.standard_normal((7, 33))
+    blas = blas_row_dot(a, b)
+    assert np.array_equal(blas, [x @ y for x, y in zip(a, b)])  # what the scalar branch always computed
+    assert np.array_equal(np.sqrt(blas_row_dot(a, a)), [np.linalg.norm(x) for x in a])
+    for dot in (blas_row_dot, summed_row_dot):  # a row's value does not depend on its batch
+        assert np.array_equal(dot(a, b)[2:5], dot(a[2:5], b[2:5]))
+        assert np.array_equal(dot(a, b)[3:4], dot(a[3:4], b[3:4]))
+

@@ -152,7 +152,7 @@ def test_quiet_and_verbose_set_the_log_level(tmp_path, monkeypatch, capsys):
     from pysweep.cli import main
 
     monkeypatch.chdir(tmp_path)
-    argv = ["simulate", "--set", "zeta1=-5", "--stop-time", "10"]
+    argv = ["simulate", "--set", "zeta1=-5000", "--stop-time", "10"]
     assert main(argv + ["--verbose"]) == 1
     err = capsys.readouterr().err
     assert "INFO: FMU of NVAI.HIMHASNVAINondimensional" in err and "WARNING: [DISCARD]" in err

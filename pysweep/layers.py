@@ -49,22 +49,26 @@ def modules() -> dict[str, Path]:
     return {module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
 
 
-def imports_of(path: Path) -> set[str]:
-    """Every module a source file imports (absolute imports; function-level ones included)."""
+def imports_of(path: Path, known: set[str] | frozenset = frozenset()) -> set[str]:
+    """Every module a source file imports (absolute imports; function-level ones included). ``from
+    P import a`` names the module P.a when it is one of ``known``, and P itself for any other name
+    (a name P's __init__ defines)."""
     out = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
             out |= {a.name for a in node.names}
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            out.add(node.module)
-            out |= {f"{node.module}.{a.name}" for a in node.names}
+            named = {f"{node.module}.{a.name}" for a in node.names}
+            out |= named
+            if not named <= known:
+                out.add(node.module)
     return out
 
 
 def import_graph() -> dict[str, set[str]]:
     """{module: the package's modules it imports}."""
     mods = modules()
-    return {name: {t for t in imports_of(path) if t in mods and t != name} for name, path in mods.items()}
+    return {name: {t for t in imports_of(path, set(mods)) if t in mods and t != name} for name, path in mods.items()}
 
 
 def layer_of(module: str) -> int | None:

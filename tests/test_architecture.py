@@ -115,6 +115,59 @@ def test_every_module_is_on_a_floor_and_imports_nothing_above_it():
     assert not up, "imports up a floor:\n" + "\n".join(up)
 
 
+
+def _cycles(graph):
+    """The import cycles of ``graph`` (strongly connected components of more than one module), by
+    Tarjan's algorithm, iteratively."""
+    index, low, on, stack, out = {}, {}, set(), [], []
+    for root in graph:
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on.add(root)
+        while work:
+            v, it = work[-1]
+            w = next(it, None)
+            if w is not None:
+                if w not in index:
+                    index[w] = low[w] = len(index)
+                    stack.append(w)
+                    on.add(w)
+                    work.append((w, iter(sorted(graph.get(w, ())))))
+                elif w in on:
+                    low[v] = min(low[v], index[w])
+                continue
+            work.pop()
+            if work:
+                low[work[-1][0]] = min(low[work[-1][0]], low[v])
+            if low[v] == index[v]:
+                comp = []
+                while True:
+                    w = stack.pop()
+                    on.discard(w)
+                    comp.append(w)
+                    if w == v:
+                        break
+                if len(comp) > 1:
+                    out.append(sorted(comp))
+    return out
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert _cycles({"a": {"b"}, "b": set()}) == []
+
+
+def test_no_import_cycle_between_modules():
+    """Also within a floor (``from pysweep.plots import style`` names the module style, not the
+    package's __init__; ``from pysweep.fmi import FMUFile`` names the __init__)."""
+    from pysweep.layers import import_graph
+
+    assert not _cycles(import_graph()), _cycles(import_graph())
+
+
 #: the paper's forcing names: no default below the application layer may be one of them
 PAPER_NAMES = {"Omega", "omega", "F"}
 #: defaults below the application that still name them, each with its owner and what to do

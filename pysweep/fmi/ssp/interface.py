@@ -89,7 +89,7 @@ def read_interface(path) -> FMUInterface:
     Raises:
         InputError: no file, or not a readable FMI 2.0/3.0 FMU (from ``pysweep.fmi.FMUFile``).
     """
-    from pysweep.fmi import FMUFile
+    from pysweep.fmi.file import FMUFile
 
     fmu = FMUFile(path)
     md = fmu.model_description

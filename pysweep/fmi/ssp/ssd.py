@@ -68,7 +68,7 @@ def _declared_units(path: Path) -> dict:
 
 @functools.lru_cache(maxsize=64)
 def _declared_units_of(path: Path, mtime_ns: int, size: int) -> dict:
-    from pysweep.fmi import FMUFile
+    from pysweep.fmi.file import FMUFile
 
     out = {}
     for u in getattr(FMUFile(path).model_description, "unitDefinitions", []) or []:

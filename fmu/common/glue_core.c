@@ -477,6 +477,15 @@ static void continuous_state_changed(glue_instance *inst)
     dopri5_restart(&inst->s.ode);
 }
 
+/* time or x changed by fmi2SetTime/fmi2SetContinuousStates (fmi3...): Model Exchange only (the
+ * calls are refused in every state of a Co-Simulation instance), so only the cached derivatives
+ * go. The integrator context of an ME instance is never used and stays as core_init/reset left
+ * it (restarted), so its FMU states are the same bytes as when these calls restarted it. */
+static inline void me_state_changed(glue_instance *inst)
+{
+    inst->dx_valid = 0;
+}
+
 static void set_tolerance(core_t *s, double rtol)
 {
     s->rtol = rtol;
@@ -1046,7 +1055,7 @@ int core_set_time(glue_instance *inst, const char *fn, double time)
     if (!isfinite(time)) return core_refuse(inst, fn, "time %g is not finite", time);
     if (time != inst->s.time) {
         inst->s.time = time;
-        continuous_state_changed(inst);
+        me_state_changed(inst);
     }
     return CORE_OK;
 }
@@ -1058,7 +1067,7 @@ int core_set_continuous_states(glue_instance *inst, const char *fn, const double
     for (i = 0; i < NX; i++)
         if (!isfinite(x[i])) return state_refused(inst, fn, i, x[i]);
     memcpy(inst->s.x, x, sizeof(double) * (size_t)NX);
-    continuous_state_changed(inst);
+    me_state_changed(inst);
     return CORE_OK;
 }
 

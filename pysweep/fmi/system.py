@@ -37,6 +37,7 @@ import numpy as np
 
 from pysweep.dynamics.forcing import declared_amplitude, declared_frequency
 from pysweep.dynamics.protocol import SystemBase, finite_parameter
+from pysweep.dynamics.recipe import PickledSystem
 from pysweep.errors import FMICallError, InputError, PysweepError, UnknownNameError
 from pysweep.fmi.ensemble import FMUClones, FMURuns
 from pysweep.fmi.file import FMUFile
@@ -686,7 +687,11 @@ class SystemSpec:
     options: tuple = ()  # (name, value) pairs of a composed system's own settings (its recipe_options)
 
     @classmethod
-    def of(cls, system: FMUSystem) -> SystemSpec:
+    def of(cls, system: FMUSystem) -> SystemSpec | PickledSystem:
+        """The recipe of ``system``; a system without an FMU (written in Python) is its own
+        (``pysweep.dynamics.recipe.PickledSystem``)."""
+        if getattr(system, "file", None) is None:
+            return PickledSystem.of(system)
         return cls(str(system.fmu_path), system.file.sha256, system.tolerance, system.interface,
                    tuple(system.state_names), dict(system.parameters), system.start_values,
                    (system.omega_name, system.amplitude_name),

@@ -10,10 +10,11 @@ import pytest
 
 from pysweep.dynamics import Ensemble, Forced, System
 from pysweep.dynamics.ensemble import ensemble_of
+from pysweep.errors import InputError
 from pysweep.fmi.system import FMUSystem
 from pysweep.timedomain.lyapunov import lyapunov_spectrum
 from pysweep.timedomain.periodic import periodic_orbit
-from pysweep.timedomain.sweep import run_column, sweep
+from pysweep.timedomain.sweep import bifurcation, run_column, sweep
 from tests.dynamics.duffing_system import DuffingSystem
 
 OMEGA = 1.2
@@ -98,3 +99,29 @@ def test_a_chart_column_classifies_alike(pair):
     for d in ("forward", "backward"):
         assert a[d]["classification"].tolist() == b[d]["classification"].tolist()
         np.testing.assert_allclose(a[d]["exponents"], b[d]["exponents"], atol=1e-4)
+
+
+def test_a_python_system_runs_its_spectra_on_workers_as_in_process():
+    F = np.array([0.3, 0.9])
+    lyap = {"method": "twin", "n_periods": 40, "n_exponents": 2}
+    res = [bifurcation(DuffingSystem(), F, omega=OMEGA, n_transient=40, n_periods=5, lyapunov=lyap, workers=w)
+           for w in (1, 2)]
+    for d in ("forward", "backward"):
+        a, b = res[0][d], res[1][d]
+        assert a.success and b.success
+        assert a.exponents is not None and np.isfinite(a.exponents).all()
+        np.testing.assert_array_equal(a.exponents, b.exponents)
+        assert a.lyapunov_class.tolist() == b.lyapunov_class.tolist()
+
+
+class _Unpicklable(DuffingSystem):
+    def clone(self):
+        c = _Unpicklable(self.parameters, self.tolerance)
+        c.hook = lambda: None  # a lambda does not pickle
+        return c
+
+
+def test_a_system_that_does_not_pickle_is_refused_in_one_line_on_workers():
+    with pytest.raises(InputError, match=r"(?s)cannot be sent to worker processes.*workers=1"):
+        bifurcation(_Unpicklable(), np.array([0.3, 0.9]), omega=OMEGA, n_transient=20, n_periods=5,
+                    lyapunov={"method": "twin", "n_periods": 20, "n_exponents": 2}, workers=2)

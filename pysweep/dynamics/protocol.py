@@ -76,6 +76,26 @@ class Ensemble(Protocol):
     def states(self) -> np.ndarray: ...
 
 
+class BenettinBlocks(Protocol):
+    """Whole blocks of Benettin's renormalisation intervals run by the ensemble itself (e.g. in
+    compiled code), equal to ``pysweep.timedomain.lyapunov``'s own loop to rounding: ``run(x, t, Q,
+    t_base, dt, k0, k1, d0, logs) -> (intervals done, code, x, t, Q)`` runs intervals k0 .. k1 - 1
+    and writes their ln R_ii into ``logs``; ``available`` turns False when it cannot go on (the
+    analysis's loop then repeats the interval)."""
+
+    available: bool
+
+    def run(self, x, t, Q, t_base, dt, k0, k1, d0, logs): ...
+
+
+@runtime_checkable
+class BlockEnsemble(Ensemble, Protocol):
+    """An ensemble that may run Benettin's intervals itself (optional; the Lyapunov analysis asks
+    with ``isinstance``): ``benettin_blocks(m)`` for its first m runs, or None where it cannot."""
+
+    def benettin_blocks(self, m: int) -> BenettinBlocks | None: ...
+
+
 @runtime_checkable
 class Forced(System, Protocol):
     """A periodically forced system: its forcing-frequency parameter (and amplitude, the parameter

@@ -58,7 +58,7 @@ import time
 import numpy as np
 
 from pysweep.dynamics.ensemble import ensemble_of
-from pysweep.dynamics.protocol import source_of
+from pysweep.dynamics.protocol import BlockEnsemble, source_of
 from pysweep.errors import InputError, RunError
 from pysweep.results import LyapunovResult, Status
 from pysweep.timedomain.classes import (
@@ -428,8 +428,8 @@ class _Benettin:
         self.Q = np.eye(N)[:, :k]
         self.k_done, self.status, self.message = 0, Status.OK, ""
         self.record, self.recorded, self.base = int(record), [], base
-        blocks = getattr(ens, "benettin_blocks", None)  # compiled blocks of intervals, if the ensemble has them
-        self.blocks = blocks(k + 1) if blocks is not None and len(logs) else None
+        # compiled blocks of intervals, if the ensemble has them (the protocol's optional BlockEnsemble)
+        self.blocks = ens.benettin_blocks(k + 1) if isinstance(ens, BlockEnsemble) and len(logs) else None
 
     def intervals(self, n_int: int, progress: bool) -> None:
         """Run the intervals k_done .. n_int - 1 (or until one fails), with a progress bar."""

@@ -10,6 +10,7 @@ import pytest
 
 from pysweep.dynamics import Ensemble, Forced, System
 from pysweep.dynamics.ensemble import ensemble_of
+from pysweep.dynamics.protocol import BlockEnsemble
 from pysweep.errors import InputError
 from pysweep.fmi.system import FMUSystem
 from pysweep.timedomain.lyapunov import lyapunov_spectrum
@@ -36,6 +37,9 @@ def test_both_implement_the_protocol(pair):
         assert isinstance(ensemble_of(s), Ensemble) and isinstance(ensemble_of(s, 3), Ensemble)
     assert fmu.state_names == py.state_names
     assert set(py.parameter_names) <= set(fmu.parameter_names)
+    # the FMU's clones run Benettin's intervals in compiled code (the optional BlockEnsemble); the
+    # generic ensemble of a Python system does not, and the analysis runs its own loop
+    assert isinstance(ensemble_of(fmu, 3), BlockEnsemble) and not isinstance(ensemble_of(py, 3), BlockEnsemble)
 
 
 def test_ensembles_give_the_states_of_single_runs(pair):

@@ -3,7 +3,7 @@
 ``extends Base(k(unit = "1") = v)`` is the ordinary Modelica way to change an inherited
 parameter's unit and binding at once, and every tool reads it the same, except rumoca 0.10.2:
 it drops the whole modification (binding and attributes, silently; tested in
-``tests/modelica/test_modifiers.py``). It does keep the equivalent pair of modifications of two
+``tests/toolchain/test_modifiers.py``). It does keep the equivalent pair of modifications of two
 different attributes, ``k = v, k(unit = "1")``. So the library is written in the merged form, and
 before the front end reads a file, ``split_merged_modifiers`` rewrites each merged modification
 inside an ``extends`` clause into the pair, with the same meaning (``final`` and ``each`` stay

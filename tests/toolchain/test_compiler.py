@@ -246,7 +246,7 @@ def test_library_layout_within_package_order_documentation_and_units():
 
 def test_unit_and_value_modifications_of_an_inherited_parameter(tmp_path):
     """modelica/README.md: `k = 2*z, k(unit = "1")` and `k(unit = "1") = 2*z` both keep both (the
-    pinned front end drops the merged form, so the build splits it: tests/modelica/test_modifiers.py)."""
+    pinned front end drops the merged form, so the build splits it: tests/toolchain/test_modifiers.py)."""
     folder = tmp_path / "Pm"
     folder.mkdir()
     (folder / "Base.mo").write_text('within Pm;\nmodel Base\n  parameter Real k(unit = "N/m") = 2;\n'

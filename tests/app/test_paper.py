@@ -28,10 +28,14 @@ def test_report_with_checked_statements(tmp_path):
     assert summary["sources"]["fig2"] == "computed in this run"
 
 
+#: a small Fig. 7 chart (the rule under test does not depend on its size)
+SMALL_CHART = dict(chart_Omega=4, chart_F=5, chart_transient=40, chart_periods=8, chart_lyap=60)
+
+
 def test_rerun_says_the_chart_was_loaded_from_its_store(tmp_path):
-    first = reproduce_paper(tmp_path, only=("chart",), progress=False)
+    first = reproduce_paper(tmp_path, only=("chart",), progress=False, settings=SMALL_CHART)
     assert first.sources["fig7"].startswith("computed in this run")
-    second = reproduce_paper(tmp_path, only=("chart",), progress=False)
+    second = reproduce_paper(tmp_path, only=("chart",), progress=False, settings=SMALL_CHART)
     assert second.sources["fig7"].startswith("loaded from the store fig7_chart.zarr")
     assert "loaded from the store" in second.report.read_text()
     assert second.numbers["fig7"] == first.numbers["fig7"]  # the same numbers, loaded not recomputed

@@ -140,6 +140,10 @@ class ComposedBase(SystemBase):
         components now."""
         write_variables(self.composition, self._insts, names, values, self.t)
 
+    def input_slope_mode(self, names):
+        """None: a composed system holds its unconnected inputs over each step."""
+        return None
+
     def close(self) -> None:
         insts, self._insts = getattr(self, "_insts", None) or [], []
         for inst in insts:

@@ -412,6 +412,20 @@ class FMUSystem(SystemBase):
         self._inst.check("SetReal", self._inst.set_reals(vr.ctypes.data, len(vr), v.ctypes.data),
                          f"{', '.join(names)} at t = {self.t:.17g}")
 
+    def input_slope_mode(self, names):
+        """How this FMU takes the slopes of the inputs ``names`` over a step: ``"fmi2"``
+        (``canInterpolateInputs``: ``write_input_slopes``), the names of the FMI 3.0 input
+        variables declared as their derivatives (``write`` them), or None (inputs are held over
+        each step: Model Exchange, or an FMU that declares neither)."""
+        md = self.model_description
+        if self.interface != "co-simulation":
+            return None
+        if self.fmi_version.startswith("2"):
+            return "fmi2" if md.coSimulation is not None and md.coSimulation.canInterpolateInputs else None
+        by_base = {v.derivative.name: v.name for v in md.modelVariables
+                   if v.causality == "input" and getattr(v, "derivative", None) is not None}
+        return [by_base[n] for n in names] if all(n in by_base for n in names) else None
+
     def write_input_slopes(self, names, slopes) -> None:
         """write_input_slopes(names, slopes): FMI 2.0 co-simulation only: the first derivatives of
         the named inputs over the next step (``fmi2SetRealInputDerivatives``, order 1), for an FMU

@@ -242,24 +242,9 @@ class InputDriver:
             signal.check_covers(name, start_time, stop_time)
         self.system, self.signals = system, dict(signals)
         self.names = list(signals)
-        self.slopes = self._slope_mode(system)
+        self.slopes = system.input_slope_mode(self.names)  # "fmi2", FMI 3.0 derivative inputs, or None: held
         self.interpolates = self.slopes is not None
         self.slope_names = self.slopes if isinstance(self.slopes, list) else []
-
-    def _slope_mode(self, system):
-        """How the FMU takes the inputs' slopes: ``"fmi2"`` (``canInterpolateInputs``), an array of
-        value references of FMI 3.0 input variables declared as the driven inputs' derivatives,
-        or None (the inputs are held over each step)."""
-        md = getattr(system, "model_description", None)  # a composed system (an SSP) has none: held
-        if getattr(system, "interface", None) != "co-simulation" or md is None:
-            return None
-        if system.fmi_version.startswith("2"):
-            return "fmi2" if md.coSimulation is not None and md.coSimulation.canInterpolateInputs else None
-        by_base = {v.derivative.name: v.name for v in md.modelVariables
-                   if v.causality == "input" and getattr(v, "derivative", None) is not None}
-        if all(n in by_base for n in self.names):
-            return [by_base[n] for n in self.names]
-        return None
 
     def _values(self, t: float) -> np.ndarray:
         return np.array([self.signals[n].values(t)[0] for n in self.names])

@@ -118,7 +118,8 @@ def master_costs(ssp, stop: float) -> dict:
 
 
 def main(argv=None):
-    from pysweep.fmi.ssp import compose, write_ssp
+    from pysweep.app.compose import compose
+    from pysweep.fmi.ssp import write_ssp
 
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--points", type=int, default=51)

@@ -261,9 +261,10 @@ def measure(system, schedule, reference: np.ndarray, t_end: float, work: Path, n
 
 def main(argv=None) -> None:
     global H_MIN, MAX
+    from pysweep.app.compose import compose
     from pysweep.fmi.composed import ComposedSystem
     from pysweep.fmi.integrate import H_MIN_RELATIVE, MAX_STEPS
-    from pysweep.fmi.ssp import compose, write_ssp
+    from pysweep.fmi.ssp import write_ssp
     from pysweep.fmi.system import FMUSystem
     from pysweep.toolchain import build_fmu
 

@@ -170,36 +170,96 @@ def test_no_import_cycle_between_modules():
 
 #: the paper's forcing names: no default below the application layer may be one of them
 PAPER_NAMES = {"Omega", "omega", "F"}
+#: the paper's model form (``pysweep.app.defaults.MODEL``, the scaled model): no default either
+PAPER_FORMS = {"nondimensional"}
 #: defaults below the application that still name them, each with its owner and what to do
-PAPER_DEFAULTS_LEFT: dict[str, str] = {
-    "pysweep.plots.timedomain._omega_of": "plots: a result without settings['omega_name'] (an older store) is "
-                                          "titled with its 'Omega' parameter; drop the guess once stores carry the name",
-}
+PAPER_DEFAULTS_LEFT: dict[str, str] = {}
+
+
+def _strings(node):
+    """The string constants of ``node``: a constant, or the items of a tuple/list/set of constants."""
+    if isinstance(node, ast.Constant) and isinstance(node.value, str):
+        return [node.value]
+    if isinstance(node, (ast.Tuple, ast.List, ast.Set)):
+        return [e.value for e in node.elts if isinstance(e, ast.Constant) and isinstance(e.value, str)]
+    return []
+
+
+def _owners(tree):
+    """(name of the innermost function or class, or "<module>", node) of every node of ``tree``."""
+    stack = [("<module>", tree)]
+    while stack:
+        owner, node = stack.pop()
+        yield owner, node
+        inner = node.name if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)) else owner
+        stack.extend((inner, child) for child in ast.iter_child_nodes(node))
 
 
 def _defaults(tree):
-    """(function or class, the name defaulted, its default) of every string constant given as an
-    argument default, a dataclass field's default or an ``x or "..."`` fallback in ``tree``."""
-    for owner in ast.walk(tree):
-        if isinstance(owner, (ast.FunctionDef, ast.AsyncFunctionDef)):
-            a = owner.args
+    """(owner, the name defaulted or compared, the string) of every string constant in ``tree`` that
+    stands for a default or a guess: an argument default, a class field's default, an ``x or "..."``
+    fallback, a ``.get(key, "...")`` fallback, an argparse ``default=``, a plain assignment
+    (``name = "..."`` or a tuple of strings), and a comparison (``x == "..."``, ``x in ("...", ...)``)."""
+    for owner, node in _owners(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            a = node.args
             pos = a.posonlyargs + a.args
             pairs = [*zip(pos[len(pos) - len(a.defaults):], a.defaults), *zip(a.kwonlyargs, a.kw_defaults)]
-            yield from ((owner.name, arg.arg, d.value) for arg, d in pairs if isinstance(d, ast.Constant))
-        elif isinstance(owner, ast.ClassDef):
-            yield from ((owner.name, ast.unparse(f.target), f.value.value) for f in owner.body
-                        if isinstance(f, ast.AnnAssign) and isinstance(f.value, ast.Constant))
-        if isinstance(owner, (ast.FunctionDef, ast.AsyncFunctionDef)):
-            for node in ast.walk(owner):
-                if isinstance(node, ast.BoolOp) and isinstance(node.op, ast.Or):
-                    yield from ((owner.name, ast.unparse(node.values[0]), v.value) for v in node.values[1:]
-                                if isinstance(v, ast.Constant))
+            yield from ((node.name, arg.arg, v) for arg, d in pairs if d is not None for v in _strings(d))
+        elif isinstance(node, ast.BoolOp) and isinstance(node.op, ast.Or):
+            yield from ((owner, ast.unparse(node.values[0]), v) for d in node.values[1:] for v in _strings(d))
+        elif isinstance(node, ast.Call):
+            if isinstance(node.func, ast.Attribute) and node.func.attr in ("get", "pop", "setdefault") \
+                    and len(node.args) >= 2:
+                yield from ((owner, ast.unparse(node.args[0]), v) for v in _strings(node.args[1]))
+            yield from ((owner, f"{k.arg}=", v) for k in node.keywords if k.arg == "default"
+                        for v in _strings(k.value))
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)) and node.value is not None:
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            yield from ((owner, ast.unparse(t), v) for t in targets for v in _strings(node.value))
+        elif isinstance(node, ast.Compare):
+            sides = [node.left, *node.comparators]
+            named = next((ast.unparse(s) for s in sides if not _strings(s)), "?")
+            yield from ((owner, named, v) for s in sides for v in _strings(s))
+
+
+def _paper_defaults(source: str, shipped) -> list[str]:
+    """The defaults and guesses of ``source`` that name the paper's model, form or forcing names."""
+    return [f"{owner}: {name} -> {value!r}" for owner, name, value in _defaults(ast.parse(source))
+            if (value in shipped and "model" in name.lower()) or value in PAPER_NAMES | PAPER_FORMS]
+
+
+#: one synthetic line per pattern the check must see
+_SYNTHETIC = {
+    "argument default": "def f(x='F'):\n    pass\n",
+    "keyword default": "def f(*, form='nondimensional'):\n    pass\n",
+    "class field": "class C:\n    name: str = 'Omega'\n",
+    "or fallback": "def f(x):\n    return x or 'omega'\n",
+    "get fallback": "def f(s):\n    return s.get('parameter', 'F')\n",
+    "comparison": "def f(name):\n    return name == 'Omega'\n",
+    "membership": "def f(name):\n    return name in ('Omega', 'omega')\n",
+    "argparse default": "def f(p):\n    p.add_argument('--x', default='F')\n",
+    "plain assignment": "KIND = 'nondimensional'\n",
+    "tuple assignment": "NAMES = ('Omega', 'w')\n",
+    "model default": "def build(model='duffing'):\n    pass\n",
+}
+
+
+@pytest.mark.parametrize("pattern", sorted(_SYNTHETIC))
+def test_the_paper_default_check_sees_each_pattern(pattern):
+    assert _paper_defaults(_SYNTHETIC[pattern], {"duffing"}), f"{pattern} not seen: {_SYNTHETIC[pattern]!r}"
+
+
+def test_the_paper_default_check_passes_generic_code():
+    generic = ("def f(x, name=None, kind='auto'):\n    v = x or 'w'\n    return name == 'w' and x.get('k', 'v')\n"
+               "MODEL_DOC = 'a model'\n")
+    assert _paper_defaults(generic, {"duffing"}) == []
 
 
 def test_no_paper_default_below_the_application():
     """The library takes the model and the forcing names from its arguments or from the model's own
     declarations; only ``pysweep.app`` (``pysweep.app.defaults``) and the command line fall back to
-    the paper's model and names."""
+    the paper's model and names, or compare with them."""
     from pysweep.layers import LAYERS, layer_of
     from pysweep.toolchain import MODELS
 
@@ -210,9 +270,9 @@ def test_no_paper_default_below_the_application():
         module = _module_name(path)
         if layer_of(module) is None or layer_of(module) >= app:
             continue
-        for owner, name, value in _defaults(ast.parse(path.read_text())):
-            if (value in shipped and "model" in name.lower()) or value in PAPER_NAMES:
-                found.setdefault(f"{module}.{owner}", []).append(f"{name} -> {value!r}")
+        for hit in _paper_defaults(path.read_text(), shipped):
+            owner, _, what = hit.partition(": ")
+            found.setdefault(f"{module}.{owner}", []).append(what)
     new = {k: v for k, v in found.items() if k not in PAPER_DEFAULTS_LEFT}
     assert not new, f"the paper's model or names as defaults below pysweep.app (move them to pysweep.app.defaults): {new}"
     assert set(PAPER_DEFAULTS_LEFT) <= set(found), \

@@ -37,7 +37,8 @@ def run(args) -> int:
 
     parameters = parse_assignments(args.set)
     out = check_writable(args.out, "--out", suffixes=(".ssp",))
-    from pysweep.fmi.ssp import compose, write_ssp  # after the arguments are checked
+    from pysweep.app.compose import compose
+    from pysweep.fmi.ssp import write_ssp  # after the arguments are checked
 
     system = compose(form=args.form, machine=args.machine, hand_arm=args.hand_arm, absorber=args.absorber,
                      with_absorber=not args.no_absorber, parameters=parameters, step_size=args.step_size,

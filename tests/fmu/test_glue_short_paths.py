@@ -65,7 +65,7 @@ def test_inputs_only_set_moves_the_derivative_and_a_refused_one_changes_nothing(
 def test_a_refused_second_input_leaves_the_first_as_it_was():
     """The short path writes each input as it checks it: a refused one puts the earlier ones back
     (the machine component has two inputs, Fha and FN; its der(vH) moves with both)."""
-    from pysweep.fmi.ssp import compose
+    from pysweep.app.compose import compose
 
     fmu = str(next(c.interface.path for c in compose().components if c.name == "Machine"))
     md = read_model_description(fmu)

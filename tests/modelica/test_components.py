@@ -108,7 +108,7 @@ def test_components_package_layout_documentation_and_units():
 
 @pytest.fixture(scope="module")
 def component_fmus():
-    from pysweep.fmi.ssp import component_fmu
+    from pysweep.app.compose import component_fmu
 
     return {(e, form, v): component_fmu(e, form, fmi_version=v) for e in ("Machine", "HandArm", "Absorber")
             for form in ("nondimensional", "dimensional") for v in (2, 3)}

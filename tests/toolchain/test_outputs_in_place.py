@@ -57,7 +57,7 @@ int main(void)
 
 
 def _models_with_outputs(fmus):
-    from pysweep.fmi.ssp import compose
+    from pysweep.app.compose import compose
 
     paths = dict(fmus)
     paths.update({c.name: c.interface.path for c in compose().components})

@@ -22,7 +22,8 @@ def foreign_fmus(tmp_path_factory):
 @pytest.fixture(scope="session")
 def ssp_files(tmp_path_factory):
     """The composed systems: (form, with absorber) -> .ssp path."""
-    from pysweep.fmi.ssp import compose, write_ssp
+    from pysweep.app.compose import compose
+    from pysweep.fmi.ssp import write_ssp
 
     out = tmp_path_factory.mktemp("ssp")
     return {(form, absorber): write_ssp(compose(form=form, with_absorber=absorber),

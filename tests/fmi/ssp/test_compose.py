@@ -4,9 +4,10 @@ import zipfile
 
 import pytest
 
+from pysweep.app.compose import compose
 from pysweep.cli import main
 from pysweep.errors import InputError
-from pysweep.fmi.ssp import compose, read_interface, read_ssp, write_ssp
+from pysweep.fmi.ssp import read_interface, read_ssp, write_ssp
 from pysweep.fmi.ssp.ssd import SSD_XSD, SSV_XSD, validate_xml
 
 STANDARD = {"HandArm.Fha -> Machine.Fha", "Absorber.FN -> Machine.FN", "Machine.xH -> HandArm.xH",
@@ -105,7 +106,7 @@ def test_missing_fmu(capsys, tmp_path):
 
 
 def test_unit_mismatched_ports(capsys, tmp_path):
-    from pysweep.fmi.ssp import component_fmu
+    from pysweep.app.compose import component_fmu
 
     err = _cli_error(capsys, ["--absorber", str(component_fmu("Absorber", "dimensional"))], tmp_path)
     assert "Machine.FN joins unit 'N' to unit '1'" in err and "same unit" in err
@@ -150,7 +151,7 @@ def test_a_component_without_its_role_ports(capsys, tmp_path):
 def test_an_fmi3_component_runs_in_pysweep_only_with_the_reason(tmp_path, caplog):
     """An FMI 3.0 (or Model-Exchange-only) component makes an SSP that pysweep's composition runs;
     FMPy's and libcosim's runners refuse it, saying why."""
-    from pysweep.fmi.ssp import component_fmu
+    from pysweep.app.compose import component_fmu
     from pysweep.fmi.ssp.masters import run_fmpy, run_libcosim
 
     path = write_ssp(compose(absorber=component_fmu("Absorber", fmi_version=3)), tmp_path / "fmi3.ssp")

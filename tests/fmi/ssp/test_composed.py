@@ -35,7 +35,8 @@ def nvai_ssp(ssp_files):
 @pytest.fixture(scope="module")
 def tmd_ssp(tmp_path_factory):
     """The system with a foreign Model Exchange absorber (CasADi's FMI 3.0 TMD)."""
-    from pysweep.fmi.ssp import compose, write_ssp
+    from pysweep.app.compose import compose
+    from pysweep.fmi.ssp import write_ssp
     from tests.fmi.ssp.casadi_absorber import tmd_me_fmu
 
     out = tmp_path_factory.mktemp("tmd")
@@ -221,7 +222,8 @@ def test_parameters_by_component_name_or_alone(nvai_ssp):
 
 def test_an_ambiguous_name_is_refused_and_the_qualified_one_works(foreign_fmus, tmp_path):
     """A hand-arm system and an absorber from other tools, both with parameters k, c, m."""
-    from pysweep.fmi.ssp import compose, write_ssp
+    from pysweep.app.compose import compose
+    from pysweep.fmi.ssp import write_ssp
 
     path = write_ssp(compose(absorber=foreign_fmus["TunedMassDamper"], hand_arm=foreign_fmus["LinearHandArm"]),
                      tmp_path / "two.ssp")
@@ -269,7 +271,8 @@ def test_snapshot_restore_and_clone(nvai_ssp):
 
 
 def test_components_without_model_exchange_take_the_co_simulation_master(foreign_fmus, tmp_path):
-    from pysweep.fmi.ssp import compose, write_ssp
+    from pysweep.app.compose import compose
+    from pysweep.fmi.ssp import write_ssp
 
     path = write_ssp(compose(absorber=foreign_fmus["TunedMassDamper"]), tmp_path / "pythonfmu.ssp")
     s = open_composed(path)

@@ -76,7 +76,8 @@ def test_coupling_error_shrinks_at_the_stated_order(ssp_files):
 def test_a_co_simulation_only_absorber_converges_to_scipy_at_second_order(foreign_fmus, tmp_path):
     """The PythonFMU Den Hartog TMD (no Model Exchange, cannot interpolate inputs: midpoint hold)
     with the shipped machine and hand-arm system: the linear-TMD NVAI equations by SciPy."""
-    from pysweep.fmi.ssp import compose, write_ssp
+    from pysweep.app.compose import compose
+    from pysweep.fmi.ssp import write_ssp
 
     path = write_ssp(compose(absorber=foreign_fmus["TunedMassDamper"]), tmp_path / "tmd-cs.ssp")
     mu = 0.05
@@ -106,15 +107,16 @@ def test_fmi3_components_take_the_polynomial_by_intermediate_update(ssp_files, t
     the same polynomial as input derivatives."""
     import logging
 
-    from pysweep.fmi.ssp import component_fmu, compose, write_ssp
+    from pysweep.app.compose import component_fmu, compose
+    from pysweep.fmi.ssp import write_ssp
 
-    logging.getLogger("pysweep.fmi.ssp.compose").setLevel(logging.ERROR)  # FMI 3.0: pysweep's masters only
+    logging.getLogger("pysweep.app.compose").setLevel(logging.ERROR)  # FMI 3.0: pysweep's masters only
     try:
         fmi3 = write_ssp(compose(**{role: component_fmu(e, fmi_version=3) for role, e in
                                     (("machine", "Machine"), ("hand_arm", "HandArm"), ("absorber", "Absorber"))}),
                          tmp_path / "fmi3.ssp")
     finally:
-        logging.getLogger("pysweep.fmi.ssp.compose").setLevel(logging.NOTSET)
+        logging.getLogger("pysweep.app.compose").setLevel(logging.NOTSET)
     times = np.arange(1, 401) * (STOP / 400)
     with ComposedSystem(ssp_files[("nondimensional", True)], parameters={"F": 100.0}) as me:
         out = np.empty((400, 12))

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from pysweep import simulate
-from pysweep.fmi.ssp import compose, write_ssp
-from pysweep.fmi.ssp.compose import MONOLITHIC
+from pysweep.app.compose import MONOLITHIC, compose
+from pysweep.fmi.ssp import write_ssp
 from pysweep.fmi.ssp.masters import run_fmpy, run_libcosim
 from pysweep.toolchain import build_fmu
 from tests.oracles import NOMINAL, nvai_rhs, reference_solution
@@ -121,8 +121,9 @@ def test_libcosim_crash_is_a_reported_failure(tmp_path, monkeypatch):
     import shutil
     import zipfile
 
+    from pysweep.app.compose import component_fmu
     from pysweep.errors import InputError, PysweepError
-    from pysweep.fmi.ssp import component_fmu, masters
+    from pysweep.fmi.ssp import masters
 
     good = compose(with_absorber=False)
     ssp = write_ssp(good, tmp_path / "ok.ssp")

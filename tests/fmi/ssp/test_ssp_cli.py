@@ -8,8 +8,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from pysweep.app.compose import compose as _compose
 from pysweep.cli import main
-from pysweep.fmi.ssp import compose as _compose
 from pysweep.fmi.ssp import write_ssp
 
 TIME_DOMAIN = ("simulate", "bifurcation", "jumps", "lyapunov", "phase", "chart", "study")
@@ -74,7 +74,8 @@ def test_an_ssp_with_a_missing_fmu(ssp_files, capsys, tmp_path):
 
 
 def test_unit_mismatched_ports(capsys, tmp_path):
-    from pysweep.fmi.ssp import component_fmu, read_interface
+    from pysweep.app.compose import component_fmu
+    from pysweep.fmi.ssp import read_interface
 
     system = compose()
     si = read_interface(component_fmu("Absorber", "dimensional"))

@@ -16,11 +16,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from pysweep.app.compose import compose
 from pysweep.cli import main
 from pysweep.errors import InputError
 from pysweep.fmi.composed import ComposedSystem
 from pysweep.fmi.me_native import native_me_available
-from pysweep.fmi.ssp import compose, read_ssp, write_ssp
+from pysweep.fmi.ssp import read_ssp, write_ssp
 
 OMEGA = 1.6903
 T = 2 * math.pi / OMEGA

@@ -173,7 +173,19 @@ PAPER_NAMES = {"Omega", "omega", "F"}
 #: the paper's model form (``pysweep.app.defaults.MODEL``, the scaled model): no default either
 PAPER_FORMS = {"nondimensional"}
 #: defaults below the application that still name them, each with its owner and what to do
-PAPER_DEFAULTS_LEFT: dict[str, str] = {}
+PAPER_DEFAULTS_LEFT: dict[str, str] = {
+    "pysweep.plots.style.<module>": "plots: the wording of unit '1' in axis labels, '(nondimensional)' (SCALED), "
+                                    "a kind of units, not the model's name",
+    "pysweep.plots.style.physical_quantity": "plots: the secondary physical axis (ω = Ω ω_1, x = y x_0 with Table 1's "
+                                             "ω_1, x_0) exists for the paper's scaled model only; move it to the "
+                                             "application with the scales once the HBM and chart figures take them",
+    "pysweep.charts.refine.default_tolerance": "charts: the refinement's default bracket for an F sweep; "
+                                               "another helper's (charts/refine.py) this session",
+    "pysweep.charts.refine.<module>": "charts: SWEEP_KEYS names 'omega' as a sweep keyword; another helper's",
+    "pysweep.charts.lyapunov_chart._check_grid": "charts: the chart's axes are named F and Omega (its dataset's "
+                                                 "dimensions), whatever the model's names",
+    "pysweep.charts.lyapunov_chart._column_dataset": "charts: the same dimension names F and Omega",
+}
 
 
 def _strings(node):

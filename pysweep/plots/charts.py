@@ -36,8 +36,8 @@ def _class_mesh(ax, chart, direction):
     mesh = ax.pcolormesh(_cells(om), _cells(F), c, cmap=cmap, vmin=-1.5, vmax=5.5, shading="flat")
     mesh.set_gid("class-mesh")  # explained by the class patches of the legend
     ax.plot(om, chart.onset(direction), **style.ONSET_STYLE)
-    ax.set_xlabel(style.label("Omega"))
-    ax.set_ylabel(style.label("F"))
+    ax.set_xlabel(style.label("Omega", style.SCALED))
+    ax.set_ylabel(style.label("F", style.SCALED))
     lo, hi = chart.unsafe_area_range(direction)
     area = f"{lo:.4g}" if hi == lo else f"{lo:.4g}–{hi:.4g}"  # a range: cells undecided between safe and unsafe
     ax.set_title(f"{direction} sweep: unsafe area {area} (Ω·F, nondimensional)", fontsize=9)
@@ -132,8 +132,8 @@ def study_charts_figure(parameter: str, charts: dict, direction: str = "backward
         handles.append(Patch(facecolor=colour, alpha=0.5, edgecolor=colour, label=text))
         ax.set_xlim(oe[0], oe[-1])
         ax.set_ylim(fe[0], fe[-1])
-    ax.set_xlabel(style.label("Omega"))
-    ax.set_ylabel(style.label("F"))
+    ax.set_xlabel(style.label("Omega", style.SCALED))
+    ax.set_ylabel(style.label("F", style.SCALED))
     style.physical_axis(ax, "x", "frequency")
     ax.set_title(f"unsafe cells ({direction} sweeps); area in Ω·F (nondimensional)", fontsize=9)
     leg = style.legend_below(fig, handles, ncol=1)

@@ -91,12 +91,12 @@ def frf_figure(branches, *, sweeps=None, title=None):
         if vals.size:  # whole decades, so that major (labelled) ticks are always in view
             axd.set_ylim(10.0 ** np.floor(np.log10(vals.min())), 10.0 ** np.ceil(np.log10(vals.max())))
         axd.set_ylabel("|A_td − A_HBM| / A_HBM\n(nondimensional)", fontsize=8)
-        axd.set_xlabel(style.label("Omega"))
+        axd.set_xlabel(style.label("Omega", style.SCALED))
         axd.grid(alpha=0.3, which="both")
         axd.set_title(f"relative difference to HBM H = {b0.n_harmonics}", fontsize=8)
     else:
-        ax.set_xlabel(style.label("Omega"))
-    ax.set_ylabel(style.label(state, prefix="amplitude of", short=True))
+        ax.set_xlabel(style.label("Omega", style.SCALED))
+    ax.set_ylabel(style.label(state, style.SCALED, prefix="amplitude of", short=True))
     style.physical_axis(ax, "x", "frequency")
     if style.physical_quantity(state):
         style.physical_axis(ax, "y", style.physical_quantity(state))
@@ -153,8 +153,8 @@ def stability_chart_figure(chart, *, title=None):
     if ns.any():
         ax.plot(Om[ns], chart.sweep_boundary[ns], "o", ms=3, color="gold", mec="k", mew=0.3, ls="none",
                 label="… by a Neimark–Sacker bifurcation", zorder=6)
-    ax.set_xlabel(style.label("Omega"))
-    ax.set_ylabel(style.label("F"))
+    ax.set_xlabel(style.label("Omega", style.SCALED))
+    ax.set_ylabel(style.label("F", style.SCALED))
     if len(Om) > 1:
         ax.set_xlim(Om.min(), Om.max())
     if len(F) > 1:
@@ -183,9 +183,9 @@ def stability_chart_figure(chart, *, title=None):
     ax.plot(Om, chart.sweep_boundary, "-", color="k", lw=1.8, path_effects=halo,
             label="forward sweep loses periodicity (predicted)")
     no_stable = chart.no_stable_fraction
-    ax.set_xlabel(style.label("Omega"))
+    ax.set_xlabel(style.label("Omega", style.SCALED))
     ax.tick_params(labelleft=True)
-    ax.set_ylabel(style.label("F"))
+    ax.set_ylabel(style.label("F", style.SCALED))
     style.physical_axis(ax, "x", "frequency")
     ax.set_title("stable periodic solutions among those coexisting on the branch from rest\n"
                  f"(no stable periodic solution on {no_stable:.1%} of the chart)", fontsize=9.5)

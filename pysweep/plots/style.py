@@ -78,29 +78,41 @@ def save_figure(fig, path, dpi: int = 150) -> Path:
     return path
 
 
-def model_kind(result=None, parameter: str | None = None) -> str:
-    """"dimensional" for the SI model (forcing frequency ``omega``), else "nondimensional"."""
-    names = set()
-    if result is not None:
-        names |= set(getattr(result, "parameters", None) or {})
-        s = getattr(result, "settings", None) or {}
-        if s.get("omega_name"):
-            names.add(s["omega_name"])
-    if parameter:
-        names.add(parameter)
-    if "omega" in names and "Omega" not in names:
-        return "dimensional"
-    return "nondimensional"
+#: the kinds of units of a figure's axes (``label``): a scaled model's quantities (unit "1", worded
+#: "nondimensional" in the labels) or SI units
+SCALED, SI = "nondimensional", "dimensional"
 
 
-def label(name: str, kind: str = "nondimensional", *, prefix: str = "", short: bool = False) -> str:
+def model_kind(result=None, kind: str | None = None) -> str | None:
+    """The units of a result's axes: ``kind`` when the caller gives it (the application knows its
+    model), else what the model the result came from declares (SI units on its states: ``SI``,
+    else ``SCALED``; ``pysweep.metadata.model_info``), or None when the result names no model file
+    that can be read (the labels then say the units are not recorded)."""
+    if kind is not None:
+        return kind
+    fmu = getattr(result, "fmu_path", None)
+    if not fmu:
+        return None
+    from pysweep.errors import InputError
+    from pysweep.metadata import model_info
+
+    try:
+        return SI if model_info(fmu)[3] else SCALED
+    except (OSError, ValueError, InputError):
+        return None
+
+
+def label(name: str, kind: str | None, *, prefix: str = "", short: bool = False) -> str:
     """Axis label of a quantity with its unit: e.g. "forcing frequency Ω (nondimensional)",
-    "forcing frequency ω (rad/s)"; unknown names keep their name and say which model's units."""
-    if kind == "dimensional":
+    "forcing frequency ω (rad/s)"; unknown names keep their name and say which kind of units;
+    ``kind`` None: the name, its units not recorded."""
+    if kind == SI:
         sym, what, unit = _DIM.get(name, (name, "", "SI units"))
-    else:
+    elif kind == SCALED:
         sym, what = _NONDIM.get(name, (name, ""))
-        unit = "nondimensional"
+        unit = kind
+    else:
+        sym, what, unit = name, "", "units not recorded"
     text = " ".join(p for p in (prefix, "" if short else what, sym) if p)
     return f"{text} ({unit})"
 

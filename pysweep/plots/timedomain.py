@@ -15,12 +15,23 @@ from pysweep.plots.style import save_figure as _save
 
 
 def _omega_of(r) -> float | None:
+    """The forcing frequency a result ran at: its setting, else its value of the frequency
+    parameter the result records (``settings["omega_name"]``); None if it records neither."""
     s = getattr(r, "settings", {}) or {}
     om = s.get("omega")
-    if om is None:
-        name = s.get("omega_name") or "Omega"
-        om = (getattr(r, "parameters", {}) or {}).get(name)
+    if om is None and s.get("omega_name"):
+        om = (getattr(r, "parameters", {}) or {}).get(s["omega_name"])
     return om
+
+
+def _frequency_text(r, symbol: str) -> str:
+    """", Ω = 1.69" for a title; ", forcing frequency not recorded" for a store that records
+    neither the frequency nor its parameter's name (an older one); "" for an autonomous system."""
+    s = getattr(r, "settings", {}) or {}
+    om = _omega_of(r)
+    if om is not None:
+        return f", {symbol} = {om:g}"
+    return ", forcing frequency not recorded" if "omega_name" not in s and s.get("period") is None else ""
 
 
 def _state_part(E):
@@ -57,8 +68,8 @@ def _jump_lines(ax, r, jumps_d):
 
 
 def bifurcation_figure(results: dict, *, coordinate: int = 0, jumps: dict | None = None,
-                       show_poincare: bool = False, title: str | None = None):
-    """bifurcation_figure(results, *, coordinate=0, jumps=None, show_poincare=False, title=None) -> Figure
+                       show_poincare: bool = False, title: str | None = None, kind: str | None = None):
+    """bifurcation_figure(results, *, coordinate=0, jumps=None, show_poincare=False, title=None, kind=None) -> Figure
 
     One column per sweep direction (``{direction: SweepResult}``, forward first): the refined
     extrema of the coordinate against the parameter (black dots, sized and faded by density; the
@@ -67,7 +78,8 @@ def bifurcation_figure(results: dict, *, coordinate: int = 0, jumps: dict | None
     axis so that all of them show; the forcing phase's exact 0 as the black line), with the
     quasi-periodic / chaotic ranges shaded in both panels. Amplitude jumps (``{direction:
     JumpResult}``) are dashed (up) or dotted (down) lines; the first and second jump up and the
-    first jump down are annotated. One legend under the panels explains every mark.
+    first jump down are annotated. One legend under the panels explains every mark. ``kind``: the
+    units of the axes (``style.SCALED`` or ``style.SI``; default: what the results' model declares).
     """
     plt = _plt()
     dirs = _ordered(results)
@@ -78,7 +90,7 @@ def bifurcation_figure(results: dict, *, coordinate: int = 0, jumps: dict | None
     handles = []
     for c, d in enumerate(dirs):
         r = results[d]
-        kind = style.model_kind(r, r.parameter)
+        kind = style.model_kind(r, kind)
         ax = axes[0, c]
         name = r.coordinates[coordinate]
         n_pts = int(np.isfinite(r.maxima[:, coordinate, :]).sum() + np.isfinite(r.minima[:, coordinate, :]).sum())
@@ -100,11 +112,10 @@ def bifurcation_figure(results: dict, *, coordinate: int = 0, jumps: dict | None
         style.shade_classes(ax, r.values, lyap_cls)
         if jumps and d in jumps:
             _jump_lines(ax, r, jumps[d])
-        om = _omega_of(r)
-        om_sym = "ω" if kind == "dimensional" else "Ω"
-        ax.set_title(f"{d} sweep in {r.parameter}" + (f", {om_sym} = {om:g}" if om is not None else ""), fontsize=10)
+        om_sym = "ω" if kind == style.SI else "Ω"
+        ax.set_title(f"{d} sweep in {r.parameter}" + _frequency_text(r, om_sym), fontsize=10)
         ax.set_ylabel(style.label(name, kind, prefix="extrema of", short=True))
-        if kind == "nondimensional" and style.physical_quantity(name):
+        if kind == style.SCALED and style.physical_quantity(name):
             style.physical_axis(ax, "y", style.physical_quantity(name))
         handles += style.handles_of(ax)
         if has_lyap and r.exponents is not None:
@@ -145,14 +156,14 @@ def bifurcation_figure(results: dict, *, coordinate: int = 0, jumps: dict | None
 
 
 def plot_bifurcation(results: dict, path, *, coordinate: int = 0, jumps: dict | None = None,
-                     show_poincare: bool = False, title: str | None = None):
-    """plot_bifurcation(results, path, *, coordinate=0, jumps=None, show_poincare=False, title=None)
-    -> path
+                     show_poincare: bool = False, title: str | None = None, kind: str | None = None):
+    """plot_bifurcation(results, path, *, coordinate=0, jumps=None, show_poincare=False, title=None,
+    kind=None) -> path
 
     ``bifurcation_figure`` saved as PNG or SVG (by the suffix of ``path``); returns the path.
     """
     return _save(bifurcation_figure(results, coordinate=coordinate, jumps=jumps, show_poincare=show_poincare,
-                                    title=title), path)
+                                    title=title, kind=kind), path)
 
 
 def _phase_axes(result, a1, a2, coordinate, kind):
@@ -189,20 +200,20 @@ def _phase_axes(result, a1, a2, coordinate, kind):
     for a in (a1, a2):
         a.set_xlabel(style.label(coordinate, kind))
         a.set_ylabel(style.label(vname, kind))
-        if kind == "nondimensional":
+        if kind == style.SCALED:
             style.physical_axis(a, "x", "displacement")
             style.physical_axis(a, "y", "velocity")
 
 
-def _phase_title(result) -> str:
+def _phase_title(result, kind) -> str:
     s = result.settings
     parts = []
-    par = s.get("parameter", "F")
-    if s.get(par, s.get("F")) is not None:
+    par = s.get("parameter")  # phase_portrait records the parameter F is the value of
+    if par and s.get(par, s.get("F")) is not None:
         parts.append(f"{par} = {s.get(par, s.get('F')):g}")
-    om = s.get("omega") if s.get("omega") is not None else (result.parameters or {}).get("Omega")
-    if om is not None:
-        parts.append(("ω" if style.model_kind(result) == "dimensional" else "Ω") + f" = {om:g}")
+    om = s.get("omega")
+    parts.append(("ω" if kind == style.SI else "Ω") + f" = {om:g}" if om is not None
+                 else "forcing frequency not recorded")
     ap = s.get("approach")
     if ap == "forward":
         parts.append("after a forward sweep")
@@ -214,8 +225,8 @@ def _phase_title(result) -> str:
     return ", ".join(parts)
 
 
-def phase_figure(results, *, coordinate: str | None = None, title: str | None = None):
-    """phase_figure(results, *, coordinate=None, title=None) -> Figure
+def phase_figure(results, *, coordinate: str | None = None, title: str | None = None, kind: str | None = None):
+    """phase_figure(results, *, coordinate=None, title=None, kind=None) -> Figure
 
     One row per PhaseResult (a single result or a list; Fig. 6 of the paper is the list at
     F = 100, 300, 7900): the phase portrait (coordinate against its velocity, the stroboscopic
@@ -229,12 +240,12 @@ def phase_figure(results, *, coordinate: str | None = None, title: str | None = 
     for k, r in enumerate(rs):
         names = list(r.state_names)
         co = coordinate or ("xa" if "xa" in names else names[0])
-        kind = style.model_kind(r)
+        kind = style.model_kind(r, kind)
         lab = (f"({roman[2 * k]}) ", f"({roman[2 * k + 1]}) ") if len(rs) > 1 and 2 * k + 1 < len(roman) else ("", "")
         _phase_axes(r, axes[k, 0], axes[k, 1], co, kind)
         what = axes[k, 0].get_title()
         axes[k, 0].set_title("")  # the row header goes on the left title instead of the centred one
-        axes[k, 0].set_title(_phase_title(r) + "\n" + lab[0] + what, fontsize=9, loc="left", pad=24)
+        axes[k, 0].set_title(_phase_title(r, kind) + "\n" + lab[0] + what, fontsize=9, loc="left", pad=24)
         axes[k, 1].set_title(lab[1] + axes[k, 1].get_title(), fontsize=9, pad=24)
     if title:
         fig.suptitle(title, fontsize=11)
@@ -243,20 +254,21 @@ def phase_figure(results, *, coordinate: str | None = None, title: str | None = 
     return fig
 
 
-def plot_phase(result, path, *, coordinate: str | None = None, title: str | None = None):
-    """plot_phase(result, path, *, coordinate=None, title=None) -> path
+def plot_phase(result, path, *, coordinate: str | None = None, title: str | None = None, kind: str | None = None):
+    """plot_phase(result, path, *, coordinate=None, title=None, kind=None) -> path
 
     ``phase_figure`` of one PhaseResult saved as PNG or SVG; returns the path.
     """
-    return _save(phase_figure(result, coordinate=coordinate, title=title), path)
+    return _save(phase_figure(result, coordinate=coordinate, title=title, kind=kind), path)
 
 
-def plot_phase_grid(results, path, *, coordinate: str | None = None, title: str | None = None):
-    """plot_phase_grid(results, path, *, coordinate=None, title=None) -> path
+def plot_phase_grid(results, path, *, coordinate: str | None = None, title: str | None = None,
+                    kind: str | None = None):
+    """plot_phase_grid(results, path, *, coordinate=None, title=None, kind=None) -> path
 
     ``phase_figure`` of several PhaseResults (one row each, Fig. 6 layout) saved; returns the path.
     """
-    return _save(phase_figure(list(results), coordinate=coordinate, title=title), path)
+    return _save(phase_figure(list(results), coordinate=coordinate, title=title, kind=kind), path)
 
 
 def _velocity(result, i):

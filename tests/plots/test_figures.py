@@ -168,10 +168,38 @@ def test_dimensional_model_labels_omega_in_rad_per_s(fmus):
         _close(fig)
 
 
+def test_the_units_come_from_the_model_or_the_caller_never_from_the_names(fmus):
+    """A result whose model file is unknown is labelled without units and says that its forcing
+    frequency is not recorded when it records neither the value nor the parameter's name; the
+    caller (the application) may give the kind."""
+    from dataclasses import replace
+
+    from pysweep.fmi.system import FMUSystem
+    from pysweep.timedomain.sweep import sweep
+
+    with FMUSystem(fmus["nondimensional"]) as system:
+        r = sweep(system, np.linspace(0.0, 100.0, 3), "F", n_transient=5, n_periods=3)
+    assert style.model_kind(r) == style.SCALED and style.model_kind(r, style.SI) == style.SI
+    old = replace(r, fmu_path=None, settings={k: v for k, v in r.settings.items() if k not in ("omega", "omega_name")})
+    assert style.model_kind(old) is None
+    fig = timedomain.bifurcation_figure({"forward": old})
+    try:
+        assert fig.axes[0].get_xlabel() == "F (units not recorded)"
+        assert fig.axes[0].get_title().endswith("forcing frequency not recorded")
+    finally:
+        _close(fig)
+    fig = timedomain.bifurcation_figure({"forward": old}, kind=style.SCALED)
+    try:
+        assert fig.axes[0].get_xlabel() == "forcing amplitude F (nondimensional)"
+    finally:
+        _close(fig)
+
+
 def test_style_constants_and_markers():
     assert abs(style.OMEGA_1 - 414.16) < 0.05 and abs(style.X_0 - 5.72e-5) < 0.01e-5
     dense, sparse = style.density_marker(251 * 100, 251), style.density_marker(21 * 2, 21)
     assert dense["ms"] < sparse["ms"] and dense["alpha"] < sparse["alpha"]
-    assert style.label("Omega") == "forcing frequency $\\Omega$ (nondimensional)"
-    assert style.label("omega", "dimensional").endswith("(rad/s)")
+    assert style.label("Omega", style.SCALED) == "forcing frequency $\\Omega$ (nondimensional)"
+    assert style.label("omega", style.SI).endswith("(rad/s)")
+    assert style.label("w", None) == "w (units not recorded)"  # no kind given and none known: no guess
     assert style.DIRECTIONS == ("forward", "backward")

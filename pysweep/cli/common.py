@@ -258,8 +258,31 @@ def add_fmi_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the continuous states, in order (default: those the FMU lists)")
     parser.add_argument("--tolerance", type=tolerance_float, default=1e-8,
                         help=f"relative tolerance of the FMU's integrator, in (0, {MAX_TOLERANCE:g}] (default 1e-8)")
+    add_forcing_frequency_argument(parser)
+
+
+def add_forcing_frequency_argument(parser: argparse.ArgumentParser) -> None:
+    """--forcing-frequency NAME: the forcing-frequency parameter, for any model (one flag, every command)."""
     parser.add_argument("--forcing-frequency", default=None, metavar="NAME",
-                        help="the forcing-frequency parameter (default: the one the FMU declares by its description)")
+                        help="the forcing-frequency parameter (default: the one the model declares by its "
+                        "description; required for a model that declares none)")
+
+
+def forcing_frequency(args, declared: str | None, names) -> str:
+    """The forcing-frequency parameter of a command: --forcing-frequency (a parameter of the model),
+    else the one the model declares; one InputError naming the flag if neither."""
+    from pysweep.errors import UnknownNameError
+
+    given = getattr(args, "forcing_frequency", None)
+    if given is not None:
+        if given not in names:
+            raise UnknownNameError(given, "parameter", list(names))
+        return given
+    if declared is None:
+        raise InputError("the model declares no forcing frequency and no --forcing-frequency was given", value=None,
+                         rule="a forced model's frequency is the parameter described as its 'forcing frequency', "
+                         "or the one named", fix="--forcing-frequency NAME (e.g. --forcing-frequency w)")
+    return declared
 
 
 def add_output_arguments(parser: argparse.ArgumentParser, command: str, *, data: str = ".nc",

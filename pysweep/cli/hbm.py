@@ -6,6 +6,7 @@ from pathlib import Path
 
 from pysweep.cli.budget import add_budget_argument, check_budget, stability_chart_bytes, sweep_bytes
 from pysweep.cli.common import (
+    add_forcing_frequency_argument,
     add_model_arguments,
     add_output_arguments,
     add_ssp_argument,
@@ -14,6 +15,7 @@ from pysweep.cli.common import (
     emit,
     fmt,
     fmu_path,
+    forcing_frequency,
     model_name,
     nonnegative_int,
     parse_assignments,
@@ -49,6 +51,7 @@ def add_parser(sub) -> None:
                    help="an FMU with Model Exchange: the harmonic balance runs on its derivatives and the "
                    "time-domain sweeps on the FMU (default: the equations generated from --model/--mo)")
     add_ssp_argument(p)
+    add_forcing_frequency_argument(p)
     p.add_argument("--Omega", default="0.5:2.5:81", metavar="GRID",
                    help="Ω range start:stop:count; count = time-domain sweep points (default 0.5:2.5:81, "
                    "both resonances of Fig. 2); F is set by --set F=... (default 100)")
@@ -74,6 +77,7 @@ def add_parser(sub) -> None:
                    help="an FMU with Model Exchange: the chart is computed from its derivatives (slow: one "
                    "point at a time) instead of the equations generated from --model/--mo")
     add_ssp_argument(s)
+    add_forcing_frequency_argument(s)
     s.add_argument("--F", default="0:500:1000", metavar="GRID", help="F grid start:stop:count (default 0:500:1000)")
     s.add_argument("--Omega", default="1.4:2.0:500", metavar="GRID", help="Ω grid start:stop:count (default 1.4:2.0:500; Ω > 0)")
     s.add_argument("--n-harmonics", type=positive_int, default=1, help="H (default 1, the paper's)")
@@ -111,6 +115,16 @@ def _resolved(mf, sets: dict, axes: tuple) -> dict:
     return out
 
 
+def _frequency(args, mf, sets: dict) -> str:
+    """The forcing frequency (--forcing-frequency or the model's declaration): the axis --Omega
+    gives, so never also a --set."""
+    name = forcing_frequency(args, getattr(mf, "forcing_frequency", None), mf.parameter_names)
+    if name in sets:
+        raise InputError(f"--set {name}={fmt(sets[name])} but {name} is the axis --Omega gives", value=sets[name],
+                         rule="the forcing frequency takes its values from --Omega", fix=f"drop --set {name}=...")
+    return name
+
+
 def _fmu_for_provenance(args):
     # the HBM works on the model's equations; the FMU built from the same model identifies them
     return fmu_path(args)
@@ -136,8 +150,9 @@ def run_frf(args) -> int:
 
     fmu = _fmu_for_provenance(args)  # first: a bad --fmu is refused (check_fmu) before anything is built
     mf = _functions(args)
-    params = _resolved(mf, sets, ("F", "Omega"))
-    res = frf_analysis(mf, F=F, omega_grid=grid, parameters=params, n_harmonics=args.n_harmonics,
+    frequency = _frequency(args, mf, sets)
+    params = _resolved(mf, sets, ("F", "Omega", frequency))
+    res = frf_analysis(mf, F=F, omega_grid=grid, parameters=params, n_harmonics=args.n_harmonics, frequency=frequency,
                        compare_h1=args.compare_h1, state=args.state, stability=args.stability, fmu=str(fmu),
                        model=model_name(args), sweep=not args.no_sweep, n_transient=args.n_transient,
                        transient_rtol=args.transient_rtol,
@@ -194,6 +209,7 @@ def run_stability(args) -> int:
 
     fmu = _fmu_for_provenance(args)  # first: a bad --fmu is refused (check_fmu) before anything is built
     mf = _functions(args)
+    frequency = _frequency(args, mf, sets)
     check_budget(args, stability_chart_bytes(len(F), len(Omega), args.n_harmonics, len(mf.state_names)),
                  "the stability chart")
     # on a scheduler the workers rebuild the model from where it came from
@@ -201,7 +217,8 @@ def run_stability(args) -> int:
         ModelSource(fmu=str(Path(args.fmu).resolve())) if args.fmu is not None else
         ModelSource(name=model_name(args), mo=None if args.mo is None else str(Path(args.mo).resolve())))
     chart = stability_chart(source, F=F, Omega=Omega, n_harmonics=args.n_harmonics,
-                            parameters=_resolved(mf, sets, ("F", "Omega")), n_steps=args.n_steps,
+                            parameters=_resolved(mf, sets, ("F", "Omega", frequency)), n_steps=args.n_steps,
+                            frequency=frequency,
                             stability=args.stability, progress=show_progress(args), threads=args.threads,
                             scheduler=args.scheduler)
     out = str(write_dataset(describe(chart.to_dataset(), fmu), args.out))

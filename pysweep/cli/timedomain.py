@@ -7,7 +7,6 @@ import shutil
 import time
 from pathlib import Path
 
-from pysweep.app.defaults import FREQUENCY_NAMES, fallback_frequency
 from pysweep.cli.budget import add_budget_argument, check_budget, samples_bytes, sweep_bytes
 from pysweep.cli.common import (
     add_fmi_arguments,
@@ -18,6 +17,7 @@ from pysweep.cli.common import (
     check_outputs,
     emit,
     fmt,
+    forcing_frequency,
     interval,
     nonnegative_float,
     nonnegative_int,
@@ -146,13 +146,16 @@ def _swept(args, *, required: bool):
         raise InputError(f"--set {name}={fmt(sets[name])} beside the swept {label.rstrip('=')}", value=sets[name],
                          rule="a swept parameter takes its values from its grid, not from --set",
                          fix=f"drop --set {name}=... (or sweep another parameter)")
-    return name, parse_grid(text, label, positive=name in FREQUENCY_NAMES)
+    return name, parse_grid(text, label, positive=name == "Omega")  # the model's own frequency: _prepare
 
 
 def _open_system(args):
-    system = open_the_system(args)  # the FMU, or the composed system of --ssp
-    if system.omega_name is None:  # declared by the FMU, or --forcing-frequency; else the usual names
-        system.omega_name = fallback_frequency(system.parameter_names)
+    """The FMU, or the composed system of --ssp, with its forcing frequency: declared by the model
+    or --forcing-frequency; a model that declares none runs only where a period is given
+    (``lyapunov --period``), else one line names the flag."""
+    system = open_the_system(args)
+    if system.omega_name is None and not hasattr(args, "period"):  # lyapunov: --period, or its own message
+        forcing_frequency(args, None, system.parameter_names)  # raises: the flag is missing
     return system
 
 
@@ -194,6 +197,9 @@ def _prepare(args, *, required_grid: bool):
     parameter = _declared_axis(system, parameter)
     if parameter is not None and parameter not in system.parameter_names:
         raise UnknownNameError(parameter, "parameter", list(system.parameter_names))
+    if parameter is not None and parameter == system.omega_name and values is not None and not (values > 0).all():
+        raise InputError(f"the grid of the forcing frequency {parameter} has values <= 0", value=values.tolist(),
+                         rule=f"{parameter} > 0 (the forcing period is 2 pi/{parameter})", fix=f"e.g. --vary {parameter}=1.4:2:61")
     omega = _omega(system, parameter)
     _check_size(args, values, n_states=len(system.state_names), omega=omega)
     return system, parameter, values, omega
@@ -401,7 +407,7 @@ def cmd_phase(args):
     results = []
     for v in values:
         # a frequency is phase_portrait's omega (its approach sweeps the amplitude F, not Ω from 0)
-        at = dict(F=None, omega=v, parameter="F") if parameter in FREQUENCY_NAMES else \
+        at = dict(F=None, omega=v, parameter="F") if parameter == system.omega_name else \
             dict(F=v, omega=omega, parameter=parameter or "F")
         results.append(phase_portrait(system, **at, approach=args.approach, n_transient=args.n_transient,
                                       transient_rtol=args.transient_rtol, n_periods=args.n_periods,

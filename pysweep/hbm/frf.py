@@ -516,33 +516,36 @@ class FRFAnalysis:
 def frf_analysis(functions, *, F: float, omega_grid, parameters: dict | None = None, n_harmonics="auto",
                  compare_h1: bool = False, state: str | None = None, stability: str = "monodromy",
                  fmu=None, model: str | None = None, sweep: bool = True, n_transient: int = 300,
-                 transient_rtol: float | None = 1e-9, n_periods: int = 20, progress: bool = False) -> FRFAnalysis:
+                 transient_rtol: float | None = 1e-9, n_periods: int = 20, progress: bool = False,
+                 frequency: str | None = None) -> FRFAnalysis:
     """frf_analysis(functions, *, F, omega_grid, parameters=None, n_harmonics="auto", compare_h1=False,
     state=None, stability="monodromy", fmu=None, model=None, sweep=True, n_transient=300,
-    transient_rtol=1e-9, n_periods=20, progress=False) -> FRFAnalysis
+    transient_rtol=1e-9, n_periods=20, progress=False, frequency=None) -> FRFAnalysis
 
     Fig. 2 of Alabi et al. (2023): the HBM frequency response over [min, max] of ``omega_grid``
     at amplitude ``F``, with H from ``select_harmonics`` (4 points of the range) when
     ``n_harmonics="auto"``, optionally also H = 1, and time-domain FMU sweeps up and down in Ω over
     ``omega_grid`` (state hand-off, ``n_transient`` + ``n_periods`` periods per point; the transient
     ends once settled to ``transient_rtol``, ``sweep``'s keyword) on ``fmu`` or the shipped
-    ``model`` (one of them, for the sweeps). The forcing amplitude and frequency are the ones the
-    model declares (``functions.forcing_amplitude``, ``forcing_frequency``).
+    ``model`` (one of them, for the sweeps). The forcing amplitude is the one the model declares
+    (``functions.forcing_amplitude``); the frequency is the parameter ``frequency`` (CLI
+    ``--forcing-frequency``), default the one it declares (``functions.forcing_frequency``).
     """
-    frequency, amplitude = _names(functions, None, None)
+    frequency, amplitude = _names(functions, frequency, None)
     params = dict(parameters or {})
     grid = np.asarray(omega_grid, float)
     lo, hi = float(grid.min()), float(grid.max())
     check = None
     H = n_harmonics
     if H == "auto":
-        check = select_harmonics(functions, [dict(params, **{amplitude: F, frequency: w}) for w in np.linspace(lo, hi, 4)])
+        check = select_harmonics(functions, [dict(params, **{amplitude: F, frequency: w}) for w in np.linspace(lo, hi, 4)],
+                                 frequency=frequency)
         H = check.n_harmonics
     branches = [frequency_response(functions, F=F, omega_range=(lo, hi), n_harmonics=H, parameters=params,
-                                   state=state, stability=stability, progress=progress)]
+                                   state=state, stability=stability, progress=progress, frequency=frequency)]
     if compare_h1 and H != 1:
         branches.append(frequency_response(functions, F=F, omega_range=(lo, hi), n_harmonics=1,
-                                           parameters=params, state=state, stability=stability))
+                                           parameters=params, state=state, stability=stability, frequency=frequency))
     sweeps = None
     if sweep:
 

@@ -119,7 +119,61 @@ def test_cli_F_and_Omega_sweep_the_declared_forcing(fmus_w, tmp_path, monkeypatc
         capsys.readouterr()
         assert main(["bifurcation", "--fmu", str(fmus_w["declared"]), flag, grid, *common]) == 0
         assert json.loads(capsys.readouterr().out)["parameter"] == declared
-    # without a declaration there is nothing to name: the unknown name is refused in one line
+    # without a declaration there is nothing to name: the missing frequency is refused in one line,
+    # and with it named the unknown amplitude F
     assert main(["bifurcation", "--fmu", str(fmus_w["silent"]), "--F", "0.1,0.3", *common]) == 2
     err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--forcing-frequency NAME" in err
+    assert main(["bifurcation", "--fmu", str(fmus_w["silent"]), "--F", "0.1,0.3", "--forcing-frequency", "w",
+                 *common]) == 2
+    err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "unknown parameter name 'F';" in err
+
+
+@pytest.fixture(scope="module")
+def fmu_amplitude_only(tmp_path_factory):
+    """A model that declares its forcing amplitude A but not its frequency w."""
+    return _fmu(tmp_path_factory.mktemp("forcing_a"), "AmplitudeOnlyW", "a frequency", "forcing amplitude")
+
+
+def _run(argv, capsys):
+    from pysweep.cli import main
+
+    capsys.readouterr()
+    rc = main(argv)
+    out, err = capsys.readouterr()
+    return rc, out, err.strip()
+
+
+def test_frf_and_stability_take_the_forcing_frequency_by_name(fmu_amplitude_only, tmp_path, monkeypatch, capsys):
+    """--forcing-frequency w on the harmonic balance of an --fmu: the linear oscillator's response
+    A/|1 - w² + 2iζw| (A = 0.2 by --set F, ζ = 0.1), all stable; without the flag one line names it."""
+    monkeypatch.chdir(tmp_path)
+    fmu = str(fmu_amplitude_only)
+    frf = ["frf", "--fmu", fmu, "--Omega", "1.2:1.6:5", "--set", "F=0.2", "--n-harmonics", "1", "--no-sweep",
+           "--json", "--no-progress"]
+    rc, out, _ = _run([*frf, "--forcing-frequency", "w"], capsys)
+    assert rc == 0
+    import xarray as xr
+
+    with xr.open_dataset(json.loads(out)["out"]) as ds:
+        w = ds[ds.attrs["parameter"]].values
+        amp = ds["amplitude"].values
+    expect = 0.2 / np.abs(1 - w ** 2 + 2j * 0.1 * w)
+    assert ds.attrs["parameter"] == "w" and np.max(np.abs(amp - expect) / expect) < 1e-6
+    stab = ["stability", "--fmu", fmu, "--F", "0:0.3:3", "--Omega", "1.2:1.6:3", "--json", "--no-progress"]
+    rc, out, _ = _run([*stab, "--forcing-frequency", "w"], capsys)
+    assert rc == 0 and json.loads(out)["no_stable_fraction"] == 0.0
+    for argv in (frf, stab):
+        rc, _, err = _run(argv, capsys)
+        assert rc == 2 and len(err.splitlines()) == 1 and "--forcing-frequency NAME" in err, err
+    rc, _, err = _run([*stab, "--forcing-frequency", "nope"], capsys)
+    assert rc == 2 and "unknown parameter name 'nope'" in err
+
+
+def test_time_domain_commands_name_the_flag_when_the_model_declares_no_frequency(fmus_w, tmp_path, monkeypatch,
+                                                                                 capsys):
+    monkeypatch.chdir(tmp_path)
+    rc, _, err = _run(["bifurcation", "--fmu", str(fmus_w["silent"]), "--vary", "A=0.1,0.2", "--n-transient", "5",
+                       "--n-periods", "2", "--no-progress"], capsys)
+    assert rc == 2 and len(err.splitlines()) == 1 and "--forcing-frequency NAME" in err, err

@@ -58,6 +58,21 @@ FMI_HANDLES = {"open_instance", "FMI2Instance", "FMI3Instance", "MEIntegrator", 
                "runs_loop", "twin_loop", "_inst", "_TwinBlocks"}
 
 
+#: FMUSystem's members beyond the system protocol (``pysweep.dynamics``): an FMU's description and
+#: file, reads and writes of its variables by name, the input derivatives. Checked on receivers named
+#: like a system (``system.read``, ``self.system.write``; ``file.read`` is a file's)
+FMU_SYSTEM_MEMBERS = {"model_description", "read", "write", "write_input_slopes", "file"}
+#: uses of them outside the FMI layer, each with its owner and what to do
+FMU_SYSTEM_MEMBERS_LEFT: dict[str, str] = {
+    "pysweep.app.simulate": "app: simulate reads named outputs (system.read) and states the FMU's identity "
+                            "(system.file); route through a protocol 'outputs(names)' and 'identity'",
+    "pysweep.timedomain.inputs": "timedomain (the lead's): the input driver sets the FMU's inputs and their "
+                                 "slopes (system.write, write_input_slopes); route through a protocol 'set_inputs'",
+    "pysweep.timedomain.variational": "timedomain (the lead's): the compiled variational kernel is keyed by the "
+                                      "FMU's hash (system.file.sha256); route through the system's identity",
+}
+
+
 def _names(path: Path) -> set[str]:
     out = set()
     for node in ast.walk(ast.parse(path.read_text())):
@@ -70,17 +85,45 @@ def _names(path: Path) -> set[str]:
     return out
 
 
+def _system_members(source: str) -> set[str]:
+    """FMU_SYSTEM_MEMBERS used in ``source``: ``model_description`` anywhere, the others on a
+    receiver whose name ends in "system"."""
+    out = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Attribute) and node.attr in FMU_SYSTEM_MEMBERS:
+            receiver = ast.unparse(node.value).rsplit(".", 1)[-1].lower()
+            if node.attr == "model_description" or receiver.endswith("system"):
+                out.add(node.attr)
+    return out
+
+
+def test_the_member_check_sees_system_members_only():
+    src = "def f(system, fh, self):\n    system.read(['x']); self.system.write(n, u); fh.read(); fh.write('')\n" \
+          "    return twins.system.file.sha256, fmu.model_description\n"
+    assert _system_members(src) == {"read", "write", "file", "model_description"}
+    assert _system_members("def f(fh):\n    return fh.read(), fh.write('x'), exc.file\n") == set()
+
+
 def test_no_fmi_call_or_handle_outside_the_fmi_layer():
-    offenders = {}
+    """The toolchain is checked too (it may import fmpy, to validate what it built, but it opens
+    no instance)."""
+    offenders, members = {}, {}
     for path in PACKAGE.rglob("*.py"):
         name = _module_name(path)
-        if _inside(name, ("pysweep.fmi", "pysweep.toolchain")):
+        if _inside(name, ("pysweep.fmi",)):
             continue
         private = sorted(m for m in _imports(path) if _inside(m, FMI_PRIVATE_MODULES))
         handles = sorted(_names(path) & FMI_HANDLES)
         if private or handles:
             offenders[name] = private + handles
+        used = _system_members(path.read_text())
+        if used:
+            members[name] = sorted(used)
     assert not offenders, f"FMI calls or handles outside pysweep.fmi: {offenders}"
+    new = {m: v for m, v in members.items() if m not in FMU_SYSTEM_MEMBERS_LEFT}
+    assert not new, f"FMUSystem-only members outside pysweep.fmi (use the system protocol): {new}"
+    assert set(FMU_SYSTEM_MEMBERS_LEFT) <= set(members), \
+        f"no longer used, drop from FMU_SYSTEM_MEMBERS_LEFT: {set(FMU_SYSTEM_MEMBERS_LEFT) - set(members)}"
 
 
 def test_fmu_functions_take_an_fmi3_model_exchange_fmu():

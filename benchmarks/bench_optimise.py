@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from pysweep.app.optimise import NOMINAL_DESIGN, DesignSettings, evaluate_design, optimise_absorber
+from pysweep.app.optimise import NOMINAL_DESIGN, DesignSettings, DesignTask, evaluate_design, optimise_absorber
 
 
 def main() -> None:
@@ -29,12 +29,12 @@ def main() -> None:
     ap.add_argument("--kill-after", type=float, default=120.0)
     a = ap.parse_args()
     s = DesignSettings()
-    evaluate_design((NOMINAL_DESIGN, s.to_json()))  # compile the model functions once
+    evaluate_design(DesignTask(NOMINAL_DESIGN, s.to_json()))  # compile the model functions once
     times = []
     for i in range(3):
         d = dict(NOMINAL_DESIGN, zeta3=0.0083 + 0.001 * i)
         t = time.perf_counter()
-        evaluate_design((d, s.to_json()))
+        evaluate_design(DesignTask(d, s.to_json()))
         times.append(time.perf_counter() - t)
     print(f"one design evaluation: {min(times):.2f} s (min of 3; {', '.join(f'{x:.2f}' for x in times)})")
     with tempfile.TemporaryDirectory() as tmp:

@@ -14,3 +14,13 @@ def fallback_frequency(parameter_names) -> str | None:
     """The first of ``FREQUENCY_NAMES`` among ``parameter_names`` (the application's fallback for a
     model that declares no forcing frequency), else None."""
     return next((n for n in FREQUENCY_NAMES if n in parameter_names), None)
+
+#: the widest bracket a refinement locates a jump or an onset in the forcing amplitude to (nondimensional
+#: F): the grid step / 16, and at most this (``pysweep.charts.refine``'s ``tolerance_cap``)
+AMPLITUDE_REFINE_TOLERANCE = 0.5
+
+
+def refine_tolerance_cap(parameter: str) -> float | None:
+    """The application's cap on the refinement tolerance in ``parameter``: ``AMPLITUDE_REFINE_TOLERANCE``
+    for the forcing amplitude ``AMPLITUDE``, else None (the grid step / 16 alone)."""
+    return AMPLITUDE_REFINE_TOLERANCE if parameter == AMPLITUDE else None

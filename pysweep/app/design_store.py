@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from pysweep.errors import InputError
+from pysweep.results import Outcome
 from pysweep.runner.execution import (
     StoreCorruptError,
     StoreMismatchError,
@@ -206,8 +207,9 @@ class DesignStore:
         for number, line in enumerate(lines[1:], start=2):
             if not line.strip():
                 continue
-            rec, why = self._parse(line)
-            if rec is None:
+            parsed = self._parse(line)
+            rec, why = parsed.value, parsed.message
+            if not parsed.success:
                 torn = number == len(lines) and not text.endswith("\n")
                 self.rejected.append(f"line {number}: {'torn by a kill' if torn else why}")
                 bad.append(number)
@@ -226,22 +228,22 @@ class DesignStore:
         if bad or not text.endswith("\n"):
             self._set_aside([lines[n - 1] for n in sorted(bad)])
 
-    def _parse(self, line: str):
-        """(record, None) for a valid record line, else (None, why)."""
+    def _parse(self, line: str) -> Outcome:
+        """An ``Outcome``: the record of a valid record line, else None with why."""
         try:
             rec = json.loads(line)
         except (ValueError, RecursionError):
-            return None, "not JSON"
+            return Outcome(None, "not JSON")
         if not isinstance(rec, dict) or set(rec) != {"key", "design", "result", "checksum"}:
-            return None, "not a design record"
+            return Outcome(None, "not a design record")
         key, design, result = rec["key"], rec["design"], rec["result"]
         if not (isinstance(key, str) and _valid_design(design) and isinstance(result, dict)):
-            return None, "not a design record"
+            return Outcome(None, "not a design record")
         if key != design_key(design):
-            return None, "its key is not its design's"
+            return Outcome(None, "its key is not its design's")
         if rec["checksum"] != record_checksum(self.digest, key, design, result):
-            return None, "its checksum does not match (edited, or from another store)"
-        return rec, None
+            return Outcome(None, "its checksum does not match (edited, or from another store)")
+        return Outcome(rec, "ok")
 
     def _set_aside(self, dropped: list[str]) -> None:
         """Move the dropped lines to NAME.rejected and rewrite the store with the good records."""

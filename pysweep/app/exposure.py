@@ -476,42 +476,79 @@ def _record_point(system, T: float, n_settle: int, rec: RecordSettings, accel_co
         n_new = min(periods, rec.max_periods - periods)
 
 
-def _td_column(item) -> dict:
+@dataclass(frozen=True)
+class TDColumnTask:
+    """One Ω column of the time-domain exposure as a work item: the ``fmu`` with its
+    ``parameters``, the forcing frequency ``omega``, the column's ``F_values`` (ascending), the
+    ``start_state`` of the first point, the model's ``scales`` and the ``record`` settings."""
+
+    fmu: str
+    parameters: dict
+    omega: float
+    F_values: tuple
+    start_state: tuple
+    scales: Scales
+    record: RecordSettings
+
+
+_TD_ARRAYS = ("a_hw_handle", "a_hw_hand_arm_mass", "u_handle", "u_hand_arm_mass", "period")
+
+
+@dataclass(frozen=True)
+class TDColumn:
+    """What ``_td_column`` gives back, per F value of its column: a_hw and U of both bodies, the
+    stroboscopic period, the periods recorded (-1: not computed) and ``ok``; success/status/message
+    (a failed integration stops the column there, its message says where)."""
+
+    a_hw_handle: np.ndarray
+    a_hw_hand_arm_mass: np.ndarray
+    u_handle: np.ndarray
+    u_hand_arm_mass: np.ndarray
+    period: np.ndarray
+    record_periods: np.ndarray
+    ok: np.ndarray
+    status: int
+    message: str
+
+    @property
+    def success(self) -> bool:
+        return self.status == 0
+
+
+def _td_column(task: TDColumnTask) -> TDColumn:
     """Time-domain a_hw of both bodies at the F values of one Ω column, each point handing its
     final state to the next (module level: runs on the executor)."""
-    fmu, parameters, freq_name, amp_name, Om, F_values, x0, sc_tuple, rec_tuple = item
-    sc, rec = Scales(*sc_tuple), RecordSettings(*rec_tuple)
-    system = open_system(fmu, parameters=dict(parameters, **{freq_name: float(Om)}), tolerance=rec.tolerance)
+    sc, rec, Om, F_values = task.scales, task.record, task.omega, task.F_values
+    system = open_system(task.fmu, parameters=dict(task.parameters, **{sc.frequency: float(Om)}),
+                         tolerance=rec.tolerance)
     try:
         columns = [system.state_index(BODIES[b]) for b in BODIES]
         T = 2 * math.pi / Om
         f_phys = float(Om / (2 * math.pi)) if sc.si else float(sc.frequency_hz(Om))
         n_settle = int(math.ceil(iso5349.settling_time() * f_phys))
-        x = np.asarray(x0, float)
+        x = np.asarray(task.start_state, float)
         n = len(F_values)
-        res = {k: np.full(n, np.nan) for k in ("a_hw_handle", "a_hw_hand_arm_mass", "u_handle", "u_hand_arm_mass",
-                                                "period")}
-        res["record_periods"] = np.full(n, -1, int)
-        res["ok"] = np.zeros(n, bool)
-        res["message"] = "ok"
+        res = {k: np.full(n, np.nan) for k in _TD_ARRAYS}
+        record_periods, done, failure = np.full(n, -1, int), np.zeros(n, bool), None
         for i, Fv in enumerate(F_values):
-            system.set_parameters(**{amp_name: float(Fv)})
+            system.set_parameters(**{sc.amplitude: float(Fv)})
             try:
                 system.reinit(x, 0.0)
                 system.advance_to(rec.n_transient * T)
                 a_hw, U, periods, strobe, x_end = _record_point(system, T, n_settle, rec, columns, sc.acceleration,
                                                                 rec.samples_per_period * f_phys)
             except Exception as exc:  # a failed integration is data, the column stops here
-                res["message"] = f"F = {Fv:g}: {exc}"
+                failure = f"F = {Fv:g}: {exc}"
                 break
             for b, body in enumerate(BODIES):
                 res[f"a_hw_{body}"][i], res[f"u_{body}"][i] = a_hw[b], U[b]
             k, _ = stroboscopic_period(None, strobe, x_start=x, period=T, check="direct")
             res["period"][i] = k
-            res["record_periods"][i] = periods
-            res["ok"][i] = True
+            record_periods[i] = periods
+            done[i] = True
             x = x_end
-        return res
+        return TDColumn(**res, record_periods=record_periods, ok=done, status=0 if failure is None else -1,
+                        message=failure or "ok")
     finally:
         system.close()
 
@@ -585,28 +622,26 @@ def exposure_map(model="nondimensional", *, F=None, Omega=None, parameters: dict
                                                                 else _shipped_name(fns)).path)
         items = []
         rows_of = {}
-        sc_tuple = (sc.omega1, sc.x0, sc.m1, sc.frequency, sc.amplitude, sc.si)
-        rec_tuple = tuple(getattr(rec, k) for k in rec.__dataclass_fields__)
         for j in range(nO):
             rows = np.flatnonzero(~ok[:, j])
             if rows.size == 0:
                 continue
             rows = rows[np.argsort(F[rows], kind="stable")]
             rows_of[j] = rows
-            items.append((j, (fmu_path, params, sc.frequency, sc.amplitude, float(Om[j]), F[rows].tolist(),
-                              start_states[j].tolist(), sc_tuple, rec_tuple)))
+            items.append((j, TDColumnTask(fmu_path, params, float(Om[j]), tuple(F[rows].tolist()),
+                                          tuple(start_states[j].tolist()), sc, rec)))
 
-        def on_result(j, res):
+        def on_result(j, res: TDColumn):
             rows = rows_of[j]
             for body in BODIES:
-                a[body][rows, j] = res[f"a_hw_{body}"]
-                u[body][rows, j] = res[f"u_{body}"]
-            periods[rows, j] = res["record_periods"]
-            meth[rows, j] = np.where(res["ok"], 1, -1)
-            periodic[rows, j] = res["period"] >= 1
-            ok[rows, j] = res["ok"]
-            if res["message"] != "ok":
-                messages.append(f"Omega = {Om[j]:g}: {res['message']}")
+                a[body][rows, j] = getattr(res, f"a_hw_{body}")
+                u[body][rows, j] = getattr(res, f"u_{body}")
+            periods[rows, j] = res.record_periods
+            meth[rows, j] = np.where(res.ok, 1, -1)
+            periodic[rows, j] = res.period >= 1
+            ok[rows, j] = res.ok
+            if not res.success:
+                messages.append(f"Omega = {Om[j]:g}: {res.message}")
 
         run_columns(_td_column, items, workers=workers, scheduler=scheduler, on_result=on_result,
                     progress=progress, description="time-domain columns")

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 from pysweep.runner.execution import call, current_graph, spawn
@@ -18,10 +20,19 @@ def _path_argument(args) -> int:
     raise TypeError("draw(plot, *args): one of args is the figure's Path")
 
 
-def render(item) -> bytes:
+@dataclass(frozen=True)
+class RenderTask:
+    """One figure as a work item: ``plot(*args, **keywords)``, one of ``args`` the figure's Path."""
+
+    plot: Callable
+    args: tuple
+    keywords: dict
+
+
+def render(item: RenderTask) -> bytes:
     """``plot(*args, **keywords)`` with its path replaced by a temporary file; the file's bytes
     (module-level: a task)."""
-    plot, args, keywords = item
+    plot, args, keywords = item.plot, tuple(item.args), item.keywords
     i = _path_argument(args)
     with tempfile.TemporaryDirectory(prefix="pysweep-figure-") as tmp:
         path = Path(tmp) / f"figure{args[i].suffix}"
@@ -37,7 +48,7 @@ def _write(path: Path, content: bytes) -> None:
 
 
 def _draw_on_a_worker(plot, args, keywords, path: Path, before) -> Path:
-    content = call(render, (plot, args, keywords), name=f"figure {path.suffix[1:]}")
+    content = call(render, RenderTask(plot, tuple(args), keywords), name=f"figure {path.suffix[1:]}")
     if before is not None:  # the same file drawn again: the later drawing is the one kept
         before.result()
     _write(path, content)

@@ -83,7 +83,8 @@ from pysweep.timedomain.sweep import sweep
 from pysweep.toolchain import build_fmu
 
 __all__ = ["DEFAULT_BOUNDS", "NOMINAL_DESIGN", "OBJECTIVES", "BatchEvaluator", "DesignSettings", "DesignStore",
-           "OptimisationResult", "design_key", "evaluate_design", "mass_ratio", "minimise", "non_dominated",
+           "DesignEvaluation", "DesignTask", "OptimisationResult", "SearchSettings", "VerifyTask", "design_key",
+           "evaluate_design", "mass_ratio", "minimise", "non_dominated",
            "optimise_absorber", "plan_evaluations", "plot_front", "verify_design"]
 
 
@@ -95,22 +96,77 @@ def _none_if_nan(v):
     return None if v is None or not math.isfinite(v) else float(v)
 
 
-def evaluate_design(item) -> dict:
-    """``evaluate_design((design, settings_json)) -> dict``: the inner evaluation (module level, for
-    the executor): onset_F (``onset_F_max`` when ``onset_capped``), onset_Omega, onset_by_column
-    (per Ω, None: none up to onset_F_max), unsafe_area, unsafe_cells (the chart's (nF, nΩ) 0/1),
-    a_hw (handle) with a_hw_uncertainty, a_hw_method, a_hw_periodic, a_hw_hand_arm_mass,
-    mass_ratio, feasible, status, message, wall_time."""
-    design, sj = item
-    s = DesignSettings.from_json(sj)
+@dataclass(frozen=True)
+class DesignTask:
+    """One design to evaluate as a work item: its ``design`` ({parameter: value}) and the
+    optimiser's ``settings`` (``DesignSettings.to_json()``)."""
+
+    design: dict
+    settings: dict
+
+
+@dataclass(frozen=True)
+class VerifyTask:
+    """One design's time-domain re-check as a work item: its ``design``, the optimiser's
+    ``settings`` (``DesignSettings.to_json()``) and the evaluation to check (as stored)."""
+
+    design: dict
+    settings: dict
+    result: dict
+
+
+_EVALUATION_HEAD = ("mass_ratio", "onset_F", "onset_capped", "unsafe_area", "a_hw", "feasible", "status", "message")
+_EVALUATION_CHART = ("onset_Omega", "onset_by_column", "unsafe_cells", "a_hw_uncertainty", "a_hw_method",
+                     "a_hw_periodic", "a_hw_hand_arm_mass")
+
+
+@dataclass(frozen=True)
+class DesignEvaluation:
+    """What ``evaluate_design`` gives back: success/status/message (status 0 ok, 1 the chart or the
+    exposure failed in part, 3 over the mass budget: not evaluated), ``mass_ratio``, ``feasible``,
+    and for a feasible design onset_F (``onset_F_max`` when ``onset_capped``), onset_Omega,
+    onset_by_column (per Ω, None: none up to onset_F_max), unsafe_area, unsafe_cells (the chart's
+    (nF, nΩ) 0/1), a_hw (handle) with a_hw_uncertainty, a_hw_method, a_hw_periodic,
+    a_hw_hand_arm_mass; ``wall_time``. ``as_dict()``: the record the design store keeps."""
+
+    mass_ratio: float
+    feasible: bool
+    status: int
+    message: str
+    wall_time: float
+    onset_F: float = math.nan
+    onset_capped: bool = False
+    unsafe_area: float = math.nan
+    a_hw: float = math.nan
+    onset_Omega: float | None = None
+    onset_by_column: list | None = None
+    unsafe_cells: list | None = None
+    a_hw_uncertainty: float | None = None
+    a_hw_method: int | None = None
+    a_hw_periodic: bool | None = None
+    a_hw_hand_arm_mass: float | None = None
+
+    @property
+    def success(self) -> bool:
+        return self.status == 0
+
+    def as_dict(self) -> dict:
+        """The stored record: the head, the chart's and the exposure's values (a feasible design's
+        only), the wall time, in that order."""
+        names = _EVALUATION_HEAD + (_EVALUATION_CHART if self.feasible else ()) + ("wall_time",)
+        return {name: getattr(self, name) for name in names}
+
+
+def evaluate_design(task: DesignTask) -> DesignEvaluation:
+    """The inner evaluation of one design (module level, for the executor): its HBM stability
+    chart and its exposure at the operating point (``DesignEvaluation``)."""
+    design = task.design
+    s = DesignSettings.from_json(task.settings)
     t0 = time.perf_counter()
-    out = {"mass_ratio": mass_ratio(design), "onset_F": math.nan, "onset_capped": False, "unsafe_area": math.nan,
-           "a_hw": math.nan, "feasible": mass_ratio(design) <= s.mass_budget * (1 + 1e-12), "status": 0,
-           "message": "ok"}
-    if not out["feasible"]:
-        out.update(status=3, message=f"mass m_N/m1 = {out['mass_ratio']:.4g} over the budget {s.mass_budget:g}")
-        out["wall_time"] = time.perf_counter() - t0
-        return out
+    ratio = mass_ratio(design)
+    if not ratio <= s.mass_budget * (1 + 1e-12):
+        return DesignEvaluation(ratio, False, 3, f"mass m_N/m1 = {ratio:.4g} over the budget {s.mass_budget:g}",
+                                time.perf_counter() - t0)
     fns = _model_functions(s.model)
     params = _model_parameters(design)
     F, Om, F_on = s.grid("F"), s.grid("Omega"), s.onset_grid()
@@ -124,16 +180,15 @@ def evaluate_design(item) -> dict:
     Fop, Oop = s.operating_point
     em = exposure_map(fns, F=[Fop], Omega=[Oop], parameters=params, n_harmonics=s.exposure_harmonics,
                       fmu=build_fmu(s.model).path)
-    out.update(onset_F=float(np.min(b[found])) if found.any() else float(F_on[-1]), onset_capped=not bool(found.any()),
-               onset_Omega=float(Om[int(np.nanargmin(b))]) if found.any() else None,
-               onset_by_column=[_none_if_nan(v) for v in b], unsafe_area=float(unsafe.sum() * dF * dO),
-               unsafe_cells=unsafe.astype(int).tolist(), a_hw=float(em.a_hw_handle[0, 0]),
-               a_hw_uncertainty=float(em.u_handle[0, 0]), a_hw_method=int(em.method[0, 0]),
-               a_hw_periodic=bool(em.periodic[0, 0]), a_hw_hand_arm_mass=float(em.a_hw_hand_arm_mass[0, 0]))
-    if not (ch.success and em.success):
-        out.update(status=1, message=f"chart: {ch.message}; exposure: {em.message}")
-    out["wall_time"] = time.perf_counter() - t0
-    return out
+    ok = ch.success and em.success
+    return DesignEvaluation(
+        ratio, True, 0 if ok else 1, "ok" if ok else f"chart: {ch.message}; exposure: {em.message}",
+        time.perf_counter() - t0, onset_F=float(np.min(b[found])) if found.any() else float(F_on[-1]),
+        onset_capped=not bool(found.any()), unsafe_area=float(unsafe.sum() * dF * dO), a_hw=float(em.a_hw_handle[0, 0]),
+        onset_Omega=float(Om[int(np.nanargmin(b))]) if found.any() else None,
+        onset_by_column=[_none_if_nan(v) for v in b], unsafe_cells=unsafe.astype(int).tolist(),
+        a_hw_uncertainty=float(em.u_handle[0, 0]), a_hw_method=int(em.method[0, 0]),
+        a_hw_periodic=bool(em.periodic[0, 0]), a_hw_hand_arm_mass=float(em.a_hw_hand_arm_mass[0, 0]))
 
 
 _FNS_CACHE: dict = {}
@@ -146,8 +201,9 @@ def _model_functions(name):
 
 
 class BatchEvaluator:
-    """Evaluate batches of designs: from the store, else ``task`` on the executor (``workers``,
-    ``scheduler``), storing each result as it arrives. ``n_evaluated`` counts fresh evaluations."""
+    """Evaluate batches of designs: from the store, else ``task(DesignTask(design, context))`` on
+    the executor (``workers``, ``scheduler``), storing each result as it arrives (a result with
+    ``as_dict()`` as that dict). ``n_evaluated`` counts fresh evaluations."""
 
     def __init__(self, task, store: DesignStore, names, *, context=None, workers: int | None = 1, scheduler=None,
                  max_evaluations: int | None = None):
@@ -166,13 +222,13 @@ class BatchEvaluator:
         todo = []
         for i, r in enumerate(out):
             if r is None and first.setdefault(design_key(designs[i]), i) == i:
-                todo.append((i, (designs[i], self.context)))
+                todo.append((i, DesignTask(designs[i], self.context)))
         self.n_cached += len(designs) - len(todo)
         if self.max_evaluations is not None and self.n_evaluated + len(todo) > self.max_evaluations:
             raise KeyboardInterrupt(f"max_evaluations = {self.max_evaluations} reached")  # a planned stop
 
         def on_result(i, res):
-            self.store.append(designs[i], res)
+            self.store.append(designs[i], res.as_dict() if hasattr(res, "as_dict") else res)
             out[i] = self.store.get(designs[i])  # as stored (and as a resumed run reads it)
             self.n_evaluated += 1
 
@@ -240,8 +296,8 @@ def _probed(grid, boundary, dF: float, F_top: float) -> np.ndarray:
     return np.unique(np.concatenate([grid, probes]))
 
 
-def verify_design(item) -> dict:
-    """``verify_design((design, settings_json, result)) -> dict``: the time-domain re-check of one
+def verify_design(task: VerifyTask) -> dict:
+    """``verify_design(VerifyTask(design, settings_json, result)) -> dict``: the time-domain re-check of one
     design. For every Ω column of its chart a forward FMU sweep (Floquet period check of
     ``pysweep.timedomain.sweep``) over the chart's F grid, continued with the same step up to the design's
     onset (``onset_F_max`` when capped) plus one step, with probes dF/16, dF/4 and dF past the
@@ -251,8 +307,8 @@ def verify_design(item) -> dict:
     differ). a_hw at the handle at the operating point from the FMU alone (256 samples per
     period) against ``a_hw`` within 2e-3 plus both uncertainties. ``checked``: every comparison
     that is required agrees."""
-    design, sj, res = item
-    s = DesignSettings.from_json(sj)
+    design, res = task.design, task.result
+    s = DesignSettings.from_json(task.settings)
     params = _model_parameters(design)
     F, Om, dF = s.grid("F"), s.grid("Omega"), s.F_step
     F_on = s.onset_grid()
@@ -425,17 +481,35 @@ def optimise_absorber(settings: DesignSettings | None = None, *, store=None, fre
     st = DesignStore(store, {"settings": sj, "seed": seed, "objectives": list(objectives), "pareto": pareto,
                              "maxiter": maxiter, "popsize": popsize, "pareto_generations": pareto_generations,
                              "pareto_population": pareto_population}, fresh=fresh)
+    search = SearchSettings(objectives, pareto, seed, maxiter, popsize, pareto_generations, pareto_population, verify,
+                            workers, scheduler, max_evaluations)
     try:
-        return _run(s, sj, st, fns, objectives, pareto, seed, maxiter, popsize, pareto_generations,
-                    pareto_population, verify, workers, scheduler, max_evaluations, t0)
+        return _run(s, sj, st, fns, search, t0)
     finally:
         st.close()
 
 
-def _run(s, sj, st, fns, objectives, pareto, seed, maxiter, popsize, pareto_generations, pareto_population, verify,
-         workers, scheduler, max_evaluations, t0) -> OptimisationResult:
+@dataclass(frozen=True)
+class SearchSettings:
+    """How ``optimise_absorber`` searches and checks (its keywords of the same names)."""
+
+    objectives: tuple
+    pareto: bool
+    seed: int
+    maxiter: int
+    popsize: int
+    pareto_generations: int
+    pareto_population: int
+    verify: bool
+    workers: int | None
+    scheduler: object
+    max_evaluations: int | None
+
+
+def _run(s: DesignSettings, sj: dict, st: DesignStore, fns, search: SearchSettings, t0: float) -> OptimisationResult:
+    objectives, seed, workers, scheduler = search.objectives, search.seed, search.workers, search.scheduler
     ev = BatchEvaluator(evaluate_design, st, s.names, context=sj, workers=workers, scheduler=scheduler,
-                        max_evaluations=max_evaluations)
+                        max_evaluations=search.max_evaluations)
     bounds = [b for _, b in s.bounds]
     names = s.names
     default_split = NOMINAL_DESIGN[SPLIT]
@@ -451,24 +525,24 @@ def _run(s, sj, st, fns, objectives, pareto, seed, maxiter, popsize, pareto_gene
         i = OBJECTIVES.index(obj)
         res = minimise(ev, lambda r, i=i: float(_scores(r)[i]) if np.isfinite(_scores(r)[i]) else 1e30, bounds,
                        constraint=(mass_of, s.mass_budget) if "alpha" in names else None, seed=seed + k,
-                       maxiter=maxiter, popsize=popsize)
+                       maxiter=search.maxiter, popsize=search.popsize)
         d = ev.design(res.x)
         best[obj] = {"design": d, "result": st.get(d) or ev([res.x])[0], "scipy_message": str(res.message)}
         timings[f"de_{obj}"] = time.perf_counter() - t
-    if pareto:
+    if search.pareto:
         t = time.perf_counter()
         _nsga2(ev, names, bounds, mass_of if "alpha" in names else None, s.mass_budget, seed,
-               pareto_generations, pareto_population)
+               search.pareto_generations, search.pareto_population)
         timings["nsga2"] = time.perf_counter() - t
     nominal_design = {n: NOMINAL_DESIGN.get(n, fns.defaults.get(n)) for n in names}
     nominal = {"design": nominal_design, "result": ev([[nominal_design[n] for n in names]])[0]}
     cols = [OBJECTIVES.index(o) for o in objectives] if objectives else [0, 1, 2]
     t = time.perf_counter()
-    front, contradicted, recomputed = _checked_front(st, sj, cols, [nominal] + list(best.values()), verify,
+    front, contradicted, recomputed = _checked_front(st, sj, cols, [nominal] + list(best.values()), search.verify,
                                                      workers, scheduler)
     for rec in [nominal] + list(best.values()):
         rec["result"] = st.get(rec["design"])  # as re-checked (a record that did not reproduce was replaced)
-    if verify:
+    if search.verify:
         timings["verification"] = time.perf_counter() - t
     recs = st.records()
     ok = bool(front) and all(r["result"]["status"] == 0 for r in front)
@@ -501,7 +575,7 @@ def _checked_front(st: DesignStore, sj: dict, cols, extra: list, verify: bool, w
         on_front = {design_key(r["design"]) for r in front}
         checkable = [r for r in front + extra if np.isfinite(_scores(st.get(r["design"]))).all()]  # feasible, computed
         todo = {design_key(r["design"]): r["design"] for r in checkable if design_key(r["design"]) not in checks}
-        items = [(k, (d, sj, st.get(d))) for k, d in todo.items()]
+        items = [(k, VerifyTask(d, sj, st.get(d))) for k, d in todo.items()]
         run_columns(verify_design, items, workers=workers, scheduler=scheduler,
                     on_result=lambda k, c: checks.__setitem__(k, c))
         changed = False
@@ -511,7 +585,7 @@ def _checked_front(st: DesignStore, sj: dict, cols, extra: list, verify: bool, w
             design, stored = st.results[k]["design"], st.results[k]["result"]
             if k not in again_done:
                 again_done.add(k)
-                again = evaluate_design((design, sj))
+                again = evaluate_design(DesignTask(design, sj)).as_dict()
                 if any(again.get(f) != stored.get(f) for f in _COMPARED):  # the stored values did not reproduce
                     st.replace(design, again)
                     recomputed.append(k)

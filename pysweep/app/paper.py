@@ -22,9 +22,10 @@ from pathlib import Path
 import numpy as np
 
 from pysweep.app import paper_claims as claims
+from pysweep.app.defaults import refine_tolerance_cap
 from pysweep.app.exposure import exposure_section
 from pysweep.app.figures import draw
-from pysweep.app.optimise import optimise_absorber
+from pysweep.app.optimise import OptimisationResult, optimise_absorber
 from pysweep.app.report import document as doc
 from pysweep.app.report.verdict import (
     RULES,
@@ -38,7 +39,14 @@ from pysweep.app.report.verdict import (
 )
 from pysweep.app.studies import PendingChart, parametric_study
 from pysweep.charts.lyapunov_chart import chart_key, lyapunov_chart
-from pysweep.charts.refine import chart_onset_item, chart_onset_task, is_unsafe_class, refine_jumps, refine_transition
+from pysweep.charts.refine import (
+    Transition,
+    chart_onset_item,
+    chart_onset_task,
+    is_unsafe_class,
+    refine_jumps,
+    refine_transition,
+)
 from pysweep.charts.stability_chart import NO_STABLE_DEFINITION, stability_chart
 from pysweep.equations.modelfunctions import ModelFunctions
 from pysweep.errors import InputError
@@ -48,11 +56,11 @@ from pysweep.plots.charts import plot_lyapunov_chart
 from pysweep.plots.hbm import plot_frf, plot_stability_chart
 from pysweep.plots.style import UNSAFE_DEFINITION
 from pysweep.plots.timedomain import plot_bifurcation, plot_phase
-from pysweep.results import write_dataset
+from pysweep.results import PhaseResult, SweepResult, write_dataset
 from pysweep.runner.execution import call, check_execution, concurrently, spawn, start, task_graph
 from pysweep.timedomain.classes import undecided_between as classes_between
 from pysweep.timedomain.graph import bifurcation_in_graph
-from pysweep.timedomain.jumps import sweep_jumps
+from pysweep.timedomain.jumps import JumpResult, sweep_jumps
 from pysweep.timedomain.lyapunov import DEFAULT_MAX_PERIODS, DEFAULT_TOL
 from pysweep.timedomain.periodic import DEFAULT_TRANSIENT_RTOL, check_transient_rtol
 from pysweep.timedomain.sweep import bifurcation_item, phase_portrait, sweeps_to_dataset
@@ -367,7 +375,7 @@ def _exposure(run):
         "; designs from the store data/optimise.jsonl where already evaluated" if optimisation is not None else "")
 
 
-def _exposure_numbers(optimisation):
+def _exposure_numbers(optimisation: OptimisationResult | None) -> tuple:
     """``exposure_section(optimisation=...)`` (module-level: a task)."""
     return exposure_section(optimisation=optimisation)
 
@@ -411,9 +419,9 @@ def _fig2(fmu, run):
     s, out = run.s, run.out
     F, lo, hi = 100.0, 0.5, 2.5  # wide enough to show the resonances, not only the studied band
     grid = np.linspace(lo, hi, s["frf_sweep"])
-    res = call(_frf, dict(F=F, omega_grid=grid, compare_h1=True, fmu=fmu, n_transient=s["frf_transient"],
-                          transient_rtol=run.transient_rtol,
-                          n_periods=s["frf_periods"]), name="fig2 frf", priority=5)
+    res = call(_frf, FRFTask(F=F, omega_grid=grid, fmu=fmu, n_transient=s["frf_transient"],
+                             transient_rtol=run.transient_rtol, n_periods=s["frf_periods"]),
+               name="fig2 frf", priority=5)
     branch, sweeps, check, H = res.branches[0], res.sweeps, res.harmonics_check, res.n_harmonics
     write_dataset(branch.to_dataset(), out / "data" / "fig2_frf.nc")
     path = draw(plot_frf, list(res.branches), out / f"fig2_frf.{run.fmt}", sweeps=sweeps,
@@ -439,9 +447,24 @@ def _fig2(fmu, run):
                                      f"over {len(grid)} sweep points")))
 
 
-def _frf(keywords: dict):
+@dataclass(frozen=True)
+class FRFTask:
+    """Fig. 2's frequency response as a work item: ``frf_analysis`` of the paper's model at ``F``
+    on ``omega_grid``, compared with the H = 1 branch and with the FMU's time-domain sweeps."""
+
+    F: float
+    omega_grid: np.ndarray
+    fmu: object
+    n_transient: int
+    transient_rtol: float
+    n_periods: int
+
+
+def _frf(task: FRFTask):
     """Fig. 2's ``frf_analysis`` (module-level: a task)."""
-    return frf_analysis(ModelFunctions.from_name("nondimensional"), **keywords)
+    return frf_analysis(ModelFunctions.from_name("nondimensional"), F=task.F, omega_grid=task.omega_grid,
+                        compare_h1=True, fmu=task.fmu, n_transient=task.n_transient,
+                        transient_rtol=task.transient_rtol, n_periods=task.n_periods)
 
 
 # -- Fig. 3: F–Ω stability chart (the paper's H = 1 and the converged H = 3) ------------------------
@@ -540,25 +563,39 @@ def _timed_diagram(item, name) -> tuple:
     return result, round(time.perf_counter() - t0, 1)
 
 
-def _refine_jumps_task(item) -> object:
-    """``refine_jumps`` of one sweep (module-level: a task): item = (SystemSpec, SweepResult)."""
-    spec, result = item
-    return refine_jumps(spec.open(), result)
+@dataclass(frozen=True)
+class SweepRefinementTask:
+    """One sweep's jumps or onset to refine as a work item: the ``system`` to rebuild, the sweep's
+    ``result`` and (for the onset) the ``lyapunov`` settings that classify."""
+
+    system: SystemSpec
+    result: SweepResult
+    lyapunov: dict | None = None
 
 
-def _refined_onset_task(item) -> dict | None:
-    """``_refined_onset`` of one sweep (a task): item = (SystemSpec, SweepResult, lyapunov settings)."""
-    spec, result, lyapunov = item
-    return None if _onset_step(result) is None else _refined_onset(spec.open(), result, lyapunov)
+def _refine_jumps_task(task: SweepRefinementTask) -> JumpResult:
+    """``refine_jumps`` of one sweep (module-level: a task)."""
+    return refine_jumps(task.system.open(), task.result, tolerance_cap=refine_tolerance_cap(task.result.parameter))
 
 
-def _refined_onset(system, r, lyapunov) -> dict | None:
-    """The lowest unsafe F of a sweep, refined (``Transition.as_dict()``), or None if there is none
-    next to a periodic point."""
+def _refined_onset_task(task: SweepRefinementTask) -> Transition | None:
+    """``_refined_onset`` of one sweep (a task)."""
+    if _onset_step(task.result) is None:
+        return None
+    return _refined_onset(task.system.open(), task.result, task.lyapunov)
+
+
+def _refined_onset(system, r, lyapunov) -> Transition | None:
+    """The lowest unsafe F of a sweep, refined, or None if there is none next to a periodic point."""
     k = _onset_step(r)
     if k is None:
         return None
-    return refine_transition(system, r, k, lyapunov=lyapunov).as_dict()
+    return refine_transition(system, r, k, lyapunov=lyapunov, tolerance_cap=refine_tolerance_cap(r.parameter))
+
+
+def _as_dict(transition: Transition | None) -> dict | None:
+    """A refined onset as the summary records it (``Transition.as_dict()``)."""
+    return None if transition is None else transition.as_dict()
 
 
 def _state_lambda1(exponents, spread) -> tuple | None:
@@ -671,12 +708,12 @@ def _fig45(fmu, run):
     # Fig. 4's jumps and onsets located by refinement (tasks); Fig. 5's (no statement uses them) to the grid
     t1 = time.perf_counter()
     spec = items["fig4"].system
-    refined = {d: (start(_refine_jumps_task, (spec, r), name="fig4 jumps"),
-                   start(_refined_onset_task, (spec, r, lyap["fig4"]), name="fig4 onset"))
+    refined = {d: (start(_refine_jumps_task, SweepRefinementTask(spec, r), name="fig4 jumps"),
+                   start(_refined_onset_task, SweepRefinementTask(spec, r, lyap["fig4"]), name="fig4 onset"))
                for d, r in results["fig4"].items()}
     jumps = {"fig4": {d: j.result() for d, (j, _) in refined.items()},
              "fig5": {d: sweep_jumps(r) for d, r in results["fig5"].items()}}
-    onsets = {"fig4": {d: o.result() for d, (_, o) in refined.items()},
+    onsets = {"fig4": {d: _as_dict(o.result()) for d, (_, o) in refined.items()},
               "fig5": {d: None for d in results["fig5"]}}
     run.profile["fig4 refinement"] = round(time.perf_counter() - t1, 1)
     for fig, F_max, n, _ in figs:
@@ -734,11 +771,11 @@ def _fig6(fmu, run):
         items = []
         for F, want in expected.items():  # the three portraits at once (tasks in a task graph)
             system.set_parameters(Omega=OMEGA_BIF, F=F)
-            items.append((SystemSpec.of(system), F, dict(
+            items.append(PhaseTask(SystemSpec.of(system), F, dict(
                 approach="forward", n_transient=s["transient"], transient_rtol=run.transient_rtol,
                 n_periods=s["fig6_periods"] if want == "chaotic" else 200,  # a cloud needs many points
                 lyapunov={"n_periods": s["fig6_lyap"]})))
-        portraits = [start(_phase_task, item, name=f"fig6 F={item[1]:g}", priority=5) for item in items]
+        portraits = [start(_phase_task, item, name=f"fig6 F={item.F:g}", priority=5) for item in items]
         for (F, want), portrait in zip(expected.items(), portraits):
             r = portrait.result()
             write_dataset(r.to_dataset(), out / "data" / f"fig6_phase_F{F:g}.nc")
@@ -758,10 +795,19 @@ def _fig6(fmu, run):
     run.sources["fig6"] = "computed in this run"
 
 
-def _phase_task(item):
-    """One of Fig. 6's phase portraits (module-level: a task): item = (SystemSpec, F, keywords)."""
-    spec, F, keywords = item
-    return phase_portrait(spec.open(), F, OMEGA_BIF, **keywords)
+@dataclass(frozen=True)
+class PhaseTask:
+    """One of Fig. 6's phase portraits as a work item: the ``system`` to rebuild, the forcing
+    amplitude ``F`` (at Ω = OMEGA_BIF) and the other keywords of ``phase_portrait``."""
+
+    system: SystemSpec
+    F: float
+    keywords: dict
+
+
+def _phase_task(task: PhaseTask) -> PhaseResult:
+    """One of Fig. 6's phase portraits (module-level: a task)."""
+    return phase_portrait(task.system.open(), task.F, OMEGA_BIF, **task.keywords)
 
 
 # -- Fig. 7: Lyapunov charts -------------------------------------------------------------------------
@@ -789,9 +835,12 @@ def _refine_onsets(run, chart, wanted) -> dict:
     t0 = time.perf_counter()
     for d, j in wanted:
         if (key, d, j) not in run.onsets:  # started once (a task), awaited by whoever needs it
-            item = chart_onset_item(chart, j, d)
-            run.onsets[(key, d, j)] = None if item is None else start(chart_onset_task, item, name="onset")
-    out = {(d, j): None if run.onsets[(key, d, j)] is None else run.onsets[(key, d, j)].result() for d, j in wanted}
+            task = chart_onset_item(chart, j, d)
+            if task is not None:
+                task = dataclasses.replace(task, tolerance_cap=refine_tolerance_cap(task.parameter))
+            run.onsets[(key, d, j)] = None if task is None else start(chart_onset_task, task, name="onset")
+    out = {(d, j): None if run.onsets[(key, d, j)] is None else run.onsets[(key, d, j)].result().as_dict()
+           for d, j in wanted}
     run.profile["onset refinement"] = round(run.profile.get("onset refinement", 0.0) + time.perf_counter() - t0, 1)
     return out
 
@@ -1020,7 +1069,7 @@ def _refined_study_jumps(fmu, study) -> dict:
     """{value: {direction: JumpResult}}: each bifurcation diagram's jumps located by refinement (tasks)."""
     with FMUSystem(fmu) as system:
         spec = SystemSpec.of(system)
-    started = {v: {d: start(_refine_jumps_task, (spec, r), name="study jumps") for d, r in res.items()}
+    started = {v: {d: start(_refine_jumps_task, SweepRefinementTask(spec, r), name="study jumps") for d, r in res.items()}
                for v, res in study.bifurcations.items()}
     return {v: {d: h.result() for d, h in hs.items()} for v, hs in started.items()}
 

@@ -45,6 +45,9 @@ class ColumnAnalysis:
             lands on is stable there.
         folds: the F of every fold of the branch in arclength order (located by a parabola
             through the three points around it).
+
+    Pure data, without success/status/message: it analyses a branch already computed and cannot
+    fail (a column the continuation did not finish is marked in the chart's ``column_status``).
     """
 
     dominant: np.ndarray

@@ -8,7 +8,8 @@ handed on, until the bracket is no wider than the tolerance. Every point is thus
 point before it in sweep order, by steps that halve, as a finer sweep would reach it. When both
 halves change (two events in one step), both are followed.
 
-Tolerance (``default_tolerance``): the grid step / 16, and for F at most 0.5.
+Tolerance (``default_tolerance``): the grid step / 16, and at most the caller's ``tolerance_cap``
+(the application caps its forcing amplitude F at 0.5: ``pysweep.app.defaults``).
 
 * **Jumps** (``refine_jumps``): every grid step with an event of the rule of ``pysweep.timedomain.jumps``,
   and every step between two periodic points whose amplitude changes by at least ``rel_jump``
@@ -42,13 +43,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pysweep.errors import InputError, PysweepError
-from pysweep.fmi.system import worker_system
+from pysweep.fmi.system import SystemSpec
 from pysweep.results import Status
 from pysweep.timedomain.jumps import Jump, JumpResult, is_amplitude_jump, jump_result, local_trend, sweep_jumps
 from pysweep.timedomain.sweep import bifurcation, sweep
 
-DEFAULT_F_TOLERANCE = 0.5  # the default bracket width for F (nondimensional)
-GRID_FRACTION = 16  # ... and for any parameter at most the grid step / 16
+GRID_FRACTION = 16  # the default bracket width: the grid step / 16 (at most the caller's cap)
 MAX_PROBES = 64  # sweep points per refined grid step, at most
 # the sweep settings a probe repeats (``sweep`` keywords, as recorded in SweepResult.settings)
 SWEEP_KEYS = ("omega", "omega_name", "period", "t_transient", "n_transient", "transient_rtol", "n_periods",
@@ -63,26 +63,30 @@ def is_unsafe_class(name) -> bool:
     return name in UNSAFE_CLASSES or name.startswith("undecided")
 
 
-def default_tolerance(parameter: str, step: float) -> float:
-    """The bracket width refined to: |step|/16, and for F at most 0.5."""
+def default_tolerance(step: float, cap: float | None = None) -> float:
+    """The bracket width refined to: |step|/16, and at most ``cap`` (None: no cap)."""
     tol = abs(float(step)) / GRID_FRACTION
-    return min(tol, DEFAULT_F_TOLERANCE) if parameter == "F" else tol
+    return tol if cap is None else min(tol, cap)
 
 
-def _check_tolerance(tolerance, parameter, step) -> float:
+def _positive(value, name: str) -> float:
+    if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value > 0):
+        raise InputError(f"refinement {name} {value!r} is not a positive number", value=value,
+                         rule=f"{name} > 0 (a bracket width in the swept parameter)", fix=f"e.g. {name}=0.5")
+    return float(value)
+
+
+def _check_tolerance(tolerance, cap, step) -> float:
     if tolerance is None:
-        return default_tolerance(parameter, step)
-    if not (isinstance(tolerance, (int, float, np.floating)) and math.isfinite(tolerance) and tolerance > 0):
-        raise InputError(f"refinement tolerance {tolerance!r} is not a positive number", value=tolerance,
-                         rule="tolerance > 0 (a bracket width in the swept parameter)",
-                         fix=f"e.g. tolerance={DEFAULT_F_TOLERANCE}")
-    return float(tolerance)
+        return default_tolerance(step, None if cap is None else _positive(cap, "tolerance_cap"))
+    return _positive(tolerance, "tolerance")
 
 
 @dataclass(frozen=True)
 class Point:
     """One computed point: parameter value, amplitude of the recorded coordinate, stroboscopic
-    period (0: not periodic), the state it hands on, and its class if a spectrum was computed."""
+    period (0: not periodic), the state it hands on, and its class if a spectrum was computed.
+    Pure data, without success/status/message: a probe that fails raises ``RefinementFailed``."""
 
     value: float
     amplitude: float
@@ -153,15 +157,15 @@ def _configured(system, result):
     return system
 
 
-def refine_jumps(system, result, *, tolerance: float | None = None, coordinate: int = 0, rel_jump: float = 0.2,
-                 trend_factor: float = 5.0, window: int = 3, count: str = "up",
-                 max_probes: int = MAX_PROBES) -> JumpResult:
-    """refine_jumps(system, result, *, tolerance=None, coordinate=0, rel_jump=0.2, trend_factor=5.0,
-    window=3, count="up", max_probes=64) -> JumpResult
+def refine_jumps(system, result, *, tolerance: float | None = None, tolerance_cap: float | None = None,
+                 coordinate: int = 0, rel_jump: float = 0.2, trend_factor: float = 5.0, window: int = 3,
+                 count: str = "up", max_probes: int = MAX_PROBES) -> JumpResult:
+    """refine_jumps(system, result, *, tolerance=None, tolerance_cap=None, coordinate=0, rel_jump=0.2,
+    trend_factor=5.0, window=3, count="up", max_probes=64) -> JumpResult
 
     The jumps of the SweepResult ``result`` (``pysweep.timedomain.jumps`` rule and keywords) located by
     bisection with state hand-off (module docstring) to ``tolerance`` (default
-    ``default_tolerance``). ``system``: the FMUSystem of the sweep (it is configured with the
+    ``default_tolerance``: the grid step / 16, at most ``tolerance_cap``). ``system``: the FMUSystem of the sweep (it is configured with the
     sweep's parameters; its parameters are restored). Each Jump has ``refined=True``, its bracket
     in before/after and the grid step in grid_before/grid_after. A failed probe leaves that grid
     step's events as the grid found them (``refined=False``), with the reason in the message.
@@ -180,7 +184,7 @@ def refine_jumps(system, result, *, tolerance: float | None = None, coordinate: 
         if p[i0] > 0 and p[i1] > 0 and steps[j] >= rel_jump * max(abs(A[i0]), abs(A[i1])):
             candidates.add(int(i0))
     position = {int(i0): j for j, i0 in enumerate(ok[:-1])}
-    tol = _check_tolerance(tolerance, result.parameter, np.median(np.abs(np.diff(v))) if v.size > 1 else 1.0)
+    tol = _check_tolerance(tolerance, tolerance_cap, np.median(np.abs(np.diff(v))) if v.size > 1 else 1.0)
 
     def changed(a: Point, b: Point) -> bool:
         return (a.period > 0) != (b.period > 0) or abs(b.amplitude - a.amplitude) >= rel_jump * max(
@@ -287,21 +291,23 @@ class Transition:
 
 
 def refine_transition(system, result, index: int, *, lyapunov: dict, tolerance: float | None = None,
-                      coordinate: int = 0, max_probes: int = MAX_PROBES) -> Transition:
-    """refine_transition(system, result, index, *, lyapunov, tolerance=None, coordinate=0,
-    max_probes=64) -> Transition
+                      tolerance_cap: float | None = None, coordinate: int = 0,
+                      max_probes: int = MAX_PROBES) -> Transition:
+    """refine_transition(system, result, index, *, lyapunov, tolerance=None, tolerance_cap=None,
+    coordinate=0, max_probes=64) -> Transition
 
     The change between points ``index`` and ``index + 1`` (sweep order) of ``result``, one
     periodic and one unsafe by their classes (``result.lyapunov_class``, or given by the caller
     through ``result``), refined by bisection with state hand-off (module docstring) to
-    ``tolerance``; ``lyapunov``: the spectrum settings that classify (``sweep``'s keyword).
+    ``tolerance`` (default: the grid step / 16, at most ``tolerance_cap``); ``lyapunov``: the
+    spectrum settings that classify (``sweep``'s keyword).
     """
     i0, i1 = int(index), int(index) + 1
     if result.lyapunov_class is None or not (0 <= i0 and i1 < len(result.values)):
         raise InputError(f"no classified grid step at index {index}", value=index,
                          rule="a sweep with Lyapunov classes; 0 ≤ index < n − 1", fix="sweep with lyapunov=")
     v = np.asarray(result.values, float)
-    tol = _check_tolerance(tolerance, result.parameter, v[i1] - v[i0])
+    tol = _check_tolerance(tolerance, tolerance_cap, v[i1] - v[i0])
     left, right = _point(result, i0, coordinate), _point(result, i1, coordinate)
     grid = (float(v[i0]), float(v[i1]))
     unsafe_end = [is_unsafe_class(left.classification), is_unsafe_class(right.classification)]
@@ -369,7 +375,55 @@ def _chart_settings(chart) -> dict:
     return settings
 
 
-def chart_onset_item(chart, omega_index: int, direction: str, *, tolerance: float | None = None) -> dict | None:
+@dataclass(frozen=True)
+class OnsetTask:
+    """One chart column's onset to refine as a work item (``chart_onset_item`` makes it): the
+    ``system`` to rebuild (the chart's FMU, parameters and Ω), the column's grid ``F_values`` in
+    ``parameter``, its ``sweep`` and ``lyapunov`` settings, the ``direction``, the grid index of
+    the lowest unsafe F (``onset_index``), the chart's ``periods`` of the column, and the
+    refinement's ``tolerance`` and ``tolerance_cap`` (``refine_transition``)."""
+
+    system: SystemSpec
+    omega: float
+    parameter: str
+    F_values: tuple
+    sweep: dict
+    lyapunov: dict
+    direction: str
+    onset_index: int
+    periods: tuple
+    tolerance: float | None = None
+    tolerance_cap: float | None = None
+
+
+@dataclass(frozen=True)
+class ChartOnset:
+    """What ``chart_onset_task`` gives back: the column's refined onset (a failure as data: a
+    ``transition`` not refined, its message says why), at Ω = ``omega``, grid onset ``onset_grid``."""
+
+    transition: Transition
+    omega: float
+    onset_grid: float
+
+    @property
+    def success(self) -> bool:
+        return self.transition.success
+
+    @property
+    def status(self) -> int:
+        return self.transition.status
+
+    @property
+    def message(self) -> str:
+        return self.transition.message
+
+    def as_dict(self) -> dict:
+        """``Transition.as_dict()`` with ``omega`` and ``onset_grid``."""
+        return {**self.transition.as_dict(), "omega": self.omega, "onset_grid": self.onset_grid}
+
+
+def chart_onset_item(chart, omega_index: int, direction: str, *, tolerance: float | None = None,
+                     tolerance_cap: float | None = None) -> OnsetTask | None:
     """The work item of ``chart_onset_task`` for the lowest unsafe F of column ``omega_index`` of
     ``chart`` in ``direction``, or None if the column has no onset with a periodic neighbour below."""
     s = _chart_settings(chart)
@@ -381,33 +435,32 @@ def chart_onset_item(chart, omega_index: int, direction: str, *, tolerance: floa
     code = chart.dataset["classification"].sel(direction=direction).values[omega_index]
     if k == 0 or code[k - 1] != 0:  # unsafe from the first point, or a failed neighbour: no bracket
         return None
-    return dict(fmu=chart.dataset.attrs["fmu_path"], fmu_sha256=s["fmu_sha256"], tolerance=s["tolerance"],
-                interface=s.get("interface"), states=s.get("states"), parameters=s["parameters"],
-                parameter=s["parameter"], omega_name=s["omega_name"], omega=float(chart.dataset["Omega"].values[omega_index]),
-                F_values=[float(x) for x in F], sweep=s["sweep"], lyapunov=s["lyapunov"], direction=direction,
-                onset_index=k, periods=[int(x) for x in chart.dataset["period"].sel(direction=direction).values[omega_index]],
-                refine_tolerance=tolerance)
+    omega = float(chart.dataset["Omega"].values[omega_index])
+    states = s.get("states")
+    system = SystemSpec(chart.dataset.attrs["fmu_path"], s["fmu_sha256"], s["tolerance"], s.get("interface"),
+                        None if states is None else tuple(states), {**s["parameters"], s["omega_name"]: omega}, {})
+    return OnsetTask(system, omega, s["parameter"], tuple(float(x) for x in F), s["sweep"], s["lyapunov"], direction,
+                     k, tuple(int(x) for x in chart.dataset["period"].sel(direction=direction).values[omega_index]),
+                     tolerance, tolerance_cap)
 
 
-def chart_onset_task(item: dict) -> dict:
+def chart_onset_task(task: OnsetTask) -> ChartOnset:
     """Refine one chart column's onset (module-level: sent to worker processes): re-run the
-    column's sweeps up to the onset (``item`` from ``chart_onset_item``), check them against the
-    chart's periods, refine. Returns ``Transition.as_dict()`` (a failure as data: refined False)."""
-    F = np.asarray(item["F_values"], float)
-    k, d = item["onset_index"], item["direction"]
+    column's sweeps up to the onset (``task`` from ``chart_onset_item``), check them against the
+    chart's periods, refine. A failure comes back as data (a Transition not refined)."""
+    F = np.asarray(task.F_values, float)
+    k, d = task.onset_index, task.direction
     grid = (float(F[k - 1]), float(F[k])) if d == "forward" else (float(F[k]), float(F[k - 1]))
     try:
-        system = worker_system(item["fmu"], item["fmu_sha256"], item["tolerance"], item.get("interface"),
-                               item.get("states"))
-        system.configure({**item["parameters"], item["omega_name"]: item["omega"]})
-        kw = dict(item["sweep"], omega=item["omega"])
+        system = task.system.open()
+        kw = dict(task.sweep, omega=task.omega)
         if d == "forward":
-            r = sweep(system, F[: k + 1], item["parameter"], direction="forward", **kw)
+            r = sweep(system, F[: k + 1], task.parameter, direction="forward", **kw)
             index = k - 1  # sweep order = ascending
         else:
-            r = bifurcation(system, F, item["parameter"], direction="both", **kw)["backward"]
+            r = bifurcation(system, F, task.parameter, direction="both", **kw)["backward"]
             index = len(F) - 1 - k  # sweep order = descending: F[k] (unsafe) then F[k-1]
-        periods = np.asarray(item["periods"])
+        periods = np.asarray(task.periods)
         got = {float(x): int(p) for x, p in zip(r.values, r.period)}
         if any(got.get(float(F[i])) is not None and got[float(F[i])] != periods[i] for i in range(len(F))):
             raise RefinementFailed("the re-run column's periods differ from the chart's")
@@ -415,26 +468,20 @@ def chart_onset_task(item: dict) -> dict:
         classes[index + (1 if d == "forward" else 0)] = "unsafe"  # the chart's classes at the bracket
         marked = dataclasses.replace(r, lyapunov_class=np.array(
             ["quasi-periodic" if c == "unsafe" else c for c in classes], dtype=str))
-        t = refine_transition(system, marked, index, lyapunov=item["lyapunov"], tolerance=item.get("refine_tolerance"))
-        out = t.as_dict()
+        t = refine_transition(system, marked, index, lyapunov=task.lyapunov, tolerance=task.tolerance,
+                              tolerance_cap=task.tolerance_cap)
     except PysweepError as exc:
-        out = Transition(item["parameter"], d, grid[0], grid[1], ("", ""), False, 0,
-                         "located to the grid step: " + str(exc).splitlines()[0], grid).as_dict()
-    out.update(omega=item["omega"], onset_grid=float(F[k]))
-    return out
+        t = Transition(task.parameter, d, grid[0], grid[1], ("", ""), False, 0,
+                       "located to the grid step: " + str(exc).splitlines()[0], grid)
+    return ChartOnset(t, task.omega, float(F[k]))
 
 
 def refine_chart_onset(chart, omega_index: int, direction: str = "backward", *,
-                       tolerance: float | None = None) -> Transition | None:
-    """refine_chart_onset(chart, omega_index, direction="backward", *, tolerance=None)
-    -> Transition or None
+                       tolerance: float | None = None, tolerance_cap: float | None = None) -> Transition | None:
+    """refine_chart_onset(chart, omega_index, direction="backward", *, tolerance=None,
+    tolerance_cap=None) -> Transition or None
 
     The lowest unsafe F of one column of a Lyapunov chart, refined (module docstring), in this
     process; None if the column has no onset above a periodic point."""
-    item = chart_onset_item(chart, omega_index, direction, tolerance=tolerance)
-    if item is None:
-        return None
-    out = chart_onset_task(item)
-    return Transition(out["parameter"], out["direction"], out["before"], out["after"], tuple(out["classes"]),
-                      out["refined"], out["probes"], out["message"], tuple(out["grid"]),
-                      spectra=tuple((tuple(e), tuple(sp)) for e, sp in out.get("spectra", [])))
+    task = chart_onset_item(chart, omega_index, direction, tolerance=tolerance, tolerance_cap=tolerance_cap)
+    return None if task is None else chart_onset_task(task).transition

@@ -101,12 +101,45 @@ def _source_of(model) -> ModelSource:
                      fix="pass stability_chart('nondimensional', ...) or ModelSource(fmu=PATH)")
 
 
-def stability_block(item: dict) -> StabilityChart:
+@dataclass(frozen=True)
+class BlockSettings:
+    """The ``stability_chart`` keywords every block of Ω columns of a distributed chart is computed
+    with (all but ``Omega``, ``progress`` and ``scheduler``)."""
+
+    F: np.ndarray
+    n_harmonics: int
+    parameters: dict | None
+    n_steps: int
+    n_samples: int | None
+    frequency: str
+    amplitude_name: str
+    h_max: float
+    stability: str
+    overshoot: float
+    kernel: str
+    threads: int | None
+
+    def keywords(self) -> dict:
+        return {name: getattr(self, name) for name in self.__dataclass_fields__}
+
+
+@dataclass(frozen=True)
+class StabilityBlockTask:
+    """One block of Ω columns of a chart as a work item: the ``model`` a worker rebuilds, the
+    block's ``Omega`` values and the chart's ``settings``."""
+
+    model: ModelSource
+    Omega: np.ndarray
+    settings: BlockSettings
+
+
+def stability_block(task: StabilityBlockTask) -> StabilityChart:
     """One block of Ω columns of a chart (module-level: sent to worker processes)."""
-    return stability_chart(item["model"].functions(), Omega=item["Omega"], **item["keywords"])
+    return stability_chart(task.model.functions(), Omega=task.Omega, **task.settings.keywords())
 
 
-def _chart_in_blocks(model, keywords: dict, Om, scheduler, columns_per_task: int, t_start: float) -> StabilityChart:
+def _chart_in_blocks(model, settings: BlockSettings, Om, scheduler, columns_per_task: int,
+                     t_start: float) -> StabilityChart:
     """The chart computed as blocks of Ω columns on ``run_columns`` (a task graph's executor, or the
     Dask cluster at ``scheduler``), put back together in Ω order."""
     from pysweep.runner.execution import run_columns
@@ -116,7 +149,7 @@ def _chart_in_blocks(model, keywords: dict, Om, scheduler, columns_per_task: int
                          rule="a whole number >= 1", fix="columns_per_task=20")
     source = _source_of(model)
     blocks = [Om[i:i + int(columns_per_task)] for i in range(0, len(Om), int(columns_per_task))]
-    items = [(k, {"model": source, "Omega": b, "keywords": keywords}) for k, b in enumerate(blocks)]
+    items = [(k, StabilityBlockTask(source, b, settings)) for k, b in enumerate(blocks)]
     parts: dict = {}
     run_columns(stability_block, items, scheduler=scheduler, on_result=parts.__setitem__,
                 description="stability chart columns")
@@ -327,10 +360,9 @@ def stability_chart(model, *, F=None, Omega=None, n_harmonics: int = 1,
                          rule="threads >= 1 (or None: one per CPU)", fix="threads=2")
     kernels, kernel_note = select_kernels(problem, amplitude_name, n_steps, kernel)
     if scheduler is not None or current_graph() is not None:
-        return _chart_in_blocks(model, dict(F=F, n_harmonics=n_harmonics, parameters=parameters, n_steps=n_steps,
-                                            n_samples=n_samples, frequency=frequency, amplitude_name=amplitude_name,
-                                            h_max=h_max, stability=stability, overshoot=overshoot, kernel=kernel,
-                                            threads=threads), Om, scheduler, COLUMNS_PER_TASK, t_start)
+        settings = BlockSettings(F, n_harmonics, parameters, n_steps, n_samples, frequency, amplitude_name, h_max,
+                                 stability, overshoot, kernel, threads)
+        return _chart_in_blocks(model, settings, Om, scheduler, COLUMNS_PER_TASK, t_start)
     if kernels is not None:
         n_threads = kernels.set_threads(int(n_threads))  # without OpenMP the C loops ignore it
     t_kernel = time.perf_counter() - t0

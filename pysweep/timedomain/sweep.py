@@ -26,7 +26,7 @@ import xarray as xr
 from pysweep.dynamics.protocol import source_of
 from pysweep.errors import InputError, RunError
 from pysweep.fmi.system import FMUSystem, SystemSpec
-from pysweep.results import PhaseResult, Status, SweepResult, write_dataset
+from pysweep.results import Outcome, PhaseResult, Status, SweepResult, write_dataset
 from pysweep.runner.execution import check_execution, run_columns
 from pysweep.timedomain.lyapunov import TwinRuns, lyapunov_spectrum
 from pysweep.timedomain.periodic import (
@@ -175,9 +175,9 @@ class _SweepRun:
         if self.plan.settings.checkpoint is not None:
             write_dataset(self.result(status, message).to_dataset(), self.plan.settings.checkpoint)
 
-    def point(self, i: int, x: np.ndarray):
-        """Run point ``i`` from the state ``x``: (the state handed to the next point, None) or
-        (None, why it failed)."""
+    def point(self, i: int, x: np.ndarray) -> Outcome:
+        """Run point ``i`` from the state ``x``: an ``Outcome`` whose value is the state handed to
+        the next point (None, with why, when the point failed)."""
         system, plan, arrays, buf = self.system, self.plan, self.arrays, self.buf
         value, N, parameter = plan.values[i], system.n_states, plan.settings.parameter
         system.set_parameters(**{parameter: value})
@@ -188,9 +188,9 @@ class _SweepRun:
             arrays["transient_periods"][i] = ntr
             times = record_point(system, plan, ntr, T, buf)
         except (RunError, InputError) as exc:
-            return None, f"point {i} ({parameter} = {value:g}) failed: {exc}"
+            return Outcome(None, f"point {i} ({parameter} = {value:g}) failed: {exc}")
         if not np.all(np.isfinite(buf)):
-            return None, f"point {i} ({parameter} = {value:g}) diverged (non-finite state)"
+            return Outcome(None, f"point {i} ({parameter} = {value:g}) diverged (non-finite state)")
         arrays["transient_state"][i] = buf[0, :N]
         x = buf[-1, :N].copy()
         arrays["final_state"][i] = x
@@ -200,7 +200,7 @@ class _SweepRun:
         arrays["period"][i], arrays["multiplier"][i], orbit = point_orbit(system, plan, pts, x_start, T)
         if self.lyap is not None:
             self.spectrum(i, orbit, T)
-        return x, None
+        return Outcome(x, "ok")
 
     def spectrum(self, i: int, orbit, T: float) -> None:
         """Point ``i``'s spectrum by the sweep's method: its Floquet exponents, a task for the
@@ -249,10 +249,11 @@ class _SweepRun:
         try:
             for i in range(n):
                 t_start = time.perf_counter()
-                x, why = self.point(i, x)
-                if why is not None:
-                    status, message = Status.FAILED, why
+                handed = self.point(i, x)
+                if not handed.success:
+                    status, message = Status.FAILED, handed.message
                     break
+                x = handed.value
                 self.after_point(i, t_start, bar)
         except KeyboardInterrupt:
             done = int(self.arrays["done"].sum())

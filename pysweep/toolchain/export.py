@@ -58,7 +58,8 @@ DEFAULT_BUDGET = 4e9
 
 @dataclass(frozen=True)
 class ExportResult:
-    """Where ``export_fmu`` wrote the package (``directory``) and its files."""
+    """Where ``export_fmu`` wrote the package (``directory``) and its files. Pure data, without
+    success/status/message: an export that fails raises, so a result names files that were written."""
 
     directory: Path
     fmu: Path

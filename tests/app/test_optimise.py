@@ -52,9 +52,8 @@ def tmd_peak(design, mu=MU):
     return {"peak": best}
 
 
-def _tmd_task(item):
-    design, _ = item
-    return tmd_peak(design)
+def _tmd_task(task):
+    return tmd_peak(task.design)
 
 
 def test_den_hartog_optimum_found_by_the_optimiser():

@@ -50,8 +50,9 @@ def test_bisection_with_hand_off_finds_each_change_to_the_tolerance():
 
 
 def test_default_tolerance():
-    assert default_tolerance("F", 10.0) == 0.5 and default_tolerance("F", 4.0) == 0.25
-    assert default_tolerance("Omega", 0.016) == 0.001
+    """The grid step / 16, capped by the caller (the application caps its F at 0.5)."""
+    assert default_tolerance(10.0, 0.5) == 0.5 and default_tolerance(4.0, 0.5) == 0.25
+    assert default_tolerance(-0.016) == 0.001 and default_tolerance(10.0) == 0.625
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +61,7 @@ def example(fmus):
     with FMUSystem(fmus["nondimensional"], parameters={"Omega": 1.64, "krnl2": 2.7e-8}) as system:
         coarse = sweep(system, np.linspace(0, 600, 61), omega=1.64)
         before = dict(system.parameters)
-        refined = refine_jumps(system, coarse)
+        refined = refine_jumps(system, coarse, tolerance_cap=0.5)
         assert system.parameters == before  # restored
         fine = sweep(system, np.linspace(0, 380, 381), omega=1.64)
     return coarse, refined, sweep_jumps(fine)
@@ -90,7 +91,7 @@ def test_onset_refined_and_confirmed_by_spectra(fmus):
     with FMUSystem(fmus["nondimensional"], parameters={"Omega": 1.6903}) as system:
         r = sweep(system, np.linspace(0, 250, 26), omega=1.6903, n_periods=50, lyapunov=lyap)
         k = int(np.flatnonzero(r.lyapunov_class != "periodic")[0])
-        t = refine_transition(system, r, k - 1, lyapunov=lyap)
+        t = refine_transition(system, r, k - 1, lyapunov=lyap, tolerance_cap=0.5)
         fine = sweep(system, np.linspace(200, 225, 51), omega=1.6903, n_periods=50,
                      initial_state=r.final_state[20])  # F = 200 reached on the grid from rest
         with pytest.raises(InputError, match="not between a periodic and an unsafe"):
@@ -109,7 +110,7 @@ def test_chart_onset_is_refined_from_a_rerun_of_its_column(fmus):
     F = np.linspace(0, 300, 7)
     chart = lyapunov_chart(fmus["nondimensional"], omegas=[1.6903], F_values=F, n_transient=100, n_periods=20,
                            n_lyapunov=200)
-    t = refine_chart_onset(chart, 0, "forward")
+    t = refine_chart_onset(chart, 0, "forward", tolerance_cap=0.5)
     grid_onset = chart.onset("forward")[0]
     with FMUSystem(fmus["nondimensional"]) as system:
         fine = sweep(system, np.linspace(0, 260, 261), omega=1.6903, n_transient=100, n_periods=20)

@@ -38,7 +38,8 @@ from pysweep.fmi.ssp.ssd import read_ssp
 @dataclass(frozen=True)
 class MasterResult:
     """Samples of a co-simulation run: ``values["Component.name"]`` at ``time`` (the ends of the
-    macro steps), with the master's name and the macro step."""
+    macro steps), with the master's name and the macro step. Pure data, without
+    success/status/message: a run that fails raises (``PysweepError``), so a result is a whole run."""
 
     master: str
     time: np.ndarray

@@ -454,7 +454,7 @@ class FRFTask:
 
     F: float
     omega_grid: np.ndarray
-    fmu: object
+    fmu: Path  # the FMU of the time-domain sweeps
     n_transient: int
     transient_rtol: float
     n_periods: int

@@ -32,7 +32,7 @@ class RenderTask:
 def render(item: RenderTask) -> bytes:
     """``plot(*args, **keywords)`` with its path replaced by a temporary file; the file's bytes
     (module-level: a task)."""
-    plot, args, keywords = item.plot, tuple(item.args), item.keywords
+    plot, args, keywords = item.plot, item.args, item.keywords
     i = _path_argument(args)
     with tempfile.TemporaryDirectory(prefix="pysweep-figure-") as tmp:
         path = Path(tmp) / f"figure{args[i].suffix}"

@@ -309,6 +309,7 @@ def cmd_bifurcation(args):
 
 def cmd_jumps(args):
     system, parameter, omega, res, cp, wall = _run_sweeps(args)
+    from pysweep.app.defaults import refine_tolerance_cap
     from pysweep.charts.refine import refine_jumps
     from pysweep.plots.timedomain import plot_bifurcation
     from pysweep.timedomain.jumps import sweep_jumps
@@ -316,7 +317,8 @@ def cmd_jumps(args):
     if args.refine_tolerance == 0:
         jumps = {d: sweep_jumps(r, rel_jump=args.rel_jump, trend_factor=args.trend_factor) for d, r in res.items()}
     else:
-        jumps = {d: refine_jumps(system, r, tolerance=args.refine_tolerance, rel_jump=args.rel_jump,
+        cap = refine_tolerance_cap(parameter)  # the paper's F: at most 0.5 (the application's default)
+        jumps = {d: refine_jumps(system, r, tolerance=args.refine_tolerance, tolerance_cap=cap, rel_jump=args.rel_jump,
                                  trend_factor=args.trend_factor) for d, r in res.items()}
     out = _write_sweeps(args, res, cp)
     fig = str(plot_bifurcation(res, args.figure, jumps=jumps, show_poincare=args.poincare,

@@ -159,3 +159,25 @@ def test_quiet_and_verbose_set_the_log_level(tmp_path, monkeypatch, capsys):
     assert main(argv + ["--quiet"]) == 1
     out, err = capsys.readouterr()
     assert err == "" and "the FMU stopped at t = " in out
+
+
+@pytest.mark.parametrize("sweep, cap", [(["--F", "100:300:3"], 0.5), (["--Omega", "1.5:1.8:3"], None)])
+def test_jumps_refines_F_to_the_applications_cap_and_other_parameters_to_the_grid(tmp_path, monkeypatch, sweep,
+                                                                                   cap):
+    """The paper's 0.5 cap on a refined bracket in F is the application's (``app.defaults``); the
+    command passes it for F only."""
+    import pysweep.charts.refine as refine
+    from pysweep.cli import main
+
+    seen = []
+    real = refine.refine_jumps
+
+    def spy(system, result, **kw):
+        seen.append(kw.get("tolerance_cap"))
+        return real(system, result, **kw)
+
+    monkeypatch.setattr(refine, "refine_jumps", spy)
+    monkeypatch.chdir(tmp_path)
+    assert main(["jumps", *sweep, "--direction", "forward", "--n-transient", "20", "--n-periods", "5",
+                 "--no-progress"]) == 0
+    assert seen == [cap]

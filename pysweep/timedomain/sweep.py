@@ -542,7 +542,10 @@ def _phase_portrait(system: FMUSystem, F: float | None = None, omega: float | No
         cls = lres.classification
     else:
         cls = "periodic" if per else "not periodic"
-    settings = dict(F=F, parameter=parameter, omega=omega, approach=approach, n_approach=n_approach,
+    # the forcing frequency the run used (the system's own value when none was given)
+    ran_at = omega if omega is not None else (system.parameter_value(omega_name) if omega_name else 2 * math.pi / T)
+    settings = dict(F=F, parameter=parameter, omega=ran_at, approach=approach,
+                    n_approach=n_approach,
                     n_transient=n_transient, transient_rtol=transient_rtol, n_periods=n_periods,
                     samples_per_period=m, lyapunov=lyapunov, period_rtol=period_rtol, period_atol=period_atol,
                     period_check=period_check, **system.settings)

@@ -425,3 +425,11 @@ def test_a_point_spectrum_that_cannot_run_is_data(fmus, tmp_path):
         base = sweep(s, [100.0], omega=OMEGA, **FAST)
     filled = _fill_spectra({"forward": base}, {("forward", 0): res})["forward"]
     assert filled.lyapunov_class.tolist() == ["failed"] and np.isnan(filled.exponents).all()
+
+
+def test_a_phase_portrait_records_the_forcing_frequency_it_ran_at(nvai):
+    """Without omega= the run uses the system's own value, and its settings say which."""
+    from pysweep.timedomain.sweep import phase_portrait
+
+    res = phase_portrait(nvai, F=100.0, approach="rest", n_transient=10, n_periods=2)
+    assert res.settings["omega"] == nvai.parameter_value(nvai.omega_name)

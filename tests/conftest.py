@@ -18,3 +18,12 @@ def nvai(fmus):
     s = FMUSystem(fmus["nondimensional"])
     yield s
     s.close()
+
+
+@pytest.fixture(scope="session")
+def nvai_functions():
+    """The shipped nondimensional model's equations as functions (``pysweep.equations``); tests/hbm
+    names them ``nvai``."""
+    from pysweep.equations.modelfunctions import ModelFunctions
+
+    return ModelFunctions.from_name("nondimensional")

@@ -45,16 +45,16 @@ EXPECTED = {1.45: (NS, NS), 1.6: (FOLD, NS), 1.7: (FOLD, FOLD), 1.95: (FOLD, FOL
 
 
 @pytest.fixture(scope="module")
-def converged_h(nvai):
-    check = select_harmonics(nvai, [dict(F=190.0, Omega=w) for w in OMEGAS], candidates=(1, 3, 5, 7))
+def converged_h(nvai_functions):
+    check = select_harmonics(nvai_functions, [dict(F=190.0, Omega=w) for w in OMEGAS], candidates=(1, 3, 5, 7))
     print("harmonics check at F = 190:", check.message)
     assert check.converged
     return check.n_harmonics
 
 
 @pytest.fixture(scope="module")
-def charts(nvai, converged_h):
-    return {H: stability_chart(nvai, F=F_GRID, Omega=OMEGAS, n_harmonics=H) for H in sorted({1, converged_h})}
+def charts(nvai_functions, converged_h):
+    return {H: stability_chart(nvai_functions, F=F_GRID, Omega=OMEGAS, n_harmonics=H) for H in sorted({1, converged_h})}
 
 
 @pytest.fixture(scope="module")
@@ -78,10 +78,10 @@ def forward_sweep(system, W, F_values, n_transient, n_periods):
     return r, int(lost[0])
 
 
-def test_chart_boundary_vs_forward_sweep(nvai, charts, converged_h, system):
+def test_chart_boundary_vs_forward_sweep(nvai_functions, charts, converged_h, system):
     Hc = converged_h
     ch1, chc = charts[1], charts[Hc]
-    xa = nvai.state_index("xa")
+    xa = nvai_functions.state_index("xa")
     rows = []
     for j, W in enumerate(OMEGAS):
         assert (chc.bifurcation[j], chc.sweep_bifurcation[j]) == EXPECTED[W], W
@@ -92,8 +92,8 @@ def test_chart_boundary_vs_forward_sweep(nvai, charts, converged_h, system):
         amp = r.amplitude[:, 0]
         spread = np.ptp(r.poincare[i, :, xa]) / amp[i - 1]
         # the sweep was on the predicted solution until then: HBM (converged H) amplitude there
-        prob = HBMProblem(nvai, Hc)
-        sol = start_from_rest(prob, nvai.parameter_vector(dict(F=F[i - 1], Omega=W)))
+        prob = HBMProblem(nvai_functions, Hc)
+        sol = start_from_rest(prob, nvai_functions.parameter_vector(dict(F=F[i - 1], Omega=W)))
         a_hbm = amplitude(sol.X[None], xa)[0]
         rows.append((W, ch1.boundary[j], chc.boundary[j], chc.bifurcation[j], pred_1, pred_c,
                      chc.sweep_bifurcation[j], F_lost, r.period[i], spread, abs(amp[i - 1] - a_hbm) / a_hbm))
@@ -114,7 +114,7 @@ def test_chart_boundary_vs_forward_sweep(nvai, charts, converged_h, system):
             k = np.searchsorted(F, Fj)  # first grid point past the fold
             assert r.period[k - 1] == 1 and r.period[k] == 1
             assert amp[k] > 1.3 * amp[k - 1], (W, amp[k - 1], amp[k])
-            up = start_from_rest(prob, nvai.parameter_vector(dict(F=F[k], Omega=W)))
+            up = start_from_rest(prob, nvai_functions.parameter_vector(dict(F=F[k], Omega=W)))
             a_up = amplitude(up.X[None], xa)[0]  # only the upper piece exists past the fold
             assert abs(amp[k] - a_up) / a_up < 1e-4, (W, amp[k], a_up)
             print(f"Omega={W}: fold jump at F={Fj:.2f} (chart): sweep amplitude {amp[k - 1]:.2f} at "
@@ -127,7 +127,7 @@ def test_chart_boundary_vs_forward_sweep(nvai, charts, converged_h, system):
 
 
 @pytest.mark.slow
-def test_chart_boundary_vs_fine_forward_sweep(nvai, charts, converged_h, system):
+def test_chart_boundary_vs_fine_forward_sweep(nvai_functions, charts, converged_h, system):
     """The same at 10× finer resolution near the boundary (steps of 2.5 from F = 0 up to 5 below
     the prediction, then 0.25; 1000 transient periods per point, because close to a
     Neimark–Sacker point perturbations decay or grow like |μ|^n with |μ| ≈ 1 ± 0.01 per unit F)."""

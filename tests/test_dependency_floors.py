@@ -44,7 +44,7 @@ from pysweep.equations.modelfunctions import ModelFunctions
 from pysweep.hbm.frf import frequency_response
 print("version", casadi.__version__, casadi.__file__)
 b = frequency_response(ModelFunctions.from_name("linear"), F=1.0, omega_range=(1.0, 3.0), n_harmonics=1,
-                       frequency="omega", state="x")
+                       forcing_frequency="omega", state="x")
 m, c, k = 1.0, 0.2, 4.0  # Oracles.LinearOscillator: |X| = F / sqrt((k - m w^2)^2 + (c w)^2)
 w = np.asarray(b.values)
 exact = 1.0 / np.sqrt((k - m * w**2) ** 2 + (c * w) ** 2)

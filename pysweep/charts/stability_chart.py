@@ -111,7 +111,7 @@ class BlockSettings:
     parameters: dict | None
     n_steps: int
     n_samples: int | None
-    frequency: str
+    forcing_frequency: str
     amplitude_name: str
     h_max: float
     stability: str
@@ -302,13 +302,13 @@ class StabilityChart:
 
 def stability_chart(model, *, F=None, Omega=None, n_harmonics: int = 1,
                     parameters: dict | None = None, n_steps: int = 48, n_samples: int | None = None,
-                    frequency: str | None = None, amplitude_name: str | None = None, h_max: float = 0.05,
+                    forcing_frequency: str | None = None, amplitude_name: str | None = None, h_max: float = 0.05,
                     stability: str = "monodromy", overshoot: float = 1.25,
                     progress: bool = False, kernel: str = "auto", threads: int | None = None,
                     scheduler=None) -> StabilityChart:
-    """``stability_chart(model, F=np.linspace(0, 500, 1000), Omega=np.linspace(1.4, 2,
-    500), n_harmonics=1, parameters=None, n_steps=48, h_max=0.05, stability="monodromy",
-    overshoot=1.25, progress=False) -> StabilityChart``.
+    """``stability_chart(model, F, Omega, n_harmonics=1, parameters=None, n_steps=48, h_max=0.05,
+    stability="monodromy", overshoot=1.25, progress=False) -> StabilityChart`` (``F`` and
+    ``Omega`` are required: the paper's are np.linspace(0, 500, 1000) and np.linspace(1.4, 2, 500)).
 
     See the module docstring for the method. ``F`` must start at or above 0 (the branches start
     from rest at F = 0). ``stability``: "monodromy" (the paper's; batched RK4 with ``n_steps``) or
@@ -333,12 +333,15 @@ def stability_chart(model, *, F=None, Omega=None, n_harmonics: int = 1,
 
     t_start = time.perf_counter()
     fns = _functions(model.functions() if isinstance(model, ModelSource) else model)
-    frequency, amplitude_name = _names(fns, frequency, amplitude_name)
-    F = _check_grid(np.linspace(0, 500, 1000) if F is None else F, "F")
-    Om = _check_grid(np.linspace(1.4, 2.0, 500) if Omega is None else Omega, "Omega")
+    frequency, amplitude_name = _names(fns, forcing_frequency, amplitude_name)
+    if F is None or Omega is None:  # a model's own ranges are not the library's to guess
+        raise InputError("stability_chart needs its grids F= and Omega=", value=None,
+                         rule="the chart's axes are given (the amplitude from 0, the frequency > 0)",
+                         fix="e.g. F=np.linspace(0, 500, 1000), Omega=np.linspace(1.4, 2.0, 500) (CLI --F, --Omega)")
+    F, Om = _check_grid(F, "F"), _check_grid(Omega, "Omega")
     if not np.all(Om > 0):
         raise InputError(f"the Omega grid holds non-positive values (min {Om.min():g})", value=float(Om.min()),
-                         rule="forcing frequencies are > 0 (the period is 2π/Ω)", fix="e.g. --omega 1.4:2:500")
+                         rule="forcing frequencies are > 0 (the period is 2π/Ω)", fix="e.g. --Omega 1.4:2:500")
     check_n_steps(n_steps)
     if F.min() < 0:
         raise InputError(f"F grid starts at {F.min()}", value=float(F.min()), rule="F ≥ 0 (branches start from rest at F = 0)",

@@ -152,7 +152,7 @@ def run_frf(args) -> int:
     mf = _functions(args)
     frequency = _frequency(args, mf, sets)
     params = _resolved(mf, sets, ("F", "Omega", frequency))
-    res = frf_analysis(mf, F=F, omega_grid=grid, parameters=params, n_harmonics=args.n_harmonics, frequency=frequency,
+    res = frf_analysis(mf, F=F, omega_grid=grid, parameters=params, n_harmonics=args.n_harmonics, forcing_frequency=frequency,
                        compare_h1=args.compare_h1, state=args.state, stability=args.stability, fmu=str(fmu),
                        model=model_name(args), sweep=not args.no_sweep, n_transient=args.n_transient,
                        transient_rtol=args.transient_rtol,
@@ -218,7 +218,7 @@ def run_stability(args) -> int:
         ModelSource(name=model_name(args), mo=None if args.mo is None else str(Path(args.mo).resolve())))
     chart = stability_chart(source, F=F, Omega=Omega, n_harmonics=args.n_harmonics,
                             parameters=_resolved(mf, sets, ("F", "Omega", frequency)), n_steps=args.n_steps,
-                            frequency=frequency,
+                            forcing_frequency=frequency,
                             stability=args.stability, progress=show_progress(args), threads=args.threads,
                             scheduler=args.scheduler)
     out = str(write_dataset(describe(chart.to_dataset(), fmu), args.out))

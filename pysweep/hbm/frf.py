@@ -337,7 +337,7 @@ def start_from_rest(problem: HBMProblem, p, *, amplitude: str | None = None, tol
 
 def frequency_response(model, *, F: float = 100.0, omega_range=(1.4, 2.0),
                        n_harmonics: int = 1, parameters: dict | None = None, state: str | None = None,
-                       frequency: str | None = None, amplitude_name: str | None = None, direction: str = "up",
+                       forcing_frequency: str | None = None, amplitude_name: str | None = None, direction: str = "up",
                        stability: str = "monodromy", n_steps: int = 200, n_samples: int | None = None,
                        h0: float = 0.01, h_max: float = 0.02, progress: bool = False) -> HBMBranch:
     """``frequency_response(model, F=100.0, omega_range=(1.4, 2.0), n_harmonics=1,
@@ -348,7 +348,7 @@ def frequency_response(model, *, F: float = 100.0, omega_range=(1.4, 2.0),
     ``model`` is a shipped model name or a ModelFunctions (or FMUModelFunctions) object.
     """
     fns = _functions(model)
-    frequency, amplitude_name = _names(fns, frequency, amplitude_name)
+    frequency, amplitude_name = _names(fns, forcing_frequency, amplitude_name)
     lo, hi = float(omega_range[0]), float(omega_range[1])
     if not (0 < lo < hi):
         raise InputError(f"omega_range = {omega_range!r}", value=omega_range,
@@ -385,13 +385,13 @@ def frequency_response(model, *, F: float = 100.0, omega_range=(1.4, 2.0),
 
 def force_response(model, *, Omega: float = 1.6, F_range=(0.0, 500.0),
                    n_harmonics: int = 1, parameters: dict | None = None, state: str | None = None,
-                   frequency: str | None = None, amplitude_name: str | None = None, stability: str = "monodromy",
+                   forcing_frequency: str | None = None, amplitude_name: str | None = None, stability: str = "monodromy",
                    n_steps: int = 200, n_samples: int | None = None, h0: float = 0.01,
                    h_max: float = 0.02, progress: bool = False) -> HBMBranch:
     """``force_response(model, Omega=1.6, F_range=(0, 500), n_harmonics=1, ...) -> HBMBranch``:
     continuation in F at fixed Ω from F_range[0] (from rest when it is 0)."""
     fns = _functions(model)
-    frequency, amplitude_name = _names(fns, frequency, amplitude_name)
+    frequency, amplitude_name = _names(fns, forcing_frequency, amplitude_name)
     lo, hi = float(F_range[0]), float(F_range[1])
     if not lo < hi:
         raise InputError(f"F_range = {F_range!r}", value=F_range, rule="start < stop", fix="e.g. (0, 500)")
@@ -435,7 +435,7 @@ class HarmonicsCheck:
 
 
 def select_harmonics(model, points=None, *, candidates=(1, 3, 5, 7, 9),
-                     tol: float = 1e-3, state: str | None = None, frequency: str | None = None,
+                     tol: float = 1e-3, state: str | None = None, forcing_frequency: str | None = None,
                      amplitude_name: str | None = None, n_steps: int = 200) -> HarmonicsCheck:
     """``select_harmonics(model, points=[{"F": 100, "Omega": 1.6}, ...], candidates=(1, 3, 5, 7, 9),
     tol=1e-3) -> HarmonicsCheck``: the smallest H whose amplitudes (relative) and dominant
@@ -443,7 +443,7 @@ def select_harmonics(model, points=None, *, candidates=(1, 3, 5, 7, 9),
     parameter points (each solved from rest by continuation in F for the first candidate, the
     others started from its coefficients)."""
     fns = _functions(model)
-    frequency, amplitude_name = _names(fns, frequency, amplitude_name)
+    frequency, amplitude_name = _names(fns, forcing_frequency, amplitude_name)
     state = _default_state(fns, state)
     si = fns.state_index(state)
     points = points or [{amplitude_name: 100.0, frequency: w} for w in (1.4, 1.6, 1.8, 2.0)]
@@ -517,10 +517,10 @@ def frf_analysis(functions, *, F: float, omega_grid, parameters: dict | None = N
                  compare_h1: bool = False, state: str | None = None, stability: str = "monodromy",
                  fmu=None, model: str | None = None, sweep: bool = True, n_transient: int = 300,
                  transient_rtol: float | None = 1e-9, n_periods: int = 20, progress: bool = False,
-                 frequency: str | None = None) -> FRFAnalysis:
+                 forcing_frequency: str | None = None) -> FRFAnalysis:
     """frf_analysis(functions, *, F, omega_grid, parameters=None, n_harmonics="auto", compare_h1=False,
     state=None, stability="monodromy", fmu=None, model=None, sweep=True, n_transient=300,
-    transient_rtol=1e-9, n_periods=20, progress=False, frequency=None) -> FRFAnalysis
+    transient_rtol=1e-9, n_periods=20, progress=False, forcing_frequency=None) -> FRFAnalysis
 
     Fig. 2 of Alabi et al. (2023): the HBM frequency response over [min, max] of ``omega_grid``
     at amplitude ``F``, with H from ``select_harmonics`` (4 points of the range) when
@@ -531,7 +531,7 @@ def frf_analysis(functions, *, F: float, omega_grid, parameters: dict | None = N
     (``functions.forcing_amplitude``); the frequency is the parameter ``frequency`` (CLI
     ``--forcing-frequency``), default the one it declares (``functions.forcing_frequency``).
     """
-    frequency, amplitude = _names(functions, frequency, None)
+    frequency, amplitude = _names(functions, forcing_frequency, None)
     params = dict(parameters or {})
     grid = np.asarray(omega_grid, float)
     lo, hi = float(grid.min()), float(grid.max())
@@ -539,13 +539,13 @@ def frf_analysis(functions, *, F: float, omega_grid, parameters: dict | None = N
     H = n_harmonics
     if H == "auto":
         check = select_harmonics(functions, [dict(params, **{amplitude: F, frequency: w}) for w in np.linspace(lo, hi, 4)],
-                                 frequency=frequency)
+                                 forcing_frequency=frequency)
         H = check.n_harmonics
     branches = [frequency_response(functions, F=F, omega_range=(lo, hi), n_harmonics=H, parameters=params,
-                                   state=state, stability=stability, progress=progress, frequency=frequency)]
+                                   state=state, stability=stability, progress=progress, forcing_frequency=frequency)]
     if compare_h1 and H != 1:
         branches.append(frequency_response(functions, F=F, omega_range=(lo, hi), n_harmonics=1,
-                                           parameters=params, state=state, stability=stability, frequency=frequency))
+                                           parameters=params, state=state, stability=stability, forcing_frequency=frequency))
     sweeps = None
     if sweep:
 

@@ -33,7 +33,8 @@ def forcing_names(functions, frequency: str | None = None, amplitude: str | None
     if frequency is None:
         raise InputError("the model declares no forcing frequency and none was given", value=None,
                          rule="the harmonic balance needs the forcing-frequency parameter",
-                         fix="pass frequency=NAME (a parameter described as its 'forcing frequency' declares it)")
+                         fix="pass forcing_frequency=NAME (CLI --forcing-frequency NAME; a parameter described "
+                             "as its 'forcing frequency' declares it)")
     return frequency, amplitude
 
 

@@ -75,3 +75,12 @@ def test_hill_option_converges_to_the_monodromy_chart(nvai_functions):
         assert json.loads(hill.to_dataset().attrs["settings"])["stability"] == "hill"
     h1 = stability_chart(nvai_functions, F=F, Omega=W[:1], n_harmonics=1, stability="hill")
     assert np.isnan(h1.sweep_boundary[0]) and h1.boundary[0] > 300  # only the fold at F = 312
+
+
+def test_the_grids_are_the_callers_not_the_librarys(nvai_functions):
+    from pysweep.errors import InputError
+
+    with pytest.raises(InputError, match="needs its grids"):
+        stability_chart(nvai_functions, Omega=OMEGAS)
+    with pytest.raises(InputError, match="needs its grids"):
+        stability_chart(nvai_functions, F=np.linspace(0, 500, 11))

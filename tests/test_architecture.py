@@ -61,15 +61,17 @@ FMI_HANDLES = {"open_instance", "FMI2Instance", "FMI3Instance", "MEIntegrator", 
 #: FMUSystem's members beyond the system protocol (``pysweep.dynamics``): an FMU's description and
 #: file, reads and writes of its variables by name, the input derivatives. Checked on receivers named
 #: like a system (``system.read``, ``self.system.write``; ``file.read`` is a file's)
-FMU_SYSTEM_MEMBERS = {"model_description", "read", "write", "write_input_slopes", "file"}
-#: uses of them outside the FMI layer, each with its owner and what to do
+FMU_SYSTEM_MEMBERS = {"model_description", "read", "write", "write_input_slopes", "input_slope_mode", "file"}
+#: uses of them outside the FMI layer, each with why it is not the System protocol's business
 FMU_SYSTEM_MEMBERS_LEFT: dict[str, str] = {
-    "pysweep.app.simulate": "app: simulate reads named outputs (system.read) and states the FMU's identity "
-                            "(system.file); route through a protocol 'outputs(names)' and 'identity'",
-    "pysweep.timedomain.inputs": "timedomain (the lead's): the input driver sets the FMU's inputs and their "
-                                 "slopes (system.write, write_input_slopes); route through a protocol 'set_inputs'",
-    "pysweep.timedomain.variational": "timedomain (the lead's): the compiled variational kernel is keyed by the "
-                                      "FMU's hash (system.file.sha256); route through the system's identity",
+    "pysweep.app.simulate": "app: `pysweep simulate` is a run of an FMU (or an SSP) as such: it reads named "
+                            "outputs (system.read) and records the file's identity (system.file)",
+    "pysweep.timedomain.inputs": "timedomain: the input driver of `simulate --input` drives inputs, which only "
+                                 "FMU-backed systems have (FMUSystem and the composed system implement write, "
+                                 "input_slope_mode; FMUSystem write_input_slopes); a System has parameters, not inputs",
+    "pysweep.timedomain.variational": "timedomain: the compiled variational kernel is generated from the FMU's own "
+                                      "sources and keyed by its hash (system.file.sha256); a system without a file "
+                                      "takes the twin-run path",
 }
 
 

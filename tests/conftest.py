@@ -27,3 +27,11 @@ def nvai_functions():
     from pysweep.equations.modelfunctions import ModelFunctions
 
     return ModelFunctions.from_name("nondimensional")
+
+
+@pytest.fixture(scope="session")
+def duffing_functions():
+    """The Duffing oracle's equations as functions; tests/hbm names them ``duffing``."""
+    from pysweep.equations.modelfunctions import ModelFunctions
+
+    return ModelFunctions.from_name("duffing")

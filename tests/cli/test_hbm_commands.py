@@ -30,7 +30,7 @@ def frf_run(tmp_path_factory):
     return rc, json.loads(buf.getvalue()), out
 
 
-def test_frf_summary_and_files(frf_run, nvai):
+def test_frf_summary_and_files(frf_run, nvai_functions):
     import xarray as xr
 
     from pysweep.hbm.floquet import floquet_monodromy
@@ -50,10 +50,10 @@ def test_frf_summary_and_files(frf_run, nvai):
     assert float(ds["Omega"].min()) == pytest.approx(1.5) and float(ds["Omega"].max()) >= 1.7
     assert summary["n_points"] == ds.sizes["point"] and summary["n_unstable_points"] == 0
     # the stored multipliers: against an independent DOP853 monodromy of the stored coefficients
-    prob = HBMProblem(nvai, 1)
+    prob = HBMProblem(nvai_functions, 1)
     i = ds.sizes["point"] // 2
     X = ds["coefficients"].values[i]
-    p = nvai.parameter_vector(dict(F=100.0, Omega=float(ds["Omega"][i])))
+    p = nvai_functions.parameter_vector(dict(F=100.0, Omega=float(ds["Omega"][i])))
     ref = floquet_monodromy(prob, X.reshape(-1), p, method="dop853")
     assert float(ds["dominant_modulus"][i]) == pytest.approx(abs(ref.dominant), abs=1e-7)
     # the stored time-domain sweeps (FMU) against the stored HBM amplitudes
@@ -74,7 +74,7 @@ def test_frf_refuses_a_set_swept_axis(tmp_path, capsys):
     assert not (tmp_path / "x.nc").exists()
 
 
-def test_stability_summary_and_files(tmp_path, capsys, nvai):
+def test_stability_summary_and_files(tmp_path, capsys, nvai_functions):
     import xarray as xr
 
     from pysweep.hbm.floquet import floquet_monodromy
@@ -93,14 +93,14 @@ def test_stability_summary_and_files(tmp_path, capsys, nvai):
     assert summary["boundary_min_F"] == pytest.approx(float(np.nanmin(ds["boundary"])), rel=1e-15)
     assert np.all(ds["n_stable"] <= ds["n_solutions"]) and np.all(ds["n_solutions"].isel(F=0) == 1)
     # |mu_dom| at (F = 100, Omega = 1.45): independent per-point DOP853 monodromy
-    prob = HBMProblem(nvai, 1)
-    p = nvai.parameter_vector(dict(F=100.0, Omega=1.45))
+    prob = HBMProblem(nvai_functions, 1)
+    p = nvai_functions.parameter_vector(dict(F=100.0, Omega=1.45))
     ref = abs(floquet_monodromy(prob, start_from_rest(prob, p).X.reshape(-1), p, method="dop853").dominant)
     got = float(ds["dominant_modulus"].sel(F=100.0, Omega=1.45))
     print(f"stability CLI: |mu_dom|(100, 1.45) = {got:.6f}, DOP853 {ref:.6f}")
     assert got == pytest.approx(ref, abs=1e-4)  # RK4 48 steps
     # the boundary at Omega = 1.45 (Neimark-Sacker, H = 1) against a scalar continuation
-    b = force_response(nvai, Omega=1.45, F_range=(0, 300), n_steps=200, h_max=0.01)
+    b = force_response(nvai_functions, Omega=1.45, F_range=(0, 300), n_steps=200, h_max=0.01)
     assert float(ds["boundary"].sel(Omega=1.45)) == pytest.approx(b.bifurcations[0][2], abs=0.1)
     assert int(ds["bifurcation"].sel(Omega=1.45)) == 3
 

@@ -80,7 +80,7 @@ def test_cosimulation_only_fmu_is_refused(tmp_path):
     assert r.returncode == 2 and "Model Exchange" in r.stderr, r.stderr
 
 
-def test_stability_on_the_fmu_equals_the_generated_model(fmus, duffing, tmp_path):
+def test_stability_on_the_fmu_equals_the_generated_model(fmus, duffing_functions, tmp_path):
     """Same chart (classes identical, |μ_dom| to 1e-6: the FMU's Jacobian is by differences or
     directional derivatives) from the FMU's ME interface and from the generated functions."""
     from pysweep.charts.stability_chart import stability_chart
@@ -89,7 +89,7 @@ def test_stability_on_the_fmu_equals_the_generated_model(fmus, duffing, tmp_path
     grid = dict(F=np.linspace(0, 2.0, 6), Omega=np.array([1.2, 1.5]), parameters={"zeta": ZETA, "gamma": GAMMA})
     fm = fmu_functions(fmus["duffing"])
     a = stability_chart(fm, **grid)
-    b = stability_chart(duffing, **grid)
+    b = stability_chart(duffing_functions, **grid)
     fm.close()
     assert a.settings["equations"].startswith("FMU ") and b.settings["equations"].startswith("model ")
     assert np.array_equal(a.n_solutions, b.n_solutions) and np.array_equal(a.n_stable, b.n_stable)

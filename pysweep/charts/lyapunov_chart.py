@@ -115,18 +115,18 @@ class ColumnResult:
         return cls(np.full(n, FAILED, np.int8), None, None, np.full(n, np.nan), np.zeros(n, np.int16), status, message)
 
     @classmethod
-    def of(cls, r: dict, n: int) -> ColumnResult:
-        """From one direction of ``pysweep.timedomain.sweep.run_column``."""
-        done = np.asarray(r["done"], bool)
-        cls_ = r["classification"] if r["classification"] is not None else [None] * n
+    def of(cls, r, n: int) -> ColumnResult:
+        """From one direction of ``pysweep.timedomain.sweep.run_column`` (a SweepResult in ascending F)."""
+        done = np.asarray(r.done, bool)
+        cls_ = r.lyapunov_class if r.lyapunov_class is not None else [None] * n
         codes = np.array([class_code(c) for c in cls_], dtype=np.int8)
         codes[~done] = FAILED
-        amp = np.asarray(r["amplitude"], float)
-        return cls(codes, None if r["exponents"] is None else np.asarray(r["exponents"], float),
-                   None if r["spread"] is None else np.asarray(r["spread"], float),
-                   amp[:, 0] if amp.ndim > 1 else amp, np.asarray(r["period"]), r["status"], r.get("message", ""),
-                   None if r.get("transient_periods") is None else np.asarray(r["transient_periods"]), r.get("method"),
-                   None if r.get("uncertainty") is None else np.asarray(r["uncertainty"], float))
+        amp = np.asarray(r.amplitude, float)
+        return cls(codes, None if r.exponents is None else np.asarray(r.exponents, float),
+                   None if r.lyapunov_spread is None else np.asarray(r.lyapunov_spread, float),
+                   amp[:, 0] if amp.ndim > 1 else amp, np.asarray(r.period), r.status, r.message,
+                   None if r.transient_periods is None else np.asarray(r.transient_periods), r.lyapunov_method,
+                   None if r.lyapunov_uncertainty is None else np.asarray(r.lyapunov_uncertainty, float))
 
 
 @dataclass(frozen=True)

@@ -448,33 +448,29 @@ def sweeps_from_dataset(ds) -> dict[str, SweepResult]:
 
 
 def run_column(system: FMUSystem, F_values, omega: float, *, parameter: str | None = None,
-               lyapunov: dict | None = None, **kwargs) -> dict[str, dict[str, np.ndarray]]:
+               lyapunov: dict | None = None, **kwargs) -> dict[str, SweepResult]:
     """run_column(system, F_values, omega, *, parameter=None, lyapunov=None, **kwargs)
-    -> {"forward": {...}, "backward": {...}}
+    -> {"forward": SweepResult, "backward": SweepResult}
 
     One Ω column of a Lyapunov chart: a forward sweep in F from rest and a backward sweep from its
     end state, with a Lyapunov spectrum and class per point when ``lyapunov`` is given (default
-    ``{}`` = the ``lyapunov_spectrum`` defaults; pass None to skip). Each direction's dict holds
-    arrays in ascending F: ``F`` (n,), ``amplitude`` (n, C), ``period`` (n,), ``exponents``
-    (n, M), ``spread`` (n, M), ``uncertainty`` (n, M), ``classification`` (n,) str (a class, or
-    "undecided (A or B)" after the averaging budget), ``multiplier`` (n,) (|μ|max by
-    shooting, ``stroboscopic_period``), ``transient_periods`` (n,), ``done`` (n,), and ``status``.
+    ``{}`` = the ``lyapunov_spectrum`` defaults; pass None to skip). Each direction's result has
+    its per-point arrays in ascending F (``values``; the class is ``lyapunov_class``: a class, or
+    "undecided (A or B)" after the averaging budget) and the sweep's success, status and message.
     """
     res = bifurcation(system, F_values, parameter, direction="both", omega=omega,
                       lyapunov={} if lyapunov is None else lyapunov, **kwargs)
-    out = {}
-    for d, r in res.items():
-        order = np.argsort(r.values, kind="stable")
-        out[d] = dict(F=r.values[order], amplitude=r.amplitude[order], period=r.period[order],
-                      exponents=None if r.exponents is None else r.exponents[order],
-                      spread=None if r.lyapunov_spread is None else r.lyapunov_spread[order],
-                      uncertainty=None if r.lyapunov_uncertainty is None else r.lyapunov_uncertainty[order],
-                      classification=None if r.lyapunov_class is None else r.lyapunov_class[order],
-                      method=None if r.lyapunov_method is None else r.lyapunov_method[order],
-                      multiplier=None if r.multiplier is None else r.multiplier[order],
-                      transient_periods=None if r.transient_periods is None else r.transient_periods[order],
-                      done=r.done[order], status=r.status, message=r.message)
-    return out
+    return {d: _ascending(r) for d, r in res.items()}
+
+
+def _ascending(r: SweepResult) -> SweepResult:
+    """``r`` with every per-point array in ascending order of its values."""
+    order = np.argsort(r.values, kind="stable")
+    n = len(r.values)
+    per_point = {f.name: getattr(r, f.name)[order] for f in dataclasses.fields(r)
+                 if isinstance(getattr(r, f.name), np.ndarray) and getattr(r, f.name).ndim and
+                 getattr(r, f.name).shape[0] == n}
+    return dataclasses.replace(r, **per_point)
 
 
 def _phase_portrait(system: FMUSystem, F: float | None = None, omega: float | None = None, *,

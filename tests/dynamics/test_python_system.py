@@ -101,8 +101,8 @@ def test_a_chart_column_classifies_alike(pair):
                                n_transient=60, n_periods=10))
     a, b = cols
     for d in ("forward", "backward"):
-        assert a[d]["classification"].tolist() == b[d]["classification"].tolist()
-        np.testing.assert_allclose(a[d]["exponents"], b[d]["exponents"], atol=1e-4)
+        assert a[d].lyapunov_class.tolist() == b[d].lyapunov_class.tolist()
+        np.testing.assert_allclose(a[d].exponents, b[d].exponents, atol=1e-4)
 
 
 def test_a_python_system_runs_its_spectra_on_workers_as_in_process():

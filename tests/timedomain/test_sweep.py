@@ -125,11 +125,13 @@ def test_dataset_roundtrip_netcdf_and_zarr(nvai, tmp_path):
 def test_run_column_returns_classified_arrays(nvai):
     col = run_column(nvai, np.linspace(100, 300, 3), OMEGA, n_transient=100, n_periods=10,
                      lyapunov=dict(n_periods=200))
-    fw = col["forward"]
-    np.testing.assert_array_equal(fw["F"], [100, 200, 300])
-    assert fw["exponents"].shape == (3, 7)
-    assert fw["classification"][0] == "periodic"
-    assert col["backward"]["done"].all()
+    fw, bw = col["forward"], col["backward"]
+    assert fw.success and bw.success and fw.status == 0
+    np.testing.assert_array_equal(fw.values, [100, 200, 300])
+    np.testing.assert_array_equal(bw.values, [100, 200, 300])  # ascending, though swept downwards
+    assert fw.exponents.shape == (3, 7)
+    assert fw.lyapunov_class[0] == "periodic"
+    assert bw.done.all()
 
 
 def test_cli_bifurcation_json_files_and_bad_input(fmus, tmp_path, capsys):

@@ -242,9 +242,9 @@ def test_sweep_variational_equals_floquet_classes_on_a_column(fmus):
         inline = bifurcation(s, F, "F", direction="both", omega=omega, workers=1,
                              lyapunov={"method": "variational", "n_exponents": 2, "n_periods": 400}, **kw)
     for d in ("forward", "backward"):
-        assert list(ref[d]["classification"]) == list(fast[d]["classification"])
-        diff = np.abs(ref[d]["exponents"] - fast[d]["exponents"])
-        spread = np.maximum(ref[d]["spread"], fast[d]["spread"])
+        assert list(ref[d].lyapunov_class) == list(fast[d].lyapunov_class)
+        diff = np.abs(ref[d].exponents - fast[d].exponents)
+        spread = np.maximum(ref[d].lyapunov_spread, fast[d].lyapunov_spread)
         assert np.all(diff <= 6 * spread + 1e-5)
         assert np.array_equal(pooled[d].exponents, inline[d].exponents)
         assert list(pooled[d].lyapunov_class) == list(inline[d].lyapunov_class)

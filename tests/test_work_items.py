@@ -128,6 +128,9 @@ def check_source(source: str, module) -> tuple[set[str], dict[str, list[str]]]:
              if isinstance(n, ast.FunctionDef) and n.name == fn.__name__), None)
         if node is not None:
             why += _failure_dicts(node)
+        returned = getattr(fn, "__annotations__", {}).get("return")
+        if returned is dict or returned == "dict":
+            why.append("returns a bare dict (a typed result with success/status/message, or dict[str, ResultType])")
         if why:
             problems[f"{fn.__module__}.{fn.__name__}"] = why
     return tasks, problems
@@ -225,6 +228,7 @@ def test_the_checker_finds_a_synthetic_violation():
     dict_task = problems[f"{module.__name__}.dict_task"]
     assert any("not a dataclass" in p for p in dict_task)
     assert any("dict literal" in p for p in dict_task) and any("['message']" in p for p in dict_task)
+    assert any("returns a bare dict" in p for p in dict_task)
     assert any("not a dataclass" in p for p in problems[f"{module.__name__}.tuple_task"])
     assert any("dict(...)" in p for p in problems[f"{module.__name__}.tuple_task"])
     assert problems[f"{module.__name__}.loose_task"] == ["its work item Loose is not frozen"]

@@ -78,12 +78,13 @@ from pysweep.charts.stability_chart import stability_chart
 from pysweep.equations.modelfunctions import ModelFunctions
 from pysweep.fmi.system import FMUSystem
 from pysweep.plots.style import pyplot, save_figure
+from pysweep.results import Status
 from pysweep.runner.execution import run_columns
 from pysweep.timedomain.sweep import sweep
 from pysweep.toolchain import build_fmu
 
 __all__ = ["DEFAULT_BOUNDS", "NOMINAL_DESIGN", "OBJECTIVES", "BatchEvaluator", "DesignSettings", "DesignStore",
-           "DesignEvaluation", "DesignTask", "OptimisationResult", "SearchSettings", "VerifyTask", "design_key",
+           "DesignCheck", "DesignEvaluation", "DesignTask", "OptimisationResult", "SearchSettings", "VerifyTask", "design_key",
            "evaluate_design", "mass_ratio", "minimise", "non_dominated",
            "optimise_absorber", "plan_evaluations", "plot_front", "verify_design"]
 
@@ -296,8 +297,8 @@ def _probed(grid, boundary, dF: float, F_top: float) -> np.ndarray:
     return np.unique(np.concatenate([grid, probes]))
 
 
-def verify_design(task: VerifyTask) -> dict:
-    """``verify_design(VerifyTask(design, settings_json, result)) -> dict``: the time-domain re-check of one
+def verify_design(task: VerifyTask) -> DesignCheck:
+    """``verify_design(VerifyTask(design, settings_json, result)) -> DesignCheck``: the time-domain re-check of one
     design. For every Ω column of its chart a forward FMU sweep (Floquet period check of
     ``pysweep.timedomain.sweep``) over the chart's F grid, continued with the same step up to the design's
     onset (``onset_F_max`` when capped) plus one step, with probes dF/16, dF/4 and dF past the
@@ -341,18 +342,38 @@ def verify_design(task: VerifyTask) -> dict:
     stored_cells = np.asarray(res.get("unsafe_cells", cells), int)
     cells_agree = float(np.mean(stored_cells == cells)) if stored_cells.shape == cells.shape else math.nan
     dO = (Om[-1] - Om[0]) / (len(Om) - 1)
-    return {"F_checked_to": F_top, "td_onset_F": td_onset, "onset_F": res["onset_F"], "onset_agrees": onset_agrees,
+    return DesignCheck({"F_checked_to": F_top, "td_onset_F": td_onset, "onset_F": res["onset_F"], "onset_agrees": onset_agrees,
             "td_onset_by_column": td_cols, "columns_agree": bool(all(ok_cols)),
             "td_unsafe_area": float(cells.sum() * dF * dO), "cells_agree": cells_agree,
             "td_a_hw": a_td, "td_a_hw_uncertainty": u_td, "a_hw": res["a_hw"], "a_hw_rel_diff": rel,
             "a_hw_agrees": a_hw_agrees, "td_periodic_at_operating_point": bool(em.periodic[0, 0]),
             "class_agrees": class_agrees,
             "checked": bool(onset_agrees and all(ok_cols) and a_hw_agrees and class_agrees and not messages),
-            "sweep_message": "; ".join(messages) or "ok"}
+            "sweep_message": "; ".join(messages) or "ok"}, Status.FAILED if messages else Status.OK,
+                       "; ".join(messages) or "ok")
 
 
 def _fmt_onset(res: dict) -> str:
     return f"> {res['onset_F']:g}" if res.get("onset_capped") else f"{res['onset_F']:.4g}"
+
+
+@dataclass(frozen=True)
+class DesignCheck:
+    """What ``verify_design`` gives back: ``values``, the record of the time-domain re-check the
+    optimiser keeps (its comparisons, ``checked`` among them: a finding, not a failure), and
+    whether the re-check's sweeps ran: success/status/message (``Status.FAILED`` with the failed columns
+    named when a sweep failed). ``as_dict()``: that record."""
+
+    values: dict
+    status: int
+    message: str
+
+    @property
+    def success(self) -> bool:
+        return self.status == 0
+
+    def as_dict(self) -> dict:
+        return dict(self.values)
 
 
 @dataclass(frozen=True)
@@ -577,7 +598,7 @@ def _checked_front(st: DesignStore, sj: dict, cols, extra: list, verify: bool, w
         todo = {design_key(r["design"]): r["design"] for r in checkable if design_key(r["design"]) not in checks}
         items = [(k, VerifyTask(d, sj, st.get(d))) for k, d in todo.items()]
         run_columns(verify_design, items, workers=workers, scheduler=scheduler,
-                    on_result=lambda k, c: checks.__setitem__(k, c))
+                    on_result=lambda k, c: checks.__setitem__(k, c.as_dict()))
         changed = False
         for k in sorted({design_key(r["design"]) for r in checkable}):
             if checks[k]["checked"]:

@@ -151,7 +151,7 @@ def column_task(fmu: str, fmu_sha256: str, *, omega: float, F_values, parameters
     return ChartColumnTask(spec, float(omega), tuple(float(f) for f in F_values), parameter, lyapunov, sweep)
 
 
-def chart_column(task: ChartColumnTask) -> dict:
+def chart_column(task: ChartColumnTask) -> dict[str, ColumnResult]:
     """Compute one Ω column (module-level so that it can be sent to worker processes): {direction:
     ColumnResult}. A column whose FMU fails comes back with its points marked failed and the FMU's
     message."""

@@ -75,7 +75,7 @@ class BifurcationTask:
     keywords: dict
 
 
-def bifurcation_task(task: BifurcationTask) -> dict:
+def bifurcation_task(task: BifurcationTask) -> dict[str, SweepResult]:
     """A whole ``bifurcation`` on a worker process (module-level: it is sent there), the spectra
     inline. Returns {direction: SweepResult}, the arrays of the same call in the calling process."""
     system = task.system.open()

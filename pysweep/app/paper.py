@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from pysweep.app import paper_claims as claims
-from pysweep.app.defaults import refine_tolerance_cap
+from pysweep.app.defaults import AMPLITUDE, FREQUENCY, refine_tolerance_cap
 from pysweep.app.exposure import exposure_section
 from pysweep.app.figures import draw
 from pysweep.app.optimise import OptimisationResult, optimise_absorber
@@ -54,7 +54,7 @@ from pysweep.fmi.system import FMUSystem, SystemSpec
 from pysweep.hbm.frf import frf_analysis
 from pysweep.plots.charts import plot_lyapunov_chart
 from pysweep.plots.hbm import plot_frf, plot_stability_chart
-from pysweep.plots.style import UNSAFE_DEFINITION
+from pysweep.plots.style import SCALED, UNSAFE_DEFINITION
 from pysweep.plots.timedomain import plot_bifurcation, plot_phase
 from pysweep.results import PhaseResult, SweepResult, write_dataset
 from pysweep.runner.execution import call, check_execution, concurrently, spawn, start, task_graph
@@ -67,6 +67,8 @@ from pysweep.timedomain.sweep import bifurcation_item, phase_portrait, sweeps_to
 from pysweep.toolchain import build_fmu
 
 OMEGA_BIF = 1.6903  # the paper's Ω for Figs. 4-6
+#: the paper's figures: its scaled model's units, with Table 1's physical axes (ω = Ω ω_1, x = y x_0)
+PAPER_AXES = dict(kind=SCALED, physical=True)
 # Lyapunov spectra in the charts and along the bifurcation diagrams: at points where shooting verified
 # an asymptotically stable periodic orbit its exact Floquet exponents; elsewhere the compiled
 # variational equations (averaged longer where undecided), twin runs where the motion changed
@@ -424,7 +426,7 @@ def _fig2(fmu, run):
                name="fig2 frf", priority=5)
     branch, sweeps, check, H = res.branches[0], res.sweeps, res.harmonics_check, res.n_harmonics
     write_dataset(branch.to_dataset(), out / "data" / "fig2_frf.nc")
-    path = draw(plot_frf, list(res.branches), out / f"fig2_frf.{run.fmt}", sweeps=sweeps,
+    path = draw(plot_frf, list(res.branches), out / f"fig2_frf.{run.fmt}", sweeps=sweeps, **PAPER_AXES,
                     title=f"Fig. 2: F = {F:g}, HBM H = {H}" + (" and H = 1" if H != 1 else "")
                     + " vs FMU time-domain sweeps")
     run.figure("fig2", path, f"Fig. 2: amplitude of the hand-arm displacement y_a against Ω at F = {F:g}: HBM "
@@ -489,7 +491,8 @@ def _fig3(run):
         run.profile[f"fig3 H={H}"] = round(dt, 1)
         run.stability[H] = chart
         write_dataset(chart.to_dataset(), out / "data" / f"fig3_stability_H{H}.nc")
-        path = draw(plot_stability_chart, chart, out / f"fig3_stability_H{H}.{run.fmt}",
+        path = draw(plot_stability_chart, chart, out / f"fig3_stability_H{H}.{run.fmt}", **PAPER_AXES,
+                    frequency=FREQUENCY, amplitude=AMPLITUDE,
                                     title=f"Fig. 3: dominant Floquet multiplier, H = {H}, {len(F)} x {len(Om)}")
         run.figure("fig3", path, f"Fig. 3, H = {H}: left, |μ_dom| of the solution a forward sweep from rest is on, "
                    "with the first fold (jump) and the predicted loss of periodicity; right, how many coexisting "
@@ -719,7 +722,7 @@ def _fig45(fmu, run):
     for fig, F_max, n, _ in figs:
         res = results[fig]
         write_dataset(sweeps_to_dataset(res), out / "data" / f"{fig}_bifurcation.nc")
-        path = draw(plot_bifurcation, res, out / f"{fig}_bifurcation.{run.fmt}", jumps=jumps[fig],
+        path = draw(plot_bifurcation, res, out / f"{fig}_bifurcation.{run.fmt}", jumps=jumps[fig], **PAPER_AXES,
                                 title=f"{fig[:3].title()}. {fig[3:]}: Ω = {OMEGA_BIF}, F ∈ [0, {F_max:g}], "
                                 f"{n} points")
         run.figure(fig, path, f"{fig[:3].title()}. {fig[3:]}: extrema of y_a along the forward and backward sweeps "
@@ -779,7 +782,7 @@ def _fig6(fmu, run):
         for (F, want), portrait in zip(expected.items(), portraits):
             r = portrait.result()
             write_dataset(r.to_dataset(), out / "data" / f"fig6_phase_F{F:g}.nc")
-            path = draw(plot_phase, r, out / f"fig6_phase_F{F:g}.{run.fmt}")
+            path = draw(plot_phase, r, out / f"fig6_phase_F{F:g}.{run.fmt}", coordinate="xa", **PAPER_AXES)
             run.figure("fig6", path, f"Fig. 6, F = {F:g}: phase portrait and Poincaré map of y_a after a forward sweep "
                        f"({len(r.poincare)} stroboscopic points).")
             exps = None if r.lyapunov is None else [float(x) for x in r.lyapunov.exponents]
@@ -890,7 +893,7 @@ def _fig7(fmu, run):
 
     s, out = run.s, run.out
     chart = _started_chart(fmu, run, "fig7", "fig7_chart")
-    path = draw(plot_lyapunov_chart, chart, out / f"fig7_lyapunov_chart.{run.fmt}",
+    path = draw(plot_lyapunov_chart, chart, out / f"fig7_lyapunov_chart.{run.fmt}", **PAPER_AXES,
                                title=f"Fig. 7: Lyapunov charts ({s['chart_Omega']} Ω x {s['chart_F']} F)")
     run.figure("fig7", path, "Fig. 7: class of every (Ω, F) cell after the forward (left) and backward (right) sweeps "
                "in F; black line: the onset (lowest unsafe F of each Ω).")
@@ -899,7 +902,7 @@ def _fig7(fmu, run):
     run.profile["fig7 chart"] = round(chart.wall_time, 1)
     # the same chart of the absorber-free model (the abstract's claim, ``_claims``)
     bare = _started_chart(build_fmu("no-absorber").path, run, "no_absorber", "fig7_no_absorber_chart")
-    path = draw(plot_lyapunov_chart, bare, out / f"fig7_no_absorber_chart.{run.fmt}",
+    path = draw(plot_lyapunov_chart, bare, out / f"fig7_no_absorber_chart.{run.fmt}", **PAPER_AXES,
                                title=f"Without the absorber: Lyapunov charts ({s['chart_Omega']} Ω x {s['chart_F']} F)")
     run.figure("fig7", path, "The same chart for the model without the absorber (machine and hand-arm system only; "
                "the same grid and settings).")
@@ -978,7 +981,8 @@ def _figs8_10(fmu, run):
                                  progress=run.progress, fresh=run.fresh,
                                  bifurcation_lyapunov={"n_periods": s["study_bif_lyap"], "n_exponents": 2,
                                                        "method": LYAPUNOV_METHOD},
-                                 reuse=tuple(run.charts.values()) + tuple(run.pending.values()))
+                                 reuse=tuple(run.charts.values()) + tuple(run.pending.values()),
+                                 figure_kind=SCALED, physical_axes=True)
         t_study = time.perf_counter() - t0
         for v in values:
             c = study.charts[v]
@@ -998,7 +1002,7 @@ def _figs8_10(fmu, run):
         jumps = jumps.result()
         run.profile[f"{fig} refinement"] = round(time.perf_counter() - t1, 1)
         for v, path in zip(values, diagrams):  # the diagrams with the refined jumps (drawn once, here)
-            draw(plot_bifurcation, study.bifurcations[v], path,
+            draw(plot_bifurcation, study.bifurcations[v], path, **PAPER_AXES,
                  jumps=jumps[v], title=f"{name} = {v:g}, Ω = {om:g} (jumps located by refinement)")
         rows = {r[name]: r for r in study.table()}
         for v in values:

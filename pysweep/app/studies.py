@@ -120,6 +120,8 @@ class StudySettings:
     states: object = None
     reuse: tuple = ()
     forcing_frequency: str | None = None  # as FMUSystem's (CLI --forcing-frequency)
+    figure_kind: str | None = None  # the figures' units (``pysweep.plots.style.model_kind``; None: the model's)
+    physical_axes: bool = False  # the figures' Table 1 physical axes (the paper's scaled model only)
 
     def chart(self, parameters: dict, store) -> ChartSettings:
         """The settings of one value's chart."""
@@ -227,11 +229,12 @@ def _study(parameter, values, fmu, omegas, F_values, s: StudySettings) -> StudyR
     if s.out_dir is not None:
         out = Path(s.out_dir)
         figures.append(draw(plot_study_charts, parameter, charts, out / f"study_{parameter}_charts.{s.figure_format}",
-                            direction=s.direction))
+                            direction=s.direction, kind=s.figure_kind, physical=s.physical_axes))
         for v in values if bifs and s.bifurcation_figures else ():
             figures.append(draw(
                 plot_bifurcation, bifs[v], out / f"study_{parameter}={v:g}_bifurcation.{s.figure_format}",
-                jumps=jumps[v], title=f"{parameter} = {v:g}, Ω = {s.bifurcation_omega:g}"))
+                jumps=jumps[v], title=f"{parameter} = {v:g}, Ω = {s.bifurcation_omega:g}", kind=s.figure_kind,
+                physical=s.physical_axes))
     ok = all(c.success for c in charts.values()) and all(r.success for b in bifs.values() for r in b.values())
     return StudyResult(parameter, values, charts, bifs, jumps, tuple(figures), direction=s.direction, success=ok,
                        status=0 if ok else 1, message="done" if ok else "some points failed (see charts)",

@@ -19,6 +19,7 @@ from pysweep.cli.common import (
     nonnegative_int,
     parse_assignments,
     parse_grid,
+    physical_axes,
     positive_float,
     positive_int,
     show_progress,
@@ -103,7 +104,7 @@ def run_chart(args) -> int:
     from pysweep.plots.charts import plot_lyapunov_chart
 
     chart = lyapunov_chart(**common, parameters=parameters, store=store, **fmi_keywords(args, lyapunov_chart))
-    fig = plot_lyapunov_chart(chart, args.figure)
+    fig = plot_lyapunov_chart(chart, args.figure, physical=physical_axes(args))
     summary = {**chart.summary(), "command": "chart", "figure": str(fig), "store": str(chart.store)}
     lines = [f"{d}: unsafe area {fmt(summary[d]['unsafe_area'])}, first onset F = {fmt(summary[d]['min_onset_F'])}"
              for d in ("forward", "backward") if d in summary]
@@ -127,7 +128,7 @@ def run_study(args) -> int:
 
     study = parametric_study(name.strip(), values, **common, parameters=parse_assignments(args.set),
                              store_dir=out / "stores", out_dir=out, bifurcation_omega=args.bifurcation_Omega,
-                             bifurcation_F=bif_F, figure_format=args.format,
+                             bifurcation_F=bif_F, figure_format=args.format, physical_axes=physical_axes(args),
                              **fmi_keywords(args, parametric_study))
     emit(args, {**study.summary(), "command": "study", "out": str(out)},
          "\n".join([study.table_markdown()] + [str(f) for f in study.figures]))

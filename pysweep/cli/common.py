@@ -411,6 +411,28 @@ def model_name(args) -> str | None:
     return args.model or (None if getattr(args, "mo", None) else MODEL)
 
 
+#: the shipped models of the paper (``pysweep build --model``): their phase figures plot the hand-arm
+#: displacement xa, the paper's choice
+PAPER_MODELS = ("nondimensional", "dimensional", "no-absorber", "no-absorber-dimensional")
+#: those in the paper's scaled form, where Table 1's physical axes (ω = Ω ω_1, x = y x_0) apply
+PAPER_SCALED_MODELS = ("nondimensional", "no-absorber")
+
+
+def paper_model(args) -> str | None:
+    """The shipped model of the paper a command runs (--model or the default; no --fmu, --mo or
+    --ssp), else None: a user's model, whose figures take their units and names from the model."""
+    if not hasattr(args, "model") or any(getattr(args, f, None) for f in ("fmu", "mo", "ssp")):
+        return None
+    name = model_name(args)
+    return name if name in PAPER_MODELS else None
+
+
+def physical_axes(args) -> bool:
+    """Whether a command's figures get Table 1's physical axes (``physical=`` of ``pysweep.plots``):
+    for the paper's scaled models only."""
+    return paper_model(args) in PAPER_SCALED_MODELS
+
+
 def fmu_path(args) -> Path:
     """The model file of a command: --ssp (checked), --fmu (checked) or the --model/--mo build
     (cached)."""

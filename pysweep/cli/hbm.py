@@ -20,6 +20,7 @@ from pysweep.cli.common import (
     nonnegative_int,
     parse_assignments,
     parse_grid,
+    physical_axes,
     positive_int,
     show_progress,
 )
@@ -145,6 +146,7 @@ def run_frf(args) -> int:
     from pysweep.hbm.frf import frf_analysis
     from pysweep.metadata import describe
     from pysweep.plots.hbm import plot_frf
+    from pysweep.plots.style import fmu_kind
     from pysweep.results import write_dataset
     from pysweep.timedomain.sweep import sweeps_to_dataset
 
@@ -175,7 +177,7 @@ def run_frf(args) -> int:
         info["sweeps"] = {d: {"status": r.status, "n_done": r.n_done, "message": r.message} for d, r in sweeps.items()}
         info["sweeps_status"] = {d: r.status for d, r in sweeps.items()}
         failed = [f"{d} sweep {r.status} ({r.n_done}/{len(r.values)} points)" for d, r in sweeps.items() if not r.success]
-    fig = str(plot_frf(branches, args.figure, sweeps=sweeps))
+    fig = str(plot_frf(branches, args.figure, sweeps=sweeps, kind=fmu_kind(fmu), physical=physical_axes(args)))
     summary = dict(branches[0].summary(), command="frf", F=F, out=out, figure=fig, **info,
                    analysis_status=res.status, analysis_message=res.message)
     b = branches[0]
@@ -205,6 +207,7 @@ def run_stability(args) -> int:
     from pysweep.charts.stability_chart import ModelSource, stability_chart
     from pysweep.metadata import describe
     from pysweep.plots.hbm import plot_stability_chart
+    from pysweep.plots.style import fmu_kind
     from pysweep.results import write_dataset
 
     fmu = _fmu_for_provenance(args)  # first: a bad --fmu is refused (check_fmu) before anything is built
@@ -222,7 +225,8 @@ def run_stability(args) -> int:
                             stability=args.stability, progress=show_progress(args), threads=args.threads,
                             scheduler=args.scheduler)
     out = str(write_dataset(describe(chart.to_dataset(), fmu), args.out))
-    fig = str(plot_stability_chart(chart, args.figure))
+    fig = str(plot_stability_chart(chart, args.figure, kind=fmu_kind(fmu), physical=physical_axes(args),
+                                   frequency=frequency))
     summary = dict(chart.summary(), command="stability", out=out, figure=fig)
     emit(args, summary, f"no stable periodic solution on {summary['no_stable_fraction']:.1%} of the chart, first boundary F = "
                         f"{fmt(summary['boundary_min_F'])}; {chart.message}\n{out}\n{fig}")

@@ -22,8 +22,10 @@ from pysweep.cli.common import (
     nonnegative_float,
     nonnegative_int,
     open_the_system,
+    paper_model,
     parse_assignments,
     parse_grid,
+    physical_axes,
     positive_float,
     positive_int,
     show_progress,
@@ -288,7 +290,7 @@ def cmd_bifurcation(args):
     out = _write_sweeps(args, res, cp)
     what = f"bifurcation diagram in {parameter}" + (" with Lyapunov spectra" if args.lyapunov else "")
     fig = str(plot_bifurcation(res, args.figure, jumps=jumps, show_poincare=args.poincare,
-                               title=_figure_title(args, system, what, omega, parameter)))
+                               title=_figure_title(args, system, what, omega, parameter), physical=physical_axes(args)))
     summary = {"command": "bifurcation", "parameter": parameter, "Omega": omega, "wall_time": round(wall, 2),
                "out": out, "figure": fig, "fmu": str(system.fmu_path),
                "directions": {d: {"status": r.status, "message": r.message, "n_done": r.n_done,
@@ -322,7 +324,8 @@ def cmd_jumps(args):
                                  trend_factor=args.trend_factor) for d, r in res.items()}
     out = _write_sweeps(args, res, cp)
     fig = str(plot_bifurcation(res, args.figure, jumps=jumps, show_poincare=args.poincare,
-                               title=_figure_title(args, system, f"jumps in {parameter}", omega, parameter)))
+                               title=_figure_title(args, system, f"jumps in {parameter}", omega, parameter),
+                               physical=physical_axes(args)))
     summary = {"command": "jumps", "parameter": parameter, "Omega": omega, "wall_time": round(wall, 2),
                "out": out, "figure": fig, "directions": {d: j.summary() for d, j in jumps.items()}}
     lines = []
@@ -421,7 +424,8 @@ def cmd_phase(args):
         target = p if len(values) == 1 else p.with_name(f"{p.stem}.{parameter}={fmt(v, 6)}{p.suffix}")
         outs.append(str(write_dataset(r.to_dataset(), target)))
     what = "phase portraits and Poincaré maps" + (" after a forward sweep" if args.approach == "forward" else "")
-    fig = str(plot_phase_grid(results, args.figure, title=_figure_title(args, system, what, omega, parameter)))
+    fig = str(plot_phase_grid(results, args.figure, title=_figure_title(args, system, what, omega, parameter),
+                              coordinate="xa" if paper_model(args) else None, physical=physical_axes(args)))
     items = [{parameter: v, "classification": r.classification, "stroboscopic_period": r.period,
               "floquet_multiplier": r.multiplier,
               "exponents": None if r.lyapunov is None else list(r.lyapunov.exponents),

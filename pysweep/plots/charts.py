@@ -1,9 +1,13 @@
 """Figures of Lyapunov charts and parametric studies (Alabi et al. 2023 Figs. 7 and 8–10 (i)).
 
 ``lyapunov_chart_figure`` / ``study_charts_figure`` build the Figure; ``plot_*`` save it.
-Class colours, labels and the physical ω axis come from ``pysweep.plots.style``."""
+Class colours, labels and the physical ω axis come from ``pysweep.plots.style``: ``kind`` gives the
+units (default: the chart's model's declared units, else "units not recorded"), the axes are named
+by the chart's recorded forcing frequency and amplitude, and Table 1's physical ω axis is drawn only
+with ``physical=True`` (the application, for the paper's scaled model)."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +30,18 @@ def _cells(values):
     return np.concatenate([lo[:1], hi])
 
 
-def _class_mesh(ax, chart, direction):
+def _axes_of(chart, kind, physical: bool):
+    """(kind, physical, x label, y label, (the area's quantity, its units)) of a chart's figure: the
+    units resolved (``style.model_kind``), the axes named by the chart's recorded Ω and F parameters."""
+    kind = style.model_kind(chart, kind)
+    record = json.loads(chart.dataset.attrs.get("settings", "{}") or "{}")
+    x = style.label(record.get("omega_name"), kind, what="forcing frequency")
+    y = style.label(record.get("parameter"), kind, what="forcing amplitude")
+    area = ("Ω·F", "nondimensional") if kind == style.SCALED else ("frequency × amplitude", "in the axes' units")
+    return kind, physical and kind == style.SCALED, x, y, area
+
+
+def _class_mesh(ax, chart, direction, kind=None, physical=False):
     from matplotlib.colors import ListedColormap
 
     ds = chart.dataset
@@ -36,12 +51,14 @@ def _class_mesh(ax, chart, direction):
     mesh = ax.pcolormesh(_cells(om), _cells(F), c, cmap=cmap, vmin=-1.5, vmax=5.5, shading="flat")
     mesh.set_gid("class-mesh")  # explained by the class patches of the legend
     ax.plot(om, chart.onset(direction), **style.ONSET_STYLE)
-    ax.set_xlabel(style.label("Omega", style.SCALED))
-    ax.set_ylabel(style.label("F", style.SCALED))
+    kind, physical, x_label, y_label, (quantity, units) = _axes_of(chart, kind, physical)
+    ax.set_xlabel(x_label)
+    ax.set_ylabel(y_label)
     lo, hi = chart.unsafe_area_range(direction)
     area = f"{lo:.4g}" if hi == lo else f"{lo:.4g}–{hi:.4g}"  # a range: cells undecided between safe and unsafe
-    ax.set_title(f"{direction} sweep: unsafe area {area} (Ω·F, nondimensional)", fontsize=9)
-    style.physical_axis(ax, "x", "frequency")
+    ax.set_title(f"{direction} sweep: unsafe area {area} ({quantity}, {units})", fontsize=9)
+    if physical:
+        style.physical_axis(ax, "x", "frequency")
 
 
 def undecided_patches(chart):
@@ -53,15 +70,15 @@ def undecided_patches(chart):
             for c in UNDECIDED_COLOURS if c in codes]
 
 
-def lyapunov_chart_figure(chart, title: str | None = None):
+def lyapunov_chart_figure(chart, title: str | None = None, *, kind: str | None = None, physical: bool = False):
     """Fig. 7: the class of every (Ω, F) cell for each sweep direction (forward left, backward
     right), in the class colours (undecided cells in colours of their own, ``UNDECIDED_COLOURS``),
     with the onset line (the lowest unsafe F of each Ω column); one legend explains the colours and
-    the line."""
+    the line. ``kind``, ``physical``: the units and Table 1's physical ω axis (module docstring)."""
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.6), sharey=True)
     for ax, d in zip(axes, style.DIRECTIONS):
-        _class_mesh(ax, chart, d)
+        _class_mesh(ax, chart, d, kind, physical)
     axes[1].tick_params(labelleft=True)
     undecided = undecided_patches(chart)
     handles = style.class_patches() + undecided + style.handles_of(axes[0])
@@ -74,9 +91,10 @@ def lyapunov_chart_figure(chart, title: str | None = None):
     return fig
 
 
-def plot_lyapunov_chart(chart, path, title: str | None = None) -> Path:
+def plot_lyapunov_chart(chart, path, title: str | None = None, *, kind: str | None = None,
+                        physical: bool = False) -> Path:
     """``lyapunov_chart_figure`` saved (PNG/SVG by the suffix); returns the path."""
-    return save_figure(lyapunov_chart_figure(chart, title=title), path, dpi=130)
+    return save_figure(lyapunov_chart_figure(chart, title=title, kind=kind, physical=physical), path, dpi=130)
 
 
 def _outline(ax, om_edges, F_edges, mask, colour, text):
@@ -103,10 +121,12 @@ def _outline(ax, om_edges, F_edges, mask, colour, text):
         ax.add_collection(LineCollection(segs, colors=[colour], linewidths=1.4, label=text))
 
 
-def study_charts_figure(parameter: str, charts: dict, direction: str = "backward"):
+def study_charts_figure(parameter: str, charts: dict, direction: str = "backward", *, kind: str | None = None,
+                        physical: bool = False):
     """Figs. 8–10 (i): the unsafe cells of each studied value on one chart (filled translucent in
     the value's colour, outlined along cell edges; cells undecided between safe and unsafe marked
-    "x"), the legend giving each value's unsafe area (a range where cells are undecided)."""
+    "x"), the legend giving each value's unsafe area (a range where cells are undecided).
+    ``kind``, ``physical``: as ``lyapunov_chart_figure`` (the names and units of the first chart)."""
     from matplotlib.patches import Patch
 
     plt = _plt()
@@ -132,10 +152,13 @@ def study_charts_figure(parameter: str, charts: dict, direction: str = "backward
         handles.append(Patch(facecolor=colour, alpha=0.5, edgecolor=colour, label=text))
         ax.set_xlim(oe[0], oe[-1])
         ax.set_ylim(fe[0], fe[-1])
-    ax.set_xlabel(style.label("Omega", style.SCALED))
-    ax.set_ylabel(style.label("F", style.SCALED))
-    style.physical_axis(ax, "x", "frequency")
-    ax.set_title(f"unsafe cells ({direction} sweeps); area in Ω·F (nondimensional)", fontsize=9)
+    if charts:
+        kind, physical, x_label, y_label, (quantity, units) = _axes_of(next(iter(charts.values())), kind, physical)
+        ax.set_xlabel(x_label)
+        ax.set_ylabel(y_label)
+        if physical:
+            style.physical_axis(ax, "x", "frequency")
+        ax.set_title(f"unsafe cells ({direction} sweeps); area in {quantity} ({units})", fontsize=9)
     leg = style.legend_below(fig, handles, ncol=1)
     fig.text(0.5, 0.005, style.UNSAFE_DEFINITION, ha="center", va="bottom", fontsize=6.5, wrap=True)
     style.fit_legend_below(fig, leg, pad=0.04)
@@ -149,6 +172,8 @@ def _single(colour):
     return ListedColormap([colour])
 
 
-def plot_study_charts(parameter: str, charts: dict, path, direction: str = "backward") -> Path:
+def plot_study_charts(parameter: str, charts: dict, path, direction: str = "backward", *, kind: str | None = None,
+                      physical: bool = False) -> Path:
     """``study_charts_figure`` saved (PNG/SVG by the suffix); returns the path."""
-    return save_figure(study_charts_figure(parameter, charts, direction=direction), path, dpi=130)
+    return save_figure(study_charts_figure(parameter, charts, direction=direction, kind=kind, physical=physical),
+                       path, dpi=130)

@@ -1,6 +1,8 @@
 """Figures of the harmonic-balance analyses (Alabi et al. 2023 Figs. 2 and 3): ``frf_figure`` /
 ``stability_chart_figure`` build the Figure, ``plot_frf`` / ``plot_stability_chart`` save it.
-Labels, units and the physical axes come from ``pysweep.plots.style``."""
+Labels, units and the physical axes come from ``pysweep.plots.style``: ``kind`` gives the units
+(default: the model's declared units, else "units not recorded"); Table 1's physical axes only with
+``physical=True`` (the application, for the paper's scaled model)."""
 from __future__ import annotations
 
 import numpy as np
@@ -37,17 +39,22 @@ def _branch_amplitude_near(branch, omega, amp):
     return best
 
 
-def frf_figure(branches, *, sweeps=None, title=None):
-    """``frf_figure(branches, sweeps=None, title=None) -> Figure``: Fig. 2 — HBM amplitude of the
+def frf_figure(branches, *, sweeps=None, title=None, kind=None, physical=False):
+    """``frf_figure(branches, sweeps=None, title=None, kind=None, physical=False) -> Figure``: Fig. 2 — HBM amplitude of the
     branch's state vs Ω, stable solid / unstable dashed, folds marked (circles); ``sweeps``
     {"forward": SweepResult, "backward": ...} of a time-domain FMU sweep in Ω overlaid as small
     hollow markers under the HBM lines (up: triangles up, down: triangles down; points that are
     not period-1 as crosses), and below them the relative difference between each sweep point
     and the nearest HBM solution of the first branch. ``branches``: one HBMBranch or a list (e.g.
-    the converged H and the paper's H = 1). Physical scales on the opposite axes (ω, mm)."""
+    the converged H and the paper's H = 1). The frequency axis is named by the branch's
+    continuation parameter. With ``physical`` (and ``kind`` SCALED), Table 1's physical scales on
+    the opposite axes (ω, mm)."""
     plt = _pyplot()
     branches = branches if isinstance(branches, (list, tuple)) else [branches]
     b0 = branches[0]
+    kind = style.model_kind(b0, kind)
+    physical = physical and kind == style.SCALED
+    x_label = style.label(b0.parameter, kind, what="forcing frequency")
     if sweeps:
         fig, (ax, axd) = plt.subplots(2, 1, figsize=(9, 6.6), sharex=True, gridspec_kw={"height_ratios": [3, 1.3]})
     else:
@@ -91,14 +98,15 @@ def frf_figure(branches, *, sweeps=None, title=None):
         if vals.size:  # whole decades, so that major (labelled) ticks are always in view
             axd.set_ylim(10.0 ** np.floor(np.log10(vals.min())), 10.0 ** np.ceil(np.log10(vals.max())))
         axd.set_ylabel("|A_td − A_HBM| / A_HBM\n(nondimensional)", fontsize=8)
-        axd.set_xlabel(style.label("Omega", style.SCALED))
+        axd.set_xlabel(x_label)
         axd.grid(alpha=0.3, which="both")
         axd.set_title(f"relative difference to HBM H = {b0.n_harmonics}", fontsize=8)
     else:
-        ax.set_xlabel(style.label("Omega", style.SCALED))
-    ax.set_ylabel(style.label(state, style.SCALED, prefix="amplitude of", short=True))
-    style.physical_axis(ax, "x", "frequency")
-    if style.physical_quantity(state):
+        ax.set_xlabel(x_label)
+    ax.set_ylabel(style.label(state, kind, prefix="amplitude of", short=True))
+    if physical:
+        style.physical_axis(ax, "x", "frequency")
+    if physical and style.physical_quantity(state):
         style.physical_axis(ax, "y", style.physical_quantity(state))
     F = b0.settings.get("F")
     Hs = " and ".join(f"H = {b.n_harmonics}" for b in branches)
@@ -110,13 +118,15 @@ def frf_figure(branches, *, sweeps=None, title=None):
     return fig
 
 
-def plot_frf(branches, path, *, sweeps=None, title=None):
-    """``plot_frf(branches, path, sweeps=None, title=None) -> path``: ``frf_figure`` saved."""
-    return save_figure(frf_figure(branches, sweeps=sweeps, title=title), path)
+def plot_frf(branches, path, *, sweeps=None, title=None, kind=None, physical=False):
+    """``plot_frf(branches, path, sweeps=None, title=None, kind=None, physical=False) -> path``:
+    ``frf_figure`` saved."""
+    return save_figure(frf_figure(branches, sweeps=sweeps, title=title, kind=kind, physical=physical), path)
 
 
-def stability_chart_figure(chart, *, title=None):
-    """``stability_chart_figure(chart, title=None) -> Figure``: Fig. 3.
+def stability_chart_figure(chart, *, title=None, kind=None, physical=False, frequency=None, amplitude=None):
+    """``stability_chart_figure(chart, title=None, kind=None, physical=False, frequency=None,
+    amplitude=None) -> Figure``: Fig. 3.
 
     Left: |μ_dom| over (Ω, F) of the solution a forward sweep from rest is on (colour bar over the
     whole data range, diverging at |μ| = 1: blue stable, red unstable), with the stability
@@ -124,13 +134,22 @@ def stability_chart_figure(chart, *, title=None):
     halo) and where the forward sweep is predicted to lose periodicity (solid black).
     Right: how many of the coexisting periodic solutions (on the branch from rest) are stable
     (colour bar from 0 to the largest number of coexisting solutions), with one line style per
-    "at least k coexist" boundary, in the legend."""
+    "at least k coexist" boundary, in the legend.
+
+    ``frequency``, ``amplitude``: the names of the chart's Ω and F parameters (default: as the
+    chart's settings record them, else the axes say "forcing frequency" / "forcing amplitude");
+    ``kind`` and ``physical`` as ``frf_figure``."""
     plt = _pyplot()
     import matplotlib.patheffects as pe
     from matplotlib.colors import BoundaryNorm, ListedColormap, TwoSlopeNorm
     from matplotlib.lines import Line2D
 
     Om, F = chart.Omega, chart.F
+    kind = style.model_kind(chart, kind)
+    physical = physical and kind == style.SCALED
+    settings = getattr(chart, "settings", None) or {}
+    x_label = style.label(frequency or settings.get("frequency"), kind, what="forcing frequency")
+    y_label = style.label(amplitude or settings.get("amplitude"), kind, what="forcing amplitude")
     fig, axes = plt.subplots(1, 2, figsize=(12.5, 5.6), sharey=True)
     ax = axes[0]
     D = chart.dominant
@@ -153,13 +172,14 @@ def stability_chart_figure(chart, *, title=None):
     if ns.any():
         ax.plot(Om[ns], chart.sweep_boundary[ns], "o", ms=3, color="gold", mec="k", mew=0.3, ls="none",
                 label="… by a Neimark–Sacker bifurcation", zorder=6)
-    ax.set_xlabel(style.label("Omega", style.SCALED))
-    ax.set_ylabel(style.label("F", style.SCALED))
+    ax.set_xlabel(x_label)
+    ax.set_ylabel(y_label)
     if len(Om) > 1:
         ax.set_xlim(Om.min(), Om.max())
     if len(F) > 1:
         ax.set_ylim(F.min(), F.max())
-    style.physical_axis(ax, "x", "frequency")
+    if physical:
+        style.physical_axis(ax, "x", "frequency")
     ax.set_title(r"dominant Floquet multiplier $|\mu_{dom}|$", fontsize=10)
     handles = style.handles_of(ax)
 
@@ -183,10 +203,11 @@ def stability_chart_figure(chart, *, title=None):
     ax.plot(Om, chart.sweep_boundary, "-", color="k", lw=1.8, path_effects=halo,
             label="forward sweep loses periodicity (predicted)")
     no_stable = chart.no_stable_fraction
-    ax.set_xlabel(style.label("Omega", style.SCALED))
+    ax.set_xlabel(x_label)
     ax.tick_params(labelleft=True)
-    ax.set_ylabel(style.label("F", style.SCALED))
-    style.physical_axis(ax, "x", "frequency")
+    ax.set_ylabel(y_label)
+    if physical:
+        style.physical_axis(ax, "x", "frequency")
     ax.set_title("stable periodic solutions among those coexisting on the branch from rest\n"
                  f"(no stable periodic solution on {no_stable:.1%} of the chart)", fontsize=9.5)
     fig.suptitle(title or f"F–Ω stability chart, HBM H = {chart.n_harmonics}, monodromy RK4 "
@@ -196,6 +217,8 @@ def stability_chart_figure(chart, *, title=None):
     return fig
 
 
-def plot_stability_chart(chart, path, *, title=None):
-    """``plot_stability_chart(chart, path, title=None) -> path``: ``stability_chart_figure`` saved."""
-    return save_figure(stability_chart_figure(chart, title=title), path)
+def plot_stability_chart(chart, path, *, title=None, kind=None, physical=False, frequency=None, amplitude=None):
+    """``plot_stability_chart(chart, path, title=None, kind=None, physical=False, frequency=None,
+    amplitude=None) -> path``: ``stability_chart_figure`` saved."""
+    return save_figure(stability_chart_figure(chart, title=title, kind=kind, physical=physical, frequency=frequency,
+                                              amplitude=amplitude), path)

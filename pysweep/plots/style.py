@@ -7,10 +7,12 @@ What it fixes once, so that every figure reads the same:
   the shading of classified parameter ranges with a legend entry per class (``shade_classes``);
 - sweep directions in one order (forward before backward) and one marker style each;
 - axis labels with units: the nondimensional model's quantities say "(nondimensional)", the
-  dimensional model's carry SI units (``label``), and where the physical scale is known the
-  nondimensional axis gets a secondary axis in physical units (``physical_axis``):
+  dimensional model's carry SI units (``label``), a result whose units are not recorded says so;
+- for the paper's scaled model only, and only when the caller asks (``physical=True`` of the figure
+  functions, passed by the application), a secondary axis in physical units (``physical_axis``):
   ω = Ω ω_1 (rad/s) and x = y x_0 (mm), with ω_1 = √(k_HL/m_1) = 414.16 rad/s and
-  x_0 = g/ω_1² = 5.72e-5 m from Table 1 of Alabi, Gupta & Barry (2023);
+  x_0 = g/ω_1² = 5.72e-5 m from Table 1 of Alabi, Gupta & Barry (2023) (another model's scales
+  are not these, so no figure draws them unasked);
 - markers that thin out with density (``density_marker``) so a 251-point diagram is not a blob;
 - legends that do not hide data and layouts that use the canvas (``legend_below``).
 """
@@ -87,10 +89,19 @@ def model_kind(result=None, kind: str | None = None) -> str | None:
     """The units of a result's axes: ``kind`` when the caller gives it (the application knows its
     model), else what the model the result came from declares (SI units on its states: ``SI``,
     else ``SCALED``; ``pysweep.metadata.model_info``), or None when the result names no model file
-    that can be read (the labels then say the units are not recorded)."""
+    that can be read (the labels then say the units are not recorded). The model file is the
+    result's ``fmu_path``, or its dataset's ``fmu_path`` attribute (a Lyapunov chart)."""
     if kind is not None:
         return kind
     fmu = getattr(result, "fmu_path", None)
+    if not fmu:
+        fmu = (getattr(getattr(result, "dataset", None), "attrs", None) or {}).get("fmu_path")
+    return fmu_kind(fmu)
+
+
+def fmu_kind(fmu) -> str | None:
+    """The units a model file declares (``SI`` or ``SCALED``, as ``model_kind``), None for no file
+    or one that cannot be read."""
     if not fmu:
         return None
     from pysweep.errors import InputError
@@ -102,17 +113,18 @@ def model_kind(result=None, kind: str | None = None) -> str | None:
         return None
 
 
-def label(name: str, kind: str | None, *, prefix: str = "", short: bool = False) -> str:
+def label(name: str | None, kind: str | None, *, prefix: str = "", short: bool = False, what: str = "") -> str:
     """Axis label of a quantity with its unit: e.g. "forcing frequency Ω (nondimensional)",
-    "forcing frequency ω (rad/s)"; unknown names keep their name and say which kind of units;
-    ``kind`` None: the name, its units not recorded."""
+    "forcing frequency ω (rad/s)"; unknown names keep their name, described by ``what`` (e.g.
+    "forcing frequency w (SI units)"), and say which kind of units; ``kind`` None: the name, its
+    units not recorded; ``name`` None (not recorded): ``what`` alone ("forcing frequency (...)")."""
     if kind == SI:
-        sym, what, unit = _DIM.get(name, (name, "", "SI units"))
+        sym, what, unit = _DIM.get(name, (name, what, "SI units"))
     elif kind == SCALED:
-        sym, what = _NONDIM.get(name, (name, ""))
+        sym, what = _NONDIM.get(name, (name, what))
         unit = kind
     else:
-        sym, what, unit = name, "", "units not recorded"
+        sym, unit = name, "units not recorded"
     text = " ".join(p for p in (prefix, "" if short else what, sym) if p)
     return f"{text} ({unit})"
 
@@ -136,7 +148,8 @@ def physical_axis(ax, which: str, quantity: str):
 
 
 def physical_quantity(name: str) -> str | None:
-    """Which physical scale applies to a nondimensional quantity (None if not known)."""
+    """Which of Table 1's physical scales applies to a quantity of the paper's scaled model (None
+    if not known); used only where the caller asked for the physical axes (``physical=True``)."""
     if name == "Omega":
         return "frequency"
     if name in ("xH", "xa", "xN"):

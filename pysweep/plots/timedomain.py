@@ -4,7 +4,9 @@ running Lyapunov estimates, and one simulation's time series (``plot_simulation`
 
 ``bifurcation_figure`` / ``phase_figure`` build the matplotlib Figure (tests inspect it);
 ``plot_bifurcation`` / ``plot_phase`` / ``plot_phase_grid`` save it (PNG or SVG by the suffix).
-Style (class colours, labels with units, physical secondary axes, markers): ``pysweep.plots.style``."""
+Style (class colours, labels with units, physical secondary axes, markers): ``pysweep.plots.style``;
+``kind``: the units (default: the model's declared units); Table 1's physical secondary axes only
+with ``physical=True`` (the application, for the paper's scaled model)."""
 from __future__ import annotations
 
 import numpy as np
@@ -68,8 +70,10 @@ def _jump_lines(ax, r, jumps_d):
 
 
 def bifurcation_figure(results: dict, *, coordinate: int = 0, jumps: dict | None = None,
-                       show_poincare: bool = False, title: str | None = None, kind: str | None = None):
-    """bifurcation_figure(results, *, coordinate=0, jumps=None, show_poincare=False, title=None, kind=None) -> Figure
+                       show_poincare: bool = False, title: str | None = None, kind: str | None = None,
+                       physical: bool = False):
+    """bifurcation_figure(results, *, coordinate=0, jumps=None, show_poincare=False, title=None, kind=None,
+    physical=False) -> Figure
 
     One column per sweep direction (``{direction: SweepResult}``, forward first): the refined
     extrema of the coordinate against the parameter (black dots, sized and faded by density; the
@@ -79,7 +83,8 @@ def bifurcation_figure(results: dict, *, coordinate: int = 0, jumps: dict | None
     quasi-periodic / chaotic ranges shaded in both panels. Amplitude jumps (``{direction:
     JumpResult}``) are dashed (up) or dotted (down) lines; the first and second jump up and the
     first jump down are annotated. One legend under the panels explains every mark. ``kind``: the
-    units of the axes (``style.SCALED`` or ``style.SI``; default: what the results' model declares).
+    units of the axes (``style.SCALED`` or ``style.SI``; default: what the results' model declares);
+    ``physical``: Table 1's physical scale opposite a scaled axis (the paper's model only).
     """
     plt = _plt()
     dirs = _ordered(results)
@@ -115,7 +120,7 @@ def bifurcation_figure(results: dict, *, coordinate: int = 0, jumps: dict | None
         om_sym = "ω" if kind == style.SI else "Ω"
         ax.set_title(f"{d} sweep in {r.parameter}" + _frequency_text(r, om_sym), fontsize=10)
         ax.set_ylabel(style.label(name, kind, prefix="extrema of", short=True))
-        if kind == style.SCALED and style.physical_quantity(name):
+        if physical and kind == style.SCALED and style.physical_quantity(name):
             style.physical_axis(ax, "y", style.physical_quantity(name))
         handles += style.handles_of(ax)
         if has_lyap and r.exponents is not None:
@@ -141,7 +146,8 @@ def bifurcation_figure(results: dict, *, coordinate: int = 0, jumps: dict | None
                 ax2.set_ylim(min(-lin, 1.5 * lo), max(lin, 1.5 * hi))
             if tol:
                 ax2.axhspan(-tol, tol, color="0.6", alpha=0.3, lw=0, label=f"|λ| ≤ tol = {tol:g}: counted as 0")
-            ax2.set_ylabel("Lyapunov exponents λ\n(nondimensional, per unit τ; symlog)", fontsize=9)
+            per = {style.SCALED: "nondimensional, per unit τ", style.SI: "1/s"}.get(kind, "per unit time")
+            ax2.set_ylabel(f"Lyapunov exponents λ\n({per}; symlog)", fontsize=9)
             ax2.set_xlabel(style.label(r.parameter, kind))
             handles += style.handles_of(ax2)
         else:
@@ -156,17 +162,18 @@ def bifurcation_figure(results: dict, *, coordinate: int = 0, jumps: dict | None
 
 
 def plot_bifurcation(results: dict, path, *, coordinate: int = 0, jumps: dict | None = None,
-                     show_poincare: bool = False, title: str | None = None, kind: str | None = None):
+                     show_poincare: bool = False, title: str | None = None, kind: str | None = None,
+                     physical: bool = False):
     """plot_bifurcation(results, path, *, coordinate=0, jumps=None, show_poincare=False, title=None,
-    kind=None) -> path
+    kind=None, physical=False) -> path
 
     ``bifurcation_figure`` saved as PNG or SVG (by the suffix of ``path``); returns the path.
     """
     return _save(bifurcation_figure(results, coordinate=coordinate, jumps=jumps, show_poincare=show_poincare,
-                                    title=title, kind=kind), path)
+                                    title=title, kind=kind, physical=physical), path)
 
 
-def _phase_axes(result, a1, a2, coordinate, kind):
+def _phase_axes(result, a1, a2, coordinate, kind, physical):
     names = list(result.state_names)
     i = names.index(coordinate)
     n = len(names)
@@ -200,7 +207,7 @@ def _phase_axes(result, a1, a2, coordinate, kind):
     for a in (a1, a2):
         a.set_xlabel(style.label(coordinate, kind))
         a.set_ylabel(style.label(vname, kind))
-        if kind == style.SCALED:
+        if physical and kind == style.SCALED:
             style.physical_axis(a, "x", "displacement")
             style.physical_axis(a, "y", "velocity")
 
@@ -225,24 +232,26 @@ def _phase_title(result, kind) -> str:
     return ", ".join(parts)
 
 
-def phase_figure(results, *, coordinate: str | None = None, title: str | None = None, kind: str | None = None):
-    """phase_figure(results, *, coordinate=None, title=None, kind=None) -> Figure
+def phase_figure(results, *, coordinate: str | None = None, title: str | None = None, kind: str | None = None,
+                 physical: bool = False):
+    """phase_figure(results, *, coordinate=None, title=None, kind=None, physical=False) -> Figure
 
     One row per PhaseResult (a single result or a list; Fig. 6 of the paper is the list at
     F = 100, 300, 7900): the phase portrait (coordinate against its velocity, the stroboscopic
     points in red on it) and the Poincaré map (a point set: periodic, a closed curve:
-    quasi-periodic, a cloud: chaotic), nondimensional axes with the physical scale (mm, mm/s)
-    opposite. Row titles give F, Ω, how the state was reached, the class and λ1, λ2."""
+    quasi-periodic, a cloud: chaotic), of ``coordinate`` (default: the result's first state), with
+    ``physical`` Table 1's physical scale (mm, mm/s) opposite the scaled axes. Row titles give F, Ω,
+    how the state was reached, the class and λ1, λ2."""
     plt = _plt()
     rs = list(results) if isinstance(results, (list, tuple)) else [results]
     fig, axes = plt.subplots(len(rs), 2, figsize=(10, 3.9 * len(rs) + 0.9), squeeze=False)
     roman = ("i", "ii", "iii", "iv", "v", "vi", "vii", "viii", "ix", "x", "xi", "xii")
     for k, r in enumerate(rs):
         names = list(r.state_names)
-        co = coordinate or ("xa" if "xa" in names else names[0])
+        co = coordinate or names[0]
         kind = style.model_kind(r, kind)
         lab = (f"({roman[2 * k]}) ", f"({roman[2 * k + 1]}) ") if len(rs) > 1 and 2 * k + 1 < len(roman) else ("", "")
-        _phase_axes(r, axes[k, 0], axes[k, 1], co, kind)
+        _phase_axes(r, axes[k, 0], axes[k, 1], co, kind, physical)
         what = axes[k, 0].get_title()
         axes[k, 0].set_title("")  # the row header goes on the left title instead of the centred one
         axes[k, 0].set_title(_phase_title(r, kind) + "\n" + lab[0] + what, fontsize=9, loc="left", pad=24)
@@ -254,21 +263,22 @@ def phase_figure(results, *, coordinate: str | None = None, title: str | None = 
     return fig
 
 
-def plot_phase(result, path, *, coordinate: str | None = None, title: str | None = None, kind: str | None = None):
-    """plot_phase(result, path, *, coordinate=None, title=None, kind=None) -> path
+def plot_phase(result, path, *, coordinate: str | None = None, title: str | None = None, kind: str | None = None,
+               physical: bool = False):
+    """plot_phase(result, path, *, coordinate=None, title=None, kind=None, physical=False) -> path
 
     ``phase_figure`` of one PhaseResult saved as PNG or SVG; returns the path.
     """
-    return _save(phase_figure(result, coordinate=coordinate, title=title, kind=kind), path)
+    return _save(phase_figure(result, coordinate=coordinate, title=title, kind=kind, physical=physical), path)
 
 
 def plot_phase_grid(results, path, *, coordinate: str | None = None, title: str | None = None,
-                    kind: str | None = None):
-    """plot_phase_grid(results, path, *, coordinate=None, title=None, kind=None) -> path
+                    kind: str | None = None, physical: bool = False):
+    """plot_phase_grid(results, path, *, coordinate=None, title=None, kind=None, physical=False) -> path
 
     ``phase_figure`` of several PhaseResults (one row each, Fig. 6 layout) saved; returns the path.
     """
-    return _save(phase_figure(list(results), coordinate=coordinate, title=title, kind=kind), path)
+    return _save(phase_figure(list(results), coordinate=coordinate, title=title, kind=kind, physical=physical), path)
 
 
 def _velocity(result, i):

@@ -219,9 +219,9 @@ PAPER_FORMS = {"nondimensional"}
 PAPER_DEFAULTS_LEFT: dict[str, str] = {
     "pysweep.plots.style.<module>": "plots: the wording of unit '1' in axis labels, '(nondimensional)' (SCALED), "
                                     "a kind of units, not the model's name",
-    "pysweep.plots.style.physical_quantity": "plots: the secondary physical axis (ω = Ω ω_1, x = y x_0 with Table 1's "
-                                             "ω_1, x_0) exists for the paper's scaled model only; move it to the "
-                                             "application with the scales once the HBM and chart figures take them",
+    "pysweep.plots.style.physical_quantity": "plots: which of Table 1's scales (ω = Ω ω_1, x = y x_0) fits a quantity "
+                                             "of the paper's scaled model; used only where the caller asks for the "
+                                             "physical axes (physical=True: the paper and the CLI's shipped models)",
     "pysweep.charts.refine.<module>": "charts: SWEEP_KEYS lists the sweep functions' own keyword omega= (the "
                                       "forcing frequency's value, of any model), not a parameter name",
     "pysweep.charts.lyapunov_chart._check_grid": "charts: the chart's axes are named F and Omega (its dataset's "

@@ -49,7 +49,7 @@ def test_bifurcation_without_lyapunov_and_poincare(bifurcation_results, fmus):
 
 
 def test_phase_figure(phase_results):
-    fig = timedomain.phase_figure(phase_results)
+    fig = timedomain.phase_figure(phase_results, coordinate="xa", physical=True)  # the paper's figure
     try:
         assert problems(fig) == []
         assert any("(mm)" in c.get_xlabel() for ax in fig.axes for c in ax.child_axes)
@@ -58,7 +58,7 @@ def test_phase_figure(phase_results):
 
 
 def test_lyapunov_chart_figure(small_chart):
-    fig = charts.lyapunov_chart_figure(small_chart, title="t")
+    fig = charts.lyapunov_chart_figure(small_chart, title="t", physical=True)  # the paper's figure
     try:
         assert problems(fig) == []
         assert fig.axes[0].get_title().startswith("forward")
@@ -124,7 +124,7 @@ def frf(fmus):
 
 
 def test_frf_figure(frf):
-    fig = hbm.frf_figure(list(frf.branches), sweeps=frf.sweeps)
+    fig = hbm.frf_figure(list(frf.branches), sweeps=frf.sweeps, kind=style.SCALED, physical=True)
     try:
         assert problems(fig) == []
         main = fig.axes[0]
@@ -139,7 +139,7 @@ def test_stability_chart_figure():
     from pysweep.charts.stability_chart import stability_chart
 
     chart = stability_chart("nondimensional", F=np.linspace(0, 500, 12), Omega=np.linspace(1.4, 2.0, 8))
-    fig = hbm.stability_chart_figure(chart)
+    fig = hbm.stability_chart_figure(chart, kind=style.SCALED, physical=True, frequency="Omega", amplitude="F")
     try:
         assert problems(fig) == []
         cbars = [ax for ax in fig.axes if getattr(ax, "_colorbar", None) is not None]

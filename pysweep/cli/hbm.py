@@ -18,6 +18,7 @@ from pysweep.cli.common import (
     forcing_frequency,
     model_name,
     nonnegative_int,
+    paper_model,
     parse_assignments,
     parse_grid,
     physical_axes,
@@ -131,6 +132,17 @@ def _fmu_for_provenance(args):
     return fmu_path(args)
 
 
+def _frf_amplitude(args, mf, sets) -> float:
+    """The forcing amplitude of the response: --set F=... or --set NAME=... of the model's declared
+    amplitude; else the paper's F = 100 on its own models, a user's model its own value."""
+    name = mf.forcing_amplitude
+    if "F" in sets or (name is not None and name in sets):
+        return float(sets["F"] if "F" in sets else sets[name])
+    if paper_model(args) or name is None:
+        return DEFAULT_F
+    return float(mf.defaults.get(name, DEFAULT_F))
+
+
 def run_frf(args) -> int:
     check_outputs(args)
     sets = parse_assignments(args.set)
@@ -138,7 +150,6 @@ def run_frf(args) -> int:
     if "Omega" in sets:
         raise InputError(f"--set Omega={fmt(sets['Omega'])} but Omega is the swept axis", value=sets["Omega"],
                          rule="the frequency response sweeps Omega over --Omega", fix="drop --set Omega=...")
-    F = sets.get("F", DEFAULT_F)
     if not args.no_sweep:
         check_budget(args, sweep_bytes(len(grid), 2, args.n_periods, 16, 1), "the time-domain sweeps")
     import numpy as np
@@ -153,7 +164,8 @@ def run_frf(args) -> int:
     fmu = _fmu_for_provenance(args)  # first: a bad --fmu is refused (check_fmu) before anything is built
     mf = _functions(args)
     frequency = _frequency(args, mf, sets)
-    params = _resolved(mf, sets, ("F", "Omega", frequency))
+    F = _frf_amplitude(args, mf, sets)
+    params = _resolved(mf, sets, ("F", "Omega", frequency, mf.forcing_amplitude))
     res = frf_analysis(mf, F=F, omega_grid=grid, parameters=params, n_harmonics=args.n_harmonics, forcing_frequency=frequency,
                        compare_h1=args.compare_h1, state=args.state, stability=args.stability, fmu=str(fmu),
                        model=model_name(args), sweep=not args.no_sweep, n_transient=args.n_transient,
@@ -181,7 +193,8 @@ def run_frf(args) -> int:
     summary = dict(branches[0].summary(), command="frf", F=F, out=out, figure=fig, **info,
                    analysis_status=res.status, analysis_message=res.message)
     b = branches[0]
-    lines = [f"F = {fmt(F)}, H = {b.n_harmonics}: {len(b.values)} points over Ω {fmt(grid.min())} to {fmt(grid.max())}, "
+    amp = mf.forcing_amplitude or "F"
+    lines = [f"{amp} = {fmt(F)}, H = {b.n_harmonics}: {len(b.values)} points over Ω {fmt(grid.min())} to {fmt(grid.max())}, "
              f"max amplitude {fmt(np.max(b.amplitude))}, {len(b.folds)} folds; {b.message}"]
     if not res.success and not failed:
         failed.append(res.message)

@@ -177,3 +177,21 @@ def test_time_domain_commands_name_the_flag_when_the_model_declares_no_frequency
     rc, _, err = _run(["bifurcation", "--fmu", str(fmus_w["silent"]), "--vary", "A=0.1,0.2", "--n-transient", "5",
                        "--n-periods", "2", "--no-progress"], capsys)
     assert rc == 2 and len(err.splitlines()) == 1 and "--forcing-frequency NAME" in err, err
+
+
+def test_frf_on_a_users_model_takes_its_own_amplitude_or_the_one_set_by_its_name(fmu_amplitude_only, tmp_path,
+                                                                                  monkeypatch, capsys):
+    """Without --set the response is at the model's own A (0.2), not the paper's F = 100; --set A=0.5
+    (the model's name) is the amplitude too (it was overridden by F = 100)."""
+    monkeypatch.chdir(tmp_path)
+    import xarray as xr
+
+    base = ["frf", "--fmu", str(fmu_amplitude_only), "--forcing-frequency", "w", "--Omega", "1.2:1.6:5",
+            "--n-harmonics", "1", "--no-sweep", "--json", "--no-progress"]
+    for extra, A in (([], 0.2), (["--set", "A=0.5"], 0.5)):
+        rc, out, _ = _run([*base, *extra], capsys)
+        assert rc == 0
+        with xr.open_dataset(json.loads(out)["out"]) as ds:
+            w, amp = ds["w"].values, ds["amplitude"].values
+        expect = A / np.abs(1 - w ** 2 + 2j * 0.1 * w)
+        assert np.max(np.abs(amp - expect) / expect) < 1e-6, (A, amp.max())

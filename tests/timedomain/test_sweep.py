@@ -347,7 +347,7 @@ def test_phase_grid_figure_of_fig6_layout(nvai, tmp_path):
     from pysweep.timedomain.sweep import phase_portrait
 
     rs = [phase_portrait(nvai, F, OMEGA, n_approach=n, n_periods=60) for F, n in ((100.0, 11), (300.0, 31))]
-    fig = phase_figure(rs)
+    fig = phase_figure(rs, coordinate="xa")  # the paper's Fig. 6 coordinate (the default is the first state)
     assert len(fig.axes) == 4
     assert fig.axes[1].get_title().startswith("(ii) Poincaré map (periodic, period 1")
     assert fig.axes[3].get_title().startswith("(iv) Poincaré map (not periodic")
@@ -356,7 +356,9 @@ def test_phase_grid_figure_of_fig6_layout(nvai, tmp_path):
         np.testing.assert_array_equal(pts.get_xdata(), r.poincare[:, 2])  # xa at t = kT
     header = fig.axes[2].get_title(loc="left")  # the row header (pysweep.plots.timedomain.phase_figure)
     assert "F = 300" in header and "after a forward sweep" in header
-    assert plot_phase_grid(rs, tmp_path / "g.png").stat().st_size > 10000
+    assert plot_phase_grid(rs, tmp_path / "g.png", coordinate="xa").stat().st_size > 10000
+    first = phase_figure(rs)  # no coordinate: the model's first state, not a name guessed
+    np.testing.assert_array_equal(first.axes[1].get_lines()[0].get_xdata(), rs[0].poincare[:, 0])
 
 
 def test_long_transient_is_stepped_in_chunks(nvai):

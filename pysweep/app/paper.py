@@ -492,7 +492,7 @@ def _fig3(run):
         run.stability[H] = chart
         write_dataset(chart.to_dataset(), out / "data" / f"fig3_stability_H{H}.nc")
         path = draw(plot_stability_chart, chart, out / f"fig3_stability_H{H}.{run.fmt}", **PAPER_AXES,
-                    frequency=FREQUENCY, amplitude=AMPLITUDE,
+                    forcing_frequency=FREQUENCY, forcing_amplitude=AMPLITUDE,
                                     title=f"Fig. 3: dominant Floquet multiplier, H = {H}, {len(F)} x {len(Om)}")
         run.figure("fig3", path, f"Fig. 3, H = {H}: left, |μ_dom| of the solution a forward sweep from rest is on, "
                    "with the first fold (jump) and the predicted loss of periodicity; right, how many coexisting "

@@ -239,7 +239,7 @@ def run_stability(args) -> int:
                             scheduler=args.scheduler)
     out = str(write_dataset(describe(chart.to_dataset(), fmu), args.out))
     fig = str(plot_stability_chart(chart, args.figure, kind=fmu_kind(fmu), physical=physical_axes(args),
-                                   frequency=frequency))
+                                   forcing_frequency=frequency))
     summary = dict(chart.summary(), command="stability", out=out, figure=fig)
     emit(args, summary, f"no stable periodic solution on {summary['no_stable_fraction']:.1%} of the chart, first boundary F = "
                         f"{fmt(summary['boundary_min_F'])}; {chart.message}\n{out}\n{fig}")

@@ -124,9 +124,10 @@ def plot_frf(branches, path, *, sweeps=None, title=None, kind=None, physical=Fal
     return save_figure(frf_figure(branches, sweeps=sweeps, title=title, kind=kind, physical=physical), path)
 
 
-def stability_chart_figure(chart, *, title=None, kind=None, physical=False, frequency=None, amplitude=None):
-    """``stability_chart_figure(chart, title=None, kind=None, physical=False, frequency=None,
-    amplitude=None) -> Figure``: Fig. 3.
+def stability_chart_figure(chart, *, title=None, kind=None, physical=False, forcing_frequency=None,
+                           forcing_amplitude=None):
+    """``stability_chart_figure(chart, title=None, kind=None, physical=False, forcing_frequency=None,
+    forcing_amplitude=None) -> Figure``: Fig. 3.
 
     Left: |μ_dom| over (Ω, F) of the solution a forward sweep from rest is on (colour bar over the
     whole data range, diverging at |μ| = 1: blue stable, red unstable), with the stability
@@ -136,7 +137,7 @@ def stability_chart_figure(chart, *, title=None, kind=None, physical=False, freq
     (colour bar from 0 to the largest number of coexisting solutions), with one line style per
     "at least k coexist" boundary, in the legend.
 
-    ``frequency``, ``amplitude``: the names of the chart's Ω and F parameters (default: as the
+    ``forcing_frequency``, ``forcing_amplitude``: the names of the chart's Ω and F parameters (default: as the
     chart's settings record them, else the axes say "forcing frequency" / "forcing amplitude");
     ``kind`` and ``physical`` as ``frf_figure``."""
     plt = _pyplot()
@@ -148,8 +149,8 @@ def stability_chart_figure(chart, *, title=None, kind=None, physical=False, freq
     kind = style.model_kind(chart, kind)
     physical = physical and kind == style.SCALED
     settings = getattr(chart, "settings", None) or {}
-    x_label = style.label(frequency or settings.get("frequency"), kind, what="forcing frequency")
-    y_label = style.label(amplitude or settings.get("amplitude"), kind, what="forcing amplitude")
+    x_label = style.label(forcing_frequency or settings.get("frequency"), kind, what="forcing frequency")
+    y_label = style.label(forcing_amplitude or settings.get("amplitude"), kind, what="forcing amplitude")
     fig, axes = plt.subplots(1, 2, figsize=(12.5, 5.6), sharey=True)
     ax = axes[0]
     D = chart.dominant
@@ -217,8 +218,10 @@ def stability_chart_figure(chart, *, title=None, kind=None, physical=False, freq
     return fig
 
 
-def plot_stability_chart(chart, path, *, title=None, kind=None, physical=False, frequency=None, amplitude=None):
-    """``plot_stability_chart(chart, path, title=None, kind=None, physical=False, frequency=None,
-    amplitude=None) -> path``: ``stability_chart_figure`` saved."""
-    return save_figure(stability_chart_figure(chart, title=title, kind=kind, physical=physical, frequency=frequency,
-                                              amplitude=amplitude), path)
+def plot_stability_chart(chart, path, *, title=None, kind=None, physical=False, forcing_frequency=None,
+                         forcing_amplitude=None):
+    """``plot_stability_chart(chart, path, title=None, kind=None, physical=False, forcing_frequency=None,
+    forcing_amplitude=None) -> path``: ``stability_chart_figure`` saved."""
+    return save_figure(stability_chart_figure(chart, title=title, kind=kind, physical=physical,
+                                              forcing_frequency=forcing_frequency,
+                                              forcing_amplitude=forcing_amplitude), path)

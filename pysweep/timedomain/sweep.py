@@ -465,12 +465,10 @@ def run_column(system: FMUSystem, F_values, omega: float, *, parameter: str | No
 
 def _ascending(r: SweepResult) -> SweepResult:
     """``r`` with every per-point array in ascending order of its values."""
-    order = np.argsort(r.values, kind="stable")
-    n = len(r.values)
-    per_point = {f.name: getattr(r, f.name)[order] for f in dataclasses.fields(r)
-                 if isinstance(getattr(r, f.name), np.ndarray) and getattr(r, f.name).ndim and
-                 getattr(r, f.name).shape[0] == n}
-    return dataclasses.replace(r, **per_point)
+    order, n = np.argsort(r.values, kind="stable"), len(r.values)
+    fields = {f.name: getattr(r, f.name) for f in dataclasses.fields(r)}
+    return dataclasses.replace(r, **{k: v[order] for k, v in fields.items()
+                                     if isinstance(v, np.ndarray) and v.ndim and v.shape[0] == n})
 
 
 def _phase_portrait(system: FMUSystem, F: float | None = None, omega: float | None = None, *,

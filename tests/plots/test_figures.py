@@ -139,7 +139,7 @@ def test_stability_chart_figure():
     from pysweep.charts.stability_chart import stability_chart
 
     chart = stability_chart("nondimensional", F=np.linspace(0, 500, 12), Omega=np.linspace(1.4, 2.0, 8))
-    fig = hbm.stability_chart_figure(chart, kind=style.SCALED, physical=True, frequency="Omega", amplitude="F")
+    fig = hbm.stability_chart_figure(chart, kind=style.SCALED, physical=True, forcing_frequency="Omega", forcing_amplitude="F")
     try:
         assert problems(fig) == []
         cbars = [ax for ax in fig.axes if getattr(ax, "_colorbar", None) is not None]

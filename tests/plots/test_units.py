@@ -76,7 +76,7 @@ def test_the_paper_frf_keeps_its_units_and_physical_axes(branches):
 
 
 def test_a_stability_chart_without_names_or_units_says_so(stability):
-    for keywords in ({}, {"kind": style.SI, "physical": True, "frequency": "w"}):
+    for keywords in ({}, {"kind": style.SI, "physical": True, "forcing_frequency": "w"}):
         fig = hbm.stability_chart_figure(stability, **keywords)
         try:
             labels = _axis_labels(fig)
@@ -86,7 +86,7 @@ def test_a_stability_chart_without_names_or_units_says_so(stability):
             assert fig.axes[0].get_ylabel().startswith("forcing amplitude (")
         finally:
             _close(fig)
-    fig = hbm.stability_chart_figure(stability, kind=style.SCALED, physical=True, frequency="Omega", amplitude="F")
+    fig = hbm.stability_chart_figure(stability, kind=style.SCALED, physical=True, forcing_frequency="Omega", forcing_amplitude="F")
     try:
         assert fig.axes[0].get_xlabel() == "forcing frequency $\\Omega$ (nondimensional)"
         assert any("rad/s" in c.get_xlabel() for c in _secondary(fig))

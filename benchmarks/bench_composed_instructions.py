@@ -10,7 +10,10 @@ instantiated and initialised as ``ComposedSystem`` / ``FMUSystem(interface="mode
 (``pysweep.fmi.composition.CopySchedule``). One ``pysweep_me_advance`` over ``--time`` from the
 start state is counted (callgrind ``--toggle-collect``); the program checks that it ends in the
 state ``ComposedSystem.advance`` / ``FMUSystem.advance`` reach (bit for bit), so the count is that of
-the path pysweep runs. Prints, per right-hand side, the total, the integrator loop's own
+the path pysweep runs. The composed system is counted twice: through the units' binaries, and as
+pysweep runs it when it can, its units fused from their sources into one library with the loop
+(``pysweep.fmi.fused``; the driver then instantiates the units from that library and counts its
+loop). Prints, per right-hand side, the total, the integrator loop's own
 instructions (the DOP853 arithmetic and the copy schedule) and each FMI function's inclusive cost
 (the model evaluation inside it included), and the ratio composed / monolithic (issue 23's goal:
 <= 1.5). Needs valgrind and gcc.
@@ -46,12 +49,22 @@ DRIVER = r"""
 static void logger(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2String c, fmi2String m, ...)
 { (void)e; (void)n; (void)s; (void)c; fprintf(stderr, "%s\n", m); }
 
-#define SYM(h, name) dlsym(h, name)
+/* a unit's function: its FMI name, under the unit's prefix in a fused library */
+static void *unit_sym(void *h, size_t u, const char *name)
+{
+    char full[256];
+    snprintf(full, sizeof full, "%s%s", PREFIX[u], name);
+    return dlsym(h, full);
+}
+#define SYM(h, name) unit_sym(h, u, name)
+
+typedef int (*advance_fn)(const pysweep_me_model *, pysweep_me_control *, double *, double, double, double *);
+static advance_fn advance_of_run = pysweep_me_advance;  /* or the fused library's */
 
 __attribute__((noinline)) int measured(const pysweep_me_model *m, pysweep_me_control *ctl, double *x, double t_end,
                                        double *w)
 {
-    return pysweep_me_advance(m, ctl, x, 0.0, t_end, w);
+    return advance_of_run(m, ctl, x, 0.0, t_end, w);
 }
 
 int main(int argc, char **argv)
@@ -63,6 +76,10 @@ int main(int argc, char **argv)
     double x[N_TOTAL], *w;
     double t_end = atof(argv[1]);
     size_t u, i;
+    if (FUSED_LIB) {
+        void *h = dlopen(FUSED_LIB, RTLD_NOW | RTLD_LOCAL);
+        if (!h || !(*(void **)&advance_of_run = dlsym(h, "pysweep_me_advance"))) return 1;
+    }
     for (u = 0; u < N_UNITS; u++) {
         void *h = dlopen(LIB[u], RTLD_NOW | RTLD_LOCAL);
         fmi2EventInfo ev;
@@ -111,8 +128,9 @@ def _c_array(ctype: str, name: str, values) -> str:
     return f"static {ctype} {name}[{len(vals)}] = {{{', '.join(fmt(v) for v in vals)}}};\n"
 
 
-def _plan(system, libs: list[Path], schedule) -> str:
-    """plan.h: the units (libraries, GUIDs, parameter values, state slices) and the copy schedule."""
+def _plan(system, libs: list[Path], schedule, prefixes=None, fused: Path | None = None) -> str:
+    """plan.h: the units (libraries, their functions' prefixes, GUIDs, parameter values, state slices),
+    the copy schedule and the fused library whose loop runs (None: the driver's own)."""
     insts = system._insts if hasattr(system, "_insts") else [system._inst]
     units = system.composition.units if hasattr(system, "composition") else None
     out, offsets = [], [0]
@@ -127,6 +145,9 @@ def _plan(system, libs: list[Path], schedule) -> str:
     out.append(f"#define N_UNITS {n}\n#define N_TOTAL {offsets[-1]}\n#define TOLERANCE {system.tolerance!r}\n")
     out.append(f"#define H_MIN_RELATIVE {H_MIN!r}\n#define MAX_STEPS {MAX!r}L\n")
     out.append(f"static const char *LIB[] = {{{', '.join(chr(34) + str(p) + chr(34) for p in libs)}}};\n")
+    prefixes = prefixes or [""] * n
+    out.append(f"static const char *PREFIX[] = {{{', '.join(chr(34) + p + chr(34) for p in prefixes)}}};\n")
+    out.append(f"#define FUSED_LIB {chr(34) + str(fused) + chr(34) if fused else 'NULL'}\n")
     out.append(f"static const char *NAME[] = {{{', '.join(chr(34) + f'u{u}' + chr(34) for u in range(n))}}};\n")
     out.append(f"static const char *GUID[] = {{{', '.join(chr(34) + i.file.info.token + chr(34) for i in insts)}}};\n")
     out.append(f"static const unsigned int *PAR_VR[] = {{{', '.join(f'PAR_VR{u}' for u in range(n))}}};\n")
@@ -223,11 +244,17 @@ def _calls(cg_file: Path, fn: str) -> int:
 
 
 def measure(system, schedule, reference: np.ndarray, t_end: float, work: Path, name: str, generic: bool = False,
-            cut: str | None = None) -> dict:
+            cut: str | None = None, fused_run: bool = False) -> dict:
+    """One system's count. ``fused_run``: a composed system's fused library (``pysweep.fmi.fused``):
+    its units instantiated from it and its own loop counted (the path pysweep runs when it builds)."""
     insts = system._insts if hasattr(system, "_insts") else [system._inst]
     libs = [_extract(i.file.path, work / name, i.file.info.identifiers["model-exchange"], cut) for i in insts]
     src = libs[0].parent.parent.parent / "sources"
-    (work / name / "plan.h").write_text(_plan(system, libs, schedule))
+    fused = system._fused if fused_run else None
+    if fused_run and not fused.available:
+        raise SystemExit(f"the composed system is not fused: {fused.reason}")
+    (work / name / "plan.h").write_text(_plan(system, [fused.path] * len(insts) if fused else libs, schedule,
+                                              fused.prefixes if fused else None, fused.path if fused else None))
     from pysweep.fmi.me_native import SOURCE, composed_source
 
     source = SOURCE
@@ -284,22 +311,31 @@ def main(argv=None) -> None:
     rows = {}
     composed = ComposedSystem(write_ssp(compose(), work / "system.ssp"), parameters=PARAMETERS)
     mono = FMUSystem(build_fmu("nondimensional").path, interface="model-exchange", parameters=PARAMETERS)
-    for name, system, schedule in (("monolithic", mono, None), ("composed", composed, composed._schedule)):
+    runs = [("monolithic", mono, None, False), ("composed", composed, composed._schedule, False)]
+    if not (a.generic or a.without_checks):
+        runs.append(("composed fused", composed, composed._schedule, True))
+    for name, system, schedule, fused_run in runs:
         system.reinit()
         system.advance(a.time)
         reference = np.array(system._x)  # in the units' (FMU) order, as the driver's
         system.reinit()
-        rows[name] = measure(system, schedule, reference, a.time, work, name, a.generic, a.without_checks)
+        rows[name] = measure(system, schedule, reference, a.time, work, name.replace(" ", "-"), a.generic,
+                             a.without_checks, fused_run)
+    for system in (mono, composed):
         system.close()
     print(f"instructions per right-hand side (callgrind, one advance over {a.time:g}, "
           f"{rows['composed']['rhs']} right-hand sides each)"
           + (f", the FMUs WITHOUT the glue's {a.without_checks} checks (never shipped)" if a.without_checks else ""))
+    print("  composed: the units' binaries through function pointers; composed fused: the units compiled from "
+          "their sources into one library with the loop (pysweep.fmi.fused, what ComposedSystem runs)")
     for name, row in rows.items():
-        print(f"  {name:10s} {row['per_rhs']:7.0f}: loop {row['loop_per_rhs']:.0f}, FMI calls {row['fmi_per_rhs']:.0f}")
+        print(f"  {name:14s} {row['per_rhs']:7.0f}: loop {row['loop_per_rhs']:.0f}, FMI calls {row['fmi_per_rhs']:.0f}")
         for fn, (per, cost) in row["calls"].items():
             print(f"      {fn:28s} {per:4.2f} per rhs x {cost:6.1f}")
-    print(f"  ratio composed / monolithic: {rows['composed']['per_rhs'] / rows['monolithic']['per_rhs']:.3f} "
-          "(goal <= 1.5)")
+    for name in rows:
+        if name != "monolithic":
+            print(f"  ratio {name} / monolithic: {rows[name]['per_rhs'] / rows['monolithic']['per_rhs']:.3f} "
+                  "(goal <= 1.5)")
     if not a.keep:
         shutil.rmtree(work)
 

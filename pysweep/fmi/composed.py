@@ -32,7 +32,12 @@ from pysweep.fmi.composed_base import ComposedBase, SSPFile
 from pysweep.fmi.composed_cs import CoSimulatedSystem
 from pysweep.fmi.composition import CS, ME, CopySchedule, units_rhs
 from pysweep.fmi.integrate import MEIntegrator
+from pysweep.fmi.fused import FusedLibrary, fused_library
 from pysweep.fmi.me_native import NativeMEIntegrator, me_loop
+
+
+FUSED_NAME = ("pysweep DOP853 (compiled, scipy's algorithm; the units fused from their sources), "
+              "rtol = atol = tolerance")
 
 
 class ComposedReference(MEIntegrator):
@@ -134,8 +139,7 @@ class ComposedSystem(ComposedBase):
         self.t = 0.0
         self.n_steps = self.n_reinits = self.n_reinstantiations = 0
         self._schedule = CopySchedule(comp)
-        for i in range(len(comp.units)):
-            self._instantiate(i)
+        self._instantiate_units()
         self._make_integrator()
         self.reinit()
 
@@ -164,16 +168,44 @@ class ComposedSystem(ComposedBase):
         self._x = np.zeros(comp.n_states)
         self._velocity_map = None
 
+    def _instantiate_units(self) -> None:
+        """The units' instances: from the fused library (``pysweep.fmi.fused``) when it builds and
+        instantiates, else from their binaries (the reason kept for the settings)."""
+        comp = self.composition
+        native = not os.environ.get("PYSWEEP_NO_NATIVE") and me_loop() is not None
+        self._fused = (fused_library(comp.units, self._schedule.ops) if native else
+                       FusedLibrary(None, reason="the compiled loop is not used"))
+        if self._fused.available:
+            try:
+                for i in range(len(comp.units)):
+                    self._instantiate(i)
+                return
+            except FMICallError as exc:
+                self._fused = FusedLibrary(None, reason=f"a unit of the fused library does not instantiate: {exc}")
+        for i in range(len(comp.units)):
+            self._instantiate(i)
+
+    def _unit_library(self, i: int) -> tuple | None:
+        return self._fused.unit(i)
+
     def _make_integrator(self) -> None:
-        """The compiled loop over the units with the copy schedule, else the reference path."""
+        """The compiled loop over the units with the copy schedule (the units fused into it when
+        they are, ``pysweep.fmi.fused``), else the reference path."""
         loop = None if os.environ.get("PYSWEEP_NO_NATIVE") else me_loop()
         why = ("PYSWEEP_NO_NATIVE is set" if os.environ.get("PYSWEEP_NO_NATIVE") else
                "the compiled loop is unavailable (no C compiler)")
+        if self._fused.available:
+            self._ode = NativeMEIntegrator(self._insts[0], self.tolerance, self._fused.loop, instances=self._insts,
+                                           schedule=self._schedule, schedule_compiled=True)
+            self._ode.name = FUSED_NAME
+            self._ode_reason = "the compiled DOP853 loop with the units fused from their sources (pysweep.fmi.fused)"
+            return
         if loop is not None:
             try:
                 self._ode = NativeMEIntegrator(self._insts[0], self.tolerance, loop, instances=self._insts,
                                                schedule=self._schedule)
-                self._ode_reason = "the compiled DOP853 loop with the copy schedule"
+                self._ode_reason = ("the compiled DOP853 loop with the copy schedule, the units through their "
+                                    f"binaries ({self._fused.reason})")
                 return
             except PysweepError as exc:  # a function the loop calls is missing
                 why = exc.message

@@ -103,8 +103,13 @@ class ComposedBase(SystemBase):
         if self._insts[i] is not None:
             self._insts[i].free()
         ComposedBase._counter += 1
-        self._insts[i] = open_instance(unit.file, self.interface, f"{unit.name}_{ComposedBase._counter}")
+        self._insts[i] = open_instance(unit.file, self.interface, f"{unit.name}_{ComposedBase._counter}",
+                                       self._unit_library(i))
         self._fresh[i] = True
+
+    def _unit_library(self, i: int) -> tuple | None:
+        """``(path, prefix)`` of the fused library unit i is instantiated from, or None: its binary."""
+        return None
 
     # ------------------------------------------------------------------ parameters
     def configure(self, parameters: dict | None = None, start_values: dict | None = None) -> None:

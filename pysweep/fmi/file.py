@@ -81,6 +81,9 @@ class ModelInfo:
     outputs: tuple
     startable: tuple
     n_event_indicators: int
+    # the C files the Model Exchange interface is built from (SourceFiles; () if none, or if they
+    # need preprocessor definitions or include folders: pysweep.fmi.fused then leaves the FMU alone)
+    me_sources: tuple = ()
 
     @property
     def settable(self) -> tuple:
@@ -129,11 +132,15 @@ def _describe(md) -> ModelInfo:
             gs[key] = bool(iface.canGetAndSetFMUstate)
             ser[key] = bool(iface.canSerializeFMUstate)
     token = getattr(md, "guid", None) or getattr(md, "instantiationToken", None) or ""
+    me_sources = next((tuple(f for s in b.sourceFileSets for f in s.sourceFiles)
+                       for b in (md.buildConfigurations or ()) if b.modelIdentifier == ids.get("model-exchange")
+                       and not any(s.preprocessorDefinitions or s.includeDirectories for s in b.sourceFileSets)), ())
     return ModelInfo(fmi_version=str(md.fmiVersion), model_name=md.modelName or "",
                      generation_tool=md.generationTool or "", token=token, identifiers=ids,
                      can_get_set_state=gs, can_serialize_state=ser, variables=variables, states=states,
                      derivatives=derivatives, parameters=params, inputs=inputs, outputs=outputs,
-                     startable=startable, n_event_indicators=int(md.numberOfEventIndicators or 0))
+                     startable=startable, n_event_indicators=int(md.numberOfEventIndicators or 0),
+                     me_sources=me_sources)
 
 
 class FMUFile:

@@ -56,10 +56,35 @@ def _proto(dll, name, *args):
     return ctypes.CFUNCTYPE(ctypes.c_int, *args)(addr)
 
 
+class _PrefixedLibrary:
+    """A loaded library seen through a prefix: ``lib.fmi2X`` is its ``<prefix>fmi2X`` (one unit of a
+    fused library, ``pysweep.fmi.fused``: every unit's FMI functions carry their own
+    ``FMI2_FUNCTION_PREFIX``). ``_handle``: the library's (fmpy frees the library through it)."""
+
+    def __init__(self, dll, prefix: str):
+        self._dll, self._prefix, self._handle = dll, prefix, dll._handle
+
+    def __getattr__(self, name: str):
+        return getattr(self._dll, self._prefix + name)
+
+
+class FMU2PrefixedModel(FMU2Model):
+    """fmpy's FMI 2.0 Model Exchange class binding its functions from ``libraryPath`` under a prefix
+    (its name starts with FMU2: fmpy chooses the functions to bind by the class name)."""
+
+    def __init__(self, prefix: str, **kwargs):
+        self._prefix = prefix
+        super().__init__(**kwargs)
+
+    def _loadFunctions(self):
+        self.dll = _PrefixedLibrary(self.dll, self._prefix)
+        super()._loadFunctions()
+
+
 class _Base:
     fmi_version = ""
 
-    def __init__(self, fmu_file, interface: str, name: str):
+    def __init__(self, fmu_file, interface: str, name: str, library: tuple | None = None):
         info = fmu_file.info
         if interface not in info.identifiers:
             raise InputError(f"{fmu_file.path.name} has no {interface} interface (it has: "
@@ -68,6 +93,9 @@ class _Base:
                              fix=f"interface={info.interfaces[0]!r}" if info.interfaces else "re-export the FMU")
         self.file, self.interface, self.name = fmu_file, interface, name
         self.me = interface == "model-exchange"
+        # (path, prefix): the instance's functions are the prefixed ones of a fused library
+        # (pysweep.fmi.fused), not the FMU's own binary
+        self.library = library
         self.last_message = ""
         self.n_states = len(info.states)
         self._make()
@@ -186,9 +214,15 @@ class FMI2Instance(_Base):
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
         self._callbacks = cb
+        kw = dict(guid=f.info.token, unzipDirectory=f.unzip_dir, modelIdentifier=f.info.identifiers[self.interface],
+                  instanceName=self.name)
         with self._translate("fmi2Instantiate"):
-            self._fmu = cls(guid=f.info.token, unzipDirectory=f.unzip_dir,
-                            modelIdentifier=f.info.identifiers[self.interface], instanceName=self.name)
+            if self.library is not None:
+                if not self.me:
+                    raise FMICallError("fmi2Instantiate", 3, "a fused library holds Model Exchange units only")
+                self._fmu = FMU2PrefixedModel(self.library[1], libraryPath=self.library[0], **kw)
+            else:
+                self._fmu = cls(**kw)
             self._fmu.instantiate(callbacks=cb)
         dll, c = self._fmu.dll, self._fmu.component
         self.c = c
@@ -357,10 +391,15 @@ class FMI3Instance(_Base):
             return self._fmu.deserializeFMUState(data)
 
 
-def open_instance(fmu_file, interface: str, name: str):
-    """open_instance(fmu_file, interface, name) -> FMI2Instance | FMI3Instance (instantiated)."""
+def open_instance(fmu_file, interface: str, name: str, library: tuple | None = None):
+    """open_instance(fmu_file, interface, name, library=None) -> FMI2Instance | FMI3Instance
+    (instantiated). ``library``: ``(path, prefix)`` of a fused library (``pysweep.fmi.fused``; FMI
+    2.0 Model Exchange only) whose prefixed functions the instance calls instead of the FMU's binary."""
     if interface not in ("co-simulation", "model-exchange"):
         raise InputError(f"interface {interface!r} is not co-simulation or model-exchange", value=interface,
                          rule="interface = 'co-simulation' | 'model-exchange'", fix="interface='co-simulation'")
-    cls = FMI3Instance if fmu_file.info.fmi_version.startswith("3") else FMI2Instance
-    return cls(fmu_file, interface, name)
+    fmi3 = fmu_file.info.fmi_version.startswith("3")
+    if fmi3 and library is not None:
+        raise InputError("a fused library holds FMI 2.0 units only", value=fmu_file.path.name,
+                         rule="library= with an FMI 2.0 FMU", fix="omit library=")
+    return (FMI3Instance if fmi3 else FMI2Instance)(fmu_file, interface, name, library)

@@ -656,17 +656,26 @@ COPY_READ, COPY_WRITE, COPY_STATES = 0, 1, 2
 _RHS_BEGIN, _RHS_END = "/* <model_rhs> (composed_source replaces this part) */\n", "/* </model_rhs> */\n"
 
 
-def _unit_calls(k: int, offset: int, n: int) -> tuple[str, str]:
-    set_part = (f"    st = ((set_time_fn)u[{k}].set_time)(u[{k}].component, t);\n"
+def _call(pointer: str, k: int, field: str, prefix: str | None, function: str) -> str:
+    """A unit's FMI call: through its function pointer, or (``prefix``) direct to the prefixed
+    function of a fused library (``pysweep.fmi.fused``)."""
+    return f"{prefix}{function}(" if prefix is not None else f"(({pointer})u[{k}].{field})("
+
+
+def _unit_calls(k: int, offset: int, n: int, prefix: str | None = None) -> tuple[str, str]:
+    settime = _call("set_time_fn", k, "set_time", prefix, "fmi2SetTime")
+    setx = _call("set_states_fn", k, "set_states", prefix, "fmi2SetContinuousStates")
+    getdx = _call("get_derivatives_fn", k, "get_derivatives", prefix, "fmi2GetDerivatives")
+    set_part = (f"    st = {settime}u[{k}].component, t);\n"
                 f"    if (st > 1) return fmi_failed(ctl, st, CALL_SET_TIME, {k}, t);\n"
-                f"    st = ((set_states_fn)u[{k}].set_states)(u[{k}].component, x + {offset}, {n});\n"
+                f"    st = {setx}u[{k}].component, x + {offset}, {n});\n"
                 f"    if (st > 1) return fmi_failed(ctl, st, CALL_SET_STATES, {k}, t);\n")
-    get_part = (f"    st = ((get_derivatives_fn)u[{k}].get_derivatives)(u[{k}].component, dx + {offset}, {n});\n"
+    get_part = (f"    st = {getdx}u[{k}].component, dx + {offset}, {n});\n"
                 f"    if (st > 1) return fmi_failed(ctl, st, CALL_GET_DERIVATIVES, {k}, t);\n")
     return set_part, get_part
 
 
-def _copy_calls(k: int, op, fmi3: bool) -> str | None:
+def _copy_calls(k: int, op, fmi3: bool, prefixes=None) -> str | None:
     """The C of copy entry k (a ``pysweep.fmi.composition.CopyOp``): the generic loop's reads,
     writes and arithmetic with the entry's numbers as constants; None if one is not finite."""
     m = len(op.vr)
@@ -677,20 +686,22 @@ def _copy_calls(k: int, op, fmi3: bool) -> str | None:
     if op.kind == COPY_READ:
         fn, call = ("get_float3_fn" if fmi3 else "get_real2_fn"), "CALL_GET_OUTPUTS"
         before, after = "", "".join(f"      b[{s}] = v[{i}];\n" for i, s in enumerate(op.slots))
-        target = "get_real"
+        target, function = "get_real", "fmi2GetReal"
     else:
         factor, offset = op.factor or [1.0] * m, op.offset or [0.0] * m
         if not all(np.isfinite(list(factor) + list(offset))):
             return None
         fn, call, target = ("set_float3_fn" if fmi3 else "set_real2_fn"), "CALL_SET_INPUTS", "set_real"
+        function = "fmi2SetReal"
         before = "".join(f"      v[{i}] = {float(f)!r} * b[{s}] + {float(o)!r};\n"
                          for i, (s, f, o) in enumerate(zip(op.slots, factor, offset)))
         after = ""
-    return (vr + before + f"      st = (({fn})u[{op.unit}].{target})(u[{op.unit}].component, vr{k}, {m}, v{extra});\n"
+    fmi = _call(fn, op.unit, target, None if prefixes is None else prefixes[op.unit], function)
+    return (vr + before + f"      st = {fmi}u[{op.unit}].component, vr{k}, {m}, v{extra});\n"
             f"      if (st > 1) return fmi_failed(ctl, st, {call}, {op.unit}, t);\n" + after + "    }\n")
 
 
-def composed_source(units, ops) -> str | None:
+def composed_source(units, ops, prefixes=None) -> str | None:
     """The loop's C source with ``model_rhs`` written out for one composed system: its units
     (``pysweep_me_unit``: offset, n, fmi3 fixed) and copy schedule (``CopyOp`` entries) as straight
     code with their numbers as constants, the FMI calls, their order and the arithmetic those of
@@ -698,16 +709,24 @@ def composed_source(units, ops) -> str | None:
     cost of interpreting the schedule gone: ~260 of ~1970 instructions per right-hand side of
     the machine + hand-arm + absorber system, ``benchmarks/bench_composed_instructions.py``).
     Only numbers from the composition are written into the source. None if a transformation's
-    factor or offset is not finite (the generic loop then runs)."""
+    factor or offset is not finite (the generic loop then runs).
+
+    ``prefixes``: the units' ``FMI2_FUNCTION_PREFIX`` in a fused library (``pysweep.fmi.fused``,
+    FMI 2.0 units only): the FMI calls of ``model_rhs`` are then direct calls of the prefixed
+    functions, declared here, and ``model_rhs`` is marked ``flatten`` so that the compiler inlines
+    them (the same calls in the same order; every check of the glue stays)."""
     n_slots = 1 + max((s for op in ops for s in op.slots), default=0)
     n_values = max((len(op.vr) for op in ops), default=1)
-    body = ["static int model_rhs(const pysweep_me_model *m, pysweep_me_control *ctl, double t, const double *x, "
+    body = [_declarations(prefixes) if prefixes is not None else "",
+            "__attribute__((flatten)) " if prefixes is not None else "",
+            "static int model_rhs(const pysweep_me_model *m, pysweep_me_control *ctl, double t, const double *x, "
             "double *dx)\n{\n    const pysweep_me_unit *const u = m->units;\n",
             f"    double b[{n_slots}], v[{n_values}];\n    int st;\n    (void)b; (void)v;\n"]
-    calls = [_unit_calls(k, int(u.offset), int(u.n)) for k, u in enumerate(units)]
+    calls = [_unit_calls(k, int(u.offset), int(u.n), None if prefixes is None else prefixes[k])
+             for k, u in enumerate(units)]
     body += [c[0] for c in calls]
     for k, op in enumerate(ops):
-        code = _copy_calls(k, op, bool(units[op.unit].fmi3))
+        code = _copy_calls(k, op, bool(units[op.unit].fmi3), prefixes)
         if code is None:
             return None
         body.append(code)
@@ -715,6 +734,13 @@ def composed_source(units, ops) -> str | None:
     body.append("    ctl->n_rhs++;\n    return 0;\n}\n\n")
     a, b = SOURCE.index(_RHS_BEGIN), SOURCE.index(_RHS_END) + len(_RHS_END)
     return SOURCE[:a] + "".join(body) + SOURCE[b:]
+
+
+def _declarations(prefixes) -> str:
+    """The prefixed FMI 2.0 functions ``model_rhs`` calls, declared with the standard's types
+    (``fmi2FunctionTypes.h``)."""
+    names = ("SetTime", "SetContinuousStates", "GetDerivatives", "GetReal", "SetReal")
+    return '#include "fmi2FunctionTypes.h"\n' + "".join(f"fmi2{n}TYPE {p}fmi2{n};\n" for p in prefixes for n in names)
 
 
 _lock = threading.Lock()
@@ -726,6 +752,11 @@ def _build(source: str = SOURCE, prefix: str = "fmi-me"):
         lib = compiled_library(source, [FLAGS], prefix=prefix, what="the compiled Model Exchange loop").library
     except PysweepError:  # no C compiler, or it does not build or load: the reference path
         return None
+    return loop_functions(lib)
+
+
+def loop_functions(lib) -> dict:
+    """The loop's entry points in a loaded library (``ctypes.CDLL``), with their signatures."""
     vp, sz, dbl = ctypes.c_void_p, ctypes.c_size_t, ctypes.c_double
     pm, pc = ctypes.POINTER(Model), ctypes.POINTER(Control)
     signatures = {"pysweep_me_advance": [pm, pc, vp, dbl, dbl, vp], "pysweep_me_rhs": [pm, pc, dbl, vp, vp],
@@ -800,11 +831,13 @@ class NativeMEIntegrator:
     with the integration in C (module docstring). ``instances``: several Model Exchange instances
     integrated as one system, their states one after another in the state vector (the units of
     the C loop); ``schedule``: the output→input copies between them in feedthrough order (a
-    composed system's ``pysweep.fmi.composition.CopySchedule``), run inside every right-hand side."""
+    composed system's ``pysweep.fmi.composition.CopySchedule``), run inside every right-hand side;
+    ``schedule_compiled``: ``loop`` has its right-hand side written out for that schedule already."""
 
     name = "pysweep DOP853 (compiled, scipy's algorithm), rtol = atol = tolerance"
 
-    def __init__(self, instance, tolerance: float, loop: dict | None = None, *, instances=None, schedule=None):
+    def __init__(self, instance, tolerance: float, loop: dict | None = None, *, instances=None, schedule=None,
+                 schedule_compiled: bool = False):
         self.loop = loop or me_loop()
         if self.loop is None:
             raise PysweepError("the compiled Model Exchange loop is not available",
@@ -818,8 +851,10 @@ class NativeMEIntegrator:
         self.schedule = schedule  # a composed system's copy schedule (pysweep.fmi.composition.CopySchedule)
         if schedule is not None:
             schedule.attach(self._model)
-            # the right-hand side written out for this schedule (the generic loop if not available)
-            self.loop = composed_loop(self._units, schedule.ops) or self.loop
+            # the right-hand side written out for this schedule (the generic loop if not available),
+            # unless ``loop`` already is (schedule_compiled: a fused library's, pysweep.fmi.fused)
+            if not schedule_compiled:
+                self.loop = composed_loop(self._units, schedule.ops) or self.loop
         self._ctl = Control(rtol=self.tolerance, atol=self.tolerance, h_min_relative=H_MIN_RELATIVE,
                             max_steps=MAX_STEPS)
         self._work = np.zeros((WORK_ROWS + 1) * max(n, 1))

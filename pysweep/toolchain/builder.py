@@ -114,6 +114,40 @@ def compile_library(source: str, cc: str, flags: list[str], target: Path, what: 
         os.replace(so, target)
 
 
+def compile_sources_library(trees, cc: str, compile_flags: list[str], link_flags: list[str], target: Path,
+                            what: str) -> None:
+    """Compile several source trees into one shared library ``target``, atomically as
+    ``compile_library``. ``trees``: ``SourceTree``s (``pysweep.toolchain.ccache``), each written to
+    its own folder, every file of its ``compile`` compiled as its own translation unit with
+    ``compile_flags``, the tree's own flags and forced includes and ``-I`` its own folder only; all
+    linked with ``link_flags``. PysweepError with the compiler's message if a step fails."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="pysweep-cc-", dir=target.parent) as tmp:
+        root, objects = Path(tmp), []
+        for k, tree in enumerate(trees):
+            folder = root / f"tree{k}"
+            for name, data in tree.files:
+                (folder / name).parent.mkdir(parents=True, exist_ok=True)
+                (folder / name).write_bytes(data)
+            forced = [a for h in tree.forced_includes for a in ("-include", h)]
+            for name in tree.compile:
+                objects.append(_compile_object(cc, [*compile_flags, *tree.flags, *forced, "-I", str(folder)],
+                                               folder / name, what))
+        so = root / target.name
+        r = subprocess.run([cc, *link_flags, "-o", str(so), *map(str, objects), "-lm"], capture_output=True, text=True)
+        if r.returncode != 0:
+            raise PysweepError(f"linking {what} failed: {r.stderr.strip()[:2000]}")
+        os.replace(so, target)
+
+
+def _compile_object(cc: str, flags: list[str], source: Path, what: str) -> Path:
+    obj = source.parent / f"{source.name}.o"
+    r = subprocess.run([cc, *flags, "-c", "-o", str(obj), str(source)], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise PysweepError(f"compiling {what} failed ({source.name}): {r.stderr.strip()[:2000]}")
+    return obj
+
+
 def fmi2_header_dir() -> Path:
     path = Path(fmpy.__file__).parent / "c-code"
     if not (path / "fmi2Functions.h").exists():

@@ -20,10 +20,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pysweep.errors import PysweepError
-from pysweep.toolchain.builder import compile_library, compiler_version, find_c_compiler
+from pysweep.toolchain.builder import compile_library, compile_sources_library, compiler_version, find_c_compiler
 from pysweep.toolchain.cache import kernel_cache_dir
 
-__all__ = ["CompiledLibrary", "CompileError", "compiled_library", "kernel_cache_dir"]
+__all__ = ["CompiledLibrary", "CompileError", "SourceTree", "compiled_library", "compiled_sources_library",
+           "kernel_cache_dir"]
 
 
 class CompileError(PysweepError):
@@ -83,6 +84,52 @@ def compiled_library(source: str, flag_sets: Sequence[Sequence[str]], *, prefix:
                 continue
         return CompiledLibrary(target, reused, cc, tuple(flags), _load(target, what))
     raise CompileError(errors[-1] if errors else f"no flags to compile {what} with")
+
+
+@dataclass(frozen=True)
+class SourceTree:
+    """One source tree of a multi-file library (e.g. an FMU's ``sources/``): its files as
+    ``(relative name, bytes)`` pairs, the ones compiled as translation units (``compile``), and
+    their own compiler flags (e.g. ``-D`` definitions) and forced includes (``-include``)."""
+
+    files: tuple
+    compile: tuple
+    flags: tuple = ()
+    forced_includes: tuple = ()
+
+    def digest(self) -> str:
+        h = hashlib.sha256()
+        for part in (*self.compile, "\0", *self.flags, "\0", *self.forced_includes, "\0"):
+            h.update(part.encode() + b"\0")
+        for name, data in sorted(self.files):
+            h.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
+        return h.hexdigest()
+
+
+def compiled_sources_library(trees: Sequence[SourceTree], compile_flags: Sequence[str], link_flags: Sequence[str],
+                             *, prefix: str, what: str, cache_dir=None, cc: str | None = None) -> CompiledLibrary:
+    """compiled_sources_library(trees, compile_flags, link_flags, *, prefix, what, cache_dir=None,
+    cc=None) -> CompiledLibrary
+
+    As ``compiled_library`` for a library of several translation units: every tree's ``compile``
+    files, compiled with ``compile_flags`` and linked with ``link_flags``
+    (``pysweep.toolchain.builder.compile_sources_library``). The cache key covers every file of
+    every tree, its own flags and forced includes, both flag sets and the compiler's version.
+
+    Raises: ToolchainError (no C compiler), CompileError (a step fails, or it does not load).
+    """
+    cc = find_c_compiler(cc)
+    version = compiler_version(cc)
+    cache = Path(cache_dir) if cache_dir else kernel_cache_dir()
+    key = "\0".join([*(t.digest() for t in trees), " ".join(compile_flags), "|", " ".join(link_flags)])
+    target = cache / f"{prefix}-{digest_of(key, version, ())[:24]}.so"
+    reused = target.is_file()
+    if not reused:
+        try:
+            compile_sources_library(trees, cc, list(compile_flags), list(link_flags), target, what)
+        except (PysweepError, OSError) as exc:
+            raise CompileError(str(exc)) from None
+    return CompiledLibrary(target, reused, cc, tuple(compile_flags), _load(target, what))
 
 
 def _load(target: Path, what: str) -> ctypes.CDLL:

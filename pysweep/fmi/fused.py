@@ -1,0 +1,148 @@
+"""A composed Model Exchange system fused into one library from its units' own sources.
+
+Through the units' binaries every right-hand side of a composed system is 14 FMI calls through
+function pointers (SetTime, SetContinuousStates and GetDerivatives of every unit, the copy
+schedule's GetReal / SetReal), each with its glue's checks, none of which the compiler can see
+into: the machine + hand-arm + absorber system costs 1.68x the monolithic FMU per right-hand side
+(``benchmarks/bench_composed_instructions.py``). pysweep's FMUs are source FMUs, so the units can
+instead be compiled together with the compiled Model Exchange loop of ``pysweep.fmi.me_native``:
+
+- every unit's ``sources/`` (the files its model description lists), unchanged, with its own
+  ``FMI2_FUNCTION_PREFIX`` (``pysweep_u0_``, ``pysweep_u1_``, ...; the glue's internal names carry
+  the model identifier, so the units link into one library), the shipped build's flags and glibc
+  binding, and ``-flto``;
+- the loop with ``model_rhs`` written out for the units and the copy schedule
+  (``me_native.composed_source(..., prefixes=...)``), calling the prefixed functions directly and
+  marked ``flatten``, so that the compiler inlines all of them; every check of the glue stays.
+
+The instances of the units are then made from this library (``open_instance(..., library=)``:
+fmpy binds the prefixed functions), so the loop and every other call (initialisation, parameters,
+FMU states) use one build of each unit. Measured: 1.25x the shipped monolithic FMU per right-hand
+side instead of 1.68x, the results bit for bit those of the binaries (``tests/fmi/test_fused.py``;
+``benchmarks/bench_composed.py``).
+
+Which systems: every unit an FMI 2.0 Model Exchange FMU built by pysweep (its sources are what its
+binary was compiled from, with flags this module knows), listing its source files without
+preprocessor definitions or include folders. Any other unit (FMI 3.0, binary only, another tool's),
+a unit that fails to compile or link (e.g. two units of the same FMU: their glue's names collide),
+``PYSWEEP_NO_FUSED`` or ``PYSWEEP_NO_NATIVE`` set: the system runs through the binaries as before,
+and ``FusedLibrary.reason`` / the system's settings say why.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from pysweep.errors import PysweepError
+from pysweep.fmi.me_native import composed_source, loop_functions
+from pysweep.toolchain.builder import fmi2_header_dir
+from pysweep.toolchain.ccache import SourceTree, compiled_sources_library
+from pysweep.toolchain.resources import GLIBC_HEADER
+
+# the shipped build's flags (pysweep.toolchain.builder.CFLAGS) without -Werror, with link-time
+# optimisation; -fno-semantic-interposition: the prefixed FMI functions are exported (fmpy binds
+# them) and may still be inlined into the loop (nothing interposes them)
+COMPILE_FLAGS = ("-std=c99", "-O2", "-fPIC", "-flto", "-fno-semantic-interposition", "-Wall", "-Wextra")
+UNIT_FLAGS = ("-fvisibility=hidden",)
+# -Wno-maybe-uninitialized: a false positive of -Wextra across the units under -flto (the glue's
+# value reads); the same sources build with -Werror without -flto
+LINK_FLAGS = ("-shared", "-fPIC", "-O2", "-flto", "-fno-semantic-interposition", "-Wno-maybe-uninitialized")
+_HEADERS = ("fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+
+
+@dataclass(frozen=True)
+class FusedLibrary:
+    """The fused library of one composed system: its ``path``, the units' ``prefixes`` and the
+    loop's functions (``loop``, as ``me_native.me_loop``); or, when the system runs through the
+    binaries, ``path`` None and the ``reason``."""
+
+    path: Path | None
+    prefixes: tuple = ()
+    loop: dict | None = None
+    reason: str = ""
+
+    @property
+    def available(self) -> bool:
+        return self.path is not None
+
+    def unit(self, k: int) -> tuple | None:
+        """``(path, prefix)`` of unit k for ``open_instance(..., library=)``; None if not fused."""
+        return (str(self.path), self.prefixes[k]) if self.path is not None else None
+
+
+def unit_prefix(k: int) -> str:
+    return f"pysweep_u{k}_"
+
+
+def _unfusable(unit) -> str | None:
+    """Why one unit (``pysweep.fmi.composition.Unit``) cannot be fused, or None."""
+    info = unit.info
+    if not info.fmi_version.startswith("2"):
+        return f"{unit.name} is an FMI {info.fmi_version} FMU (the fused build takes FMI 2.0 units)"
+    if not info.is_pysweep:
+        return f"{unit.name} was not built by pysweep (its sources are fused only when pysweep made them)"
+    if not info.me_sources:
+        return f"{unit.name} lists no Model Exchange source files a plain build compiles"
+    if any("/" in f or "\\" in f or f.startswith(".") for f in info.me_sources):
+        return f"{unit.name} lists a source file outside its sources folder"
+    return None
+
+
+def _unit_tree(unit, k: int) -> SourceTree:
+    sources = Path(unit.file.unzip_dir) / "sources"
+    files = tuple((p.relative_to(sources).as_posix(), p.read_bytes())
+                  for p in sorted(sources.rglob("*")) if p.is_file())
+    names = {name for name, _ in files}
+    missing = next((f for f in unit.info.me_sources if f not in names), None)
+    if missing is not None:
+        raise PysweepError(f"{unit.name}'s source file {missing} is not in its sources folder")
+    forced = (GLIBC_HEADER,) if GLIBC_HEADER in names else ()
+    return SourceTree(files, tuple(unit.info.me_sources), (f"-DFMI2_FUNCTION_PREFIX={unit_prefix(k)}", *UNIT_FLAGS),
+                      forced)
+
+
+def _loop_tree(units, ops) -> SourceTree | None:
+    offsets, placed = 0, []
+    for u in units:
+        placed.append(_Placed(offsets, len(u.info.states)))
+        offsets += placed[-1].n
+    source = composed_source(placed, ops, prefixes=[unit_prefix(k) for k in range(len(units))])
+    if source is None:
+        return None
+    headers = tuple((h, (fmi2_header_dir() / h).read_bytes()) for h in _HEADERS)
+    return SourceTree((("loop.c", source.encode()), *headers), ("loop.c",))
+
+
+@dataclass(frozen=True)
+class _Placed:
+    """A unit's place in the state vector, as ``composed_source`` reads it."""
+
+    offset: int
+    n: int
+    fmi3: int = 0
+
+
+def fused_library(units, ops) -> FusedLibrary:
+    """fused_library(units, ops) -> FusedLibrary
+
+    The fused library of the composition's ``units`` (``pysweep.fmi.composition.Unit``) with the
+    copy schedule ``ops`` (``CopySchedule.ops``), from the compile cache or compiled now (once per
+    set of units and schedule); or a ``FusedLibrary`` with the reason it is not available. Never
+    raises: the caller then runs the units' binaries."""
+    if os.environ.get("PYSWEEP_NO_NATIVE") or os.environ.get("PYSWEEP_NO_FUSED"):
+        return FusedLibrary(None, reason="PYSWEEP_NO_NATIVE or PYSWEEP_NO_FUSED is set")
+    why = next((r for r in map(_unfusable, units) if r), None)
+    if why is not None:
+        return FusedLibrary(None, reason=why)
+    try:
+        loop = _loop_tree(units, ops)
+        if loop is None:
+            return FusedLibrary(None, reason="a connection's transformation is not finite")
+        trees = [_unit_tree(u, k) for k, u in enumerate(units)] + [loop]
+        built = compiled_sources_library(trees, COMPILE_FLAGS, LINK_FLAGS, prefix="fmi-me-fused",
+                                         what="the fused composed system")
+        functions = loop_functions(built.library)
+    except (PysweepError, OSError, AttributeError) as exc:
+        return FusedLibrary(None, reason=f"the fused build failed: {str(exc).splitlines()[0][:300]}")
+    return FusedLibrary(built.path, tuple(unit_prefix(k) for k in range(len(units))), functions)

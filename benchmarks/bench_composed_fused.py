@@ -1,6 +1,8 @@
 """Issue 23, route (c): the composed ME system fused into one program from the units' own sources,
 against the shipped binaries, in instructions per right-hand side counted by callgrind (immune to
-machine load).
+machine load). This is the measurement that led to ``pysweep.fmi.fused`` (pysweep's own fused
+library, counted by ``bench_composed_instructions.py``); it builds the fusion independently, as a
+program and as a shared object, with and without ``flatten``, and a monolithic FMU the same way.
 
     PYTHONPATH=. .venv/bin/python benchmarks/bench_composed_fused.py [--time 20] [--keep DIR]
         [--shared] [--no-lto] [--cflags FLAGS]

@@ -9,7 +9,9 @@ feed inputs and writes those inputs in the order of the feedthrough graph; then 
 derivatives are read. There is no approximation in the coupling: with the components of
 ``pysweep compose`` it is the monolithic model's right-hand side term for term, and the
 integration is the one of ``FMUSystem``'s Model Exchange interface: DOP853 at rtol = atol =
-tolerance, in C (``pysweep.fmi.me_native``, the copy schedule inside the loop) or, with
+tolerance, in C (``pysweep.fmi.me_native``, the copy schedule inside the loop; the units fused
+into one library with it from their sources when they are pysweep's FMI 2.0 FMUs,
+``pysweep.fmi.fused``, else called through their binaries) or, with
 ``PYSWEEP_NO_NATIVE`` set or without a C compiler, scipy's DOP853 from Python (the reference path,
 the same FMI calls). Components with event indicators are refused (no event handling across
 components); an FMU that asks for event mode after a step fails the run, saying so.
@@ -31,10 +33,9 @@ from pysweep.errors import FMICallError, InputError, PysweepError, UnknownNameEr
 from pysweep.fmi.composed_base import ComposedBase, SSPFile
 from pysweep.fmi.composed_cs import CoSimulatedSystem
 from pysweep.fmi.composition import CS, ME, CopySchedule, units_rhs
-from pysweep.fmi.integrate import MEIntegrator
 from pysweep.fmi.fused import FusedLibrary, fused_library
+from pysweep.fmi.integrate import MEIntegrator
 from pysweep.fmi.me_native import NativeMEIntegrator, me_loop
-
 
 FUSED_NAME = ("pysweep DOP853 (compiled, scipy's algorithm; the units fused from their sources), "
               "rtol = atol = tolerance")

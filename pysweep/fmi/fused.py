@@ -46,8 +46,10 @@ from pysweep.toolchain.resources import GLIBC_HEADER
 COMPILE_FLAGS = ("-std=c99", "-O2", "-fPIC", "-flto", "-fno-semantic-interposition", "-Wall", "-Wextra")
 UNIT_FLAGS = ("-fvisibility=hidden",)
 # -Wno-maybe-uninitialized: a false positive of -Wextra across the units under -flto (the glue's
-# value reads); the same sources build with -Werror without -flto
-LINK_FLAGS = ("-shared", "-fPIC", "-O2", "-flto", "-fno-semantic-interposition", "-Wno-maybe-uninitialized")
+# value reads); the same sources build with -Werror without -flto. -z defs: a missing function fails
+# the link (then the binaries run), never the load of a cached library
+LINK_FLAGS = ("-shared", "-fPIC", "-O2", "-flto", "-fno-semantic-interposition", "-Wno-maybe-uninitialized",
+              "-Wl,-z,defs")
 _HEADERS = ("fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
 

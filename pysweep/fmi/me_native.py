@@ -38,7 +38,10 @@ derivatives are read. One FMU has an empty schedule. A composed system's integra
 compiled with ``model_rhs`` written out for its units and schedule (``composed_source``: the same
 calls and arithmetic as straight code, the numbers as constants; compiled once per schedule
 through the cache): interpreting the schedule cost ~260 of ~1970 instructions per right-hand side
-of the machine + hand-arm + absorber system (``benchmarks/bench_composed_instructions.py``).
+of the machine + hand-arm + absorber system (``benchmarks/bench_composed_instructions.py``). When
+the units are pysweep's FMI 2.0 FMUs, ``pysweep.fmi.fused`` compiles their sources into one library
+with this loop, ``model_rhs`` calling their prefixed functions directly (``composed_source(...,
+prefixes=)``).
 
 Without a C compiler, or with ``PYSWEEP_NO_NATIVE`` set, ``native_me_available()`` is False and
 the reference path runs.

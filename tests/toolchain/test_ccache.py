@@ -56,3 +56,40 @@ def test_every_run_time_library_goes_through_the_cache():
     users = sorted(str(p.relative_to(root)) for p in root.rglob("*.py")
                    if "compile_library(" in p.read_text() and (p.parts[-2] != "toolchain" or p.name == "ccache.py"))
     assert users == ["toolchain/ccache.py"]
+
+
+# a library of two trees: one with a prefix macro and a header, one calling it
+_UNIT = (("answer.c", b'#include "answer.h"\nint PREFIXED(answer)(int x) { return SCALE * x + 1; }\n'),
+         ("answer.h", b"#define SCALE 2\n#define CAT(a, b) a##b\n#define XCAT(a, b) CAT(a, b)\n"
+                      b"#define PREFIXED(n) XCAT(PFX, n)\n"))
+_MAIN = (("main.c", b"int u0_answer(int);\nint pysweep_answer(int x) { return u0_answer(x) + 100; }\n"),)
+
+
+def _trees(unit=_UNIT, flags=("-DPFX=u0_",)):
+    from pysweep.toolchain.ccache import SourceTree
+
+    return [SourceTree(unit, ("answer.c",), flags), SourceTree(_MAIN, ("main.c",))]
+
+
+def test_a_library_of_several_source_trees_is_compiled_once_and_keyed_by_every_file(tmp_path):
+    from pysweep.toolchain.ccache import compiled_sources_library
+
+    link = ["-shared", "-fPIC"]
+    a = compiled_sources_library(_trees(), ["-std=c99", "-O2", "-fPIC"], link, prefix="m", what="x", cache_dir=tmp_path)
+    b = compiled_sources_library(_trees(), ["-std=c99", "-O2", "-fPIC"], link, prefix="m", what="x", cache_dir=tmp_path)
+    assert not a.reused and b.reused and a.path == b.path and _call(b, 20) == 141
+    assert [p.name for p in tmp_path.iterdir()] == [a.path.name]  # no temporary files left
+    # a header (not compiled itself) is part of the key, as the tree's own flags
+    header = (_UNIT[0], ("answer.h", _UNIT[1][1].replace(b"SCALE 2", b"SCALE 3")))
+    c = compiled_sources_library(_trees(header), ["-std=c99", "-O2", "-fPIC"], link, prefix="m", what="x",
+                                 cache_dir=tmp_path)
+    assert not c.reused and c.path != a.path and _call(c, 20) == 161
+    # the prefix undefined: the symbol is missing at the link (-z defs), nothing is left in the cache
+    n = len(list(tmp_path.iterdir()))
+    with pytest.raises(CompileError, match="(?s)linking x failed.*u0_answer"):
+        compiled_sources_library(_trees(flags=()), ["-std=c99", "-O2", "-fPIC"], [*link, "-Wl,-z,defs"], prefix="m",
+                                 what="x", cache_dir=tmp_path)
+    with pytest.raises(CompileError, match="compiling x failed \\(answer.c\\)"):
+        compiled_sources_library(_trees(((_UNIT[0][0], b"int f( {"), _UNIT[1])), ["-std=c99"], link, prefix="m",
+                                 what="x", cache_dir=tmp_path)
+    assert len(list(tmp_path.iterdir())) == n

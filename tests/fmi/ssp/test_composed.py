@@ -171,12 +171,13 @@ def test_the_compiled_loop_equals_the_reference_path(nvai_ssp, monkeypatch):
     ref = run()
     assert np.max(np.abs(fast[0] - ref[0]) / np.max(np.abs(ref[0]), axis=0)) < 1e-12 and fast[1] == ref[1]
     assert fast[2] == pytest.approx(ref[2], rel=1e-6)
-    assert fast[3] == "the compiled DOP853 loop with the copy schedule" and "PYSWEEP_NO_NATIVE" in ref[3]
+    assert fast[3].startswith("the compiled DOP853 loop with the units fused") and "PYSWEEP_NO_NATIVE" in ref[3]
     assert np.max(np.abs(fast[4] - ref[4]) / np.abs(ref[4])) < 1e-9
 
 
-def test_the_written_out_right_hand_side_equals_the_generic_loop_bit_for_bit(nvai_ssp, tmd_ssp):
-    """The composed system's compiled loop runs model_rhs written out for its schedule
+def test_the_written_out_right_hand_side_equals_the_generic_loop_bit_for_bit(nvai_ssp, tmd_ssp, monkeypatch):
+    """The composed system's compiled loop through the units' binaries (not fused,
+    ``pysweep.fmi.fused``: tests/fmi/test_fused.py) runs model_rhs written out for its schedule
     (me_native.composed_source); the generic loop (the schedule interpreted) gives the same bits,
     here and with a foreign FMI 3.0 absorber (fmi3GetFloat64/fmi3SetFloat64 in the schedule)."""
     from pysweep.fmi import composition, me_native
@@ -186,6 +187,7 @@ def test_the_written_out_right_hand_side_equals_the_generic_loop_bit_for_bit(nva
         composition.READ, composition.WRITE, composition.STATES)
     if not native_me_available():
         pytest.skip("no C compiler: the reference path runs")
+    monkeypatch.setenv("PYSWEEP_NO_FUSED", "1")
     for ssp in (nvai_ssp, tmd_ssp):
         runs = []
         for generic in (False, True):

@@ -24,7 +24,8 @@ side instead of 1.68x, the results bit for bit those of the binaries (``tests/fm
 Which systems: every unit an FMI 2.0 Model Exchange FMU built by pysweep (its sources are what its
 binary was compiled from, with flags this module knows), listing its source files without
 preprocessor definitions or include folders. Any other unit (FMI 3.0, binary only, another tool's),
-a unit that fails to compile or link (e.g. two units of the same FMU: their glue's names collide),
+two units of the same model (their glue's names would collide), a unit that fails to compile or link
+(once per process),
 ``PYSWEEP_NO_FUSED`` or ``PYSWEEP_NO_NATIVE`` set: the system runs through the binaries as before,
 and ``FusedLibrary.reason`` / the system's settings say why.
 """
@@ -91,6 +92,19 @@ def _unfusable(unit) -> str | None:
     return None
 
 
+def _colliding(units) -> str | None:
+    """Why the units cannot share one library: two of them the same model (the glue's names carry
+    the model identifier, so they would be defined twice), or None."""
+    seen: dict = {}
+    for u in units:
+        ident = u.info.identifiers.get("model-exchange")
+        if ident in seen:
+            return (f"{seen[ident]} and {u.name} are the same model ({ident}): their glue's names would be "
+                    "defined twice in one library")
+        seen[ident] = u.name
+    return None
+
+
 def _unit_tree(unit, k: int) -> SourceTree:
     sources = Path(unit.file.unzip_dir) / "sources"
     files = tuple((p.relative_to(sources).as_posix(), p.read_bytes())
@@ -134,7 +148,7 @@ def fused_library(units, ops) -> FusedLibrary:
     raises: the caller then runs the units' binaries."""
     if os.environ.get("PYSWEEP_NO_NATIVE") or os.environ.get("PYSWEEP_NO_FUSED"):
         return FusedLibrary(None, reason="PYSWEEP_NO_NATIVE or PYSWEEP_NO_FUSED is set")
-    why = next((r for r in map(_unfusable, units) if r), None)
+    why = next((r for r in map(_unfusable, units) if r), None) or _colliding(units)
     if why is not None:
         return FusedLibrary(None, reason=why)
     try:

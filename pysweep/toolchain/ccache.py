@@ -47,6 +47,9 @@ class CompiledLibrary:
 
 _loaded: dict[str, ctypes.CDLL] = {}
 _lock = threading.Lock()
+# libraries of several trees that failed to compile or link in this process (the message), so that
+# every clone or member of a system whose fused build fails does not compile it again
+_failed: dict[Path, str] = {}
 
 
 def digest_of(source: str, version: str, flags: Sequence[str]) -> str:
@@ -123,11 +126,16 @@ def compiled_sources_library(trees: Sequence[SourceTree], compile_flags: Sequenc
     cache = Path(cache_dir) if cache_dir else kernel_cache_dir()
     key = "\0".join([*(t.digest() for t in trees), " ".join(compile_flags), "|", " ".join(link_flags)])
     target = cache / f"{prefix}-{digest_of(key, version, ())[:24]}.so"
+    if target in _failed:
+        raise CompileError(_failed[target])
     reused = target.is_file()
     if not reused:
         try:
             compile_sources_library(trees, cc, list(compile_flags), list(link_flags), target, what)
-        except (PysweepError, OSError) as exc:
+        except PysweepError as exc:  # the compiler's answer: the same for the same key
+            _failed[target] = str(exc)
+            raise CompileError(str(exc)) from None
+        except OSError as exc:
             raise CompileError(str(exc)) from None
     return CompiledLibrary(target, reused, cc, tuple(compile_flags), _load(target, what))
 

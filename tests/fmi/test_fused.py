@@ -134,3 +134,30 @@ def test_a_foreign_fmi3_absorber_runs_through_the_binaries(tmp_path):
     with ComposedSystem(ssp) as s:
         assert not s._fused.available and "FMI 3.0" in s._fused.reason
         assert "through their binaries" in s.settings["integrator_reason"]
+
+
+def test_two_units_of_the_same_model_run_through_the_binaries_without_a_build(tmp_path, monkeypatch):
+    """Their glue's names would be defined twice: said before any compilation, and no clone of the
+    system compiles (the build used to fail at the link, seconds for every clone)."""
+    from pysweep.fmi import fused
+    from pysweep.fmi.ssp import write_ssp
+    from pysweep.fmi.ssp.interface import read_interface
+    from pysweep.fmi.ssp.system import Component, Connection, SystemDescription
+    from pysweep.toolchain import build_fmu
+
+    itf = read_interface(build_fmu("duffing").path)
+    system = SystemDescription("TwoDuffing", (Component("A", "resources/A.fmu", itf), Component("B", "resources/B.fmu", itf)),
+                               (Connection("A", "x", "B", "u", 0.1), Connection("B", "x", "A", "u", 0.1)))
+    ssp = write_ssp(system, tmp_path / "two.ssp")
+
+    def no_build(*args, **kwargs):
+        raise AssertionError("the fused library was compiled")
+
+    monkeypatch.setattr(fused, "compiled_sources_library", no_build)
+    with ComposedSystem(ssp) as s:
+        assert "A and B are the same model (Oracles_Duffing)" in s.settings["integrator_reason"]
+        s.advance_to(1.0)
+        twin = s.clone()
+        twin.advance_to(1.0)
+        assert np.array_equal(twin.state, s.state) and np.all(np.isfinite(s.state))
+        twin.close()

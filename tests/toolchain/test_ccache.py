@@ -93,3 +93,19 @@ def test_a_library_of_several_source_trees_is_compiled_once_and_keyed_by_every_f
         compiled_sources_library(_trees(((_UNIT[0][0], b"int f( {"), _UNIT[1])), ["-std=c99"], link, prefix="m",
                                  what="x", cache_dir=tmp_path)
     assert len(list(tmp_path.iterdir())) == n
+
+
+def test_a_library_that_fails_to_build_is_not_compiled_again_in_the_process(tmp_path, monkeypatch):
+    from pysweep.toolchain import ccache
+
+    broken = _trees(((_UNIT[0][0], b"int f( {"), _UNIT[1]))
+    with pytest.raises(CompileError, match="compiling x failed") as first:
+        ccache.compiled_sources_library(broken, ["-std=c99"], ["-shared"], prefix="m", what="x", cache_dir=tmp_path)
+
+    def compiler(*args, **kwargs):
+        raise AssertionError("compiled again")
+
+    monkeypatch.setattr(ccache, "compile_sources_library", compiler)
+    with pytest.raises(CompileError) as again:
+        ccache.compiled_sources_library(broken, ["-std=c99"], ["-shared"], prefix="m", what="x", cache_dir=tmp_path)
+    assert str(again.value) == str(first.value)

@@ -78,7 +78,7 @@ def compiled_library(source: str, flag_sets: Sequence[Sequence[str]], *, prefix:
     errors = []
     for flags in flag_sets:
         target = cache / f"{prefix}-{digest_of(source, version, flags)[:24]}.so"
-        reused = target.is_file()
+        reused = target.is_file() and _intact(target)
         if not reused:
             try:
                 compile_library(source, cc, list(flags), target, what)
@@ -128,7 +128,7 @@ def compiled_sources_library(trees: Sequence[SourceTree], compile_flags: Sequenc
     target = cache / f"{prefix}-{digest_of(key, version, ())[:24]}.so"
     if target in _failed:
         raise CompileError(_failed[target])
-    reused = target.is_file()
+    reused = target.is_file() and _intact(target)
     if not reused:
         try:
             compile_sources_library(trees, cc, list(compile_flags), list(link_flags), target, what)
@@ -138,6 +138,23 @@ def compiled_sources_library(trees: Sequence[SourceTree], compile_flags: Sequenc
         except OSError as exc:
             raise CompileError(str(exc)) from None
     return CompiledLibrary(target, reused, cc, tuple(compile_flags), _load(target, what))
+
+
+def _intact(target: Path) -> bool:
+    """False for a cached 64-bit ELF library cut short (its section headers, at its end, past the
+    end of the file): loading one maps past the end of the file and the process dies of SIGBUS, so
+    it is compiled again. Another file is left to the loader, which says what it is."""
+    try:
+        with open(target, "rb") as f:
+            head = f.read(64)
+        size = target.stat().st_size
+    except OSError:
+        return False
+    if head[:5] != b"\x7fELF\x02":
+        return True
+    order = "little" if head[5:6] == b"\x01" else "big"
+    offset, entry, count = (int.from_bytes(head[a:b], order) for a, b in ((0x28, 0x30), (0x3A, 0x3C), (0x3C, 0x3E)))
+    return len(head) == 64 and offset + entry * count <= size
 
 
 def _load(target: Path, what: str) -> ctypes.CDLL:

@@ -109,3 +109,14 @@ def test_a_library_that_fails_to_build_is_not_compiled_again_in_the_process(tmp_
     with pytest.raises(CompileError) as again:
         ccache.compiled_sources_library(broken, ["-std=c99"], ["-shared"], prefix="m", what="x", cache_dir=tmp_path)
     assert str(again.value) == str(first.value)
+
+
+def test_a_cached_library_cut_short_is_compiled_again_not_loaded(tmp_path):
+    """Loading a truncated ELF library kills the process (SIGBUS): such a cache entry is rebuilt."""
+    a = compiled_library(SOURCE, [FLAGS], prefix="t", what="the test library", cache_dir=tmp_path / "a")
+    cut = tmp_path / "b" / a.path.name
+    cut.parent.mkdir()
+    cut.write_bytes(a.path.read_bytes()[: a.path.stat().st_size // 2])
+    b = compiled_library(SOURCE, [FLAGS], prefix="t", what="the test library", cache_dir=tmp_path / "b")
+    assert b.path == cut and not b.reused and _call(b, 20) == 41
+    assert cut.stat().st_size == a.path.stat().st_size

@@ -33,7 +33,7 @@ from pysweep.errors import FMICallError, InputError, PysweepError, UnknownNameEr
 from pysweep.fmi.composed_base import ComposedBase, SSPFile
 from pysweep.fmi.composed_cs import CoSimulatedSystem
 from pysweep.fmi.composition import CS, ME, CopySchedule, units_rhs
-from pysweep.fmi.fused import FusedLibrary, fused_library
+from pysweep.fmi.fused import FusedLibrary, fused_library, mismatch
 from pysweep.fmi.integrate import MEIntegrator
 from pysweep.fmi.me_native import NativeMEIntegrator, me_loop
 
@@ -176,6 +176,10 @@ class ComposedSystem(ComposedBase):
         native = not os.environ.get("PYSWEEP_NO_NATIVE") and me_loop() is not None
         self._fused = (fused_library(comp.units, self._schedule.ops) if native else
                        FusedLibrary(None, reason="the compiled loop is not used"))
+        if self._fused.available:
+            why = mismatch(comp.units, self._fused, [self._unit_values(i) for i in range(len(comp.units))])
+            if why is not None:
+                self._fused = FusedLibrary(None, reason=why)
         if self._fused.available:
             try:
                 for i in range(len(comp.units)):

@@ -28,14 +28,23 @@ two units of the same model (their glue's names would collide), a unit that fail
 (once per process),
 ``PYSWEEP_NO_FUSED`` or ``PYSWEEP_NO_NATIVE`` set: the system runs through the binaries as before,
 and ``FusedLibrary.reason`` / the system's settings say why.
+
+An FMU's sources are not proof of its binary (``sources/`` edited after the build, another tool's
+FMU under pysweep's name): before a library is used, ``mismatch`` instantiates every unit from its
+binary and from the library and compares their derivatives and outputs bit for bit at a few points
+of time, states and inputs (once per process); a unit that differs sends the system to the binaries.
 """
 from __future__ import annotations
 
 import os
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
-from pysweep.errors import PysweepError
+import numpy as np
+
+from pysweep.errors import FMICallError, PysweepError
+from pysweep.fmi.instance import open_instance
 from pysweep.fmi.me_native import composed_source, loop_functions
 from pysweep.toolchain.builder import fmi2_header_dir
 from pysweep.toolchain.ccache import SourceTree, compiled_sources_library
@@ -162,3 +171,71 @@ def fused_library(units, ops) -> FusedLibrary:
     except (PysweepError, OSError, AttributeError) as exc:
         return FusedLibrary(None, reason=f"the fused build failed: {str(exc).splitlines()[0][:300]}")
     return FusedLibrary(built.path, tuple(unit_prefix(k) for k in range(len(units))), functions)
+
+
+# (library, unit, FMU content) -> the first difference from the binary ("" if none): checked once a process
+_checked: dict = {}
+_checked_lock = threading.Lock()
+N_PROBES = 4
+
+
+def _probe(inst, unit, rng) -> list:
+    """The unit's derivatives and Real outputs at N_PROBES points (t, states, inputs) drawn from
+    ``rng``, each as bytes, or the status of the call that refused."""
+    info = unit.info
+    inputs = np.array([info.variables[n].vr for n in info.inputs], dtype=np.uint32)
+    outputs = np.array([info.variables[n].vr for n in info.outputs if info.variables[n].type in ("Real", "Float64")],
+                       dtype=np.uint32)
+    n = inst.n_states
+    seen = []
+    for _ in range(N_PROBES):
+        t, x, u = rng.uniform(0.0, 10.0), rng.uniform(-2.0, 2.0, n), rng.uniform(-2.0, 2.0, len(inputs))
+        dx, y = np.zeros(n), np.zeros(len(outputs))
+        statuses = (inst.set_time(t), inst.set_states(x.ctypes.data, n),
+                    inst.set_reals(inputs.ctypes.data, len(inputs), u.ctypes.data) if len(inputs) else 0,
+                    inst.get_derivatives(dx.ctypes.data, n) if n else 0,
+                    inst.get_reals(outputs.ctypes.data, len(outputs), y.ctypes.data) if len(outputs) else 0)
+        seen.append((statuses, dx.tobytes(), y.tobytes()))
+    return seen
+
+
+def _unit_mismatch(unit, k: int, library: FusedLibrary, values) -> str:
+    """"" if unit k of ``library`` computes what its binary computes at the probe points, bit for
+    bit (both initialised with ``values``: (vr, value) arrays), else why not."""
+    pair = []
+    try:
+        for lib in (None, library.unit(k)):
+            pair.append(open_instance(unit.file, "model-exchange", f"{unit.name}_fused_check", lib))
+            pair[-1].initialize(None, 0.0, values[0].ctypes.data, values[1].ctypes.data, len(values[0]))
+        binary, fused = (_probe(inst, unit, np.random.default_rng(k)) for inst in pair)
+    except (FMICallError, PysweepError) as exc:
+        return f"{unit.name} does not initialise from the fused library as from its binary ({exc})"
+    finally:
+        for inst in pair:
+            inst.free()
+    if binary != fused:
+        return (f"{unit.name} computes other derivatives or outputs from its sources than from its binary (its "
+                "sources are not what its binary was built from)")
+    return ""
+
+
+def mismatch(units, library: FusedLibrary, values) -> str | None:
+    """mismatch(units, library, values) -> str | None
+
+    Why the fused ``library`` does not compute what the units' binaries compute, or None. Each unit
+    is instantiated from its binary and from the library, both initialised with its ``values``
+    (``(vr, value)`` arrays, one pair a unit), and its derivatives and Real outputs compared bit for
+    bit at ``N_PROBES`` points of time, states and inputs (a fixed seed): the sources of an FMU are
+    not proof of its binary (an edited ``sources/``, another tool's FMU under pysweep's name).
+    Once per process for each library, unit and FMU content."""
+    for k, unit in enumerate(units):
+        key = (str(library.path), k, unit.file.sha256)
+        with _checked_lock:
+            known = _checked.get(key)
+        if known is None:
+            known = _unit_mismatch(unit, k, library, values[k])
+            with _checked_lock:
+                _checked[key] = known
+        if known:
+            return known
+    return None

@@ -23,6 +23,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import time
 import uuid
 import zipfile
 from pathlib import Path
@@ -98,12 +99,26 @@ def compiler_version(cc: str) -> str:
 
 
 
+STALE_BUILD_S = 3600.0  # a temporary build folder this old was left by a killed process
+
+
+def _remove_stale_builds(folder: Path) -> None:
+    """Remove the temporary build folders a killed process left (no live build takes an hour)."""
+    for d in folder.glob("pysweep-cc-*"):
+        try:
+            if d.is_dir() and time.time() - d.stat().st_mtime > STALE_BUILD_S:
+                shutil.rmtree(d, ignore_errors=True)
+        except OSError:
+            pass
+
+
 def compile_library(source: str, cc: str, flags: list[str], target: Path, what: str) -> None:
     """Compile one C ``source`` into the shared library ``target`` (``cc flags -o target src -lm``),
     atomically: built in a temporary folder next to it and moved into place, so concurrent
     builders of the same content never see a partial file. PysweepError with the compiler's
     message (``what``: e.g. "the HBM kernels") if it fails."""
     target.parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale_builds(target.parent)
     with tempfile.TemporaryDirectory(prefix="pysweep-cc-", dir=target.parent) as tmp:
         src = Path(tmp) / "source.c"
         src.write_text(source)
@@ -122,6 +137,7 @@ def compile_sources_library(trees, cc: str, compile_flags: list[str], link_flags
     ``compile_flags``, the tree's own flags and forced includes and ``-I`` its own folder only; all
     linked with ``link_flags``. PysweepError with the compiler's message if a step fails."""
     target.parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale_builds(target.parent)
     with tempfile.TemporaryDirectory(prefix="pysweep-cc-", dir=target.parent) as tmp:
         root, objects = Path(tmp), []
         for k, tree in enumerate(trees):

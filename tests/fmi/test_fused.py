@@ -161,3 +161,33 @@ def test_two_units_of_the_same_model_run_through_the_binaries_without_a_build(tm
         twin.advance_to(1.0)
         assert np.array_equal(twin.state, s.state) and np.all(np.isfinite(s.state))
         twin.close()
+
+
+def _tampered(fmu, dest):
+    """The FMU with one coefficient of its sources changed (1 + 1e-7) and its binary kept."""
+    import zipfile
+
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "sources/model_rhs.c":
+                assert data.count(b"__out[0] = __r0;") == 1
+                data = data.replace(b"__out[0] = __r0;", b"__out[0] = 1.0000001 * __r0;")
+            zout.writestr(item, data)
+    return dest
+
+
+def test_sources_that_are_not_the_binarys_are_not_fused(tmp_path, monkeypatch):
+    """An FMU whose sources/ were edited after its binary was built: the fused build would compute
+    the sources' model; the probe finds it and the system runs the binary's."""
+    from pysweep.app.compose import component_fmu, compose
+    from pysweep.fmi.ssp import write_ssp
+
+    fmu = _tampered(component_fmu("Absorber"), tmp_path / "Absorber.fmu")
+    ssp = write_ssp(compose(absorber=fmu), tmp_path / "tampered.ssp")
+    out = _run(ssp)
+    assert "Absorber computes other derivatives or outputs from its sources than from its binary" in (
+        out[3]["integrator_reason"])
+    monkeypatch.setenv("PYSWEEP_NO_FUSED", "1")
+    binaries = _run(ssp)
+    assert np.array_equal(out[0], binaries[0]) and np.array_equal(out[2], binaries[2])

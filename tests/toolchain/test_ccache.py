@@ -120,3 +120,19 @@ def test_a_cached_library_cut_short_is_compiled_again_not_loaded(tmp_path):
     b = compiled_library(SOURCE, [FLAGS], prefix="t", what="the test library", cache_dir=tmp_path / "b")
     assert b.path == cut and not b.reused and _call(b, 20) == 41
     assert cut.stat().st_size == a.path.stat().st_size
+
+
+def test_a_build_folder_left_by_a_killed_process_is_removed_by_the_next_build(tmp_path):
+    import os
+    import time
+
+    from pysweep.toolchain.builder import STALE_BUILD_S
+
+    old, live = tmp_path / "pysweep-cc-killed", tmp_path / "pysweep-cc-building"
+    for d in (old, live):
+        d.mkdir()
+        (d / "source.c").write_text("int f;\n")
+    past = time.time() - STALE_BUILD_S - 60
+    os.utime(old, (past, past))
+    compiled_library(SOURCE, [FLAGS], prefix="t", what="x", cache_dir=tmp_path)
+    assert not old.exists() and live.exists()  # a folder of a build that may still run is kept

@@ -41,8 +41,23 @@ def _new_lock_in_child() -> None:  # a fork (the front end's limits) while anoth
 os.register_at_fork(after_in_child=_new_lock_in_child)
 
 
+_SPURIOUS = "AST constructor recursion depth mismatch"
+AST_RETRIES = 3
+
+
 def parse_python(source: str, **keywords) -> ast.AST:
-    """ast.parse(source, **keywords), one thread at a time (see _AST_LOCK)."""
+    """ast.parse(source, **keywords), one thread at a time (see _AST_LOCK). The lock covers pysweep's
+    parses only: Python 3.11's traceback formatting also parses (its carets), in whatever thread logs
+    an error, so gh-106905's spurious SystemError can still reach a parse here. It says nothing about
+    the source (the depth counter is shared between threads), so the parse is repeated, up to
+    AST_RETRIES times."""
+    for _ in range(AST_RETRIES):
+        try:
+            with _AST_LOCK:
+                return ast.parse(source, **keywords)
+        except SystemError as exc:
+            if _SPURIOUS not in str(exc):
+                raise
     with _AST_LOCK:
         return ast.parse(source, **keywords)
 

@@ -102,3 +102,39 @@ def test_identifier_rule(name, ok):
     else:
         with pytest.raises(InputError):
             check_identifier(name)
+
+
+def test_the_spurious_ast_error_of_python_3_11_is_parsed_again(monkeypatch):
+    """CPython gh-106905: another thread's parse (e.g. traceback carets) corrupts a shared depth
+    counter; the SystemError says nothing about the source, so parse_python repeats the parse."""
+    import ast
+
+    from pysweep.toolchain import safe_codegen
+
+    real, calls = ast.parse, []
+
+    def flaky(source, **keywords):
+        calls.append(source)
+        if len(calls) <= safe_codegen.AST_RETRIES:
+            raise SystemError("AST constructor recursion depth mismatch (before=63, after=238)")
+        return real(source, **keywords)
+
+    monkeypatch.setattr(safe_codegen.ast, "parse", flaky)
+    assert isinstance(safe_codegen.parse_python("x = 1"), ast.Module) and len(calls) == safe_codegen.AST_RETRIES + 1
+    calls.clear()
+
+    def always(source, **keywords):
+        calls.append(source)
+        raise SystemError("AST constructor recursion depth mismatch (before=1, after=2)")
+
+    monkeypatch.setattr(safe_codegen.ast, "parse", always)
+    with pytest.raises(SystemError, match="recursion depth mismatch"):  # not forever
+        safe_codegen.parse_python("x = 1")
+    assert len(calls) == safe_codegen.AST_RETRIES + 1
+
+    def other(source, **keywords):
+        raise SystemError("something else")
+
+    monkeypatch.setattr(safe_codegen.ast, "parse", other)
+    with pytest.raises(SystemError, match="something else"):  # any other error is not repeated
+        safe_codegen.parse_python("x = 1")

@@ -47,7 +47,7 @@ from pysweep.errors import FMICallError, PysweepError
 from pysweep.fmi.instance import open_instance
 from pysweep.fmi.me_native import composed_source, loop_functions
 from pysweep.toolchain.builder import fmi2_header_dir
-from pysweep.toolchain.ccache import SourceTree, compiled_sources_library
+from pysweep.toolchain.ccache import SourceTree, compiled_sources_library, kernel_cache_dir
 from pysweep.toolchain.resources import GLIBC_HEADER
 
 # the shipped build's flags (pysweep.toolchain.builder.CFLAGS) without -Werror, with link-time
@@ -127,14 +127,12 @@ def _unit_tree(unit, k: int) -> SourceTree:
                       forced)
 
 
-def _loop_tree(units, ops) -> SourceTree | None:
-    offsets, placed = 0, []
-    for u in units:
-        placed.append(_Placed(offsets, len(u.info.states)))
-        offsets += placed[-1].n
-    source = composed_source(placed, ops, prefixes=[unit_prefix(k) for k in range(len(units))])
-    if source is None:
-        return None
+def _loop_source(units, ops) -> str | None:
+    placed = [_Placed(u.offset, u.n_states) for u in units]
+    return composed_source(placed, ops, prefixes=[unit_prefix(k) for k in range(len(units))])
+
+
+def _loop_tree(source: str) -> SourceTree:
     headers = tuple((h, (fmi2_header_dir() / h).read_bytes()) for h in _HEADERS)
     return SourceTree((("loop.c", source.encode()), *headers), ("loop.c",))
 
@@ -160,11 +158,27 @@ def fused_library(units, ops) -> FusedLibrary:
     why = next((r for r in map(_unfusable, units) if r), None) or _colliding(units)
     if why is not None:
         return FusedLibrary(None, reason=why)
+    source = _loop_source(units, ops)
+    if source is None:
+        return FusedLibrary(None, reason="a connection's transformation is not finite")
+    # every clone, ensemble member and worker's system asks again: read and hash the sources once
+    key = (str(kernel_cache_dir()), tuple(u.file.sha256 for u in units), source)
+    with _built_lock:
+        known = _built.get(key)
+    if known is None:
+        known = _build(units, source)
+        with _built_lock:
+            _built[key] = known
+    return known
+
+
+_built: dict = {}
+_built_lock = threading.Lock()
+
+
+def _build(units, source: str) -> FusedLibrary:
     try:
-        loop = _loop_tree(units, ops)
-        if loop is None:
-            return FusedLibrary(None, reason="a connection's transformation is not finite")
-        trees = [_unit_tree(u, k) for k, u in enumerate(units)] + [loop]
+        trees = [_unit_tree(u, k) for k, u in enumerate(units)] + [_loop_tree(source)]
         built = compiled_sources_library(trees, COMPILE_FLAGS, LINK_FLAGS, prefix="fmi-me-fused",
                                          what="the fused composed system")
         functions = loop_functions(built.library)

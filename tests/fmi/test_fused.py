@@ -86,6 +86,7 @@ def test_a_failed_build_runs_the_binaries_and_says_why(nvai_ssp, monkeypatch):
         raise CompileError("compiling the fused composed system failed: no such luck")
 
     monkeypatch.setattr(fused, "compiled_sources_library", broken)
+    monkeypatch.setattr(fused, "_built", {})  # the process's built library forgotten: built (and failing) anew
     out = _run(nvai_ssp)
     assert "the fused build failed: compiling the fused composed system failed" in out[3]["integrator_reason"]
     assert "fused" not in out[3]["integrator"]
